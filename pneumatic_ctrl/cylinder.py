@@ -1,0 +1,141 @@
+"""The 4th-order cylinder model (Eqs. 1-4, 7) with LuGre friction, and its block.
+
+States ``(y, v, p1, p2, z)``: position [m], velocity [m/s], chamber pressures
+[Pa] (absolute) and LuGre bristle deflection [m]. Input: valve voltage ``u``
+[V]. The equations are compiled scalar functions; :func:`cylinder_block`
+wraps them as a :class:`control.NonlinearIOSystem`, and the compiled engine
+calls the same functions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import control as ct
+
+from ._jit import jit
+from .friction import (CONTINUOUS, ORIGINAL, friction_force, zdot_continuous,
+                       zdot_original)
+from .packed import pack
+from .params import Bench
+from .valve import chamber_volumes, valve_flows
+
+__all__ = [
+    "pressure_rates",
+    "h_term",
+    "acceleration",
+    "plant_derivatives",
+    "cylinder_block",
+    "PLANT_STATES",
+    "PLANT_OUTPUTS",
+]
+
+PLANT_STATES = ("y", "v", "p1", "p2", "z")
+PLANT_OUTPUTS = ("y", "v", "a", "p1", "p2", "F", "q1", "q2")
+_FRICTION_MODELS = {"original": ORIGINAL, "continuous": CONTINUOUS}
+
+
+@jit
+def pressure_rates(y, v, p1, p2, q1, q2, c):
+    """Eqs. 1 and 2: ``(dp1/dt, dp2/dt)`` [Pa/s] for flows ``q1, q2`` [kg/s]."""
+    V1, V2 = chamber_volumes(y, c)
+    rRT = c.r * c.R * c.T
+    p1_dot = (-c.A * c.r * v * p1 + rRT * q1) / V1
+    p2_dot = (c.A * c.r * v * p2 + rRT * q2) / V2
+    return p1_dot, p2_dot
+
+
+@jit
+def h_term(y, v, p1, p2, c):
+    """Eq. 7 (sign corrected): the state term of ``d(p1 - p2)/dt`` [Pa/s].
+
+    Eq. 1 minus Eq. 2 gives ``-r A v (p1/V1 + p2/V2)``; the paper prints a
+    minus between the two fractions.
+    """
+    V1, V2 = chamber_volumes(y, c)
+    return -c.r * c.A * v * (p1 / V1 + p2 / V2)
+
+
+@jit
+def acceleration(v, p1, p2, F, c):
+    """Eq. 4: piston acceleration [m/s^2] under pressure, viscous and dry friction."""
+    return (c.A * (p1 - p2) - c.sigma2 * v - F) / c.M
+
+
+@jit
+def bristle_rate(v, z, c, friction_model):
+    """Eq. 10 or Eq. 12, chosen by ``friction_model`` (ORIGINAL or CONTINUOUS)."""
+    if friction_model == ORIGINAL:
+        return zdot_original(v, z, c)
+    return zdot_continuous(v, z, c)
+
+
+@jit
+def plant_derivatives(y, v, p1, p2, z, u, c, friction_model):
+    """Right-hand side of the plant and the signals it produces on the way.
+
+    Returns
+    -------
+    tuple of float
+        ``(a, p1_dot, p2_dot, z_dot, F, q1, q2)``; ``dy/dt = v`` and
+        ``dv/dt = a``.
+    """
+    q1, q2 = valve_flows(u, p1, p2, c)
+    p1_dot, p2_dot = pressure_rates(y, v, p1, p2, q1, q2, c)
+    z_dot = bristle_rate(v, z, c, friction_model)
+    F = friction_force(z, z_dot, c)
+    a = acceleration(v, p1, p2, F, c)
+    return a, p1_dot, p2_dot, z_dot, F, q1, q2
+
+
+def friction_model_code(friction: str) -> int:
+    """Code of a bristle model name ("original" or "continuous")."""
+    try:
+        return _FRICTION_MODELS[friction]
+    except KeyError:
+        raise ValueError(
+            f"friction = {friction!r}: must be one of {sorted(_FRICTION_MODELS)}") from None
+
+
+def cylinder_block(bench: Bench, *, friction: str = "continuous", name: str = "plant"):
+    """The cylinder, valve and friction as a :class:`control.NonlinearIOSystem`.
+
+    Parameters
+    ----------
+    bench : Bench
+        Bench parameters.
+    friction : {"continuous", "original"}
+        LuGre version for the plant: Eq. 12 (default) or Eq. 10.
+    name : str
+        Name of the system in an interconnection.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        States ``y, v, p1, p2, z``; input ``u`` [V]; outputs ``y`` [m],
+        ``v`` [m/s], ``a`` [m/s^2], ``p1``, ``p2`` [Pa], ``F`` [N] (dry
+        friction) and ``q1``, ``q2`` [kg/s] (valve flows).
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from pneumatic_ctrl import paper_bench, cylinder_block
+    >>> plant = cylinder_block(paper_bench())
+    >>> plant.state_labels
+    ['y', 'v', 'p1', 'p2', 'z']
+    """
+    c = pack(bench)
+    code = friction_model_code(friction)
+
+    def updfcn(t, x, u, params):
+        y, v, p1, p2, z = x
+        a, p1_dot, p2_dot, z_dot, _, _, _ = plant_derivatives(
+            y, v, p1, p2, z, float(u[0]), c, code)
+        return np.array([v, a, p1_dot, p2_dot, z_dot])
+
+    def outfcn(t, x, u, params):
+        y, v, p1, p2, z = x
+        a, _, _, _, F, q1, q2 = plant_derivatives(y, v, p1, p2, z, float(u[0]), c, code)
+        return np.array([y, v, a, p1, p2, F, q1, q2])
+
+    return ct.nlsys(updfcn, outfcn, name=name, states=list(PLANT_STATES),
+                    inputs=["u"], outputs=list(PLANT_OUTPUTS))

@@ -1,0 +1,350 @@
+"""Design: linear model (Eq. 33), FL and PVA gains by pole placement, Lyapunov bound (Eq. 31).
+
+The linear model comes from :func:`control.linearize` of the plant block
+itself, reduced to its minimal ``u -> y`` part; the gains come from the
+specifications of Sec. 5, and nothing printed in the paper is used as an
+input here except where a function says so (``PAPER_PVA_GAINS``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import control as ct
+import numpy as np
+import scipy.linalg
+
+from .cylinder import PLANT_STATES, cylinder_block
+from .paper import PAPER_DESIGN_SPEC, PAPER_PVA_GAINS
+from .params import Bench
+
+__all__ = [
+    "OperatingPoint", "operating_point", "linearize_plant", "minimal_realization",
+    "LinearModel", "linear_model", "stroke_family",
+    "FLGains", "fl_gains", "PVAGains", "pva_gains", "pva_closed_loop_poles",
+    "LyapunovBound", "lyapunov_bound", "Design", "design",
+]
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """Equilibrium of the plant: at rest at ``y`` [m], both chambers at ``p0`` [Pa], ``u = 0``."""
+
+    y: float
+    p0: float
+    ps: float
+
+    @property
+    def x(self) -> np.ndarray:
+        """State vector ``(y, v, p1, p2, z)``."""
+        return np.array([self.y, 0.0, self.p0, self.p0, 0.0])
+
+
+def operating_point(bench: Bench, y: float | None = None) -> OperatingPoint:
+    """The rest state at position ``y`` [m] (mid-stroke ``L/2`` by default)."""
+    L = bench.cylinder.L
+    y = L / 2 if y is None else float(y)
+    if not (math.isfinite(y) and 0.0 < y < L):
+        raise ValueError(f"y = {y!r}: operating position must lie inside the stroke (0, {L!r}) m")
+    return OperatingPoint(y=y, p0=bench.supply.p0, ps=bench.supply.ps)
+
+
+def linearize_plant(bench: Bench, y: float | None = None, *, friction: str = "continuous"):
+    """Linearize the plant block at the rest state, in SI units.
+
+    :func:`control.linearize` perturbs every state by the same absolute
+    ``eps``. In SI that step is lost in the roundoff of a pressure of 5e5 Pa,
+    and for the velocity it is far larger than ``1/kv``, where the continuous
+    LuGre functions switch. So the block is linearized in scaled states (each
+    perturbation small against its own state, ``v`` against ``1/kv``) and the
+    result is transformed back: ``A = S As S^-1``, ``B = S Bs``, ``C = Cs S^-1``.
+
+    Returns
+    -------
+    control.StateSpace
+        States ``y, v, p1, p2, z``; input ``u``; the block's outputs.
+    """
+    op = operating_point(bench, y)
+    plant = cylinder_block(bench, friction=friction)
+    fr = bench.friction
+    scale = np.array([bench.cylinder.L, 1e-3 / fr.kv, op.ps, op.ps, fr.F_S / fr.sigma0])
+
+    scaled = ct.nlsys(
+        lambda t, xs, u, params: plant.updfcn(t, scale * xs, u, params) / scale,
+        lambda t, xs, u, params: plant.outfcn(t, scale * xs, u, params),
+        states=plant.nstates, inputs=plant.input_labels, outputs=plant.output_labels,
+        name="plant_scaled")
+    lin = ct.linearize(scaled, op.x / scale, [0.0])
+    S, S_inv = np.diag(scale), np.diag(1.0 / scale)
+    return ct.ss(S @ lin.A @ S_inv, S @ lin.B, lin.C @ S_inv, lin.D,
+                 states=list(PLANT_STATES), inputs=plant.input_labels,
+                 outputs=plant.output_labels, name="plant_linear")
+
+
+def _krylov_basis(A, b, tol):
+    """Orthonormal basis of span{b, Ab, A^2 b, ...} (Arnoldi, re-orthogonalised)."""
+    n = A.shape[0]
+    norm_b = np.linalg.norm(b)
+    if norm_b == 0.0:
+        return np.zeros((n, 0))
+    Q = [b / norm_b]
+    for _ in range(n - 1):
+        w = A @ Q[-1]
+        for _ in range(2):
+            for q in Q:
+                w = w - (q @ w) * q
+        nw = np.linalg.norm(w)
+        if nw <= tol * np.linalg.norm(A, 2):
+            break
+        Q.append(w / nw)
+    return np.column_stack(Q)
+
+
+def minimal_realization(sys, tol: float = 1e-9):
+    """Minimal part of a single-input single-output :class:`control.StateSpace`.
+
+    Keeps the controllable, then the observable, subspace (Kalman
+    decomposition by Arnoldi on a balanced copy). Works without slycot, which
+    :func:`control.minreal` needs for state-space systems.
+    """
+    if sys.ninputs != 1 or sys.noutputs != 1:
+        raise ValueError(f"minimal_realization takes SISO systems, got {sys.ninputs} inputs "
+                         f"and {sys.noutputs} outputs")
+    _, (scale, _) = scipy.linalg.matrix_balance(sys.A, permute=False, separate=True)
+    A = np.diag(1.0 / scale) @ sys.A @ np.diag(scale)
+    B = sys.B[:, 0] / scale
+    C = sys.C[0, :] * scale
+    Qc = _krylov_basis(A, B, tol)
+    Ac, Bc, Cc = Qc.T @ A @ Qc, Qc.T @ B, C @ Qc
+    Qo = _krylov_basis(Ac.T, Cc, tol)
+    Ao, Bo, Co = Qo.T @ Ac @ Qo, Qo.T @ Bc, Cc @ Qo
+    return ct.ss(Ao, Bo[:, None], Co[None, :], sys.D, inputs=sys.input_labels,
+                 outputs=sys.output_labels)
+
+
+@dataclass(frozen=True)
+class LinearModel:
+    """Eq. 33, ``Y/U = b0 / (s (s^2 + a2 s + a1))``, at position ``y``.
+
+    ``residual`` holds what the minimal transfer function has beyond that
+    form (its constant denominator term and higher numerator terms, relative
+    to ``a1`` and ``b0``): a sanity figure that should be near zero.
+    """
+
+    y: float
+    b0: float
+    a1: float
+    a2: float
+    residual: float
+    tf: object = field(repr=False, compare=False)
+
+    def as_dict(self):
+        return {"b0": self.b0, "a1": self.a1, "a2": self.a2}
+
+
+def linear_model(bench: Bench, y: float | None = None) -> LinearModel:
+    """The plant's minimal ``u -> y`` transfer function at rest at ``y`` (default ``L/2``).
+
+    Examples
+    --------
+    >>> from pneumatic_ctrl import paper_bench
+    >>> from pneumatic_ctrl.design import linear_model
+    >>> m = linear_model(paper_bench())
+    >>> round(m.b0, 1), round(m.a1, 1), round(m.a2, 2)
+    (617.7, 325.5, 19.13)
+    """
+    op = operating_point(bench, y)
+    lin = linearize_plant(bench, op.y)
+    siso = lin[lin.output_labels.index("y"), 0]
+    red = minimal_realization(ct.ss(siso.A, siso.B, siso.C, siso.D, inputs=["u"], outputs=["y"]))
+    tf = ct.tf(red)
+    num = np.atleast_1d(np.squeeze(tf.num[0][0]))
+    den = np.atleast_1d(np.squeeze(tf.den[0][0]))
+    num, den = num / den[0], den / den[0]
+    if den.size != 4:
+        raise RuntimeError(f"minimal u -> y model has order {den.size - 1}, expected 3 (Eq. 33)")
+    b0, a2, a1 = float(num[-1]), float(den[1]), float(den[2])
+    residual = max(abs(den[3]) / abs(a1), float(np.max(np.abs(num[:-1]), initial=0.0)) / abs(b0))
+    return LinearModel(y=op.y, b0=b0, a1=a1, a2=a2, residual=residual, tf=tf)
+
+
+def stroke_family(bench: Bench, fractions=None):
+    """Linear models over the stroke, at ``y = fraction * L`` (default 5 % to 95 %)."""
+    if fractions is None:
+        fractions = np.linspace(0.05, 0.95, 19)
+    return [linear_model(bench, f * bench.cylinder.L) for f in fractions]
+
+
+@dataclass(frozen=True)
+class FLGains:
+    """Gains of Eq. 23, ``s^3 + k3 s^2 + k2 s + k1`` the error polynomial of Eq. 29.
+
+    ``zeta`` and ``wn`` [rad/s] describe the dominant pair, ``poles`` all three.
+    """
+
+    k1: float
+    k2: float
+    k3: float
+    zeta: float
+    wn: float
+    poles: tuple
+
+    @property
+    def Am(self) -> np.ndarray:
+        """Error-dynamics matrix of Eq. 30."""
+        return np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-self.k1, -self.k2, -self.k3]])
+
+    def as_dict(self):
+        return {"k1": self.k1, "k2": self.k2, "k3": self.k3}
+
+
+def fl_gains(settling_time: float = PAPER_DESIGN_SPEC["settling_time"],
+             overshoot: float = PAPER_DESIGN_SPEC["overshoot"],
+             third_pole_factor: float = PAPER_DESIGN_SPEC["third_pole_factor"]) -> FLGains:
+    """FL gains from a 2nd-order specification plus a fast third pole (Sec. 5).
+
+    Parameters
+    ----------
+    settling_time : float
+        2 % settling time [s] of the dominant pair, ``4 / (zeta wn)``.
+    overshoot : float
+        Largest step overshoot of the dominant pair, as a fraction (0.02 = 2 %).
+    third_pole_factor : float
+        The real pole sits this many times farther left than ``zeta wn``.
+
+    Examples
+    --------
+    >>> g = fl_gains()
+    >>> round(g.k1, 1), round(g.k2, 2), round(g.k3, 2)
+    (3899.0, 784.22, 66.67)
+    """
+    for name, value, ok, rule in (
+            ("settling_time", settling_time, settling_time > 0, "must be positive"),
+            ("overshoot", overshoot, 0 < overshoot < 1, "must lie in (0, 1)"),
+            ("third_pole_factor", third_pole_factor, third_pole_factor > 0, "must be positive")):
+        if not (math.isfinite(value) and ok):
+            raise ValueError(f"{name} = {value!r}: {rule}")
+    log_os = math.log(overshoot)
+    zeta = -log_os / math.sqrt(math.pi**2 + log_os**2)
+    sigma = 4.0 / settling_time
+    wn = sigma / zeta
+    wd = wn * math.sqrt(1.0 - zeta**2)
+    poles = (complex(-sigma, wd), complex(-sigma, -wd), complex(-third_pole_factor * sigma, 0.0))
+    coeffs = np.real(np.poly(poles))
+    return FLGains(k1=float(coeffs[3]), k2=float(coeffs[2]), k3=float(coeffs[1]),
+                   zeta=zeta, wn=wn, poles=poles)
+
+
+@dataclass(frozen=True)
+class PVAGains:
+    """Gains of Eq. 32, ``u = -kp e - kv e' - ka e''`` [V/m, V s/m, V s^2/m]."""
+
+    kp: float
+    kv: float
+    ka: float
+    label: str
+
+    def as_dict(self):
+        return {"kp": self.kp, "kv": self.kv, "ka": self.ka}
+
+
+def _companion(model: LinearModel):
+    """Eq. 33 in the states (y, y', y'')."""
+    A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, -model.a1, -model.a2]])
+    B = np.array([[0.0], [0.0], [model.b0]])
+    return A, B
+
+
+def pva_gains(model: LinearModel, fl: FLGains) -> PVAGains:
+    """PVA gains that give Eq. 33 the FL error polynomial (``control.place``)."""
+    A, B = _companion(model)
+    K = ct.place(A, B, list(fl.poles))
+    return PVAGains(kp=float(K[0, 0]), kv=float(K[0, 1]), ka=float(K[0, 2]),
+                    label="rule: same characteristic polynomial as FL, on Eq. 33")
+
+
+def paper_pva_gains() -> PVAGains:
+    """The PVA gains printed in Sec. 5 (only kp follows the stated rule)."""
+    return PVAGains(**PAPER_PVA_GAINS, label="printed in Sec. 5")
+
+
+def pva_closed_loop_poles(model: LinearModel, gains: PVAGains) -> np.ndarray:
+    """Poles of Eq. 33 under Eq. 32."""
+    A, B = _companion(model)
+    K = np.array([[gains.kp, gains.kv, gains.ka]])
+    return np.linalg.eigvals(A - B @ K)
+
+
+@dataclass(frozen=True)
+class LyapunovBound:
+    """Eq. 31: ``||x|| <= factor * Gamma`` with ``factor = 2 lambda_max(P) / lambda_min(Q)``."""
+
+    P: np.ndarray = field(repr=False)
+    Q: np.ndarray = field(repr=False)
+    lambda_max_P: float
+    lambda_min_Q: float
+    factor: float
+
+    def bound(self, gamma: float) -> float:
+        """Radius of the error ball for a friction residual bounded by ``gamma`` [m/s^3]."""
+        if not (math.isfinite(gamma) and gamma >= 0):
+            raise ValueError(f"gamma = {gamma!r}: must be finite and >= 0")
+        return self.factor * gamma
+
+    def as_dict(self):
+        return {"lambda_max_P": self.lambda_max_P, "lambda_min_Q": self.lambda_min_Q,
+                "factor": self.factor}
+
+
+def lyapunov_bound(fl: FLGains, Q=None) -> LyapunovBound:
+    """Solve ``Am^T P + P Am = -Q`` (``Q = I`` by default) with :func:`control.lyap`."""
+    Q = np.eye(3) if Q is None else np.asarray(Q, dtype=float)
+    if Q.shape != (3, 3) or not np.allclose(Q, Q.T) or np.min(np.linalg.eigvalsh(Q)) <= 0:
+        raise ValueError("Q must be a symmetric positive definite 3x3 matrix")
+    # control.lyap(A, Q) solves A X + X A^T + Q = 0; pass Am^T for Am^T P + P Am.
+    P = ct.lyap(fl.Am.T, Q)
+    lmax = float(np.max(np.linalg.eigvalsh(P)))
+    lmin = float(np.min(np.linalg.eigvalsh(Q)))
+    return LyapunovBound(P=P, Q=Q, lambda_max_P=lmax, lambda_min_Q=lmin, factor=2 * lmax / lmin)
+
+
+@dataclass(frozen=True)
+class Design:
+    """Everything ``pneumatic-ctrl design`` reports."""
+
+    operating_point: OperatingPoint
+    model: LinearModel
+    fl: FLGains
+    pva_rule: PVAGains
+    pva_paper: PVAGains
+    lyapunov: LyapunovBound
+
+    def as_dict(self):
+        def poles(p):
+            return [[float(np.real(z)), float(np.imag(z))] for z in sorted(p, key=lambda z: (z.real, z.imag))]
+        op = self.operating_point
+        return {
+            "linear_model": self.model.as_dict(),
+            "fl_gains": self.fl.as_dict(),
+            "pva_gains": {"rule": self.pva_rule.as_dict(), "paper": self.pva_paper.as_dict()},
+            "closed_loop_poles": {
+                "fl": poles(np.linalg.eigvals(self.fl.Am)),
+                "pva_rule": poles(pva_closed_loop_poles(self.model, self.pva_rule)),
+                "pva_paper": poles(pva_closed_loop_poles(self.model, self.pva_paper)),
+            },
+            "lyapunov": self.lyapunov.as_dict(),
+            "operating_point": {"y": op.y, "p0": op.p0, "ps": op.ps},
+        }
+
+
+def design(bench: Bench, y: float | None = None, **spec) -> Design:
+    """Linear model, FL and PVA gains and the Lyapunov factor for a bench.
+
+    ``spec`` takes the keywords of :func:`fl_gains`.
+    """
+    model = linear_model(bench, y)
+    fl = fl_gains(**spec)
+    return Design(operating_point=operating_point(bench, y), model=model, fl=fl,
+                  pva_rule=pva_gains(model, fl), pva_paper=paper_pva_gains(),
+                  lyapunov=lyapunov_bound(fl))

@@ -1,0 +1,130 @@
+"""The bench of the paper (Sobczyk, Perondi and Suzuki), with the provenance of each value.
+
+The paper prints the cylinder, the filters, ``kv`` and the linear model of
+Eq. 33; it leaves out the valve polynomials, the supply pressure and most
+friction parameters. :func:`paper_bench` fills the gaps in this order:
+
+1. ``sigma2 = a2 M`` (Eq. 33: ``a2 = sigma2 / M``);
+2. ``p0`` from ``a1 = r A^2 p0 (1/V1 + 1/V2) / M`` at mid-stroke;
+3. ``ps``, ``patm`` and ``u_max`` assumed (usual bench values);
+4. the eight cubics fitted to ISO 6358 orifice flow (critical pressure
+   ratio ``b = 0.3`` assumed) with a linear spool;
+5. ``q_max`` from ``b0 = A r R T (K1/V1 + K2/V2) / M`` at mid-stroke.
+
+The derivations are in ``docs/model.rst``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .params import Bench, Cylinder, Filters, Friction, Supply
+from .valve_fit import fit_valve_polynomials, iso6358_curves
+
+__all__ = ["paper_bench", "PAPER_EQ33", "PAPER_FL_GAINS", "PAPER_PVA_GAINS",
+           "PAPER_DESIGN_SPEC"]
+
+#: Eq. 33 as printed: ``Y/U = b0 / (s (s^2 + a2 s + a1))`` [b0 in m/(V s^3)].
+PAPER_EQ33 = {"b0": 617.69, "a1": 325.54, "a2": 19.13}
+#: FL gains as printed in Sec. 5.
+PAPER_FL_GAINS = {"k1": 3.9e3, "k2": 784.22, "k3": 66.67}
+#: PVA gains as printed in Sec. 5 (see docs: only kp follows the stated rule).
+PAPER_PVA_GAINS = {"kp": 6.31, "kv": 1.76, "ka": 0.14}
+#: Sec. 5: settling time [s], overshoot [-], third pole factor [-].
+PAPER_DESIGN_SPEC = {"settling_time": 0.6, "overshoot": 0.02, "third_pole_factor": 8.0}
+
+_SEC5 = "printed: Sec. 5"
+
+
+def _cylinder():
+    cyl = Cylinder(A=4.19e-4, L=1.0, V10=1.96e-6, V20=4.91e-6, M=3.66,
+                   r=1.4, R=286.9, T=293.15)
+    prov = {f"cylinder.{f.name}": _SEC5 for f in dataclasses.fields(cyl)}
+    prov["cylinder.R"] = "printed: Sec. 5 (unit printed as 'Jkg/K'; J/(kg K) is meant)"
+    return cyl, prov
+
+
+def _mid_volumes(cyl):
+    return cyl.V10 + cyl.A * cyl.L / 2, cyl.V20 + cyl.A * cyl.L / 2
+
+
+def _valve_at(b, ps, patm, u_max):
+    pressure, opening = iso6358_curves(ps=ps, patm=patm, u_max=u_max, b=b)
+    return fit_valve_polynomials(pressure, opening, ps=ps, patm=patm, u_max=u_max, q_max=1.0)
+
+
+def _cubic(coeffs, x):
+    return float(np.polynomial.polynomial.polyval(x, coeffs))
+
+
+def paper_bench() -> Bench:
+    """The paper's bench, every gap filled by a documented derivation or assumption.
+
+    Returns
+    -------
+    Bench
+        With ``provenance`` giving, for every field, ``"printed: ..."``,
+        ``"derived: ..."`` or ``"assumed: ..."``.
+
+    Examples
+    --------
+    >>> from pneumatic_ctrl import paper_bench
+    >>> bench = paper_bench()
+    >>> round(bench.friction.sigma2, 2)
+    70.02
+    >>> bench.provenance["friction.sigma2"]
+    'derived: Eq. 33, a2 = sigma2 / M'
+    """
+    cyl, prov = _cylinder()
+    V1, V2 = _mid_volumes(cyl)
+    eq = PAPER_EQ33
+
+    sigma2 = eq["a2"] * cyl.M
+    p0 = eq["a1"] * cyl.M / (cyl.r * cyl.A**2 * (1 / V1 + 1 / V2))
+    ps, patm, u_max = 7.0e5, 1.01325e5, 10.0
+    supply = Supply(ps=ps, patm=patm, p0=p0)
+    prov.update({
+        "supply.ps": "assumed: 6 bar gauge supply, usual for such benches (not printed)",
+        "supply.patm": "assumed: standard atmosphere, 101325 Pa",
+        "supply.p0": "derived: Eq. 33, a1 = r A^2 p0 (1/V1 + 1/V2) / M at y = L/2",
+    })
+
+    b = 0.3
+    x0 = p0 / ps
+    unit_valve = _valve_at(b, ps, patm, u_max)
+    # Eq. 33's b0 = A r R T / M * q_max / u_max * (fp_fill1 fu_fill1'(0) / V1
+    #   + fp_exh2 fu_exh2'(0) / V2): the u > 0 side, the one control.linearize
+    # perturbs. At mid-stroke the u < 0 side differs only through V1 != V2.
+    gain = (_cubic(unit_valve.fp_fill1, x0) * unit_valve.fu_fill1[1] / V1
+            + _cubic(unit_valve.fp_exh2, x0) * unit_valve.fu_exh2[1] / V2)
+    q_max = eq["b0"] * cyl.M * u_max / (cyl.A * cyl.r * cyl.R * cyl.T * gain)
+    valve = dataclasses.replace(unit_valve, q_max=q_max)
+    fp_note = (f"derived: cubic fit to ISO 6358 orifice flow, supply to chamber or chamber "
+               f"to atmosphere (critical ratio b = {b} assumed, low end of the 0.3-0.5 usual "
+               "for spool valves; m = 0.5)")
+    fu_note = "assumed: linear, critically centred spool (opening proportional to |u|)"
+    prov.update({f"valve.{name}": fp_note if name.startswith("fp_") else fu_note
+                 for name in valve.__dataclass_fields__ if name.startswith(("fp_", "fu_"))})
+    prov["valve.q_max"] = "derived: Eq. 33, b0 = A r R T (K1/V1 + K2/V2) / M at y = L/2"
+    prov["valve.u_max"] = "assumed: +/-10 V command range, usual for proportional valves"
+
+    friction = Friction(sigma0=5.0e5, sigma1=300.0, sigma2=sigma2, F_C=30.0, F_S=40.0,
+                        v_S=0.01, kv=1.0e7)
+    prov.update({
+        "friction.sigma0": ("assumed: F_S/sigma0 = 80 um pre-sliding (order 10-100 um); "
+                            "within the RK4 bound at dt = 1e-4 s for |v| <= 0.9 m/s"),
+        "friction.sigma1": ("assumed: damping ratio about 0.1 of the bristle mode "
+                            "sqrt(sigma0/M) = 370 rad/s"),
+        "friction.sigma2": "derived: Eq. 33, a2 = sigma2 / M",
+        "friction.F_C": "assumed: about 12 % of the 250 N full-pressure force, usual for a 1 m rodless cylinder",
+        "friction.F_S": "assumed: F_S / F_C = 4/3, a usual break-away ratio",
+        "friction.v_S": "assumed: 10 mm/s, usual Stribeck velocity for pneumatic seals",
+        "friction.kv": "printed: Sec. 3 (kv of the order of 1e7 s/m or greater)",
+    })
+
+    filters = Filters(wc_position=350.0, wc_velocity=60.0, wc_acceleration=40.0)
+    prov.update({f"filters.{f.name}": _SEC5 for f in dataclasses.fields(filters)})
+    return Bench(cylinder=cyl, supply=supply, valve=valve, friction=friction,
+                 filters=filters, provenance=prov)

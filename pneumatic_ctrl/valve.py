@@ -1,0 +1,205 @@
+"""Servovalve mass flows (Eq. 3) and their inversion (Remark 2).
+
+Each chamber has a filling and an exhausting pair of cubics (Eq. 3):
+``q = q_max f_p(p / ps) f_u(|u| / u_max)``. The sign of ``u`` chooses the
+pair: ``u > 0`` fills chamber 1 and exhausts chamber 2, ``u < 0`` the
+reverse. Flows are in kg/s, positive into the chamber.
+
+Outside the valve's physical range the factors are cut to zero: no filling at
+or above ``ps``, no exhausting at or below ``patm``, and a polynomial that dips
+below zero gives no flow rather than a reversed one.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ._jit import jit
+
+__all__ = [
+    "cubic",
+    "valve_flows",
+    "chamber_volumes",
+    "u_hat",
+    "invert_valve",
+]
+
+# Rows of PlantConst.coef (see params.VALVE_POLYNOMIALS).
+FP_FILL1, FP_EXH1, FP_FILL2, FP_EXH2 = 0, 1, 2, 3
+FU_FILL1, FU_EXH1, FU_FILL2, FU_EXH2 = 4, 5, 6, 7
+
+
+@jit
+def cubic(coef, row, x):
+    """``c0 + c1 x + c2 x^2 + c3 x^3`` for row ``row`` of ``coef`` (Horner)."""
+    return coef[row, 0] + x * (coef[row, 1] + x * (coef[row, 2] + x * coef[row, 3]))
+
+
+@jit
+def fill_factor(c, row, p):
+    """f_p of a filling chamber at pressure ``p`` [Pa]; zero at or above ps."""
+    if p >= c.ps:
+        return 0.0
+    return max(cubic(c.coef, row, p / c.ps), 0.0)
+
+
+@jit
+def exhaust_factor(c, row, p):
+    """f_p of an exhausting chamber at pressure ``p`` [Pa]; zero at or below patm."""
+    if p <= c.patm:
+        return 0.0
+    return max(cubic(c.coef, row, p / c.ps), 0.0)
+
+
+@jit
+def opening_factor(c, row, s):
+    """f_u at opening ``s = |u| / u_max`` in [0, 1]."""
+    return max(cubic(c.coef, row, s), 0.0)
+
+
+@jit
+def valve_flows(u, p1, p2, c):
+    """Eq. 3: mass flows ``(q1, q2)`` [kg/s] into chambers 1 and 2.
+
+    ``u`` [V] is clipped to ``[-u_max, u_max]``, as the spool stops there.
+    """
+    s = min(abs(u) / c.u_max, 1.0)
+    if u > 0.0:
+        q1 = c.q_max * fill_factor(c, FP_FILL1, p1) * opening_factor(c, FU_FILL1, s)
+        q2 = -c.q_max * exhaust_factor(c, FP_EXH2, p2) * opening_factor(c, FU_EXH2, s)
+    elif u < 0.0:
+        q1 = -c.q_max * exhaust_factor(c, FP_EXH1, p1) * opening_factor(c, FU_EXH1, s)
+        q2 = c.q_max * fill_factor(c, FP_FILL2, p2) * opening_factor(c, FU_FILL2, s)
+    else:
+        q1 = 0.0
+        q2 = 0.0
+    return q1, q2
+
+
+@jit
+def chamber_volumes(y, c):
+    """Chamber volumes ``(V1, V2)`` [m^3] at piston position ``y`` [m]."""
+    return c.V10 + c.A * y, c.V20 + c.A * (c.L - y)
+
+
+@jit
+def u_hat(q1, q2, y, c):
+    """Eq. 6: the input term of the differential-pressure rate [Pa/s]."""
+    V1, V2 = chamber_volumes(y, c)
+    return c.r * c.R * c.T * (q1 / V1 - q2 / V2)
+
+
+@jit
+def _cubic_slope(coef, row, x):
+    return coef[row, 1] + x * (2.0 * coef[row, 2] + 3.0 * x * coef[row, 3])
+
+
+@jit
+def _branch_flow(c, row_a, ka, row_b, kb, s):
+    """``ka f_a(s) + kb f_b(s)`` (each factor cut at zero) and its slope in s."""
+    g = 0.0
+    dg = 0.0
+    if cubic(c.coef, row_a, s) > 0.0:
+        g += ka * cubic(c.coef, row_a, s)
+        dg += ka * _cubic_slope(c.coef, row_a, s)
+    if cubic(c.coef, row_b, s) > 0.0:
+        g += kb * cubic(c.coef, row_b, s)
+        dg += kb * _cubic_slope(c.coef, row_b, s)
+    return g, dg
+
+
+@jit
+def _first_stationary(c, row_a, ka, row_b, kb):
+    """Smallest s in (0, 1] where ``ka f_a(s) + kb f_b(s)`` stops rising (else 1)."""
+    d1 = ka * c.coef[row_a, 1] + kb * c.coef[row_b, 1]
+    d2 = 2.0 * (ka * c.coef[row_a, 2] + kb * c.coef[row_b, 2])
+    d3 = 3.0 * (ka * c.coef[row_a, 3] + kb * c.coef[row_b, 3])
+    # roots of d1 + d2 s + d3 s^2
+    best = 1.0
+    if abs(d3) < 1e-300:
+        if d2 != 0.0:
+            s = -d1 / d2
+            if 0.0 < s < best:
+                best = s
+        return best
+    disc = d2 * d2 - 4.0 * d3 * d1
+    if disc < 0.0:
+        return best
+    sq = math.sqrt(disc)
+    # numerically stable pair of roots
+    qq = -0.5 * (d2 + math.copysign(sq, d2))
+    roots = (qq / d3, d1 / qq if qq != 0.0 else 2.0)
+    for s in roots:
+        if 0.0 < s < best:
+            best = s
+    return best
+
+
+@jit
+def invert_valve(uh, p1, p2, y, c):
+    """Remark 2: the voltage that realises a desired u^ (Eq. 6).
+
+    Parameters
+    ----------
+    uh : float
+        Desired value of Eq. 6 [Pa/s].
+    p1, p2 : float
+        Chamber pressures [Pa].
+    y : float
+        Piston position [m].
+    c : PlantConst
+        The packed bench.
+
+    Returns
+    -------
+    u : float
+        Voltage [V] in ``[-u_max, u_max]``; the exact root on the rising
+        branch of the valve characteristic that starts at ``u = 0``.
+    saturated : bool
+        True when ``uh`` lies beyond what the valve can deliver at these
+        pressures, in which case ``u`` is the end of that branch.
+    """
+    if uh == 0.0:
+        return 0.0, False
+    V1, V2 = chamber_volumes(y, c)
+    scale = c.r * c.R * c.T * c.q_max
+    if uh > 0.0:
+        sign = 1.0
+        row_a, ka = FU_FILL1, fill_factor(c, FP_FILL1, p1) / V1
+        row_b, kb = FU_EXH2, exhaust_factor(c, FP_EXH2, p2) / V2
+    else:
+        sign = -1.0
+        row_a, ka = FU_EXH1, exhaust_factor(c, FP_EXH1, p1) / V1
+        row_b, kb = FU_FILL2, fill_factor(c, FP_FILL2, p2) / V2
+    target = abs(uh) / scale
+    s_hi = _first_stationary(c, row_a, ka, row_b, kb)
+    g_hi, _ = _branch_flow(c, row_a, ka, row_b, kb, s_hi)
+    if not g_hi > 0.0:
+        return 0.0, True
+    if target >= g_hi:
+        return sign * s_hi * c.u_max, target > g_hi
+    g_lo, _ = _branch_flow(c, row_a, ka, row_b, kb, 0.0)
+    if target <= g_lo:
+        return 0.0, False
+    # Safeguarded Newton on g(s) = target over the bracket [lo, hi].
+    lo = 0.0
+    hi = s_hi
+    s = target / g_hi * s_hi
+    for _ in range(100):
+        g, dg = _branch_flow(c, row_a, ka, row_b, kb, s)
+        err = g - target
+        if err > 0.0:
+            hi = s
+        else:
+            lo = s
+        if dg > 0.0:
+            s_new = s - err / dg
+        else:
+            s_new = 0.5 * (lo + hi)
+        if not lo < s_new < hi:
+            s_new = 0.5 * (lo + hi)
+        if abs(s_new - s) <= 1e-16 * (1.0 + s) or hi - lo <= 1e-16 * hi:
+            s = s_new
+            break
+        s = s_new
+    return sign * s * c.u_max, False

@@ -1,0 +1,85 @@
+import json
+import subprocess
+import sys
+
+import pytest
+
+from pneumatic_ctrl.cli import main
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_design_json_has_the_documented_keys_and_numbers(capsys):
+    code, out, _ = run(capsys, "design", "--format", "json")
+    assert code == 0
+    d = json.loads(out)
+    assert set(d) >= {"linear_model", "fl_gains", "pva_gains", "closed_loop_poles", "lyapunov",
+                      "operating_point"}
+    lm = d["linear_model"]
+    assert lm["b0"] == pytest.approx(617.69, rel=5e-3)
+    assert lm["a1"] == pytest.approx(325.54, rel=5e-3)
+    assert lm["a2"] == pytest.approx(19.13, rel=5e-3)
+    fl = d["fl_gains"]
+    assert (fl["k1"], fl["k2"], fl["k3"]) == pytest.approx((3.90e3, 784.22, 66.67), rel=1e-3)
+    rule = d["pva_gains"]["rule"]
+    assert (rule["kp"], rule["kv"], rule["ka"]) == pytest.approx((6.31, 0.743, 0.0770), rel=2e-3)
+    assert d["pva_gains"]["paper"] == {"kp": 6.31, "kv": 1.76, "ka": 0.14}
+    paper_poles = sorted(p[0] for p in d["closed_loop_poles"]["pva_paper"])
+    assert paper_poles == pytest.approx([-90.5, -11.3, -3.80], abs=0.05)
+    assert len(d["closed_loop_poles"]["fl"]) == 3
+    assert set(d["lyapunov"]) == {"lambda_max_P", "lambda_min_Q", "factor"}
+    assert set(d["operating_point"]) == {"y", "p0", "ps"}
+
+
+def test_design_text_is_a_table(capsys):
+    code, out, _ = run(capsys, "design")
+    assert code == 0
+    assert "Eq. 33" in out and "617.69" in out and "k2" in out and "lambda_max(P)" in out
+
+
+def test_params_output_reads_back(capsys, tmp_path, bench):
+    code, out, _ = run(capsys, "params")
+    assert code == 0 and "# m^2; piston area. printed" in out
+    path = tmp_path / "bench.toml"
+    path.write_text(out.replace("M = 3.66", "M = 7.32"))
+    code, out2, _ = run(capsys, "design", "--config", str(path), "--format", "json")
+    assert code == 0
+    lm = json.loads(out2)["linear_model"]
+    # doubling the mass halves a1, a2 and b0 of Eq. 33
+    assert lm["a2"] == pytest.approx(19.13 / 2, rel=1e-6)
+    assert lm["b0"] == pytest.approx(617.69 / 2, rel=1e-6)
+    code, out3, _ = run(capsys, "params", "--config", str(path))
+    assert "M = 7.32" in out3 and "read from" in out3
+
+
+@pytest.mark.parametrize("content, fragment", [
+    (None, "no such file"),
+    ("[cylinder\n", "malformed TOML"),
+    ("", "missing section [cylinder]"),
+])
+def test_bad_config_exits_2_with_one_line(capsys, tmp_path, content, fragment):
+    path = tmp_path / "bad.toml"
+    if content is not None:
+        path.write_text(content)
+    code, out, err = run(capsys, "design", "--config", str(path))
+    assert code == 2
+    assert out == ""
+    assert err.count("\n") == 1 and fragment in err and "Traceback" not in err
+
+
+def test_invalid_value_in_config_exits_2(capsys, tmp_path):
+    _, text, _ = run(capsys, "params")
+    path = tmp_path / "bad.toml"
+    path.write_text(text.replace("V10 = 1.96e-06", "V10 = 0.0"))
+    code, _, err = run(capsys, "params", "--config", str(path))
+    assert code == 2 and "Cylinder.V10 = 0.0: must be positive" in err
+
+
+def test_console_script_runs_and_help_lists_commands():
+    proc = subprocess.run([sys.executable, "-m", "pneumatic_ctrl.cli", "--help"],
+                          capture_output=True, text=True, check=True)
+    assert "design" in proc.stdout and "params" in proc.stdout

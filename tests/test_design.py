@@ -1,0 +1,127 @@
+import dataclasses
+
+import control as ct
+import numpy as np
+import pytest
+
+from pneumatic_ctrl.design import (design, fl_gains, linear_model, linearize_plant,
+                                   lyapunov_bound, minimal_realization, operating_point,
+                                   paper_pva_gains, pva_closed_loop_poles, pva_gains,
+                                   stroke_family)
+
+
+@pytest.fixture(scope="module")
+def model(bench):
+    return linear_model(bench)
+
+
+def test_mid_stroke_linearization_gives_eq33(model):
+    assert model.b0 == pytest.approx(617.69, rel=5e-3)
+    assert model.a1 == pytest.approx(325.54, rel=5e-3)
+    assert model.a2 == pytest.approx(19.13, rel=5e-3)
+    assert model.residual < 1e-8
+
+
+def test_jacobian_against_hand_derivation(bench):
+    """Entries of the linearized plant, each derived by hand from Eqs. 1-4, 9-13."""
+    lin = linearize_plant(bench)
+    cyl, fr, p0 = bench.cylinder, bench.friction, bench.supply.p0
+    V1 = cyl.V10 + cyl.A * cyl.L / 2
+    V2 = cyl.V20 + cyl.A * cyl.L / 2
+    A = lin.A
+    assert A[0, 1] == pytest.approx(1.0)
+    assert A[1, 2] == pytest.approx(cyl.A / cyl.M, rel=1e-6)
+    assert A[1, 3] == pytest.approx(-cyl.A / cyl.M, rel=1e-6)
+    assert A[1, 1] == pytest.approx(-fr.sigma2 / cyl.M, rel=1e-6)
+    assert A[1, 4] == pytest.approx(-fr.sigma0 / cyl.M, rel=1e-6)
+    assert A[2, 1] == pytest.approx(-cyl.A * cyl.r * p0 / V1, rel=1e-6)
+    assert A[3, 1] == pytest.approx(cyl.A * cyl.r * p0 / V2, rel=1e-6)
+    # continuous LuGre at v = 0: S1(0) = 0 and d(v S1)/dv = 0, so z neither moves nor is moved
+    assert abs(A[4, 1]) < 1e-6 and abs(A[4, 4]) < 1e-6
+    assert lin.B[2, 0] > 0 and lin.B[3, 0] < 0
+
+
+def test_linear_model_tracks_the_bench(bench, model):
+    """b0 scales with q_max, a1 with p0, a2 with sigma2: the match is not hard-wired."""
+    def with_(section, **change):
+        return linear_model(bench.replace(**{section: dataclasses.replace(
+            getattr(bench, section), **change)}))
+    more_flow = with_("valve", q_max=2 * bench.valve.q_max)
+    assert (more_flow.b0, more_flow.a1) == pytest.approx((2 * model.b0, model.a1), rel=1e-6)
+    softer = with_("supply", p0=0.8 * bench.supply.p0)
+    assert softer.a1 == pytest.approx(0.8 * model.a1, rel=1e-6)
+    assert softer.b0 != pytest.approx(model.b0, rel=1e-3)     # the valve gain depends on p0
+    damped = with_("friction", sigma2=3 * bench.friction.sigma2)
+    assert (damped.a2, damped.b0) == pytest.approx((3 * model.a2, model.b0), rel=1e-6)
+
+
+def test_stroke_family(bench, model):
+    family = stroke_family(bench, [0.05, 0.25, 0.5, 0.75, 0.95])
+    a1 = [m.a1 for m in family]
+    assert a1[2] == pytest.approx(model.a1)
+    assert a1[0] > a1[1] > a1[2] < a1[3] < a1[4]         # stiffer near the ends
+    assert all(m.a2 == pytest.approx(model.a2) for m in family)
+    with pytest.raises(ValueError, match="inside the stroke"):
+        operating_point(bench, 1.2)
+
+
+def test_minimal_realization_removes_cancelled_modes():
+    # (s + 2) / ((s + 2)(s + 5)) in a non-minimal 3-state form with an unobservable mode
+    A = np.diag([-2.0, -5.0, -7.0])
+    B = np.array([[0.0], [1.0], [1.0]])
+    C = np.array([[1.0, 1.0, 0.0]])
+    red = minimal_realization(ct.ss(A, B, C, 0))
+    assert red.nstates == 1
+    assert np.sort(red.poles().real) == pytest.approx([-5.0])
+
+
+def test_fl_gains_from_spec():
+    g = fl_gains(0.6, 0.02, 8.0)
+    assert (g.k1, g.k2, g.k3) == pytest.approx((3899.04, 784.218, 66.667), rel=1e-5)
+    assert g.zeta == pytest.approx(0.7797, abs=1e-4)
+    assert np.sort(np.linalg.eigvals(g.Am).real) == pytest.approx([-53.333, -6.6667, -6.6667],
+                                                                  rel=1e-4)
+    faster = fl_gains(0.3, 0.02, 8.0)
+    assert faster.k3 == pytest.approx(2 * g.k3)
+    with pytest.raises(ValueError, match="overshoot = 1.5"):
+        fl_gains(overshoot=1.5)
+    with pytest.raises(ValueError, match="settling_time = -1"):
+        fl_gains(settling_time=-1)
+
+
+def test_pva_gains_place_the_fl_poles(model):
+    fl = fl_gains()
+    g = pva_gains(model, fl)
+    assert (g.kp, g.kv, g.ka) == pytest.approx((6.312, 0.7426, 0.07696), rel=1e-3)
+    # coefficient matching, independently: s^3 + (a2 + b0 ka) s^2 + (a1 + b0 kv) s + b0 kp
+    assert g.ka == pytest.approx((fl.k3 - model.a2) / model.b0, rel=1e-9)
+    assert g.kv == pytest.approx((fl.k2 - model.a1) / model.b0, rel=1e-9)
+    assert g.kp == pytest.approx(fl.k1 / model.b0, rel=1e-9)
+    poles = np.sort_complex(pva_closed_loop_poles(model, g))
+    assert poles == pytest.approx(np.sort_complex(np.array(fl.poles)), rel=1e-8)
+
+
+def test_printed_pva_gains_give_real_poles(model):
+    poles = np.sort(pva_closed_loop_poles(model, paper_pva_gains()).real)
+    assert poles == pytest.approx([-90.47, -11.34, -3.80], abs=0.01)
+
+
+def test_lyapunov_bound():
+    fl = fl_gains()
+    ly = lyapunov_bound(fl)
+    residual = fl.Am.T @ ly.P + ly.P @ fl.Am + ly.Q
+    assert np.max(np.abs(residual)) < 1e-9 * np.max(np.abs(ly.P))
+    assert np.all(np.linalg.eigvalsh(ly.P) > 0)
+    assert ly.factor == pytest.approx(2 * ly.lambda_max_P / ly.lambda_min_Q)
+    assert ly.bound(0.5) == pytest.approx(0.5 * ly.factor)
+    assert lyapunov_bound(fl, 2 * np.eye(3)).factor == pytest.approx(ly.factor)
+    with pytest.raises(ValueError, match="gamma = -1"):
+        ly.bound(-1.0)
+    with pytest.raises(ValueError, match="symmetric positive definite"):
+        lyapunov_bound(fl, -np.eye(3))
+
+
+def test_design_bundle(bench):
+    d = design(bench).as_dict()
+    assert d["operating_point"]["y"] == 0.5
+    assert len(d["closed_loop_poles"]["pva_rule"]) == 3
