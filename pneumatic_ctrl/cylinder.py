@@ -23,6 +23,8 @@ __all__ = [
     "pressure_rates",
     "h_term",
     "acceleration",
+    "mechanics",
+    "pneumatics",
     "plant_derivatives",
     "cylinder_block",
     "PLANT_STATES",
@@ -70,6 +72,22 @@ def bristle_rate(v, z, c, friction_model):
 
 
 @jit
+def mechanics(y, v, p1, p2, z, c, friction_model):
+    """Eqs. 4, 9 and 10/12: ``(a, z_dot, F)``; they do not depend on ``u``."""
+    z_dot = bristle_rate(v, z, c, friction_model)
+    F = friction_force(z, z_dot, c)
+    return acceleration(v, p1, p2, F, c), z_dot, F
+
+
+@jit
+def pneumatics(y, v, p1, p2, u, c):
+    """Eqs. 1-3: ``(p1_dot, p2_dot, q1, q2)`` for valve voltage ``u`` [V]."""
+    q1, q2 = valve_flows(u, p1, p2, c)
+    p1_dot, p2_dot = pressure_rates(y, v, p1, p2, q1, q2, c)
+    return p1_dot, p2_dot, q1, q2
+
+
+@jit
 def plant_derivatives(y, v, p1, p2, z, u, c, friction_model):
     """Right-hand side of the plant and the signals it produces on the way.
 
@@ -79,11 +97,8 @@ def plant_derivatives(y, v, p1, p2, z, u, c, friction_model):
         ``(a, p1_dot, p2_dot, z_dot, F, q1, q2)``; ``dy/dt = v`` and
         ``dv/dt = a``.
     """
-    q1, q2 = valve_flows(u, p1, p2, c)
-    p1_dot, p2_dot = pressure_rates(y, v, p1, p2, q1, q2, c)
-    z_dot = bristle_rate(v, z, c, friction_model)
-    F = friction_force(z, z_dot, c)
-    a = acceleration(v, p1, p2, F, c)
+    a, z_dot, F = mechanics(y, v, p1, p2, z, c, friction_model)
+    p1_dot, p2_dot, q1, q2 = pneumatics(y, v, p1, p2, u, c)
     return a, p1_dot, p2_dot, z_dot, F, q1, q2
 
 

@@ -25,6 +25,7 @@ __all__ = [
     "zdot_continuous",
     "friction_force",
     "zddot_continuous",
+    "continuous_rates",
     "friction_rate",
     "steady_friction_continuous",
 ]
@@ -37,15 +38,32 @@ _TWO_OVER_PI = 2.0 / math.pi
 
 
 @jit
+def stribeck_decay(v, c):
+    """``exp(-(v/v_S)^2)``, the Stribeck shape shared by Eqs. 11 and 20."""
+    w = v / c.v_S
+    return math.exp(-w * w)   # w * w, not w ** 2, which numba may turn into pow()
+
+
+@jit
+def _stribeck_from_decay(decay, c):
+    return c.F_C + (c.F_S - c.F_C) * decay
+
+
+@jit
+def _lugre_f_from_decay(decay, c):
+    return _stribeck_from_decay(decay, c) / c.sigma0
+
+
+@jit
 def stribeck_force(v, c):
     """``F_C + (F_S - F_C) exp(-(v/v_S)^2)`` [N]: the Stribeck curve's magnitude."""
-    return c.F_C + (c.F_S - c.F_C) * math.exp(-((v / c.v_S) ** 2))
+    return _stribeck_from_decay(stribeck_decay(v, c), c)
 
 
 @jit
 def lugre_f(v, c):
     """Eq. 11: ``f(v)`` [m], the steady bristle deflection."""
-    return stribeck_force(v, c) / c.sigma0
+    return _lugre_f_from_decay(stribeck_decay(v, c), c)
 
 
 @jit
@@ -62,16 +80,35 @@ def switching_functions(v, c):
 
 
 @jit
+def _zdot_from_terms(v, z, s1, s2, f):
+    return v * s1 - s2 / f * z
+
+
+@jit
 def zdot_continuous(v, z, c):
     """Eq. 12: bristle rate of the continuous LuGre version [m/s]."""
     s0, s1, s2 = switching_functions(v, c)
-    return v * s1 - s2 / lugre_f(v, c) * z
+    return _zdot_from_terms(v, z, s1, s2, lugre_f(v, c))
 
 
 @jit
 def friction_force(z, zdot, c):
     """Eq. 9: dry-friction force ``sigma0 z + sigma1 zdot`` [N]."""
     return c.sigma0 * z + c.sigma1 * zdot
+
+
+@jit
+def _zddot_from_terms(v, a, z, zdot, s0, s1, s2, decay, c):
+    w = c.kv * v
+    s0_dot = _TWO_OVER_PI * c.kv / (1.0 + w * w) * a       # Eq. 17
+    s1_dot = 2.0 * s0 * s0_dot                             # Eq. 16
+    s2_dot = s0_dot * v + s0 * a                           # Eq. 19
+    f = _lugre_f_from_decay(decay, c)                      # Eq. 11
+    f_dot = (-2.0 * (c.F_S - c.F_C) / (c.sigma0 * c.v_S * c.v_S)
+             * v * a * decay)                              # Eq. 20
+    g = s2 / f
+    g_dot = (s2_dot * f - s2 * f_dot) / (f * f)            # Eq. 18
+    return s1_dot * v + s1 * a - (g_dot * z + g * zdot)     # Eq. 15
 
 
 @jit
@@ -82,16 +119,16 @@ def zddot_continuous(v, a, z, zdot, c):
     because every caller has already computed it.
     """
     s0, s1, s2 = switching_functions(v, c)
-    w = c.kv * v
-    s0_dot = _TWO_OVER_PI * c.kv / (1.0 + w * w) * a       # Eq. 17
-    s1_dot = 2.0 * s0 * s0_dot                             # Eq. 16
-    s2_dot = s0_dot * v + s0 * a                           # Eq. 19
-    f = lugre_f(v, c)
-    f_dot = (-2.0 * (c.F_S - c.F_C) / (c.sigma0 * c.v_S * c.v_S)
-             * v * a * math.exp(-((v / c.v_S) ** 2)))      # Eq. 20
-    g = s2 / f
-    g_dot = (s2_dot * f - s2 * f_dot) / (f * f)            # Eq. 18
-    return s1_dot * v + s1 * a - (g_dot * z + g * zdot)     # Eq. 15
+    return _zddot_from_terms(v, a, z, zdot, s0, s1, s2, stribeck_decay(v, c), c)
+
+
+@jit
+def continuous_rates(v, a, z, c):
+    """``(zdot, zddot)`` of the continuous version (Eqs. 12, 15), sharing atan and exp."""
+    s0, s1, s2 = switching_functions(v, c)
+    decay = stribeck_decay(v, c)
+    zdot = _zdot_from_terms(v, z, s1, s2, _lugre_f_from_decay(decay, c))
+    return zdot, _zddot_from_terms(v, a, z, zdot, s0, s1, s2, decay, c)
 
 
 @jit

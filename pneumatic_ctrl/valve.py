@@ -24,37 +24,33 @@ __all__ = [
     "invert_valve",
 ]
 
-# Rows of PlantConst.coef (see params.VALVE_POLYNOMIALS).
-FP_FILL1, FP_EXH1, FP_FILL2, FP_EXH2 = 0, 1, 2, 3
-FU_FILL1, FU_EXH1, FU_FILL2, FU_EXH2 = 4, 5, 6, 7
+
+@jit
+def cubic(poly, x):
+    """``c0 + c1 x + c2 x^2 + c3 x^3`` for ``poly = (c0, c1, c2, c3)`` (Horner)."""
+    return poly[0] + x * (poly[1] + x * (poly[2] + x * poly[3]))
 
 
 @jit
-def cubic(coef, row, x):
-    """``c0 + c1 x + c2 x^2 + c3 x^3`` for row ``row`` of ``coef`` (Horner)."""
-    return coef[row, 0] + x * (coef[row, 1] + x * (coef[row, 2] + x * coef[row, 3]))
-
-
-@jit
-def fill_factor(c, row, p):
+def fill_factor(poly, p, c):
     """f_p of a filling chamber at pressure ``p`` [Pa]; zero at or above ps."""
     if p >= c.ps:
         return 0.0
-    return max(cubic(c.coef, row, p / c.ps), 0.0)
+    return max(cubic(poly, p / c.ps), 0.0)
 
 
 @jit
-def exhaust_factor(c, row, p):
+def exhaust_factor(poly, p, c):
     """f_p of an exhausting chamber at pressure ``p`` [Pa]; zero at or below patm."""
     if p <= c.patm:
         return 0.0
-    return max(cubic(c.coef, row, p / c.ps), 0.0)
+    return max(cubic(poly, p / c.ps), 0.0)
 
 
 @jit
-def opening_factor(c, row, s):
+def opening_factor(poly, s):
     """f_u at opening ``s = |u| / u_max`` in [0, 1]."""
-    return max(cubic(c.coef, row, s), 0.0)
+    return max(cubic(poly, s), 0.0)
 
 
 @jit
@@ -65,11 +61,11 @@ def valve_flows(u, p1, p2, c):
     """
     s = min(abs(u) / c.u_max, 1.0)
     if u > 0.0:
-        q1 = c.q_max * fill_factor(c, FP_FILL1, p1) * opening_factor(c, FU_FILL1, s)
-        q2 = -c.q_max * exhaust_factor(c, FP_EXH2, p2) * opening_factor(c, FU_EXH2, s)
+        q1 = c.q_max * fill_factor(c.fp_fill1, p1, c) * opening_factor(c.fu_fill1, s)
+        q2 = -c.q_max * exhaust_factor(c.fp_exh2, p2, c) * opening_factor(c.fu_exh2, s)
     elif u < 0.0:
-        q1 = -c.q_max * exhaust_factor(c, FP_EXH1, p1) * opening_factor(c, FU_EXH1, s)
-        q2 = c.q_max * fill_factor(c, FP_FILL2, p2) * opening_factor(c, FU_FILL2, s)
+        q1 = -c.q_max * exhaust_factor(c.fp_exh1, p1, c) * opening_factor(c.fu_exh1, s)
+        q2 = c.q_max * fill_factor(c.fp_fill2, p2, c) * opening_factor(c.fu_fill2, s)
     else:
         q1 = 0.0
         q2 = 0.0
@@ -90,30 +86,34 @@ def u_hat(q1, q2, y, c):
 
 
 @jit
-def _cubic_slope(coef, row, x):
-    return coef[row, 1] + x * (2.0 * coef[row, 2] + 3.0 * x * coef[row, 3])
+def _cubic_and_slope(poly, x):
+    """Value and x-derivative of a cubic, in one Horner pass."""
+    c1, c2, c3 = poly[1], poly[2], poly[3]
+    return poly[0] + x * (c1 + x * (c2 + x * c3)), c1 + x * (2.0 * c2 + 3.0 * x * c3)
 
 
 @jit
-def _branch_flow(c, row_a, ka, row_b, kb, s):
+def _branch_flow(poly_a, ka, poly_b, kb, s):
     """``ka f_a(s) + kb f_b(s)`` (each factor cut at zero) and its slope in s."""
+    ya, dya = _cubic_and_slope(poly_a, s)
+    yb, dyb = _cubic_and_slope(poly_b, s)
     g = 0.0
     dg = 0.0
-    if cubic(c.coef, row_a, s) > 0.0:
-        g += ka * cubic(c.coef, row_a, s)
-        dg += ka * _cubic_slope(c.coef, row_a, s)
-    if cubic(c.coef, row_b, s) > 0.0:
-        g += kb * cubic(c.coef, row_b, s)
-        dg += kb * _cubic_slope(c.coef, row_b, s)
+    if ya > 0.0:
+        g += ka * ya
+        dg += ka * dya
+    if yb > 0.0:
+        g += kb * yb
+        dg += kb * dyb
     return g, dg
 
 
 @jit
-def _first_stationary(c, row_a, ka, row_b, kb):
+def _first_stationary(poly_a, ka, poly_b, kb):
     """Smallest s in (0, 1] where ``ka f_a(s) + kb f_b(s)`` stops rising (else 1)."""
-    d1 = ka * c.coef[row_a, 1] + kb * c.coef[row_b, 1]
-    d2 = 2.0 * (ka * c.coef[row_a, 2] + kb * c.coef[row_b, 2])
-    d3 = 3.0 * (ka * c.coef[row_a, 3] + kb * c.coef[row_b, 3])
+    d1 = ka * poly_a[1] + kb * poly_b[1]
+    d2 = 2.0 * (ka * poly_a[2] + kb * poly_b[2])
+    d3 = 3.0 * (ka * poly_a[3] + kb * poly_b[3])
     # roots of d1 + d2 s + d3 s^2
     best = 1.0
     if abs(d3) < 1e-300:
@@ -165,20 +165,20 @@ def invert_valve(uh, p1, p2, y, c):
     scale = c.r * c.R * c.T * c.q_max
     if uh > 0.0:
         sign = 1.0
-        row_a, ka = FU_FILL1, fill_factor(c, FP_FILL1, p1) / V1
-        row_b, kb = FU_EXH2, exhaust_factor(c, FP_EXH2, p2) / V2
+        poly_a, ka = c.fu_fill1, fill_factor(c.fp_fill1, p1, c) / V1
+        poly_b, kb = c.fu_exh2, exhaust_factor(c.fp_exh2, p2, c) / V2
     else:
         sign = -1.0
-        row_a, ka = FU_EXH1, exhaust_factor(c, FP_EXH1, p1) / V1
-        row_b, kb = FU_FILL2, fill_factor(c, FP_FILL2, p2) / V2
+        poly_a, ka = c.fu_exh1, exhaust_factor(c.fp_exh1, p1, c) / V1
+        poly_b, kb = c.fu_fill2, fill_factor(c.fp_fill2, p2, c) / V2
     target = abs(uh) / scale
-    s_hi = _first_stationary(c, row_a, ka, row_b, kb)
-    g_hi, _ = _branch_flow(c, row_a, ka, row_b, kb, s_hi)
+    s_hi = _first_stationary(poly_a, ka, poly_b, kb)
+    g_hi, _ = _branch_flow(poly_a, ka, poly_b, kb, s_hi)
     if not g_hi > 0.0:
         return 0.0, True
     if target >= g_hi:
         return sign * s_hi * c.u_max, target > g_hi
-    g_lo, _ = _branch_flow(c, row_a, ka, row_b, kb, 0.0)
+    g_lo, _ = _branch_flow(poly_a, ka, poly_b, kb, 0.0)
     if target <= g_lo:
         return 0.0, False
     # Safeguarded Newton on g(s) = target over the bracket [lo, hi].
@@ -186,8 +186,10 @@ def invert_valve(uh, p1, p2, y, c):
     hi = s_hi
     s = target / g_hi * s_hi
     for _ in range(100):
-        g, dg = _branch_flow(c, row_a, ka, row_b, kb, s)
+        g, dg = _branch_flow(poly_a, ka, poly_b, kb, s)
         err = g - target
+        if abs(err) <= 2e-16 * target:
+            break
         if err > 0.0:
             hi = s
         else:
