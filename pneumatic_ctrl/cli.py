@@ -41,6 +41,56 @@ def build_parser() -> argparse.ArgumentParser:
                    help="text table (default) or JSON for scripts (SI units)")
     p.set_defaults(run=_cmd_design)
 
+    p = sub.add_parser("simulate", help="simulate one closed-loop case",
+                       description="Simulate the paper's sine with one controller, the filters "
+                                   "on or off, and print the tracking error.")
+    p.add_argument("--controller", choices=("pva", "fl-pd", "fl-df"), required=True)
+    p.add_argument("--filters", choices=("on", "off"), required=True,
+                   help="instrumentation filters on the measured y, v, a")
+    p.add_argument("--engine", choices=("fast", "iosys"), default="fast",
+                   help="compiled fixed-step RK4 (default) or python-control's "
+                        "input_output_response")
+    p.add_argument("--t-final", type=float, default=10.0, metavar="S",
+                   help="duration [s] (default 10, assumed: the paper does not state it)")
+    p.add_argument("--dt", type=float, default=1e-4, metavar="S",
+                   help="RK4 step of the fast engine and, with --decimate, the recorded "
+                        "sample spacing [s] (default 1e-4)")
+    p.add_argument("--decimate", type=int, default=10, metavar="N",
+                   help="record every N-th step (default 10)")
+    p.add_argument("--pva-gains", choices=("rule", "paper"), default="rule",
+                   help="PVA gains by the paper's rule (default) or as printed")
+    p.add_argument("--method", default="LSODA",
+                   help="solve_ivp method of the iosys engine (default LSODA)")
+    p.add_argument("--rtol", type=float, default=1e-7, help="iosys engine rtol (default 1e-7)")
+    p.add_argument("--max-step", type=float, default=None, metavar="S",
+                   help="iosys engine max_step [s] (default dt * decimate)")
+    _add_config(p)
+    p.add_argument("--out", metavar="FILE", help="save the signals to FILE.csv or FILE.npz")
+    p.add_argument("--format", choices=("text", "json"), default="text")
+    p.set_defaults(run=_cmd_simulate)
+
+    p = sub.add_parser("reproduce", help="reproduce Table 1 and Figs. 3-5 with the study",
+                       description="Run the six cases of Table 1 and the study of what the "
+                                   "paper leaves unstated; write table1.csv, table1.md, "
+                                   "fig3_position.png, fig4_velocity.png, fig5_friction.png "
+                                   "and report.md.")
+    p.add_argument("--out", default="reproduction", metavar="DIR",
+                   help="output folder (default ./reproduction)")
+    p.add_argument("--engine", choices=("fast", "iosys"), default="fast",
+                   help="fast (default, seconds) or iosys (minutes)")
+    p.set_defaults(run=_cmd_reproduce)
+
+    p = sub.add_parser("bench", help="time the fast and the iosys engine side by side",
+                       description="Time both engines on the FL-DF case with filters, in one "
+                                   "run, and print the medians, their ratio and the fast "
+                                   "engine's real-time factor.")
+    p.add_argument("--t-final", type=float, default=10.0, metavar="S",
+                   help="simulated time per run [s] (default 10)")
+    p.add_argument("--repeat", type=int, default=5, metavar="N",
+                   help="runs of each engine; the median is reported (default 5)")
+    p.add_argument("--format", choices=("text", "json"), default="text")
+    p.set_defaults(run=_cmd_bench)
+
     p = sub.add_parser("params", help="print a bench as TOML, with each value's provenance",
                        description="Print a bench as TOML (the paper's by default), each value "
                                    "with its unit and provenance as a comment: the starting "
@@ -48,6 +98,70 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config(p)
     p.set_defaults(run=_cmd_params)
     return parser
+
+
+def _scenario(args):
+    from .closed_loop import Scenario
+    try:
+        return Scenario(controller=args.controller, filters=args.filters == "on",
+                        t_final=args.t_final, pva_gains=args.pva_gains)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _cmd_simulate(args):
+    from .simulate import simulate
+
+    bench = _bench(args)
+    if args.out and not args.out.endswith((".csv", ".npz")):
+        raise UsageError(f"--out {args.out!r}: must end in .csv or .npz")
+    try:
+        result = simulate(bench, _scenario(args), engine=args.engine, dt=args.dt,
+                          decimate=args.decimate, method=args.method, rtol=args.rtol,
+                          max_step=args.max_step)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    if args.out:
+        result.save(args.out)
+    summary = result.summary()
+    if args.format == "json":
+        json.dump(summary, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+        return
+    print(f"{summary['controller'].upper()}, filters {summary['filters']}, "
+          f"{summary['t_final']:g} s, {summary['engine']} engine")
+    print(f"  RMS position error  {summary['rms_error_mm']:.3f} mm")
+    print(f"  max position error  {summary['max_error_mm']:.3f} mm")
+    print(f"  steps {summary['n_steps']} of {summary['dt']:g} s, integration took "
+          f"{summary['sim_wall_s']:.3f} s")
+    print(f"  voltage saturated:  {'yes' if summary['saturated'] else 'no'}")
+    if args.out:
+        print(f"  signals written to {args.out}")
+
+
+def _cmd_reproduce(args):
+    from .reproduce import reproduce
+    reproduce(args.out, engine=args.engine)
+
+
+def _cmd_bench(args):
+    from .benchmark import run_benchmark
+    if args.repeat < 1:
+        raise UsageError(f"--repeat {args.repeat}: must be at least 1")
+    if not args.t_final > 0:
+        raise UsageError(f"--t-final {args.t_final}: must be positive")
+    report = run_benchmark(t_final=args.t_final, repeat=args.repeat, progress=sys.stderr)
+    if args.format == "json":
+        json.dump(report, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+        return
+    print(f"FL-DF with filters, {report['t_final']:g} s simulated, median of "
+          f"{report['repeat']} runs each (compilation excluded)")
+    print(f"  fast engine   {report['fast_s']:.4f} s   ({report['realtime_factor']:.0f}x real "
+          "time)")
+    print(f"  iosys engine  {report['iosys_s']:.3f} s   ({report['iosys_solver']})")
+    print(f"  ratio iosys / fast  {report['ratio']:.0f}")
+    print(f"  RMS error: fast {report['fast_rms_mm']:.4f} mm, iosys {report['iosys_rms_mm']:.4f} mm")
 
 
 def _cmd_params(args):

@@ -22,7 +22,8 @@ from .params import Bench
 __all__ = [
     "OperatingPoint", "operating_point", "linearize_plant", "minimal_realization",
     "LinearModel", "linear_model", "stroke_family",
-    "FLGains", "fl_gains", "PVAGains", "pva_gains", "pva_closed_loop_poles",
+    "FLGains", "fl_gains", "PVAGains", "pva_gains", "paper_pva_gains", "pva_closed_loop_poles",
+    "pva_sine_error_rms",
     "LyapunovBound", "lyapunov_bound", "Design", "design",
 ]
 
@@ -274,6 +275,20 @@ def pva_closed_loop_poles(model: LinearModel, gains: PVAGains) -> np.ndarray:
     A, B = _companion(model)
     K = np.array([[gains.kp, gains.kv, gains.ka]])
     return np.linalg.eigvals(A - B @ K)
+
+
+def pva_sine_error_rms(model: LinearModel, gains: PVAGains, amplitude: float,
+                       omega: float) -> float:
+    """Steady RMS position error [m] of Eq. 33 under Eq. 32 tracking a sine.
+
+    The error transfer function is ``E/Yd = -1 / (1 + G(s) C(s))`` with
+    ``G`` of Eq. 33 and ``C = kp + kv s + ka s^2``; its gain at ``j omega``
+    times ``amplitude / sqrt(2)``.
+    """
+    s = 1j * omega
+    G = model.b0 / (s * (s * s + model.a2 * s + model.a1))
+    C = gains.kp + gains.kv * s + gains.ka * s * s
+    return float(abs(1.0 / (1.0 + G * C)) * amplitude / math.sqrt(2.0))
 
 
 @dataclass(frozen=True)

@@ -26,13 +26,12 @@ N_OUT = 14
 
 
 @jit
-def _filter_rate(x, dx, j, m, signal):
-    """``d/dt`` of the filter states ``x[j], x[j+1]``: ``A x + B signal``.
+def _filter_rate(s0, s1, m, signal):
+    """``d/dt (s0, s1) = A (s0, s1) + B signal`` with ``m = (A00, A01, A10, A11, B0, B1)``.
 
-    ``m = (A00, A01, A10, A11, B0, B1)``, from the filter's own matrices.
+    ``m`` comes from the filter's own matrices (``butterworth2_matrices``).
     """
-    dx[j] = m[0] * x[j] + m[1] * x[j + 1] + m[4] * signal
-    dx[j + 1] = m[2] * x[j] + m[3] * x[j + 1] + m[5] * signal
+    return m[0] * s0 + m[1] * s1 + m[4] * signal, m[2] * s0 + m[3] * s1 + m[5] * signal
 
 
 @jit_inline
@@ -57,9 +56,9 @@ def _loop_rhs(x, dx, ref, kind, gains, filters_on, filt, c, friction_model):
     dx[3] = p2_dot
     dx[4] = z_dot
     if filters_on:
-        _filter_rate(x, dx, 5, filt[0], y)
-        _filter_rate(x, dx, 7, filt[1], v)
-        _filter_rate(x, dx, 9, filt[2], a)
+        dx[5], dx[6] = _filter_rate(x[5], x[6], filt[0], y)
+        dx[7], dx[8] = _filter_rate(x[7], x[8], filt[1], v)
+        dx[9], dx[10] = _filter_rate(x[9], x[10], filt[2], a)
     else:
         for i in range(5, 11):
             dx[i] = 0.0

@@ -96,7 +96,8 @@ class SineReference:
 
     @property
     def params(self):
-        return np.array([self.centre, self.amplitude, self.omega], dtype=float)
+        """``(centre, amplitude, omega, 0)``: a 4-tuple, as the compiled references take."""
+        return (float(self.centre), float(self.amplitude), float(self.omega), 0.0)
 
     def check_stroke(self, L: float, t_final: float) -> None:
         """Raise ValueError if the reference leaves ``(0, L)`` before ``t_final``."""
@@ -131,7 +132,8 @@ class MoveReference:
 
     @property
     def params(self):
-        return np.array([self.y0, self.y1, self.t0, self.T], dtype=float)
+        """``(y0, y1, t0, T)``, as the compiled references take."""
+        return (float(self.y0), float(self.y1), float(self.t0), float(self.T))
 
     def check_stroke(self, L: float, t_final: float) -> None:
         _check_inside("MoveReference", min(self.y0, self.y1), max(self.y0, self.y1), L)
@@ -169,8 +171,8 @@ class SampledReference:
         steps = np.diff(t)
         if np.any(steps <= 0):
             i = int(np.argmax(steps <= 0))
-            raise ValueError(f"t must be strictly increasing: t[{i}] = {t[i]!r}, "
-                             f"t[{i + 1}] = {t[i + 1]!r}")
+            raise ValueError(f"t must be strictly increasing: t[{i}] = {float(t[i])!r}, "
+                             f"t[{i + 1}] = {float(t[i + 1])!r}")
         _check_finite("SampledReference.smoothing", float(smoothing))
         self.t = t
         self.y = y

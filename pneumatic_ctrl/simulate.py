@@ -75,18 +75,22 @@ class SimulationResult:
         """Position tracking error ``y - yd`` [m]."""
         return self.signals["y"] - self.signals["yd"]
 
-    def _window(self, t_from: float):
-        if not (math.isfinite(t_from) and 0 <= t_from < self.t[-1]):
-            raise ValueError(f"t_from = {t_from!r}: must lie in [0, {self.t[-1]!r})")
-        return self.t >= t_from
+    def _window(self, t_from: float, t_to: float | None):
+        t_end = self.t[-1]
+        t_to = t_end if t_to is None else t_to
+        if not (math.isfinite(t_from) and math.isfinite(t_to) and 0 <= t_from < t_to <= t_end
+                + 1e-9 * t_end):
+            raise ValueError(f"window [{t_from!r}, {t_to!r}] s: must satisfy "
+                             f"0 <= t_from < t_to <= {t_end!r}")
+        return (self.t >= t_from) & (self.t <= t_to + 1e-12)
 
-    def rms_error_mm(self, t_from: float = 0.0) -> float:
-        """RMS of the position error [mm] over the recorded samples from ``t_from`` [s]."""
-        return float(np.sqrt(np.mean(self.error[self._window(t_from)] ** 2)) * 1e3)
+    def rms_error_mm(self, t_from: float = 0.0, t_to: float | None = None) -> float:
+        """RMS of the position error [mm] over the recorded samples in ``[t_from, t_to]`` [s]."""
+        return float(np.sqrt(np.mean(self.error[self._window(t_from, t_to)] ** 2)) * 1e3)
 
-    def max_error_mm(self, t_from: float = 0.0) -> float:
-        """Largest absolute position error [mm] from ``t_from`` [s]."""
-        return float(np.max(np.abs(self.error[self._window(t_from)])) * 1e3)
+    def max_error_mm(self, t_from: float = 0.0, t_to: float | None = None) -> float:
+        """Largest absolute position error [mm] in ``[t_from, t_to]`` [s]."""
+        return float(np.max(np.abs(self.error[self._window(t_from, t_to)])) * 1e3)
 
     def summary(self) -> dict:
         s = self.scenario
@@ -185,7 +189,7 @@ def _simulate_fast(bench, scenario, gains, dt, n_steps, decimate, times):
     reference = scenario.reference_for(bench)
     if reference.kind == TABLE:
         ref_table = reference.table(np.arange(2 * n_steps + 1) * (dt / 2))
-        ref_prm = np.zeros(1)
+        ref_prm = (0.0, 0.0, 0.0, 0.0)
     else:
         ref_table = np.zeros((1, 4))
         ref_prm = reference.params

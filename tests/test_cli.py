@@ -83,3 +83,51 @@ def test_console_script_runs_and_help_lists_commands():
     proc = subprocess.run([sys.executable, "-m", "pneumatic_ctrl.cli", "--help"],
                           capture_output=True, text=True, check=True)
     assert "design" in proc.stdout and "params" in proc.stdout
+
+
+def test_simulate_json(capsys, tmp_path):
+    out = tmp_path / "run.npz"
+    code, text, _ = run(capsys, "simulate", "--controller", "fl-df", "--filters", "on",
+                        "--t-final", "1", "--format", "json", "--out", str(out))
+    assert code == 0
+    d = json.loads(text)
+    assert set(d) >= {"rms_error_mm", "max_error_mm", "engine", "n_steps", "t_final", "dt",
+                      "saturated", "sim_wall_s"}
+    assert d["engine"] == "fast" and d["n_steps"] == 10000 and d["t_final"] == 1.0
+    assert out.exists()
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["--dt", "0"], "dt = 0.0: must be positive"),
+    (["--dt", "2"], "must not exceed t_final"),
+    (["--t-final", "-1"], "t_final = -1.0"),
+    (["--decimate", "0"], "decimate = 0"),
+    (["--out", "x.txt"], "must end in .csv or .npz"),
+])
+def test_simulate_bad_input_exits_2(capsys, argv, fragment):
+    code, out, err = run(capsys, "simulate", "--controller", "pva", "--filters", "off",
+                         "--t-final", "1", *argv)
+    assert code == 2 and fragment in err and err.count("\n") == 1
+
+
+def test_bench_prints_both_engines(capsys):
+    code, out, err = run(capsys, "bench", "--t-final", "0.3", "--repeat", "1", "--format", "json")
+    assert code == 0
+    d = json.loads(out)
+    assert d["ratio"] == pytest.approx(d["iosys_s"] / d["fast_s"])
+    assert d["realtime_factor"] == pytest.approx(0.3 / d["fast_s"])
+    assert "[1/1]" in err
+
+
+def test_reproduce_writes_its_files(capsys, tmp_path):
+    code, _, err = run(capsys, "reproduce", "--out", str(tmp_path))
+    assert code == 0
+    for name in ("table1.csv", "table1.md", "fig3_position.png", "fig4_velocity.png",
+                 "fig5_friction.png", "report.md"):
+        assert (tmp_path / name).stat().st_size > 0, name
+    lines = (tmp_path / "table1.csv").read_text().splitlines()
+    assert lines[0] == "filters,controller,rms_error_mm,paper_rms_error_mm"
+    assert len(lines) == 7
+    report = (tmp_path / "report.md").read_text()
+    assert report.count("**PASS**") + report.count("**FAIL**") == 4
+    assert "[24/24]" in err

@@ -1,0 +1,98 @@
+"""Figures of the reproduction (paper's Figs. 3-5), drawn with matplotlib's object API.
+
+``matplotlib.figure.Figure`` is used directly rather than pyplot: no global
+figure state, and no display needed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+__all__ = ["plot_fig3", "plot_fig4", "plot_fig5"]
+
+_COLORS = {"pva": "tab:red", "fl-pd": "tab:blue", "fl-df": "tab:green"}
+_LABELS = {"pva": "PVA", "fl-pd": "FL-PD", "fl-df": "FL-DF"}
+
+
+def _save(fig, path):
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    fig.savefig(tmp, dpi=120)
+    tmp.replace(path)
+
+
+def _tracking(base, path, t_final, signal, ref, scale, unit, title):
+    fig = Figure(figsize=(9, 7), layout="constrained")
+    ax_a, ax_b = fig.subplots(2, 1, sharex=True)
+    any_run = base["on"]["fl-df"]
+    keep = any_run.t <= t_final
+    ax_a.plot(any_run.t[keep], any_run.signals[ref][keep] * scale, "k--", lw=1.2,
+              label="reference")
+    for ctrl in ("pva", "fl-pd", "fl-df"):
+        r = base["on"][ctrl]
+        ax_a.plot(r.t[keep], r.signals[signal][keep] * scale, color=_COLORS[ctrl], lw=1,
+                  label=f"{_LABELS[ctrl]} (filters on)")
+        for row, style in (("on", "-"), ("off", ":")):
+            r = base[row][ctrl]
+            err = (r.signals[signal] - r.signals[ref]) * scale
+            ax_b.plot(r.t[keep], err[keep], style, color=_COLORS[ctrl], lw=1,
+                      label=f"{_LABELS[ctrl]}, filters {row}")
+    ax_a.set_ylabel(f"{title} [{unit}]")
+    ax_a.set_title(f"(a) {title} tracking")
+    ax_a.legend(loc="upper right", fontsize=8)
+    ax_b.set_ylabel(f"{title} error [{unit}]")
+    ax_b.set_xlabel("time [s]")
+    ax_b.set_title("(b) tracking error")
+    ax_b.legend(loc="upper right", fontsize=8, ncol=3)
+    for ax in (ax_a, ax_b):
+        ax.grid(True, alpha=0.3)
+    _save(fig, path)
+
+
+def plot_fig3(base, path, t_final):
+    """Fig. 3: position tracking of the three controllers, and errors with and without filters.
+
+    ``base[row][controller]`` holds a :class:`~pneumatic_ctrl.simulate.SimulationResult`.
+    """
+    _tracking(base, path, t_final, "y", "yd", 1e3, "mm", "position")
+
+
+def plot_fig4(base, path, t_final):
+    """Fig. 4: velocity tracking, same layout as Fig. 3."""
+    _tracking(base, path, t_final, "v", "vd", 1.0, "m/s", "velocity")
+
+
+def plot_fig5(run_on, run_off, path, t_final):
+    """Fig. 5: true friction force and FL-DF's estimate, with and without filters."""
+    fig = Figure(figsize=(9, 8), layout="constrained")
+    axes = fig.subplots(3, 1)
+    for ax, run, row in ((axes[0], run_on, "on"), (axes[1], run_off, "off")):
+        keep = run.t <= t_final
+        ax.plot(run.t[keep], run.signals["F"][keep], "k", lw=1, label="true friction F")
+        ax.plot(run.t[keep], run.signals["F_hat"][keep], color="tab:green", lw=1, ls="--",
+                label="FL-DF estimate F^")
+        ax.set_title(f"({'a' if row == 'on' else 'b'}) filters {row}")
+        ax.set_ylabel("force [N]")
+        ax.legend(loc="upper right", fontsize=8)
+        ax.grid(True, alpha=0.3)
+    # zoom on a velocity reversal near a stroke end, where the filters' lag shows
+    vd = run_on.signals["vd"]
+    crossings = np.flatnonzero((np.sign(vd[:-1]) != np.sign(vd[1:])) & (run_on.t[:-1] > 2.0))
+    t0 = run_on.t[crossings[0]] if crossings.size else 0.5 * t_final
+    ax = axes[2]
+    for run, row, color in ((run_on, "on", "tab:green"), (run_off, "off", "tab:purple")):
+        keep = np.abs(run.t - t0) <= 0.15
+        ax.plot(run.t[keep], run.signals["F"][keep], color="k", lw=1,
+                ls="-" if row == "on" else ":", label=f"F, filters {row}")
+        ax.plot(run.t[keep], run.signals["F_hat"][keep], color=color, lw=1, ls="--",
+                label=f"F^, filters {row}")
+    ax.set_title(f"(c) around the velocity reversal at t = {t0:.2f} s")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("force [N]")
+    ax.legend(loc="lower right", fontsize=8, ncol=2)
+    ax.grid(True, alpha=0.3)
+    axes[1].set_xlabel("time [s]")
+    _save(fig, path)
