@@ -20,8 +20,9 @@ def render() -> str:
             value = getattr(section, f.name)
             shown = ("[" + ", ".join(f"{c:.6g}" for c in value) + "]"
                      if isinstance(value, tuple) else f"{value:.6g}")
+            # "|" starts a substitution in reST
             rows.append((f"``{name}.{f.name}``", shown, f.metadata["unit"],
-                         bench.provenance[f"{name}.{f.name}"]))
+                         bench.provenance[f"{name}.{f.name}"].replace("|", "\\|")))
     head = ("Parameter", "Value", "Unit", "Provenance")
     widths = [max(len(r[i]) for r in rows + [head]) for i in range(4)]
     rule = "  ".join("=" * w for w in widths)

@@ -47,7 +47,7 @@ CLAIMS = (
 DEFAULT_T_FINAL = 10.0
 STUDY_T_FINAL = 20.0
 STUDY_DURATIONS = (math.pi, 2 * math.pi, 10.0, 20.0)
-FRICTION_SCALES = (0.5, 1.0, 2.0)
+FRICTION_SCALES = (1.0, 0.5, 2.0)   # the paper_bench() level first
 
 
 def reduction(table, row):
@@ -85,8 +85,11 @@ class _Runner:
         self.done += 1
         start = time.perf_counter()
         result = simulate(bench, scenario, engine=self.engine)
-        _progress(self.stream, f"[{self.done:2d}/{self.total}] {key}: "
-                               f"RMS {result.rms_error_mm():7.3f} mm "
+        fs, ctrl, row, gains = key
+        label = (f"friction x{fs:g}, {ctrl.upper():5}, filters {row:3}"
+                 + (f", PVA gains {gains}" if ctrl == "pva" else ""))
+        _progress(self.stream, f"[{self.done:2d}/{self.total}] {label}: "
+                               f"RMS over {scenario.t_final:g} s {result.rms_error_mm():7.3f} mm "
                                f"({time.perf_counter() - start:.2f} s)")
         self.results[key] = result
         return result

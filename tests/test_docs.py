@@ -1,4 +1,6 @@
 import importlib.util
+
+import pytest
 from pathlib import Path
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
@@ -10,3 +12,18 @@ def test_parameter_table_is_current():
     spec.loader.exec_module(module)
     assert (DOCS / "parameters.rst").read_text() == module.render(), \
         "docs/parameters.rst is stale: run python docs/make_parameters.py"
+
+
+def test_readme_figure_is_current():
+    import json
+    spec = importlib.util.spec_from_file_location("make_readme_figure",
+                                                  DOCS / "make_readme_figure.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    recorded = json.loads(module.NUMBERS.read_text())
+    now = module.numbers(module.runs())
+    for row in now:
+        for ctrl in now[row]:
+            assert now[row][ctrl] == pytest.approx(recorded[row][ctrl], rel=1e-6), \
+                "docs/_static/readme_fig3.png is stale: run python docs/make_readme_figure.py"
+    assert module.FIGURE.stat().st_size > 10_000

@@ -1,0 +1,128 @@
+"""Sphinx configuration of the pneumatic-ctrl documentation.
+
+Pages whose numbers come from the code are generated when the docs are
+built (see ``_generate``): the CLI reference from the argument parser, the
+reproduction from ``pneumatic-ctrl reproduce``, the performance figures from
+``pneumatic-ctrl bench``. Figures in the other pages come from ``.. plot::``
+directives that run the package.
+"""
+
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+HERE = Path(__file__).resolve().parent
+GENERATED = HERE / "generated"
+
+project = "pneumatic-ctrl"
+author = "pneumatic-ctrl developers"
+copyright = "2026, pneumatic-ctrl developers"
+extensions = [
+    "sphinx.ext.autodoc",
+    "sphinx.ext.autosummary",
+    "sphinx.ext.mathjax",
+    "numpydoc",
+    "myst_parser",
+    "matplotlib.sphinxext.plot_directive",
+]
+source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
+exclude_patterns = ["_build", "generated/reproduction/table1.md"]
+autosummary_generate = True
+numpydoc_show_class_members = False
+numpydoc_class_members_toctree = False
+plot_include_source = True
+plot_html_show_source_link = False
+plot_html_show_formats = False
+plot_formats = [("png", 110)]
+plot_rcparams = {"figure.figsize": (8, 5), "figure.autolayout": True}
+html_theme = "alabaster"
+html_theme_options = {"page_width": "1100px", "sidebar_width": "230px"}
+myst_heading_anchors = 2
+
+
+def _write(path, text):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if not path.exists() or path.read_text() != text:
+        path.write_text(text)
+
+
+def _cli_reference():
+    from pneumatic_ctrl.cli import build_parser
+
+    parser = build_parser()
+    lines = ["Command-line reference", "======================", "",
+             "Generated from the argument parser of ``pneumatic-ctrl``; this is what "
+             "``--help`` prints.", "", ".. code-block:: text", ""]
+    lines += ["   " + l for l in parser.format_help().splitlines()]
+    sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
+    for name, p in sub.choices.items():
+        lines += ["", f"pneumatic-ctrl {name}", "-" * (15 + len(name)), "",
+                  ".. code-block:: text", ""]
+        lines += ["   " + l for l in p.format_help().splitlines()]
+    return "\n".join(lines) + "\n"
+
+
+def _performance():
+    from pneumatic_ctrl.benchmark import run_benchmark
+
+    r = run_benchmark(t_final=10.0, repeat=3)
+    runs_f = ", ".join(f"{t:.4f}" for t in r["fast_runs_s"])
+    runs_i = ", ".join(f"{t:.3f}" for t in r["iosys_runs_s"])
+    return "\n".join([
+        ".. list-table:: Measured while these pages were built",
+        "   :header-rows: 1", "",
+        "   * - engine", "     - median [s]", "     - runs [s]", "     - RMS error [mm]",
+        f"   * - fast (RK4, dt = {r['dt']:g} s)", f"     - {r['fast_s']:.4f}",
+        f"     - {runs_f}", f"     - {r['fast_rms_mm']:.4f}",
+        f"   * - iosys ({r['iosys_solver']})", f"     - {r['iosys_s']:.3f}",
+        f"     - {runs_i}", f"     - {r['iosys_rms_mm']:.4f}",
+        "",
+        f"Ratio iosys / fast: **{r['ratio']:.0f}**; the fast engine runs at "
+        f"**{r['realtime_factor']:.0f}x** real time (FL-DF with filters, "
+        f"{r['t_final']:g} s simulated, median of {r['repeat']} alternating runs).", ""])
+
+
+def _design_numbers():
+    import numpy as np
+    from pneumatic_ctrl import paper_bench
+    from pneumatic_ctrl.design import design, lyapunov_bound, fl_gains
+    from pneumatic_ctrl.paper import PAPER_EQ33
+
+    d = design(paper_bench()).as_dict()
+    lm, fl, ly = d["linear_model"], d["fl_gains"], d["lyapunov"]
+    P = lyapunov_bound(fl_gains()).P
+    rows = ["   * - " + k + f"\n     - {lm[k]:.6g}\n     - {PAPER_EQ33[k]:g}" for k in lm]
+    P_rows = "\n".join("      " + "  ".join(f"{x:12.5g}" for x in row) for row in P)
+    return "\n".join([
+        ".. list-table:: Eq. 33 from control.linearize of the plant block, at y = L/2",
+        "   :header-rows: 1", "", "   * - coefficient", "     - ours", "     - paper",
+        *rows, "",
+        f"FL gains: k1 = {fl['k1']:.6g}, k2 = {fl['k2']:.6g}, k3 = {fl['k3']:.6g}.", "",
+        "Lyapunov solution for Q = I:", "", ".. code-block:: text", "", P_rows, "",
+        f"lambda_max(P) = {ly['lambda_max_P']:.6g}, lambda_min(Q) = {ly['lambda_min_Q']:.6g}, "
+        f"factor 2 lambda_max(P) / lambda_min(Q) = **{ly['factor']:.6g}**: a friction "
+        "residual bounded by Gamma [m/s^3] keeps the error vector "
+        "(e, e', e'') within a ball of radius factor * Gamma.", ""])
+
+
+def _generate(app):
+    sys.path.insert(0, str(HERE))
+    from make_parameters import render
+    from pneumatic_ctrl.reproduce import reproduce
+
+    _write(GENERATED / "cli.rst", _cli_reference())
+    _write(GENERATED / "design_numbers.rst", _design_numbers())
+    from pneumatic_ctrl import paper_bench
+    from pneumatic_ctrl.bench_io import bench_to_toml
+    _write(GENERATED / "paper_bench.toml", bench_to_toml(paper_bench()))
+    reproduce(GENERATED / "reproduction", progress=None)
+    _write(GENERATED / "performance_numbers.rst", _performance())
+    if (HERE / "parameters.rst").read_text() != render():
+        raise RuntimeError("docs/parameters.rst is stale: run python docs/make_parameters.py")
+
+
+def setup(app):
+    app.connect("builder-inited", _generate)
