@@ -16,6 +16,10 @@ class UsageError(Exception):
     """A user error: reported as one line on stderr, exit status 2."""
 
 
+EXIT_USAGE = 2
+EXIT_SIMULATION_FAILED = 3
+
+
 def _bench(args):
     return load_bench(args.config) if args.config else paper_bench()
 
@@ -25,12 +29,23 @@ def _add_config(p):
                    help="bench file (default: the paper's bench; see 'pneumatic-ctrl params')")
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line, like every other error of the CLI."""
+
+    def error(self, message):
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="pneumatic-ctrl",
         description="Design and simulate controllers of a pneumatic positioning system "
-                    "(Sobczyk, Perondi and Suzuki).")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+                    "(Sobczyk, Perondi and Suzuki).",
+        epilog="Exit status: 0 success; 2 bad input (one line on stderr); 3 the simulation "
+               "failed numerically (one line on stderr; with --out the trajectory up to the "
+               "failure is saved).")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                                parser_class=_Parser)
 
     p = sub.add_parser("design", help="linear model (Eq. 33), FL and PVA gains, Lyapunov bound",
                        description="Linearize the plant at mid-stroke, place the poles of the "
@@ -39,6 +54,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config(p)
     p.add_argument("--format", choices=("text", "json"), default="text",
                    help="text table (default) or JSON for scripts (SI units)")
+    p.add_argument("--gamma", type=float, metavar="G",
+                   help="bound Gamma [m/s^3] of the friction-cancellation residual: print the "
+                        "error bound of Eq. 31 for it")
     p.set_defaults(run=_cmd_design)
 
     p = sub.add_parser("simulate", help="simulate one closed-loop case",
@@ -59,6 +77,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="record every N-th step (default 10)")
     p.add_argument("--pva-gains", choices=("rule", "paper"), default="rule",
                    help="PVA gains by the paper's rule (default) or as printed")
+    p.add_argument("--reference", metavar="FILE.csv",
+                   help="track a sampled trajectory instead of the paper's sine: a CSV file "
+                        "with a header and columns t [s], y [m] (smoothed by a quintic spline)")
     p.add_argument("--method", default="LSODA",
                    help="solve_ivp method of the iosys engine (default LSODA)")
     p.add_argument("--rtol", type=float, default=1e-7, help="iosys engine rtol (default 1e-7)")
@@ -100,16 +121,36 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _read_trajectory(path):
+    """A sampled reference from a CSV file with columns t, y (header line first)."""
+    import numpy as np
+    from .references import SampledReference
+
+    try:
+        data = np.genfromtxt(path, delimiter=",", skip_header=1, dtype=float)
+    except OSError:
+        raise UsageError(f"--reference {path}: no such file or unreadable") from None
+    data = np.atleast_2d(data)
+    if data.ndim != 2 or data.shape[1] < 2 or data.size == 0:
+        raise UsageError(f"--reference {path}: expected a header and two columns t, y")
+    try:
+        return SampledReference(data[:, 0], data[:, 1])
+    except ValueError as exc:
+        raise UsageError(f"--reference {path}: {exc}") from None
+
+
 def _scenario(args):
     from .closed_loop import Scenario
+    reference = _read_trajectory(args.reference) if getattr(args, "reference", None) else None
     try:
         return Scenario(controller=args.controller, filters=args.filters == "on",
-                        t_final=args.t_final, pva_gains=args.pva_gains)
-    except ValueError as exc:
+                        t_final=args.t_final, pva_gains=args.pva_gains, reference=reference)
+    except (ValueError, TypeError) as exc:
         raise UsageError(str(exc)) from None
 
 
 def _cmd_simulate(args):
+    from .limits import SimulationError
     from .simulate import simulate
 
     bench = _bench(args)
@@ -121,6 +162,11 @@ def _cmd_simulate(args):
                           max_step=args.max_step)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+    except SimulationError as exc:
+        if args.out:
+            exc.result.save(args.out)
+            exc.args = (f"{exc.args[0]}; trajectory up to then saved to {args.out}",)
+        raise
     if args.out:
         result.save(args.out)
     summary = result.summary()
@@ -135,6 +181,7 @@ def _cmd_simulate(args):
     print(f"  steps {summary['n_steps']} of {summary['dt']:g} s, integration took "
           f"{summary['sim_wall_s']:.3f} s")
     print(f"  voltage saturated:  {'yes' if summary['saturated'] else 'no'}")
+    print(f"  hit an end stop:    {'yes' if summary['hit_end_stop'] else 'no'}")
     if args.out:
         print(f"  signals written to {args.out}")
 
@@ -178,8 +225,14 @@ def _cmd_design(args):
     import numpy as np
 
     d = design(_bench(args))
+    report = d.as_dict()
+    if args.gamma is not None:
+        try:
+            report["lyapunov"].update(gamma=args.gamma, bound=d.lyapunov.bound(args.gamma))
+        except ValueError as exc:
+            raise UsageError(f"--gamma: {exc}") from None
     if args.format == "json":
-        json.dump(d.as_dict(), sys.stdout, indent=2)
+        json.dump(report, sys.stdout, indent=2)
         sys.stdout.write("\n")
         return
     m, fl, op = d.model, d.fl, d.operating_point
@@ -207,20 +260,38 @@ def _cmd_design(args):
     out += ["", "Lyapunov bound (Eq. 31, Q = I): ||x|| <= 2 lmax(P)/lmin(Q) * Gamma",
             f"  lambda_max(P) = {ly.lambda_max_P:.6g}, lambda_min(Q) = {ly.lambda_min_Q:.6g}, "
             f"factor = {ly.factor:.6g}"]
+    if args.gamma is not None:
+        out.append(f"  Gamma = {args.gamma:.6g} m/s^3  ->  ||(e, e', e'')|| <= "
+                   f"{report['lyapunov']['bound']:.6g}")
     print("\n".join(out))
 
 
 def main(argv=None) -> int:
+    import warnings
+    from .limits import SimulationError
+
     parser = build_parser()
-    args = parser.parse_args(argv)
     try:
-        args.run(args)
-    except (BenchFileError, UsageError) as exc:
-        print(f"pneumatic-ctrl: error: {exc}", file=sys.stderr)
-        return 2
-    except BrokenPipeError:
-        return 0
-    return 0
+        args = parser.parse_args(argv)
+    except SystemExit as exc:        # --help, or a usage error already reported
+        return exc.code
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)
+        try:
+            args.run(args)
+            status = 0
+        except (BenchFileError, UsageError) as exc:
+            print(f"pneumatic-ctrl: error: {exc}", file=sys.stderr)
+            status = EXIT_USAGE
+        except SimulationError as exc:
+            print(f"pneumatic-ctrl: error: {exc}", file=sys.stderr)
+            status = EXIT_SIMULATION_FAILED
+        except BrokenPipeError:
+            status = 0
+    for w in caught:
+        if issubclass(w.category, RuntimeWarning):
+            print(f"pneumatic-ctrl: warning: {w.message}", file=sys.stderr)
+    return status
 
 
 if __name__ == "__main__":

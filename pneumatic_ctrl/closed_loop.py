@@ -71,9 +71,23 @@ class Scenario:
                              f"{', '.join(PVA_GAIN_SETS)}")
 
     def reference_for(self, bench):
-        """The reference, checked against the stroke of ``bench``."""
+        """The reference, checked against the stroke and the valve of ``bench``.
+
+        Raises
+        ------
+        ValueError
+            If it leaves the stroke, or asks for more speed than the valve can
+            feed (:func:`~pneumatic_ctrl.limits.valve_speed_limit`).
+        """
+        from .limits import valve_speed_limit
+
         ref = self.reference if self.reference is not None else paper_sine(bench.cylinder.L)
         ref.check_stroke(bench.cylinder.L, self.t_final)
+        peak, limit = ref.peak_speed(self.t_final), valve_speed_limit(bench)
+        if peak > limit:
+            raise ValueError(f"{type(ref).__name__}: peak speed {peak:.4g} m/s exceeds the "
+                             f"{limit:.4g} m/s the valve can feed (full opening, chambers "
+                             "at p0)")
         return ref
 
 

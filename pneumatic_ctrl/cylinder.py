@@ -22,6 +22,7 @@ from .valve import chamber_volumes, valve_flows
 __all__ = [
     "pressure_rates",
     "h_term",
+    "end_stop_force",
     "acceleration",
     "mechanics",
     "pneumatics",
@@ -58,9 +59,24 @@ def h_term(y, v, p1, p2, c):
 
 
 @jit
-def acceleration(v, p1, p2, F, c):
-    """Eq. 4: piston acceleration [m/s^2] under pressure, viscous and dry friction."""
-    return (c.A * (p1 - p2) - c.sigma2 * v - F) / c.M
+def end_stop_force(y, v, c):
+    """Force [N] of the end caps on the piston: a stiff spring-damper that only pushes.
+
+    Zero inside the stroke; beyond ``y = 0`` or ``y = L`` it is
+    ``k_stop * depth + c_stop * (speed into the cap)``, cut at zero so that the
+    stop never pulls the piston back (no sticking on the way out).
+    """
+    if y < 0.0:
+        return max(-c.k_stop * y - c.c_stop * v, 0.0)
+    if y > c.L:
+        return min(-c.k_stop * (y - c.L) - c.c_stop * v, 0.0)
+    return 0.0
+
+
+@jit
+def acceleration(y, v, p1, p2, F, c):
+    """Eq. 4 with the end stops: piston acceleration [m/s^2]."""
+    return (c.A * (p1 - p2) - c.sigma2 * v - F + end_stop_force(y, v, c)) / c.M
 
 
 @jit
@@ -73,10 +89,10 @@ def bristle_rate(v, z, c, friction_model):
 
 @jit
 def mechanics(y, v, p1, p2, z, c, friction_model):
-    """Eqs. 4, 9 and 10/12: ``(a, z_dot, F)``; they do not depend on ``u``."""
+    """Eqs. 4, 9 and 10/12 and the end stops: ``(a, z_dot, F)``; they do not depend on ``u``."""
     z_dot = bristle_rate(v, z, c, friction_model)
     F = friction_force(z, z_dot, c)
-    return acceleration(v, p1, p2, F, c), z_dot, F
+    return acceleration(y, v, p1, p2, F, c), z_dot, F
 
 
 @jit

@@ -16,6 +16,7 @@ import numpy as np
 from ._jit import jit, jit_inline
 from .controllers import control_law
 from .cylinder import mechanics, pneumatics
+from .limits import state_violation
 from .references import TABLE, reference_at
 
 __all__ = ["run_rk4", "N_STATES", "N_OUT"]
@@ -95,7 +96,7 @@ def _record(out, row, t, x, a, F, yd, vd, u, saturated, F_hat):
 
 @jit
 def run_rk4(x0, dt, n_steps, decimate, kind, gains, filters_on, filt,
-            ref_kind, ref_prm, ref_table, c, friction_model, out):
+            ref_kind, ref_prm, ref_table, c, friction_model, out, x_end):
     """Integrate ``n_steps`` RK4 steps of ``dt`` [s] from ``x0``.
 
     ``gains`` is a 3-tuple; ``filt`` holds, for the position, velocity and
@@ -114,9 +115,14 @@ def run_rk4(x0, dt, n_steps, decimate, kind, gains, filters_on, filt,
         Rows written.
     saturated_steps : int
         Steps in which any RK4 stage had to clip the voltage.
+    contact_steps : int
+        Steps that ended with the piston against an end stop.
     failed_step : int
-        -1, or the step at which the state stopped being finite (the run
-        stops there; ``out`` holds the trajectory up to it).
+        -1, or the step after which the state failed :func:`state_violation`
+        (the run stops there: ``out`` holds the trajectory up to it and
+        ``x_end`` the failed state).
+    violation : int
+        The code of that failure (0 if none).
     """
     x = x0.copy()
     k1 = np.empty(N_STATES)
@@ -126,6 +132,7 @@ def run_rk4(x0, dt, n_steps, decimate, kind, gains, filters_on, filt,
     xt = np.empty(N_STATES)
     rows = 0
     saturated_steps = 0
+    contact_steps = 0
     ref_start = _reference(0.0, 0, ref_kind, ref_prm, ref_table)
     for step in range(n_steps):
         t = step * dt
@@ -156,10 +163,19 @@ def run_rk4(x0, dt, n_steps, decimate, kind, gains, filters_on, filt,
                 finite = False
         if s1 or s2 or s3 or s4:
             saturated_steps += 1
-        if not finite:
-            return rows, saturated_steps, step
+        if x[0] < 0.0 or x[0] > c.L:
+            contact_steps += 1
+        code = state_violation(x[0], x[1], x[2], x[3], x[4], x[11], c)
+        if code == 0 and not finite:
+            code = 1
+        if code != 0:
+            for i in range(N_STATES):
+                x_end[i] = x[i]
+            return rows, saturated_steps, contact_steps, step, code
         ref_start = ref_end
     a, F, yd, vd, u, s1, F_hat = _loop_rhs(x, k1, ref_start, kind, gains, filters_on,
                                            filt, c, friction_model)
     _record(out, rows, n_steps * dt, x, a, F, yd, vd, u, s1, F_hat)
-    return rows + 1, saturated_steps, -1
+    for i in range(N_STATES):
+        x_end[i] = x[i]
+    return rows + 1, saturated_steps, contact_steps, -1, 0

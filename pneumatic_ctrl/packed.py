@@ -19,7 +19,7 @@ PlantConst = namedtuple(
     "PlantConst",
     [
         # cylinder
-        "A", "L", "V10", "V20", "M", "r", "R", "T",
+        "A", "L", "V10", "V20", "M", "r", "R", "T", "k_stop", "c_stop",
         # supply
         "ps", "patm",
         # valve: each polynomial a 4-tuple (c0, c1, c2, c3)
@@ -34,7 +34,7 @@ def pack(bench: Bench) -> PlantConst:
     """Flatten a :class:`~pneumatic_ctrl.params.Bench` for the compiled equations."""
     cyl, sup, val, fr = bench.cylinder, bench.supply, bench.valve, bench.friction
     return PlantConst(
-        cyl.A, cyl.L, cyl.V10, cyl.V20, cyl.M, cyl.r, cyl.R, cyl.T,
+        cyl.A, cyl.L, cyl.V10, cyl.V20, cyl.M, cyl.r, cyl.R, cyl.T, cyl.k_stop, cyl.c_stop,
         sup.ps, sup.patm,
         val.q_max, val.u_max, *val.polynomials(),
         fr.sigma0, fr.sigma1, fr.sigma2, fr.F_C, fr.F_S, fr.v_S, fr.kv,

@@ -39,10 +39,15 @@ _SEC5 = "printed: Sec. 5"
 
 
 def _cylinder():
-    cyl = Cylinder(A=4.19e-4, L=1.0, V10=1.96e-6, V20=4.91e-6, M=3.66,
-                   r=1.4, R=286.9, T=293.15)
+    M, k_stop = 3.66, 1.0e7
+    cyl = Cylinder(A=4.19e-4, L=1.0, V10=1.96e-6, V20=4.91e-6, M=M,
+                   r=1.4, R=286.9, T=293.15, k_stop=k_stop, c_stop=2.0 * (k_stop * M) ** 0.5)
     prov = {f"cylinder.{f.name}": _SEC5 for f in dataclasses.fields(cyl)}
     prov["cylinder.R"] = "printed: Sec. 5 (unit printed as 'Jkg/K'; J/(kg K) is meant)"
+    prov["cylinder.k_stop"] = ("assumed: stiff end cap, 0.1 mm per kN; its 1.65 krad/s mode is "
+                               "resolved by RK4 at dt = 1e-4 s (w dt = 0.17)")
+    prov["cylinder.c_stop"] = ("derived: critical damping 2 sqrt(k_stop M), an almost "
+                               "inelastic stop (assumed)")
     return cyl, prov
 
 

@@ -103,6 +103,8 @@ class Cylinder(_Validated):
     r: float = _spec("1", "ratio of specific heats of air", rule="gt1")
     R: float = _spec("J/(kg K)", "gas constant of air")
     T: float = _spec("K", "supply air temperature")
+    k_stop: float = _spec("N/m", "stiffness of the end stops at y = 0 and y = L")
+    c_stop: float = _spec("N s/m", "damping of the end stops", rule="nonnegative")
 
 
 @dataclass(frozen=True)

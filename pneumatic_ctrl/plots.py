@@ -6,10 +6,12 @@ figure state, and no display needed.
 
 from __future__ import annotations
 
-from pathlib import Path
+import io
 
 import numpy as np
 from matplotlib.figure import Figure
+
+from .bench_io import write_bytes_atomic
 
 __all__ = ["plot_fig3", "plot_fig4", "plot_fig5"]
 
@@ -18,10 +20,9 @@ _LABELS = {"pva": "PVA", "fl-pd": "FL-PD", "fl-df": "FL-DF"}
 
 
 def _save(fig, path):
-    path = Path(path)
-    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-    fig.savefig(tmp, dpi=120)
-    tmp.replace(path)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120)
+    write_bytes_atomic(path, buf.getvalue())
 
 
 def _tracking(base, path, t_final, signal, ref, scale, unit, title):

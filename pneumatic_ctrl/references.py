@@ -104,6 +104,10 @@ class SineReference:
         _check_inside("SineReference", self.centre - self.amplitude,
                       self.centre + self.amplitude, L)
 
+    def peak_speed(self, t_final: float) -> float:
+        """Largest ``|vd|`` [m/s] up to ``t_final``."""
+        return self.amplitude * self.omega
+
     def __call__(self, t: float):
         return sine_reference(float(t), self.params)
 
@@ -137,6 +141,10 @@ class MoveReference:
 
     def check_stroke(self, L: float, t_final: float) -> None:
         _check_inside("MoveReference", min(self.y0, self.y1), max(self.y0, self.y1), L)
+
+    def peak_speed(self, t_final: float) -> float:
+        """Largest ``|vd|`` [m/s]: ``2.1875 |y1 - y0| / T``, at mid-move."""
+        return 2.1875 * abs(self.y1 - self.y0) / self.T
 
     def __call__(self, t: float):
         return move_reference(float(t), self.params)
@@ -183,6 +191,11 @@ class SampledReference:
         tt = np.linspace(self.t[0], min(self.t[-1], max(t_final, self.t[0])), 2001)
         yy = self._spline(tt)
         _check_inside("SampledReference", float(np.min(yy)), float(np.max(yy)), L)
+
+    def peak_speed(self, t_final: float) -> float:
+        """Largest ``|vd|`` [m/s] of the spline up to ``t_final``."""
+        tt = np.linspace(self.t[0], min(self.t[-1], max(t_final, self.t[0])), 4001)
+        return float(np.max(np.abs(self._derivs[0](tt))))
 
     def __call__(self, t: float):
         t = float(t)

@@ -102,7 +102,7 @@ def test_interconnection_has_named_blocks(bench):
 
 
 def test_saturation_is_reported(bench):
-    weak = bench.replace(valve=dataclasses.replace(bench.valve, q_max=bench.valve.q_max / 20))
+    weak = bench.replace(valve=dataclasses.replace(bench.valve, q_max=bench.valve.q_max / 15))
     for ctrl in ("fl-df", "pva"):
         r = simulate(weak, Scenario(controller=ctrl, filters=True, t_final=2.0))
         assert r.saturated and r.saturated_steps > 0

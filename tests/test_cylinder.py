@@ -48,7 +48,7 @@ def test_directions(bench, const):
     a, p1d, p2d, zd, F, q1, q2 = plant_derivatives(0.5, 0.2, p0, p0, 0.0, 0.0, const, CONTINUOUS)
     assert p1d < 0 and p2d > 0 and F > 0 and a < 0
     # more pressure in chamber 1 pushes the piston towards y = L
-    assert acceleration(0.0, p0 + 1e5, p0, 0.0, const) == pytest.approx(
+    assert acceleration(0.5, 0.0, p0 + 1e5, p0, 0.0, const) == pytest.approx(
         bench.cylinder.A * 1e5 / bench.cylinder.M)
 
 

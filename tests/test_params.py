@@ -60,6 +60,7 @@ def test_printed_values_are_the_papers(bench):
     cyl = bench.cylinder
     assert (cyl.A, cyl.L, cyl.V10, cyl.V20, cyl.M) == (4.19e-4, 1.0, 1.96e-6, 4.91e-6, 3.66)
     assert (cyl.r, cyl.R, cyl.T) == (1.4, 286.9, 293.15)
+    assert bench.provenance["cylinder.k_stop"].startswith("assumed")
     f = bench.filters
     assert (f.wc_position, f.wc_velocity, f.wc_acceleration) == (350.0, 60.0, 40.0)
     assert bench.friction.kv == 1.0e7

@@ -1,0 +1,104 @@
+"""What counts as a numerical failure of a simulation, for both engines.
+
+A state that is not finite, or that has run away beyond anything a
+pneumatic positioner can do, stops the run: :func:`state_violation` names
+the reason, and :class:`SimulationError` carries it with the time, the state
+and the trajectory up to that point.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ._jit import jit
+
+__all__ = ["state_violation", "VIOLATIONS", "SimulationError", "rk4_bristle_dt_limit",
+           "RK4_REAL_AXIS_LIMIT", "valve_speed_limit"]
+
+OK = 0
+NOT_FINITE = 1
+RUNAWAY_SPEED = 2
+RUNAWAY_PRESSURE = 3
+RUNAWAY_BRISTLE = 4
+THROUGH_END_CAP = 5
+
+#: Code -> what it means.
+VIOLATIONS = {
+    NOT_FINITE: "a state is not finite (NaN or Inf)",
+    RUNAWAY_SPEED: "piston speed above 100 m/s",
+    RUNAWAY_PRESSURE: "a chamber pressure outside (0, 100 ps)",
+    RUNAWAY_BRISTLE: "a bristle deflection above 10 F_S / sigma0 (LuGre keeps it below F_S / sigma0)",
+    THROUGH_END_CAP: "the piston passed through an end cap (a chamber volume would be <= 0)",
+}
+
+#: RK4 is stable on the negative real axis for h * lambda down to about -2.785.
+RK4_REAL_AXIS_LIMIT = 2.785
+
+
+@jit
+def state_violation(y, v, p1, p2, z, z_hat, c):
+    """0 if the state is sound, else the code of the first problem found (see VIOLATIONS)."""
+    if not (math.isfinite(y) and math.isfinite(v) and math.isfinite(p1) and math.isfinite(p2)
+            and math.isfinite(z) and math.isfinite(z_hat)):
+        return NOT_FINITE
+    if abs(v) > 100.0:
+        return RUNAWAY_SPEED
+    if not (0.0 < p1 < 100.0 * c.ps and 0.0 < p2 < 100.0 * c.ps):
+        return RUNAWAY_PRESSURE
+    z_max = 10.0 * c.F_S / c.sigma0
+    if abs(z) > z_max or abs(z_hat) > z_max:
+        return RUNAWAY_BRISTLE
+    if c.V10 + c.A * y <= 0.0 or c.V20 + c.A * (c.L - y) <= 0.0:
+        return THROUGH_END_CAP
+    return OK
+
+
+class SimulationError(RuntimeError):
+    """A run stopped by a numerical failure.
+
+    Attributes
+    ----------
+    t : float
+        Time [s] at which the failure was detected.
+    state : dict
+        The plant state ``y, v, p1, p2, z`` (and ``z_hat``) at that time.
+    reason : str
+        What went wrong (one of :data:`VIOLATIONS`, or the solver's message).
+    result : SimulationResult
+        The trajectory up to the failure; ``result.save(path)`` keeps it.
+    """
+
+    def __init__(self, reason, t, state, result):
+        self.reason, self.t, self.state, self.result = reason, t, state, result
+        shown = ", ".join(f"{k} = {v:.6g}" for k, v in state.items())
+        super().__init__(f"simulation failed at t = {t:.6g} s: {reason} ({shown})")
+
+
+def rk4_bristle_dt_limit(friction, v_max: float) -> float:
+    """Largest RK4 step [s] that is stable for the bristle state up to speed ``v_max`` [m/s].
+
+    The local rate of Eq. 10/12 is ``sigma0 |v| / (F_C + (F_S - F_C) exp(-(v/v_S)^2))``,
+    at most ``sigma0 v_max / F_C``; RK4 needs ``dt * rate <= 2.785``.
+    """
+    rate = friction.sigma0 * v_max / friction.F_C
+    return math.inf if rate == 0 else RK4_REAL_AXIS_LIMIT / rate
+
+
+def valve_speed_limit(bench) -> float:
+    """Fastest steady piston speed [m/s] the valve can feed, at ``p0`` and full opening.
+
+    A chamber held at pressure p while the piston moves at v needs the mass
+    flow ``p A v / (R T)`` (Eq. 1 with ``dp/dt = 0``); the valve gives at most
+    ``q_max f_p(p/ps) f_u(1)`` when filling, likewise when exhausting. The
+    limit is the smallest of the four processes at ``p = p0``.
+    """
+    from .packed import pack
+    from .valve import exhaust_factor, fill_factor, opening_factor
+
+    c = pack(bench)
+    p0 = bench.supply.p0
+    flows = [c.q_max * fill_factor(c.fp_fill1, p0, c) * opening_factor(c.fu_fill1, 1.0),
+             c.q_max * exhaust_factor(c.fp_exh2, p0, c) * opening_factor(c.fu_exh2, 1.0),
+             c.q_max * exhaust_factor(c.fp_exh1, p0, c) * opening_factor(c.fu_exh1, 1.0),
+             c.q_max * fill_factor(c.fp_fill2, p0, c) * opening_factor(c.fu_fill2, 1.0)]
+    return min(flows) * c.R * c.T / (c.A * p0)

@@ -1,0 +1,161 @@
+"""The catalogue of bad inputs: each is tested (tests/test_bad_inputs.py) and listed,
+with the message it actually gets, in the docs (docs/hardening.rst, built from here)."""
+
+import dataclasses
+import math
+
+import numpy as np
+
+
+def _bench():
+    from pneumatic_ctrl import paper_bench
+    return paper_bench()
+
+
+def _replace(section, **change):
+    def run():
+        b = _bench()
+        dataclasses.replace(getattr(b, section), **change)
+    return run
+
+
+def _simulate(engine="fast", **kwargs):
+    def run():
+        from pneumatic_ctrl.closed_loop import Scenario
+        from pneumatic_ctrl.simulate import simulate
+        scenario = kwargs.pop("scenario", Scenario(controller="pva", t_final=1.0))
+        simulate(_bench(), scenario, engine=engine, **kwargs)
+    return run
+
+
+def _scenario(**kwargs):
+    def run():
+        from pneumatic_ctrl.closed_loop import Scenario
+        Scenario(**kwargs)
+    return run
+
+
+def _with_reference(make):
+    def run():
+        from pneumatic_ctrl.closed_loop import Scenario
+        from pneumatic_ctrl.simulate import simulate
+        simulate(_bench(), Scenario(controller="fl-df", t_final=1.0, reference=make()))
+    return run
+
+
+def _sampled(t, y):
+    def run():
+        from pneumatic_ctrl.references import SampledReference
+        SampledReference(t, y)
+    return run
+
+
+def _toml(edit):
+    def run():
+        from pneumatic_ctrl.bench_io import bench_from_toml, bench_to_toml
+        bench_from_toml(edit(bench_to_toml(_bench())), source="bench.toml")
+    return run
+
+
+def _call(fn):
+    return fn
+
+
+def _fl(**kw):
+    def run():
+        from pneumatic_ctrl.design import fl_gains
+        fl_gains(**kw)
+    return run
+
+
+def _op(y):
+    def run():
+        from pneumatic_ctrl.design import operating_point
+        operating_point(_bench(), y)
+    return run
+
+
+def _gamma():
+    from pneumatic_ctrl.design import fl_gains, lyapunov_bound
+    lyapunov_bound(fl_gains()).bound(-1.0)
+
+
+def _fit_missing():
+    from pneumatic_ctrl.valve_fit import fit_valve_polynomials, iso6358_curves
+    pc, oc = iso6358_curves(ps=7e5, patm=1e5, u_max=10, b=0.3)
+    del oc["fill2"]
+    fit_valve_polynomials(pc, oc, ps=7e5, patm=1e5, u_max=10)
+
+
+def _controller_gains():
+    from pneumatic_ctrl.controllers import controller_block
+    controller_block("pva", _bench(), [1.0, 2.0])
+
+
+def _sine(**kw):
+    def make():
+        from pneumatic_ctrl.references import SineReference
+        return SineReference(**kw)
+    return make
+
+
+#: (what is wrong, Python call or CLI argv, expected exception or exit status, fragment)
+PYTHON_CASES = [
+    ("negative piston area", _replace("cylinder", A=-4.19e-4), ValueError, "Cylinder.A = -0.000419: must be positive"),
+    ("zero dead volume V10", _replace("cylinder", V10=0.0), ValueError, "Cylinder.V10 = 0.0: must be positive"),
+    ("NaN mass", _replace("cylinder", M=math.nan), ValueError, "Cylinder.M = nan: must be finite"),
+    ("infinite stroke", _replace("cylinder", L=math.inf), ValueError, "Cylinder.L = inf: must be finite"),
+    ("ratio of specific heats <= 1", _replace("cylinder", r=1.0), ValueError, "Cylinder.r = 1.0: must be greater than 1"),
+    ("temperature given as text", _replace("cylinder", T="293"), ValueError, "must be a real number"),
+    ("supply not above atmosphere", _replace("supply", ps=1.0e5), ValueError, "Supply.ps = 100000.0: must be greater than patm"),
+    ("equilibrium pressure above supply", _replace("supply", p0=8e5), ValueError, "Supply.p0 = 800000.0: must lie in [patm, ps]"),
+    ("static friction below Coulomb", _replace("friction", F_S=10.0), ValueError, "Friction.F_S = 10.0: must be >= F_C"),
+    ("infinite bristle stiffness", _replace("friction", sigma0=math.inf), ValueError, "Friction.sigma0 = inf: must be finite"),
+    ("negative bristle damping", _replace("friction", sigma1=-1.0), ValueError, "Friction.sigma1 = -1.0: must be >= 0"),
+    ("zero voltage range", _replace("valve", u_max=0.0), ValueError, "ServoValve.u_max = 0.0: must be positive"),
+    ("valve cubic with 2 coefficients", _replace("valve", fp_fill1=(1.0, 2.0)), ValueError, "ServoValve.fp_fill1 = (1.0, 2.0): must be 4 finite coefficients"),
+    ("negative filter cut-off", _replace("filters", wc_velocity=-60.0), ValueError, "Filters.wc_velocity = -60.0: must be positive"),
+    ("unknown controller", _scenario(controller="lqr"), ValueError, "controller = 'lqr': must be one of fl-df, fl-pd, pva"),
+    ("zero duration", _scenario(t_final=0.0), ValueError, "t_final = 0.0: must be positive and finite"),
+    ("unknown PVA gain set", _scenario(pva_gains="mine"), ValueError, "pva_gains = 'mine': must be one of rule, paper"),
+    ("unknown friction model", _scenario(friction="coulomb"), ValueError, "friction = 'coulomb'"),
+    ("unknown engine", _simulate(engine="rk45"), ValueError, "engine = 'rk45': must be one of fast, iosys"),
+    ("zero step", _simulate(dt=0.0), ValueError, "dt = 0.0: must be positive and finite"),
+    ("step longer than the run", _simulate(dt=2.0), ValueError, "dt = 2.0: must not exceed t_final = 1.0"),
+    ("decimation of 0", _simulate(decimate=0), ValueError, "decimate = 0: must be an integer >= 1"),
+    ("unknown solver", _simulate(engine="iosys", method="Euler"), ValueError, "method = 'Euler': must be one of"),
+    ("zero relative tolerance", _simulate(engine="iosys", rtol=0.0), ValueError, "rtol = 0.0: must lie in (0, 1)"),
+    ("gains of the wrong length", _simulate(gains=(1.0, 2.0)), ValueError, "must be 3 finite numbers"),
+    ("sine leaving the stroke", _with_reference(_sine(centre=0.5, amplitude=0.6, omega=2.0)), ValueError, "leaves the stroke (0, 1) m"),
+    ("sine faster than the valve", _with_reference(_sine(centre=0.5, amplitude=0.45, omega=50.0)), ValueError, "peak speed 22.5 m/s exceeds the 17.89 m/s the valve can feed"),
+    ("negative sine amplitude", _sine(centre=0.5, amplitude=-0.1, omega=2.0), ValueError, "SineReference.amplitude = -0.1"),
+    ("trajectory with repeated time", _sampled([0, 1, 2, 2, 3, 4], [0.5] * 6), ValueError, "t must be strictly increasing: t[2] = 2.0, t[3] = 2.0"),
+    ("trajectory with a missing time", _sampled([0, 1, 2, 3, np.nan, 5], [0.5] * 6), ValueError, "t has missing or non-finite samples"),
+    ("trajectory with a missing position", _sampled([0, 1, 2, 3, 4, 5], [0.5, 0.5, np.nan, 0.5, 0.5, 0.5]), ValueError, "y has missing or non-finite samples"),
+    ("trajectory with 3 samples", _sampled([0, 1, 2], [0.5] * 3), ValueError, "a quintic spline needs at least 6"),
+    ("bench file without a key", _toml(lambda t: "\n".join(l for l in t.splitlines() if not l.startswith("kv ="))), ValueError, "bench.toml: missing key friction.kv"),
+    ("bench file with an unknown key", _toml(lambda t: t.replace("M = 3.66", "M = 3.66\nmass = 2.0")), ValueError, "unknown key cylinder.mass"),
+    ("bench file with text for a number", _toml(lambda t: t.replace("L = 1.0", 'L = "1.0"')), ValueError, "cylinder.L = '1.0': must be a number"),
+    ("malformed bench file", _toml(lambda t: t.replace("L = 1.0", "L = [1.0")), ValueError, "bench.toml: malformed TOML"),
+    ("bench file without a section", _toml(lambda t: t.split("[filters]")[0]), ValueError, "missing section [filters]"),
+    ("overshoot of 150 %", _fl(overshoot=1.5), ValueError, "overshoot = 1.5: must lie in (0, 1)"),
+    ("negative settling time", _fl(settling_time=-1.0), ValueError, "settling_time = -1.0: must be positive"),
+    ("operating point outside the stroke", _op(1.2), ValueError, "y = 1.2: operating position must lie inside the stroke"),
+    ("negative Gamma for Eq. 31", _call(_gamma), ValueError, "gamma = -1.0: must be finite and >= 0"),
+    ("valve fit without a curve", _call(_fit_missing), ValueError, "opening_curves: missing ['fill2']"),
+    ("controller with 2 gains", _call(_controller_gains), ValueError, "must be 3 finite numbers"),
+]
+
+#: (what is wrong, argv after "pneumatic-ctrl", expected exit status, fragment of stderr)
+CLI_CASES = [
+    ("missing bench file", ["design", "--config", "no-such-bench.toml"], 2, "no-such-bench.toml: no such file"),
+    ("unknown command", ["simulat"], 2, "invalid choice: 'simulat'"),
+    ("unknown controller", ["simulate", "--controller", "pid", "--filters", "on"], 2, "invalid choice: 'pid'"),
+    ("zero step", ["simulate", "--controller", "pva", "--filters", "on", "--dt", "0"], 2, "dt = 0.0: must be positive"),
+    ("step longer than the run", ["simulate", "--controller", "pva", "--filters", "on", "--t-final", "0.1", "--dt", "0.5"], 2, "must not exceed t_final"),
+    ("output of unknown type", ["simulate", "--controller", "pva", "--filters", "on", "--out", "run.txt"], 2, "must end in .csv or .npz"),
+    ("missing trajectory file", ["simulate", "--controller", "pva", "--filters", "on", "--reference", "no-such.csv"], 2, "no-such.csv: no such file"),
+    ("negative Gamma", ["design", "--gamma", "-1"], 2, "gamma = -1.0: must be finite and >= 0"),
+    ("no repetitions", ["bench", "--repeat", "0"], 2, "--repeat 0: must be at least 1"),
+    ("unknown solver", ["simulate", "--controller", "pva", "--filters", "on", "--engine", "iosys", "--method", "Euler"], 2, "method = 'Euler'"),
+]

@@ -1,0 +1,147 @@
+"""Physical limits, numerical failure, reproducibility, atomic writes, Eq. 31."""
+
+import dataclasses
+import json
+import os
+import warnings
+
+import control as ct
+import numpy as np
+import pytest
+
+from pneumatic_ctrl import cylinder_block
+from pneumatic_ctrl.bench_io import write_text_atomic
+from pneumatic_ctrl.cli import main
+from pneumatic_ctrl.closed_loop import Scenario
+from pneumatic_ctrl.design import fl_gains
+from pneumatic_ctrl.error_bound import check_eq31
+from pneumatic_ctrl.limits import SimulationError, rk4_bristle_dt_limit, valve_speed_limit
+from pneumatic_ctrl.references import MoveReference
+from pneumatic_ctrl.simulate import simulate
+
+
+def test_plant_pushed_into_the_end_stop_stays_there(bench):
+    """Full voltage for 2 s: the piston reaches y = L and rests on the stop, V2 > 0."""
+    plant = cylinder_block(bench)
+    p0 = bench.supply.p0
+    resp = ct.input_output_response(plant, np.linspace(0, 2, 401), 10.0,
+                                    [0.9, 0.0, p0, p0, 0.0], solve_ivp_method="LSODA",
+                                    solve_ivp_kwargs=dict(rtol=1e-8, max_step=1e-3))
+    y, v = resp.states[0], resp.states[1]
+    cyl = bench.cylinder
+    depth = y.max() - cyl.L
+    assert 0 < depth < 2e-4                              # stopped within 0.2 mm
+    assert cyl.V20 + cyl.A * (cyl.L - y.max()) > 0.5 * cyl.V20
+    assert abs(v[-1]) < 1e-3 and y[-1] > cyl.L - 1e-4   # at rest on the stop
+    # chamber 2 exhausted; the model has no reverse flow through the exhaust port, so a
+    # small rebound can leave it a little below patm (documented)
+    assert 0.9 * bench.supply.patm < resp.states[3][-1] < 1.02 * bench.supply.patm
+
+
+def test_a_run_that_hits_a_stop_says_so(bench):
+    sc = Scenario(controller="pva", filters=True, t_final=1.5,
+                  reference=MoveReference(0.5, 0.999, 0.0, 1.0))
+    r = simulate(bench, sc)
+    assert r.hit_end_stop and r.summary()["hit_end_stop"] is True
+    assert r.signals["y"].max() - bench.cylinder.L < 2e-4
+    assert not simulate(bench, Scenario(controller="pva", t_final=2.0)).hit_end_stop
+
+
+def _runaway_bench(bench):
+    # soft stops and positive feedback: the piston runs away through an end cap
+    return bench.replace(cylinder=dataclasses.replace(bench.cylinder, k_stop=1.0, c_stop=0.0))
+
+
+@pytest.mark.parametrize("engine", ["fast", "iosys"])
+def test_runaway_raises_with_time_state_and_trajectory(bench, engine, tmp_path):
+    with pytest.raises(SimulationError) as info:
+        simulate(_runaway_bench(bench), Scenario(controller="pva", t_final=3.0), engine=engine,
+                 gains=(-20.0, 0.0, 0.0))
+    err = info.value
+    assert 0 < err.t < 3.0
+    assert set(err.state) == {"y", "v", "p1", "p2", "z", "z_hat"}
+    assert err.result.t[-1] <= err.t + 1e-12 and err.result.t.size > 10
+    assert np.all(np.isfinite(err.result.signals["y"]))
+    err.result.save(tmp_path / "partial.npz")
+    assert np.load(tmp_path / "partial.npz")["t"].size == err.result.t.size
+    assert f"t = {err.t:.6g} s" in str(err)
+
+
+def test_rk4_bound_warns_and_a_stiff_bristle_run_fails(bench):
+    stiff = bench.replace(friction=dataclasses.replace(bench.friction, sigma0=5e7))
+    assert rk4_bristle_dt_limit(stiff.friction, 1.35) < 1e-4
+    with pytest.warns(RuntimeWarning, match="exceeds the RK4 stability bound"):
+        with pytest.raises(SimulationError, match="bristle deflection"):
+            simulate(stiff, Scenario(controller="pva", t_final=1.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")            # the default bench does not warn
+        simulate(bench, Scenario(controller="pva", t_final=0.1))
+
+
+def test_rk4_bound_formula(bench):
+    fr = bench.friction
+    assert rk4_bristle_dt_limit(fr, 0.9) == pytest.approx(2.785 * fr.F_C / (fr.sigma0 * 0.9))
+
+
+def test_valve_speed_limit(bench):
+    # a chamber at p0 fed at full opening: v = q R T / (A p0)
+    lim = valve_speed_limit(bench)
+    assert 5.0 < lim < 50.0
+    slow = bench.replace(valve=dataclasses.replace(bench.valve, q_max=bench.valve.q_max / 2))
+    assert valve_speed_limit(slow) == pytest.approx(lim / 2)
+
+
+def test_cli_simulation_failure_exits_3_and_keeps_the_trajectory(capsys, tmp_path, bench):
+    from pneumatic_ctrl.bench_io import bench_to_toml
+    stiff = bench.replace(friction=dataclasses.replace(bench.friction, sigma0=5e7))
+    cfg = tmp_path / "stiff.toml"
+    cfg.write_text(bench_to_toml(stiff))
+    out = tmp_path / "run.csv"
+    code = main(["simulate", "--config", str(cfg), "--controller", "pva", "--filters", "on",
+                 "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 3
+    assert "simulation failed at t = " in err and "saved to" in err and "Traceback" not in err
+    assert "warning: dt = 0.0001 s exceeds the RK4 stability bound" in err
+    assert out.exists() and len(out.read_text().splitlines()) > 2
+
+
+@pytest.mark.parametrize("engine", ["fast", "iosys"])
+def test_same_inputs_give_bit_identical_results(bench, engine):
+    sc = Scenario(controller="fl-df", filters=True, t_final=1.0)
+    a, b = simulate(bench, sc, engine=engine), simulate(bench, sc, engine=engine)
+    for name in a.signals:
+        assert np.array_equal(a.signals[name], b.signals[name]), name
+    assert np.array_equal(a.t, b.t)
+
+
+def test_atomic_write_keeps_the_old_file_on_failure(tmp_path, monkeypatch):
+    target = tmp_path / "table.csv"
+    target.write_text("old\n")
+
+    def broken_replace(src, dst):
+        raise OSError("disk full")
+    monkeypatch.setattr(os, "replace", broken_replace)
+    with pytest.raises(OSError, match="disk full"):
+        write_text_atomic(target, "new\n")
+    assert target.read_text() == "old\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["table.csv"]     # no temporary left
+
+
+@pytest.mark.parametrize("controller, filters", [("fl-df", False), ("fl-df", True),
+                                                 ("fl-pd", False)])
+def test_eq31_bound_holds_on_the_paper_runs(bench, controller, filters):
+    run = simulate(bench, Scenario(controller=controller, filters=filters, t_final=10.0))
+    check = check_eq31(run, fl_gains())
+    assert check.holds, check
+    assert check.max_norm > 0 and check.gamma > 0
+    if controller == "fl-pd":
+        # the uncancelled friction rate: |Fdot| / M reaches sigma0 |v| F_C / (F_S M) ...
+        assert check.gamma > 100
+
+
+def test_design_gamma_option(capsys):
+    code = main(["design", "--format", "json", "--gamma", "2.0"])
+    d = json.loads(capsys.readouterr().out)
+    assert code == 0
+    assert d["lyapunov"]["bound"] == pytest.approx(2.0 * d["lyapunov"]["factor"])
