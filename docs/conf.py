@@ -108,6 +108,76 @@ def _design_numbers():
         "(e, e', e'') within a ball of radius factor * Gamma.", ""])
 
 
+def _bad_inputs():
+    """Run every case of tests/bad_inputs.py and tabulate what it actually gets."""
+    import contextlib
+    import io
+
+    sys.path.insert(0, str(HERE.parent / "tests"))
+    from bad_inputs import CLI_CASES, PYTHON_CASES
+    from pneumatic_ctrl.cli import main
+
+    def cell(text):
+        return text.replace("|", "\\|").replace("*", "\\*").replace("`", "'")
+
+    rows = []
+    for what, call, error, _ in PYTHON_CASES:
+        try:
+            call()
+            got = "nothing raised (a test fails)"
+        except Exception as exc:  # noqa: BLE001 - recording what the user would see
+            got = f"{type(exc).__name__}: {exc}"
+        rows.append((what, "Python", got))
+    for what, argv, status, _ in CLI_CASES:
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+            code = main(argv)
+        rows.append((what, "pneumatic-ctrl " + " ".join(argv),
+                     f"exit {code}: {err.getvalue().strip()}"))
+    lines = [f".. list-table:: {len(rows)} bad inputs, each tested by tests/test_bad_inputs.py "
+             "(messages as obtained while these pages were built)",
+             "   :header-rows: 1", "   :widths: 22 28 50", "",
+             "   * - bad input", "     - given to", "     - what it gets"]
+    for what, where, got in rows:
+        lines += [f"   * - {cell(what)}", f"     - ``{where}``" if where != "Python" else
+                  "     - Python API", f"     - {cell(got)}"]
+    return "\n".join(lines) + "\n"
+
+
+def _limits_numbers():
+    import math
+    from pneumatic_ctrl import paper_bench
+    from pneumatic_ctrl.closed_loop import Scenario
+    from pneumatic_ctrl.design import fl_gains
+    from pneumatic_ctrl.error_bound import check_eq31
+    from pneumatic_ctrl.limits import rk4_bristle_dt_limit, valve_speed_limit
+    from pneumatic_ctrl.simulate import simulate
+
+    b = paper_bench()
+    fr = b.friction
+    lines = [
+        f"* RK4 bound of the bristle state at the defaults: dt <= "
+        f"{rk4_bristle_dt_limit(fr, 1.35):.3g} s for speeds up to 1.35 m/s (1.5 x the sine's "
+        f"0.9 m/s); at the paper's dt = 1e-4 s the bound is reached at "
+        f"{2.785 * fr.F_C / (fr.sigma0 * 1e-4):.3g} m/s.",
+        f"* Fastest speed the default valve can feed (full opening, chambers at p0): "
+        f"{valve_speed_limit(b):.3g} m/s.",
+        f"* Passivity deficit of the continuous LuGre version (storage z^2/2): at most "
+        f"(4/pi) (F_S/sigma0) / kv = {4 / math.pi * fr.F_S / fr.sigma0 / fr.kv:.3g} m^2/s.",
+        "", ".. list-table:: Eq. 31 on the paper's runs (10 s, window from t = pi s)",
+        "   :header-rows: 1", "",
+        "   * - controller", "     - filters", "     - Gamma [m/s^3]", "     - bound",
+        "     - largest ||(e, e', e'')||", "     - holds"]
+    for ctrl in ("fl-df", "fl-pd"):
+        for filters in (False, True):
+            run = simulate(b, Scenario(controller=ctrl, filters=filters, t_final=10.0))
+            c = check_eq31(run, fl_gains())
+            lines += [f"   * - {ctrl.upper()}", f"     - {'on' if filters else 'off'}",
+                      f"     - {c.gamma:.4g}", f"     - {c.bound:.4g}",
+                      f"     - {c.max_norm:.4g}", f"     - {'yes' if c.holds else 'NO'}"]
+    return "\n".join(lines) + "\n"
+
+
 def _generate(app):
     sys.path.insert(0, str(HERE))
     from make_parameters import render
@@ -115,6 +185,8 @@ def _generate(app):
 
     _write(GENERATED / "cli.rst", _cli_reference())
     _write(GENERATED / "design_numbers.rst", _design_numbers())
+    _write(GENERATED / "bad_inputs.rst", _bad_inputs())
+    _write(GENERATED / "limits_numbers.rst", _limits_numbers())
     from pneumatic_ctrl import paper_bench
     from pneumatic_ctrl.bench_io import bench_to_toml
     _write(GENERATED / "paper_bench.toml", bench_to_toml(paper_bench()))

@@ -209,9 +209,9 @@ def simulate(bench, scenario: Scenario, *, engine: str = "fast", dt: float = 1e-
     if gains is None:
         gains = controller_gains(bench, scenario)
     else:
-        gains = np.asarray(gains, dtype=float)
+        given, gains = gains, np.asarray(gains, dtype=float)
         if gains.shape != (3,) or not np.all(np.isfinite(gains)):
-            raise ValueError(f"gains = {gains!r}: must be 3 finite numbers")
+            raise ValueError(f"gains = {given!r}: must be 3 finite numbers")
     if engine == "fast":
         return _simulate_fast(bench, scenario, reference, gains, dt, n_steps, decimate, times)
     return _simulate_iosys(bench, scenario, gains, dt, n_steps, decimate, times,
