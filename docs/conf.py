@@ -86,7 +86,6 @@ def _performance():
 
 
 def _design_numbers():
-    import numpy as np
     from pneumatic_ctrl import paper_bench
     from pneumatic_ctrl.design import design, lyapunov_bound, fl_gains
     from pneumatic_ctrl.paper import PAPER_EQ33
@@ -192,8 +191,8 @@ def _generate(app):
     _write(GENERATED / "paper_bench.toml", bench_to_toml(paper_bench()))
     reproduce(GENERATED / "reproduction", progress=None)
     _write(GENERATED / "performance_numbers.rst", _performance())
-    if (HERE / "parameters.rst").read_text() != render():
-        raise RuntimeError("docs/parameters.rst is stale: run python docs/make_parameters.py")
+    if (HERE / "parameter_table.inc").read_text() != render():
+        raise RuntimeError("docs/parameter_table.inc is stale: run python docs/make_parameters.py")
 
 
 def setup(app):

@@ -20,6 +20,11 @@ EXIT_USAGE = 2
 EXIT_SIMULATION_FAILED = 3
 
 
+def _print_json(data):
+    json.dump(data, sys.stdout, indent=2)
+    sys.stdout.write("\n")
+
+
 def _bench(args):
     return load_bench(args.config) if args.config else paper_bench()
 
@@ -171,9 +176,7 @@ def _cmd_simulate(args):
         result.save(args.out)
     summary = result.summary()
     if args.format == "json":
-        json.dump(summary, sys.stdout, indent=2)
-        sys.stdout.write("\n")
-        return
+        return _print_json(summary)
     print(f"{summary['controller'].upper()}, filters {summary['filters']}, "
           f"{summary['t_final']:g} s, {summary['engine']} engine")
     print(f"  RMS position error  {summary['rms_error_mm']:.3f} mm")
@@ -199,9 +202,7 @@ def _cmd_bench(args):
         raise UsageError(f"--t-final {args.t_final}: must be positive")
     report = run_benchmark(t_final=args.t_final, repeat=args.repeat, progress=sys.stderr)
     if args.format == "json":
-        json.dump(report, sys.stdout, indent=2)
-        sys.stdout.write("\n")
-        return
+        return _print_json(report)
     print(f"FL-DF with filters, {report['t_final']:g} s simulated, median of "
           f"{report['repeat']} runs each (compilation excluded)")
     print(f"  fast engine   {report['fast_s']:.4f} s   ({report['realtime_factor']:.0f}x real "
@@ -232,9 +233,7 @@ def _cmd_design(args):
         except ValueError as exc:
             raise UsageError(f"--gamma: {exc}") from None
     if args.format == "json":
-        json.dump(report, sys.stdout, indent=2)
-        sys.stdout.write("\n")
-        return
+        return _print_json(report)
     m, fl, op = d.model, d.fl, d.operating_point
     out = [
         f"Operating point: y = {op.y:.4g} m, p1 = p2 = p0 = {op.p0:.6g} Pa, ps = {op.ps:.6g} Pa",

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import control as ct
 import numpy as np
 
-from .controllers import FL_DF, PVA, controller_block, controller_code
+from .controllers import PVA, controller_block, controller_code
 from .cylinder import cylinder_block, friction_model_code
 from .filters import instrument_filters
 from .references import paper_sine, reference_block
@@ -105,11 +105,12 @@ def controller_gains(bench, scenario: Scenario) -> np.ndarray:
     return np.array(list(g.as_dict().values()), dtype=float)
 
 
-def initial_state(bench, scenario: Scenario, reference) -> np.ndarray:
+def initial_state(bench) -> np.ndarray:
     """Initial state in the order ``y, v, p1, p2, z, y_f, y_f', v_f, v_f', a_f, a_f', z_hat``.
 
-    With the filters off their states are kept (at rest) so both engines
-    share one layout.
+    The piston at rest at ``L/2``, ``p1 = p2 = p0``, ``z = z^ = 0``, each filter
+    at rest on its initial input. With the filters off their states are kept
+    (at rest) so both engines share one layout.
     """
     y0 = bench.cylinder.L / 2
     p0 = bench.supply.p0
@@ -149,7 +150,7 @@ def closed_loop_system(bench, scenario: Scenario, *, gains=None):
     sys = ct.interconnect(blocks, connections=connections, inplist=[], inputs=[],
                           outlist=outlist, outputs=outputs, name="closed_loop",
                           check_unused=False)
-    x_full = initial_state(bench, scenario, reference)
+    x_full = initial_state(bench)
     by_name = {"plant_y": x_full[0], "plant_v": x_full[1], "plant_p1": x_full[2],
                "plant_p2": x_full[3], "plant_z": x_full[4],
                "filter_y_y_f": x_full[5], "filter_y_y_f_dot": x_full[6],
@@ -163,7 +164,3 @@ def closed_loop_system(bench, scenario: Scenario, *, gains=None):
 def _state_key(label: str) -> str:
     # interconnect names states "<system>_<state>"
     return label.replace(".", "_")
-
-
-def uses_observer(scenario: Scenario) -> bool:
-    return controller_code(scenario.controller) == FL_DF

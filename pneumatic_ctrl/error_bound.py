@@ -42,6 +42,9 @@ class Eq31Check:
 def check_eq31(result, fl: FLGains, *, t_from: float = np.pi) -> Eq31Check:
     """Estimate Gamma from ``result`` (an FL run) and check Eq. 31 from ``t_from`` [s] on."""
     t = result.t
+    if not (np.isfinite(t_from) and t[0] <= t_from < t[-1] - 10 * (t[1] - t[0])):
+        raise ValueError(f"t_from = {t_from!r}: must leave at least 10 samples of the run "
+                         f"[{t[0]:g}, {t[-1]:g}] s")
     s = result.signals
     ad = np.array([result.reference(ti)[2] for ti in t])
     e = s["y"] - s["yd"]

@@ -19,7 +19,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 
 from .bench_io import write_text_atomic
 from .closed_loop import Scenario

@@ -237,7 +237,7 @@ def _simulate_fast(bench, scenario, reference, gains, dt, n_steps, decimate, tim
         ref_prm = reference.params
     out = np.empty((times.size, N_OUT))
     x_end = np.empty(N_STATES)
-    args = (initial_state(bench, scenario, reference), dt, n_steps, decimate,
+    args = (initial_state(bench), dt, n_steps, decimate,
             controller_code(scenario.controller), tuple(map(float, gains)), scenario.filters,
             _filter_coefficients(bench), reference.kind, ref_prm, ref_table, pack(bench),
             friction_model_code(scenario.friction))

@@ -1,4 +1,3 @@
-import dataclasses
 
 import control as ct
 import numpy as np

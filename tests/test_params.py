@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from pneumatic_ctrl.params import SECTIONS, Cylinder, Friction, ServoValve, Supply
+from pneumatic_ctrl.params import SECTIONS
 
 
 def _replace(bench, section, **changes):
