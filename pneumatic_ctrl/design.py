@@ -282,13 +282,16 @@ def pva_sine_error_rms(model: LinearModel, gains: PVAGains, amplitude: float,
     """Steady RMS position error [m] of Eq. 33 under Eq. 32 tracking a sine.
 
     The error transfer function is ``E/Yd = -1 / (1 + G(s) C(s))`` with
-    ``G`` of Eq. 33 and ``C = kp + kv s + ka s^2``; its gain at ``j omega``
-    times ``amplitude / sqrt(2)``.
+    ``G`` the model's transfer function and ``C = kp + kv s + ka s^2``; its
+    gain at ``j omega`` times ``amplitude / sqrt(2)``.
     """
+    if not (math.isfinite(amplitude) and math.isfinite(omega) and omega > 0):
+        raise ValueError(f"amplitude = {amplitude!r}, omega = {omega!r}: must be finite, "
+                         "omega positive")
     s = 1j * omega
-    G = model.b0 / (s * (s * s + model.a2 * s + model.a1))
+    G = complex(np.squeeze(model.tf(s)))
     C = gains.kp + gains.kv * s + gains.ka * s * s
-    return float(abs(1.0 / (1.0 + G * C)) * amplitude / math.sqrt(2.0))
+    return float(abs(1.0 / (1.0 + G * C)) * abs(amplitude) / math.sqrt(2.0))
 
 
 @dataclass(frozen=True)

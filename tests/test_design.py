@@ -125,3 +125,21 @@ def test_design_bundle(bench):
     d = design(bench).as_dict()
     assert d["operating_point"]["y"] == 0.5
     assert len(d["closed_loop_poles"]["pva_rule"]) == 3
+
+
+def test_pva_sine_error_from_the_linear_model(model):
+    """Eq. 33 under Eq. 32, 0.45 m at 2 rad/s: 46 mm RMS with the printed gains (MODEL_NOTES 5)."""
+    from pneumatic_ctrl.design import pva_sine_error_rms
+    assert pva_sine_error_rms(model, paper_pva_gains(), 0.45, 2.0) == pytest.approx(0.0461, rel=1e-2)
+    rule = pva_sine_error_rms(model, pva_gains(model, fl_gains()), 0.45, 2.0)
+    # independent check by simulating the linear closed loop to steady state
+    A = np.array([[0, 1, 0], [0, 0, 1], [0, -model.a1, -model.a2]])
+    B = np.array([[0], [0], [model.b0]])
+    g = pva_gains(model, fl_gains())
+    K = np.array([[g.kp, g.kv, g.ka]])
+    cl = ct.ss(A - B @ K, B @ K, np.eye(3)[:1], 0)
+    t = np.linspace(0, 30, 30001)
+    xd = np.vstack([0.45 * np.sin(2 * t), 0.9 * np.cos(2 * t), -1.8 * np.sin(2 * t)])
+    e = np.squeeze(ct.forced_response(cl, t, xd).outputs) - xd[0]
+    steady = (t > 10) & (t <= 10 + 6 * np.pi)         # whole periods of the sine
+    assert np.sqrt(np.mean(e[steady] ** 2)) == pytest.approx(rule, rel=1e-3)
