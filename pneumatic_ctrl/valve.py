@@ -172,6 +172,10 @@ def invert_valve(uh, p1, p2, y, c):
         poly_a, ka = c.fu_exh1, exhaust_factor(c.fp_exh1, p1, c) / V1
         poly_b, kb = c.fu_fill2, fill_factor(c.fp_fill2, p2, c) / V2
     target = abs(uh) / scale
+    if target < 1e-280:
+        # below this the arithmetic turns subnormal and Newton loses its digits;
+        # the voltage would be below 1e-270 V anyway
+        return 0.0, False
     s_hi = _first_stationary(poly_a, ka, poly_b, kb)
     g_hi, _ = _branch_flow(poly_a, ka, poly_b, kb, s_hi)
     if not g_hi > 0.0:
@@ -200,7 +204,9 @@ def invert_valve(uh, p1, p2, y, c):
             s_new = 0.5 * (lo + hi)
         if not lo < s_new < hi:
             s_new = 0.5 * (lo + hi)
-        if abs(s_new - s) <= 1e-16 * (1.0 + s) or hi - lo <= 1e-16 * hi:
+        # relative tolerances only: an absolute one would stop early for tiny targets
+        # and break monotonicity in u^ there
+        if abs(s_new - s) <= 2e-16 * s or hi - lo <= 2e-16 * hi:
             s = s_new
             break
         s = s_new

@@ -1,4 +1,13 @@
+import os
+
 import pytest
+from hypothesis import settings
+
+# CI runs the same examples every time (a failure there can be replayed); local runs
+# keep exploring new ones.
+settings.register_profile("ci", derandomize=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 from pneumatic_ctrl import paper_bench
 from pneumatic_ctrl.packed import pack

@@ -167,3 +167,12 @@ def test_inversion_on_a_non_monotone_opening_curve_stays_on_the_rising_branch(be
     q1, q2 = valve_flows(0.3 * valve.u_max, p, p, c)
     u, sat = invert_valve(u_hat(q1, q2, 0.5, c), p, p, 0.5, c)
     assert u == pytest.approx(0.3 * valve.u_max, rel=1e-10) and not sat
+
+
+def test_inversion_is_monotone_for_tiny_targets(const):
+    """Found by hypothesis: an absolute tolerance made u(2e-313) > u(3e-167)."""
+    lo = invert_valve(2.2250738585e-313, 1e5, 1e5, 0.0, const)[0]
+    hi = invert_valve(2.5670199867305187e-167, 1e5, 1e5, 0.0, const)[0]
+    assert 0.0 <= lo <= hi < 1e-150
+    assert invert_valve(1e-200, 1e5, 1e5, 0.0, const)[0] == pytest.approx(
+        1e-200 * invert_valve(1.0, 1e5, 1e5, 0.0, const)[0], rel=1e-12)
