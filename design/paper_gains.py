@@ -23,8 +23,9 @@ def main():
 
     rule, printed = pva_gains(model, fl), paper_pva_gains()
     print("PVA gains (Eq. 32):   rule      printed")
-    for key in ("kp", "kv", "ka"):
-        print(f"  {key:3}           {getattr(rule, key):10.4f}  {PAPER_PVA_GAINS[key]:10.4f}")
+    # the paper names them kp, kv, ka; here kv is only the LuGre sharpness
+    for ours, paper in (("k_pos", "kp"), ("k_vel", "kv"), ("k_acc", "ka")):
+        print(f"  {ours:5}         {getattr(rule, ours):10.4f}  {PAPER_PVA_GAINS[paper]:10.4f}")
     for g in (rule, printed):
         poles = ", ".join(f"{p:.3f}" for p in sorted(pva_closed_loop_poles(model, g), key=lambda z: z.real))
         print(f"  poles ({g.label}): {poles}")

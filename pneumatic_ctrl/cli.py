@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 
 from .bench_io import BenchFileError, bench_to_toml, load_bench
+from .controllers import CONTROLLERS, get_controller
 from .paper import PAPER_EQ33, PAPER_FL_GAINS, paper_bench
 
 __all__ = ["main", "build_parser"]
@@ -34,6 +36,41 @@ def _add_config(p):
                    help="bench file (default: the paper's bench; see 'pneumatic-ctrl params')")
 
 
+def _add_spec(p):
+    p.add_argument("--spec", action="append", default=[], metavar="FIELD=VALUE",
+                   help="design specification field, e.g. settling_time=0.8 or "
+                        "mass_uncertainty=0.4 (repeatable; 'pneumatic-ctrl controllers' lists "
+                        "each controller's fields and defaults)")
+
+
+def _spec_values(args) -> dict:
+    """``--spec FIELD=VALUE`` options as a dict of floats."""
+    values = {}
+    for item in args.spec:
+        key, sep, text = item.partition("=")
+        try:
+            if not sep:
+                raise ValueError
+            values[key.strip()] = float(text)
+        except ValueError:
+            raise UsageError(f"--spec {item!r}: must be FIELD=NUMBER") from None
+    return values
+
+
+def _spec_for(name, values):
+    """Controller ``name``'s design specification with the given fields replaced."""
+    spec_type = get_controller(name).spec_type
+    fields = {f.name for f in dataclasses.fields(spec_type)}
+    unknown = sorted(set(values) - fields)
+    if unknown:
+        raise UsageError(f"--spec {unknown[0]}: {name} has no such design field (it has "
+                         f"{', '.join(sorted(fields))})")
+    try:
+        return spec_type(**values)
+    except ValueError as exc:
+        raise UsageError(f"--spec: {exc}") from None
+
+
 class _Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line, like every other error of the CLI."""
 
@@ -52,11 +89,14 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
                                 parser_class=_Parser)
 
-    p = sub.add_parser("design", help="linear model (Eq. 33), FL and PVA gains, Lyapunov bound",
-                       description="Linearize the plant at mid-stroke, place the poles of the "
-                                   "FL error dynamics and of the PVA loop, and solve the "
-                                   "Lyapunov equation of Eq. 31.")
+    p = sub.add_parser("design", help="linear model (Eq. 33), every controller's gains, "
+                                      "Lyapunov bound",
+                       description="Linearize the plant at mid-stroke, design the gains of "
+                                   "every registered controller (FL error dynamics, PVA "
+                                   "pole placement, SMC surface and switching gain) and solve "
+                                   "the Lyapunov equation of Eq. 31.")
     _add_config(p)
+    _add_spec(p)
     p.add_argument("--format", choices=("text", "json"), default="text",
                    help="text table (default) or JSON for scripts (SI units)")
     p.add_argument("--gamma", type=float, metavar="G",
@@ -67,9 +107,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("simulate", help="simulate one closed-loop case",
                        description="Simulate the paper's sine with one controller, the filters "
                                    "on or off, and print the tracking error.")
-    p.add_argument("--controller", choices=("pva", "fl-pd", "fl-df"), required=True)
-    p.add_argument("--filters", choices=("on", "off"), required=True,
-                   help="instrumentation filters on the measured y, v, a")
+    p.add_argument("--controller", choices=tuple(CONTROLLERS), required=True,
+                   help="a registered controller (see 'pneumatic-ctrl controllers')")
+    p.add_argument("--filters", choices=("on", "off"), default="on",
+                   help="instrumentation filters on the measured y, v, a (default on, as on "
+                        "the paper's bench)")
     p.add_argument("--engine", choices=("fast", "iosys"), default="fast",
                    help="compiled fixed-step RK4 (default) or python-control's "
                         "input_output_response")
@@ -91,6 +133,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-step", type=float, default=None, metavar="S",
                    help="iosys engine max_step [s] (default dt * decimate)")
     _add_config(p)
+    p.add_argument("--controller-config", metavar="MODEL.toml",
+                   help="bench file the controller believes (default: the plant's, --config): "
+                        "its gains are designed for it, its law and filters use it")
+    _add_spec(p)
     p.add_argument("--out", metavar="FILE", help="save the signals to FILE.csv or FILE.npz")
     p.add_argument("--format", choices=("text", "json"), default="text")
     p.set_defaults(run=_cmd_simulate)
@@ -116,6 +162,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="runs of each engine; the median is reported (default 5)")
     p.add_argument("--format", choices=("text", "json"), default="text")
     p.set_defaults(run=_cmd_bench)
+
+    p = sub.add_parser("controllers", help="list the registered controllers",
+                       description="List every registered controller: name, description, "
+                                   "gains, states, recorded outputs and design specification "
+                                   "with its defaults.")
+    p.add_argument("--format", choices=("text", "json"), default="text")
+    p.set_defaults(run=_cmd_controllers)
 
     p = sub.add_parser("params", help="print a bench as TOML, with each value's provenance",
                        description="Print a bench as TOML (the paper's by default), each value "
@@ -147,9 +200,11 @@ def _read_trajectory(path):
 def _scenario(args):
     from .closed_loop import Scenario
     reference = _read_trajectory(args.reference) if getattr(args, "reference", None) else None
+    spec = _spec_for(args.controller, _spec_values(args))
     try:
         return Scenario(controller=args.controller, filters=args.filters == "on",
-                        t_final=args.t_final, pva_gains=args.pva_gains, reference=reference)
+                        t_final=args.t_final, pva_gains=args.pva_gains, reference=reference,
+                        spec=spec)
     except (ValueError, TypeError) as exc:
         raise UsageError(str(exc)) from None
 
@@ -159,10 +214,11 @@ def _cmd_simulate(args):
     from .simulate import simulate
 
     bench = _bench(args)
+    model = load_bench(args.controller_config) if args.controller_config else None
     if args.out and not args.out.endswith((".csv", ".npz")):
         raise UsageError(f"--out {args.out!r}: must end in .csv or .npz")
     try:
-        result = simulate(bench, _scenario(args), engine=args.engine, dt=args.dt,
+        result = simulate(bench, _scenario(args), model, engine=args.engine, dt=args.dt,
                           decimate=args.decimate, method=args.method, rtol=args.rtol,
                           max_step=args.max_step)
     except ValueError as exc:
@@ -185,6 +241,9 @@ def _cmd_simulate(args):
           f"{summary['sim_wall_s']:.3f} s")
     print(f"  voltage saturated:  {'yes' if summary['saturated'] else 'no'}")
     print(f"  hit an end stop:    {'yes' if summary['hit_end_stop'] else 'no'}")
+    print(f"  model mismatch:     "
+          f"{'yes (the controller believes ' + args.controller_config + ')' if summary['model_mismatch'] else 'no'}")
+    print("  gains: " + ", ".join(f"{k} = {v:.6g}" for k, v in summary["gains"].items()))
     if args.out:
         print(f"  signals written to {args.out}")
 
@@ -222,10 +281,23 @@ def _fmt_poles(poles):
 
 
 def _cmd_design(args):
-    from .design import design, pva_closed_loop_poles
-    import numpy as np
+    from .design import design
 
-    d = design(_bench(args))
+    common = _spec_values(args)
+    fields = {name: {f.name for f in dataclasses.fields(c.spec_type)}
+              for name, c in CONTROLLERS.items()}
+    unknown = sorted(set(common) - set().union(*fields.values()))
+    if unknown:
+        raise UsageError(f"--spec {unknown[0]}: no controller has such a design field")
+    # each controller takes the fields it has
+    specs = {name: _spec_for(name, {k: v for k, v in common.items() if k in fields[name]})
+             for name in CONTROLLERS}
+    fl_spec = {k: v for k, v in common.items()
+               if k in ("settling_time", "overshoot", "third_pole_factor")}
+    try:
+        d = design(_bench(args), specs=specs, **fl_spec)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
     report = d.as_dict()
     if args.gamma is not None:
         try:
@@ -245,16 +317,21 @@ def _cmd_design(args):
         out.append(f"  {key:4} {getattr(m, key):12.5g} {PAPER_EQ33[key]:10.5g}")
     out += [
         "",
-        f"FL gains (ts = 0.6 s, 2 % overshoot -> zeta = {fl.zeta:.4f}, wn = {fl.wn:.4f} rad/s)",
+        f"FL error dynamics (ts = {specs['fl-df'].settling_time:g} s, "
+        f"{100 * specs['fl-df'].overshoot:g} % overshoot -> zeta = {fl.zeta:.4f}, "
+        f"wn = {fl.wn:.4f} rad/s)",
         f"  {'':4} {'ours':>12} {'paper':>10}",
     ]
     for key in ("k1", "k2", "k3"):
         out.append(f"  {key:4} {getattr(fl, key):12.6g} {PAPER_FL_GAINS[key]:10.6g}")
-    out.append(f"  poles: {_fmt_poles(np.linalg.eigvals(fl.Am))}")
-    out += ["", "PVA gains (Eq. 32)", f"  {'':10} {'kp':>8} {'kv':>8} {'ka':>8}  closed-loop poles"]
-    for label, g in (("rule", d.pva_rule), ("paper", d.pva_paper)):
-        poles = pva_closed_loop_poles(m, g)
-        out.append(f"  {label:10} {g.kp:8.4g} {g.kv:8.4g} {g.ka:8.4g}  {_fmt_poles(poles)}")
+    out += ["", "Gains of every controller (poles: of the designed error dynamics, or of "
+                "Eq. 33 under the controller)"]
+    for cd in d.controllers:
+        ctrl = get_controller(cd.name)
+        gains = ", ".join(f"{g.name} = {cd.gains[g.name]:.6g} {g.unit}" for g in ctrl.gains)
+        out.append(f"  {ctrl.label:6} {cd.gain_set:6} {gains}")
+        if cd.poles:
+            out.append(f"  {'':13} poles: {_fmt_poles(sorted(cd.poles, key=lambda z: (z.real, z.imag)))}")
     ly = d.lyapunov
     out += ["", "Lyapunov bound (Eq. 31, Q = I): ||x|| <= 2 lmax(P)/lmin(Q) * Gamma",
             f"  lambda_max(P) = {ly.lambda_max_P:.6g}, lambda_min(Q) = {ly.lambda_min_Q:.6g}, "
@@ -263,6 +340,22 @@ def _cmd_design(args):
         out.append(f"  Gamma = {args.gamma:.6g} m/s^3  ->  ||(e, e', e'')|| <= "
                    f"{report['lyapunov']['bound']:.6g}")
     print("\n".join(out))
+
+
+def _cmd_controllers(args):
+    listing = [c.as_dict() for c in CONTROLLERS.values()]
+    if args.format == "json":
+        return _print_json(listing)
+    for c in listing:
+        print(f"{c['name']:6}  {c['description']}")
+        print(f"        gains:   " + ", ".join(f"{g['name']} [{g['unit']}]" for g in c["gains"])
+              + (f"  (gain sets: {', '.join(c['gain_sets'])})" if len(c["gain_sets"]) > 1 else ""))
+        print(f"        states:  " + (", ".join(f"{s['name']} [{s['unit']}]" for s in c["states"])
+                                     or "none"))
+        print(f"        outputs: u [V], saturated" + "".join(
+            f", {s['name']} [{s['unit']}]" for s in c["outputs"]))
+        print(f"        design:  " + ", ".join(f"{k} = {v['default']:g} {v['unit']}"
+                                              for k, v in c["design_spec"].items()))
 
 
 def main(argv=None) -> int:

@@ -1,9 +1,16 @@
 """The closed loop of Fig. 2: reference, plant, instrumentation filters and controller.
 
-:class:`Scenario` says what to simulate; :func:`closed_loop_system` assembles
-it from named blocks with :func:`control.interconnect` and gives the initial
-state: the piston at rest at ``L/2``, ``p1 = p2 = p0``, ``z = z^ = 0``, the
-filters at rest on their initial inputs.
+:class:`Scenario` says what to simulate; :func:`loop_layout` stacks the
+states the blocks declare; :func:`closed_loop_system` assembles the loop from
+named blocks with :func:`control.interconnect` and gives the initial state:
+the piston at rest at ``L/2``, ``p1 = p2 = p0``, ``z = 0``, the filters at
+rest on their initial inputs, the controller's states at their declared
+initial values.
+
+The plant and the controller may be given different benches: the plant's is
+the truth, the controller's is what it believes (its gains are designed for
+it, its law and valve inversion use it, and its filters are the ones in the
+loop).
 """
 
 from __future__ import annotations
@@ -14,19 +21,22 @@ from dataclasses import dataclass, field
 import control as ct
 import numpy as np
 
-from .controllers import PVA, controller_block, controller_code
-from .cylinder import cylinder_block, friction_model_code
-from .filters import instrument_filters
+from .controllers import get_controller
+from .controllers.block import CONTROLLER_SIGNALS, controller_block
+from .cylinder import PLANT_STATES, cylinder_block, friction_model_code, initial_state as \
+    plant_initial_state
+from .filters import FILTERED_SIGNALS, filter_initial_state, filter_states, instrument_filters
+from .layout import BlockStates, LoopLayout
 from .references import paper_sine, reference_block
 
 __all__ = ["Scenario", "controller_gains", "closed_loop_system", "initial_state",
-           "LOOP_OUTPUTS", "PVA_GAIN_SETS"]
+           "loop_layout", "recorded_signals", "LOOP_SIGNALS", "PVA_GAIN_SETS"]
 
-PVA_GAIN_SETS = ("rule", "paper")
+PVA_GAIN_SETS = get_controller("pva").gain_sets
 
-#: Signals recorded by both engines, in this order.
-LOOP_OUTPUTS = ("y", "v", "a", "p1", "p2", "z", "F", "yd", "vd", "u", "saturated", "F_hat",
-                "z_hat")
+#: Signals both engines record for every controller, in this order; the
+#: controller's declared outputs and states follow (:func:`recorded_signals`).
+LOOP_SIGNALS = ("y", "v", "a", "p1", "p2", "z", "F", "yd", "vd", *CONTROLLER_SIGNALS)
 
 
 @dataclass(frozen=True)
@@ -35,7 +45,9 @@ class Scenario:
 
     Parameters
     ----------
-    controller : {"fl-df", "fl-pd", "pva"}
+    controller : str
+        A name of :data:`~pneumatic_ctrl.controllers.CONTROLLERS`
+        (``pneumatic-ctrl controllers`` lists them).
     filters : bool
         Instrumentation filters on the measured position, velocity and
         acceleration (350 / 60 / 40 rad/s by default).
@@ -46,9 +58,13 @@ class Scenario:
         A reference of :mod:`pneumatic_ctrl.references`; default the paper's
         sine (centre L/2, 0.45 m, 2 rad/s).
     pva_gains : {"rule", "paper"}
-        PVA gain set: designed by the stated rule, or as printed.
+        PVA gain set: designed by the stated rule, or as printed (the other
+        controllers have only the rule).
     friction : {"continuous", "original"}
-        LuGre version in the plant (the observer always uses the continuous one).
+        LuGre version in the plant (the observers always use the continuous one).
+    spec : object, optional
+        The controller's design specification (its ``spec_type``, e.g.
+        :class:`~pneumatic_ctrl.controllers.FLSpec`); default its defaults.
     """
 
     controller: str = "fl-df"
@@ -57,9 +73,10 @@ class Scenario:
     reference: object = field(default=None, compare=False)
     pva_gains: str = "rule"
     friction: str = "continuous"
+    spec: object = None
 
     def __post_init__(self):
-        controller_code(self.controller)
+        ctrl = get_controller(self.controller)
         friction_model_code(self.friction)
         if not isinstance(self.filters, bool):
             raise TypeError(f"filters = {self.filters!r}: must be True or False")
@@ -69,6 +86,15 @@ class Scenario:
         if self.pva_gains not in PVA_GAIN_SETS:
             raise ValueError(f"pva_gains = {self.pva_gains!r}: must be one of "
                              f"{', '.join(PVA_GAIN_SETS)}")
+        if self.spec is not None and not isinstance(self.spec, ctrl.spec_type):
+            raise ValueError(f"spec = {self.spec!r}: controller {self.controller!r} takes a "
+                             f"{ctrl.spec_type.__name__}")
+
+    @property
+    def gain_set(self) -> str:
+        """The gain set of this scenario's controller (``pva_gains`` for PVA, else ``"rule"``)."""
+        sets = get_controller(self.controller).gain_sets
+        return self.pva_gains if self.pva_gains in sets else sets[0]
 
     def reference_for(self, bench):
         """The reference, checked against the stroke and the valve of ``bench``.
@@ -91,76 +117,100 @@ class Scenario:
         return ref
 
 
-def controller_gains(bench, scenario: Scenario) -> np.ndarray:
-    """The three gains of the scenario's controller, designed for ``bench``."""
-    from .design import fl_gains, linear_model, paper_pva_gains, pva_gains
-
-    fl = fl_gains()
-    if controller_code(scenario.controller) != PVA:
-        g = fl
-    elif scenario.pva_gains == "paper":
-        g = paper_pva_gains()
-    else:
-        g = pva_gains(linear_model(bench), fl)
-    return np.array(list(g.as_dict().values()), dtype=float)
+def controller_gains(bench, scenario: Scenario) -> tuple:
+    """The gains of the scenario's controller, designed for ``bench`` (the controller's model)."""
+    return get_controller(scenario.controller).design_gains(bench, scenario.spec,
+                                                            scenario.gain_set)
 
 
-def initial_state(bench) -> np.ndarray:
-    """Initial state in the order ``y, v, p1, p2, z, y_f, y_f', v_f, v_f', a_f, a_f', z_hat``.
+def loop_layout(controller: str, filters: bool = True) -> LoopLayout:
+    """The loop's states as the blocks declare them: plant, filters (if any), controller.
 
-    The piston at rest at ``L/2``, ``p1 = p2 = p0``, ``z = z^ = 0``, each filter
-    at rest on its initial input. With the filters off their states are kept
-    (at rest) so both engines share one layout.
+    The compiled engine always carries the filters (at rest when they are
+    off), so its layout is ``loop_layout(name, True)``; the interconnected
+    system has them only when they are on.
     """
-    y0 = bench.cylinder.L / 2
-    p0 = bench.supply.p0
-    return np.array([y0, 0.0, p0, p0, 0.0, y0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    blocks = [BlockStates("plant", PLANT_STATES)]
+    if filters:
+        blocks += [filter_states(name) for name, _, _ in FILTERED_SIGNALS]
+    blocks.append(BlockStates("controller", get_controller(controller).states))
+    return LoopLayout(tuple(blocks))
 
 
-def closed_loop_system(bench, scenario: Scenario, *, gains=None):
+def recorded_signals(controller: str) -> tuple:
+    """Names of the signals both engines record for ``controller``, in column order."""
+    spec = get_controller(controller)
+    return LOOP_SIGNALS + tuple(s.name for s in spec.outputs) + tuple(s.name for s in spec.states)
+
+
+def initial_state(bench, controller: str = "fl-df", filters: bool = True) -> np.ndarray:
+    """Initial state in the order of :func:`loop_layout`.
+
+    The plant at rest at ``L/2`` with both chambers at ``p0``
+    (:func:`~pneumatic_ctrl.cylinder.initial_state`), each filter at rest on
+    its initial input, the controller's states at their declared initial
+    values.
+    """
+    plant = plant_initial_state(bench)
+    by_signal = dict(zip((s.name for s in PLANT_STATES), plant))
+    values = list(plant)
+    if filters:
+        for name, _, _ in FILTERED_SIGNALS:
+            # the acceleration is not a state: at rest it is zero
+            values += filter_initial_state(by_signal.get(name, 0.0))
+    values += [s.initial for s in get_controller(controller).states]
+    return np.array(values, dtype=float)
+
+
+def closed_loop_system(bench, scenario: Scenario, *, controller_bench=None, gains=None):
     """The scenario as one :class:`control.InterconnectedSystem`.
+
+    Parameters
+    ----------
+    bench : Bench
+        The plant.
+    scenario : Scenario
+    controller_bench : Bench, optional
+        What the controller believes; default ``bench``.
+    gains : sequence of float, optional
+        Instead of those designed for ``controller_bench``.
 
     Returns
     -------
     sys : control.InterconnectedSystem
-        No external input; outputs :data:`LOOP_OUTPUTS`.
+        No external input; outputs :func:`recorded_signals` but the states.
     x0 : ndarray
         Initial state in the order of ``sys.state_labels``.
     """
+    model = bench if controller_bench is None else controller_bench
     reference = scenario.reference_for(bench)
-    gains = controller_gains(bench, scenario) if gains is None else gains
+    spec = get_controller(scenario.controller)
+    gains = controller_gains(model, scenario) if gains is None else spec.check_gains(gains)
     plant = cylinder_block(bench, friction=scenario.friction)
-    ctrl = controller_block(scenario.controller, bench, gains)
+    ctrl = controller_block(scenario.controller, model, gains)
     ref = reference_block(reference)
     blocks = [ref, plant, ctrl]
     connections = [["plant.u", "controller.u"],
                    ["controller.p1", "plant.p1"], ["controller.p2", "plant.p2"]]
     connections += [[f"controller.{s}", f"reference.{s}"] for s in ("yd", "vd", "ad", "jd")]
     if scenario.filters:
-        blocks += list(instrument_filters(bench.filters))
-        for s in ("y", "v", "a"):
-            connections += [[f"filter_{s}.{s}", f"plant.{s}"],
-                            [f"controller.{s}_m", f"filter_{s}.{s}_f"]]
+        blocks += list(instrument_filters(model.filters))
+        for name, _, _ in FILTERED_SIGNALS:
+            connections += [[f"filter_{name}.{name}", f"plant.{name}"],
+                            [f"controller.{name}_m", f"filter_{name}.{name}_f"]]
     else:
-        connections += [[f"controller.{s}_m", f"plant.{s}"] for s in ("y", "v", "a")]
-    outlist = ["plant.y", "plant.v", "plant.a", "plant.p1", "plant.p2", "plant.F",
-               "reference.yd", "reference.vd", "controller.u", "controller.saturated",
-               "controller.F_hat"]
-    outputs = ["y", "v", "a", "p1", "p2", "F", "yd", "vd", "u", "saturated", "F_hat"]
+        connections += [[f"controller.{name}_m", f"plant.{name}"]
+                        for name, _, _ in FILTERED_SIGNALS]
+    block_of = {"y": "plant", "v": "plant", "a": "plant", "p1": "plant", "p2": "plant",
+                "F": "plant", "yd": "reference", "vd": "reference"}
+    outputs = [name for name in recorded_signals(scenario.controller)
+               if name not in (*(s.name for s in spec.states), "z")]
+    outlist = [f"{block_of.get(name, 'controller')}.{name}" for name in outputs]
     sys = ct.interconnect(blocks, connections=connections, inplist=[], inputs=[],
                           outlist=outlist, outputs=outputs, name="closed_loop",
                           check_unused=False)
-    x_full = initial_state(bench)
-    by_name = {"plant_y": x_full[0], "plant_v": x_full[1], "plant_p1": x_full[2],
-               "plant_p2": x_full[3], "plant_z": x_full[4],
-               "filter_y_y_f": x_full[5], "filter_y_y_f_dot": x_full[6],
-               "filter_v_v_f": x_full[7], "filter_v_v_f_dot": x_full[8],
-               "filter_a_a_f": x_full[9], "filter_a_a_f_dot": x_full[10],
-               "controller_z_hat": x_full[11]}
-    x0 = np.array([by_name[_state_key(label)] for label in sys.state_labels])
+    layout = loop_layout(scenario.controller, scenario.filters)
+    x_layout = dict(zip(layout.labels, initial_state(bench, scenario.controller,
+                                                     scenario.filters)))
+    x0 = np.array([x_layout[label.replace(".", "_")] for label in sys.state_labels])
     return sys, x0
-
-
-def _state_key(label: str) -> str:
-    # interconnect names states "<system>_<state>"
-    return label.replace(".", "_")

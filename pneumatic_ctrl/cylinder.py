@@ -15,11 +15,13 @@ import control as ct
 from ._jit import jit
 from .friction import (CONTINUOUS, ORIGINAL, friction_force, zdot_continuous,
                        zdot_original)
+from .layout import Signal
 from .packed import pack
 from .params import Bench
-from .valve import chamber_volumes, valve_flows
+from .valve import valve_flows
 
 __all__ = [
+    "chamber_volumes",
     "pressure_rates",
     "h_term",
     "end_stop_force",
@@ -29,12 +31,38 @@ __all__ = [
     "plant_derivatives",
     "cylinder_block",
     "PLANT_STATES",
+    "PLANT_STATE_NAMES",
     "PLANT_OUTPUTS",
+    "initial_state",
 ]
 
-PLANT_STATES = ("y", "v", "p1", "p2", "z")
+#: The plant's states, declared once (the loop layout and both engines read them).
+PLANT_STATES = (
+    Signal("y", "m", "piston position from the cap end", atol=1e-9),
+    Signal("v", "m/s", "piston velocity", atol=1e-8),
+    Signal("p1", "Pa", "absolute pressure in chamber 1", atol=1e-2),
+    Signal("p2", "Pa", "absolute pressure in chamber 2", atol=1e-2),
+    Signal("z", "m", "LuGre bristle deflection", atol=1e-13),
+)
+PLANT_STATE_NAMES = tuple(s.name for s in PLANT_STATES)
 PLANT_OUTPUTS = ("y", "v", "a", "p1", "p2", "F", "q1", "q2")
 _FRICTION_MODELS = {"original": ORIGINAL, "continuous": CONTINUOUS}
+
+
+def initial_state(bench: Bench) -> tuple:
+    """The plant at rest at ``L/2``, both chambers at ``p0``, no bristle deflection.
+
+    In the order of :data:`PLANT_STATES`.
+    """
+    y0 = bench.cylinder.L / 2
+    p0 = bench.supply.p0
+    return (y0, 0.0, p0, p0, 0.0)
+
+
+@jit
+def chamber_volumes(y, c):
+    """Chamber volumes ``(V1, V2)`` [m^3] at piston position ``y`` [m] (Eqs. 1, 2)."""
+    return c.V10 + c.A * y, c.V20 + c.A * (c.L - y)
 
 
 @jit
@@ -168,5 +196,5 @@ def cylinder_block(bench: Bench, *, friction: str = "continuous", name: str = "p
         a, _, _, _, F, q1, q2 = plant_derivatives(y, v, p1, p2, z, float(u[0]), c, code)
         return np.array([y, v, a, p1, p2, F, q1, q2])
 
-    return ct.nlsys(updfcn, outfcn, name=name, states=list(PLANT_STATES),
+    return ct.nlsys(updfcn, outfcn, name=name, states=list(PLANT_STATE_NAMES),
                     inputs=["u"], outputs=list(PLANT_OUTPUTS))

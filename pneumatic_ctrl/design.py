@@ -8,6 +8,7 @@ input here except where a function says so (``PAPER_PVA_GAINS``).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -15,7 +16,7 @@ import control as ct
 import numpy as np
 import scipy.linalg
 
-from .cylinder import PLANT_STATES, cylinder_block
+from .cylinder import PLANT_STATE_NAMES, cylinder_block
 from .paper import PAPER_DESIGN_SPEC, PAPER_PVA_GAINS
 from .params import Bench
 
@@ -24,7 +25,8 @@ __all__ = [
     "LinearModel", "linear_model", "stroke_family",
     "FLGains", "fl_gains", "PVAGains", "pva_gains", "paper_pva_gains", "pva_closed_loop_poles",
     "pva_sine_error_rms",
-    "LyapunovBound", "lyapunov_bound", "Design", "design",
+    "LyapunovBound", "lyapunov_bound", "ControllerDesign", "controller_designs",
+    "Design", "design",
 ]
 
 
@@ -79,7 +81,7 @@ def linearize_plant(bench: Bench, y: float | None = None, *, friction: str = "co
     lin = ct.linearize(scaled, op.x / scale, [0.0])
     S, S_inv = np.diag(scale), np.diag(1.0 / scale)
     return ct.ss(S @ lin.A @ S_inv, S @ lin.B, lin.C @ S_inv, lin.D,
-                 states=list(PLANT_STATES), inputs=plant.input_labels,
+                 states=list(PLANT_STATE_NAMES), inputs=plant.input_labels,
                  outputs=plant.output_labels, name="plant_linear")
 
 
@@ -239,15 +241,18 @@ def fl_gains(settling_time: float = PAPER_DESIGN_SPEC["settling_time"],
 
 @dataclass(frozen=True)
 class PVAGains:
-    """Gains of Eq. 32, ``u = -kp e - kv e' - ka e''`` [V/m, V s/m, V s^2/m]."""
+    """Gains of Eq. 32, ``u = -k_pos e - k_vel e' - k_acc e''`` [V/m, V s/m, V s^2/m].
 
-    kp: float
-    kv: float
-    ka: float
+    The paper calls them kp, kv and ka; here ``kv`` is only the LuGre sharpness.
+    """
+
+    k_pos: float
+    k_vel: float
+    k_acc: float
     label: str
 
     def as_dict(self):
-        return {"kp": self.kp, "kv": self.kv, "ka": self.ka}
+        return {"k_pos": self.k_pos, "k_vel": self.k_vel, "k_acc": self.k_acc}
 
 
 def _companion(model: LinearModel):
@@ -261,19 +266,20 @@ def pva_gains(model: LinearModel, fl: FLGains) -> PVAGains:
     """PVA gains that give Eq. 33 the FL error polynomial (``control.place``)."""
     A, B = _companion(model)
     K = ct.place(A, B, list(fl.poles))
-    return PVAGains(kp=float(K[0, 0]), kv=float(K[0, 1]), ka=float(K[0, 2]),
+    return PVAGains(k_pos=float(K[0, 0]), k_vel=float(K[0, 1]), k_acc=float(K[0, 2]),
                     label="rule: same characteristic polynomial as FL, on Eq. 33")
 
 
 def paper_pva_gains() -> PVAGains:
-    """The PVA gains printed in Sec. 5 (only kp follows the stated rule)."""
-    return PVAGains(**PAPER_PVA_GAINS, label="printed in Sec. 5")
+    """The PVA gains printed in Sec. 5 (only the position gain follows the stated rule)."""
+    kp, kv, ka = (PAPER_PVA_GAINS[k] for k in ("kp", "kv", "ka"))   # the paper's names
+    return PVAGains(k_pos=kp, k_vel=kv, k_acc=ka, label="printed in Sec. 5")
 
 
 def pva_closed_loop_poles(model: LinearModel, gains: PVAGains) -> np.ndarray:
     """Poles of Eq. 33 under Eq. 32."""
     A, B = _companion(model)
-    K = np.array([[gains.kp, gains.kv, gains.ka]])
+    K = np.array([[gains.k_pos, gains.k_vel, gains.k_acc]])
     return np.linalg.eigvals(A - B @ K)
 
 
@@ -282,7 +288,7 @@ def pva_sine_error_rms(model: LinearModel, gains: PVAGains, amplitude: float,
     """Steady RMS position error [m] of Eq. 33 under Eq. 32 tracking a sine.
 
     The error transfer function is ``E/Yd = -1 / (1 + G(s) C(s))`` with
-    ``G`` the model's transfer function and ``C = kp + kv s + ka s^2``; its
+    ``G`` the model's transfer function and ``C = k_pos + k_vel s + k_acc s^2``; its
     gain at ``j omega`` times ``amplitude / sqrt(2)``.
     """
     if not (math.isfinite(amplitude) and math.isfinite(omega) and omega > 0):
@@ -290,7 +296,7 @@ def pva_sine_error_rms(model: LinearModel, gains: PVAGains, amplitude: float,
                          "omega positive")
     s = 1j * omega
     G = complex(np.squeeze(model.tf(s)))
-    C = gains.kp + gains.kv * s + gains.ka * s * s
+    C = gains.k_pos + gains.k_vel * s + gains.k_acc * s * s
     return float(abs(1.0 / (1.0 + G * C)) * abs(amplitude) / math.sqrt(2.0))
 
 
@@ -328,6 +334,54 @@ def lyapunov_bound(fl: FLGains, Q=None) -> LyapunovBound:
 
 
 @dataclass(frozen=True)
+class ControllerDesign:
+    """One registered controller's gains for one gain set, and the poles they place."""
+
+    name: str
+    gain_set: str
+    gains: dict
+    poles: tuple
+    spec: object = field(repr=False)
+
+    def as_dict(self):
+        return {"gains": self.gains, "poles": _pole_pairs(self.poles)}
+
+
+def _pole_pairs(p):
+    return [[float(np.real(z)), float(np.imag(z))]
+            for z in sorted(p, key=lambda z: (z.real, z.imag))]
+
+
+def controller_designs(bench: Bench, y: float | None = None, specs=None, **common) -> tuple:
+    """Every registered controller's gains for every gain set it has, designed for ``bench``.
+
+    ``specs`` maps a controller name to its design specification; the others
+    get their specification's defaults with the fields in ``common`` (for
+    example ``settling_time=0.8``) replaced where they have them.
+    """
+    from .controllers import CONTROLLERS
+
+    specs = {} if specs is None else dict(specs)
+    unknown = sorted(set(specs) - set(CONTROLLERS))
+    if unknown:
+        raise ValueError(f"specs: unknown controllers {unknown}")
+    out = []
+    for name, ctrl in CONTROLLERS.items():
+        spec = specs.get(name)
+        if spec is None:
+            fields = {f.name for f in dataclasses.fields(ctrl.spec_type)}
+            spec = ctrl.spec_type(**{k: v for k, v in common.items() if k in fields})
+        for gain_set in ctrl.gain_sets:
+            gains = ctrl.design_gains(bench, spec, gain_set, y)
+            poles = (tuple(ctrl.linear_poles(bench, spec, gains, y))
+                     if ctrl.linear_poles is not None else ())
+            out.append(ControllerDesign(name=name, gain_set=gain_set,
+                                        gains=dict(zip(ctrl.gain_names, gains)),
+                                        poles=poles, spec=spec))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
 class Design:
     """Everything ``pneumatic-ctrl design`` reports."""
 
@@ -337,32 +391,38 @@ class Design:
     pva_rule: PVAGains
     pva_paper: PVAGains
     lyapunov: LyapunovBound
+    controllers: tuple = ()
 
     def as_dict(self):
-        def poles(p):
-            return [[float(np.real(z)), float(np.imag(z))] for z in sorted(p, key=lambda z: (z.real, z.imag))]
         op = self.operating_point
+        controllers = {}
+        for d in self.controllers:
+            controllers.setdefault(d.name, {})[d.gain_set] = d.as_dict()
         return {
             "linear_model": self.model.as_dict(),
             "fl_gains": self.fl.as_dict(),
             "pva_gains": {"rule": self.pva_rule.as_dict(), "paper": self.pva_paper.as_dict()},
             "closed_loop_poles": {
-                "fl": poles(np.linalg.eigvals(self.fl.Am)),
-                "pva_rule": poles(pva_closed_loop_poles(self.model, self.pva_rule)),
-                "pva_paper": poles(pva_closed_loop_poles(self.model, self.pva_paper)),
+                "fl": _pole_pairs(np.linalg.eigvals(self.fl.Am)),
+                "pva_rule": _pole_pairs(pva_closed_loop_poles(self.model, self.pva_rule)),
+                "pva_paper": _pole_pairs(pva_closed_loop_poles(self.model, self.pva_paper)),
             },
+            "controllers": controllers,
             "lyapunov": self.lyapunov.as_dict(),
             "operating_point": {"y": op.y, "p0": op.p0, "ps": op.ps},
         }
 
 
-def design(bench: Bench, y: float | None = None, **spec) -> Design:
-    """Linear model, FL and PVA gains and the Lyapunov factor for a bench.
+def design(bench: Bench, y: float | None = None, *, specs=None, **spec) -> Design:
+    """Linear model, FL and PVA gains, every controller's gains and the Lyapunov factor.
 
-    ``spec`` takes the keywords of :func:`fl_gains`.
+    ``spec`` takes the keywords of :func:`fl_gains` (the FL error dynamics);
+    ``specs`` maps a controller name to its own design specification (see
+    :func:`controller_designs`).
     """
     model = linear_model(bench, y)
     fl = fl_gains(**spec)
     return Design(operating_point=operating_point(bench, y), model=model, fl=fl,
                   pva_rule=pva_gains(model, fl), pva_paper=paper_pva_gains(),
-                  lyapunov=lyapunov_bound(fl))
+                  lyapunov=lyapunov_bound(fl),
+                  controllers=controller_designs(bench, y, specs, **spec))

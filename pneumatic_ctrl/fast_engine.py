@@ -2,28 +2,48 @@
 
 It calls the same compiled functions as the python-control blocks
 (:func:`~pneumatic_ctrl.cylinder.mechanics`, :func:`~pneumatic_ctrl.cylinder.pneumatics`,
-:func:`~pneumatic_ctrl.controllers.control_law`, the reference functions) and
-the filters' own state-space matrices; no equation is written again here.
-State layout: ``y, v, p1, p2, z, y_f, y_f', v_f, v_f', a_f, a_f', z_hat``.
+the registered controller's law, the reference functions) and the filters'
+own state-space matrices; no equation is written again here. The state
+vector is :func:`~pneumatic_ctrl.closed_loop.loop_layout` with the filters
+(at rest when they are off): every index below is read from it.
+
+The loop is compiled once per controller (its name is a literal argument, see
+:mod:`pneumatic_ctrl.controllers.dispatch`) and cached on disk.
 """
 
 from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from ._jit import jit, jit_inline
-from .controllers import control_law
+
+from .controllers.dispatch import controller_law, load_states, store_states
 from .cylinder import mechanics, pneumatics
+from .layout import BlockStates, LoopLayout
+from .cylinder import PLANT_STATES
+from .filters import FILTERED_SIGNALS, filter_states
 from .limits import state_violation
 from .references import TABLE, reference_at
 
-__all__ = ["run_rk4", "N_STATES", "N_OUT"]
+__all__ = ["run_rk4", "n_columns"]
 
-N_STATES = 12
-#: Columns of the output array: t, then closed_loop.LOOP_OUTPUTS.
-N_OUT = 14
+# The indices of the stacked state, from the blocks' declarations.
+_BASE = LoopLayout((BlockStates("plant", PLANT_STATES),
+                    *(filter_states(name) for name, _, _ in FILTERED_SIGNALS)))
+_Y, _V, _P1, _P2, _Z = (_BASE.index("plant", s) for s in ("y", "v", "p1", "p2", "z"))
+_YF, _VF, _AF = (_BASE.offset(f"filter_{name}") for name, _, _ in FILTERED_SIGNALS)
+#: Index of the controller's first state: after the plant and the filters.
+_CONTROLLER = _BASE.n_states
+
+
+def n_columns(controller: str) -> int:
+    """Columns of the output array for ``controller``: ``t`` and its recorded signals."""
+    from .closed_loop import recorded_signals
+    return 1 + len(recorded_signals(controller))
+
 
 
 @jit
@@ -36,35 +56,41 @@ def _filter_rate(s0, s1, m, signal):
 
 
 @jit_inline
-def _loop_rhs(x, dx, ref, kind, gains, filters_on, filt, c, friction_model):
+def _loop_rhs(x, dx, ref, name, gains, filters_on, filt, c, cm, friction_model):
     """Closed-loop derivatives into ``dx`` for reference values ``ref = (yd, vd, ad, jd)``.
 
-    Returns the signals worth recording.
+    ``c`` is the plant's packed bench, ``cm`` the controller's. Returns
+    ``(saturated, recorded)``: ``recorded`` holds the values of
+    :data:`~pneumatic_ctrl.closed_loop.LOOP_SIGNALS`, then the controller's
+    outputs and states, in :func:`~pneumatic_ctrl.closed_loop.recorded_signals` order.
     """
-    y, v, p1, p2, z = x[0], x[1], x[2], x[3], x[4]
+    y, v, p1, p2, z = x[_Y], x[_V], x[_P1], x[_P2], x[_Z]
     a, z_dot, F = mechanics(y, v, p1, p2, z, c, friction_model)
     if filters_on:
-        ym, vm, am = x[5], x[7], x[9]
+        ym, vm, am = x[_YF], x[_VF], x[_AF]
     else:
         ym, vm, am = y, v, a
     yd, vd, ad, jd = ref
-    u, saturated, z_hat_dot, F_hat = control_law(kind, ym, vm, am, p1, p2, yd, vd, ad, jd,
-                                                 x[11], gains, c)
+    xc = load_states(x, _CONTROLLER, name)
+    u, saturated, dxc, outs = controller_law(name, xc, ym, vm, am, p1, p2, yd, vd, ad, jd,
+                                             gains, cm)
     p1_dot, p2_dot, q1, q2 = pneumatics(y, v, p1, p2, u, c)
-    dx[0] = v
-    dx[1] = a
-    dx[2] = p1_dot
-    dx[3] = p2_dot
-    dx[4] = z_dot
+    dx[_Y] = v
+    dx[_V] = a
+    dx[_P1] = p1_dot
+    dx[_P2] = p2_dot
+    dx[_Z] = z_dot
     if filters_on:
-        dx[5], dx[6] = _filter_rate(x[5], x[6], filt[0], y)
-        dx[7], dx[8] = _filter_rate(x[7], x[8], filt[1], v)
-        dx[9], dx[10] = _filter_rate(x[9], x[10], filt[2], a)
+        dx[_YF], dx[_YF + 1] = _filter_rate(x[_YF], x[_YF + 1], filt[0], y)
+        dx[_VF], dx[_VF + 1] = _filter_rate(x[_VF], x[_VF + 1], filt[1], v)
+        dx[_AF], dx[_AF + 1] = _filter_rate(x[_AF], x[_AF + 1], filt[2], a)
     else:
-        for i in range(5, 11):
+        for i in range(_YF, _CONTROLLER):
             dx[i] = 0.0
-    dx[11] = z_hat_dot
-    return a, F, yd, vd, u, saturated, F_hat
+    store_states(dx, _CONTROLLER, dxc)
+    # in LOOP_SIGNALS order
+    recorded = (y, v, a, p1, p2, z, F, yd, vd, u, 1.0 if saturated else 0.0) + outs + xc
+    return saturated, recorded
 
 
 @jit_inline
@@ -76,30 +102,21 @@ def _reference(t, half_index, ref_kind, ref_prm, ref_table):
     return reference_at(t, ref_kind, ref_prm)
 
 
-@jit
-def _record(out, row, t, x, a, F, yd, vd, u, saturated, F_hat):
+@jit_inline
+def _record(out, row, t, recorded):
     out[row, 0] = t
-    out[row, 1] = x[0]
-    out[row, 2] = x[1]
-    out[row, 3] = a
-    out[row, 4] = x[2]
-    out[row, 5] = x[3]
-    out[row, 6] = x[4]
-    out[row, 7] = F
-    out[row, 8] = yd
-    out[row, 9] = vd
-    out[row, 10] = u
-    out[row, 11] = 1.0 if saturated else 0.0
-    out[row, 12] = F_hat
-    out[row, 13] = x[11]
+    for i in range(len(recorded)):
+        out[row, i + 1] = recorded[i]
 
 
 @jit
-def run_rk4(x0, dt, n_steps, decimate, kind, gains, filters_on, filt,
-            ref_kind, ref_prm, ref_table, c, friction_model, out, x_end):
+def run_rk4(name, x0, dt, n_steps, decimate, gains, filters_on, filt,
+            ref_kind, ref_prm, ref_table, c, cm, friction_model, out, x_end):
     """Integrate ``n_steps`` RK4 steps of ``dt`` [s] from ``x0``.
 
-    ``gains`` is a 3-tuple; ``filt`` holds, for the position, velocity and
+    ``name`` is the controller's registered name, ``gains`` its gains
+    tuple; ``c`` and ``cm`` are the packed benches of the plant and of the
+    controller's model. ``filt`` holds, for the position, velocity and
     acceleration filters, ``(A00, A01, A10, A11, B0, B1)`` of
     :func:`~pneumatic_ctrl.filters.butterworth2_matrices`. Tuples rather
     than arrays: they cross the many small calls per step without reference
@@ -107,7 +124,7 @@ def run_rk4(x0, dt, n_steps, decimate, kind, gains, filters_on, filt,
 
     The state at the start of every ``decimate``-th step, and the final
     state, are written to ``out``, which must have at least
-    ``(n_steps - 1) // decimate + 2`` rows and :data:`N_OUT` columns.
+    ``(n_steps - 1) // decimate + 2`` rows and :func:`n_columns` columns.
 
     Returns
     -------
@@ -124,12 +141,14 @@ def run_rk4(x0, dt, n_steps, decimate, kind, gains, filters_on, filt,
     violation : int
         The code of that failure (0 if none).
     """
+    numba.literally(name)
+    n = x0.size
     x = x0.copy()
-    k1 = np.empty(N_STATES)
-    k2 = np.empty(N_STATES)
-    k3 = np.empty(N_STATES)
-    k4 = np.empty(N_STATES)
-    xt = np.empty(N_STATES)
+    rate1 = np.empty(n)
+    rate2 = np.empty(n)
+    rate3 = np.empty(n)
+    rate4 = np.empty(n)
+    xt = np.empty(n)
     rows = 0
     saturated_steps = 0
     contact_steps = 0
@@ -139,43 +158,43 @@ def run_rk4(x0, dt, n_steps, decimate, kind, gains, filters_on, filt,
         # the reference at t + dt is the next step's start: each time is evaluated once
         ref_mid = _reference(t + 0.5 * dt, 2 * step + 1, ref_kind, ref_prm, ref_table)
         ref_end = _reference(t + dt, 2 * step + 2, ref_kind, ref_prm, ref_table)
-        a, F, yd, vd, u, s1, F_hat = _loop_rhs(x, k1, ref_start, kind, gains, filters_on,
-                                               filt, c, friction_model)
+        sat1, recorded = _loop_rhs(x, rate1, ref_start, name, gains, filters_on, filt, c, cm,
+                                   friction_model)
         if step % decimate == 0:
-            _record(out, rows, t, x, a, F, yd, vd, u, s1, F_hat)
+            _record(out, rows, t, recorded)
             rows += 1
-        for i in range(N_STATES):
-            xt[i] = x[i] + 0.5 * dt * k1[i]
-        s2 = _loop_rhs(xt, k2, ref_mid,
-                       kind, gains, filters_on, filt, c, friction_model)[5]
-        for i in range(N_STATES):
-            xt[i] = x[i] + 0.5 * dt * k2[i]
-        s3 = _loop_rhs(xt, k3, ref_mid,
-                       kind, gains, filters_on, filt, c, friction_model)[5]
-        for i in range(N_STATES):
-            xt[i] = x[i] + dt * k3[i]
-        s4 = _loop_rhs(xt, k4, ref_end,
-                       kind, gains, filters_on, filt, c, friction_model)[5]
+        for i in range(n):
+            xt[i] = x[i] + 0.5 * dt * rate1[i]
+        sat2 = _loop_rhs(xt, rate2, ref_mid, name, gains, filters_on, filt, c, cm,
+                         friction_model)[0]
+        for i in range(n):
+            xt[i] = x[i] + 0.5 * dt * rate2[i]
+        sat3 = _loop_rhs(xt, rate3, ref_mid, name, gains, filters_on, filt, c, cm,
+                         friction_model)[0]
+        for i in range(n):
+            xt[i] = x[i] + dt * rate3[i]
+        sat4 = _loop_rhs(xt, rate4, ref_end, name, gains, filters_on, filt, c, cm,
+                         friction_model)[0]
         finite = True
-        for i in range(N_STATES):
-            x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        for i in range(n):
+            x[i] += dt / 6.0 * (rate1[i] + 2.0 * rate2[i] + 2.0 * rate3[i] + rate4[i])
             if not math.isfinite(x[i]):
                 finite = False
-        if s1 or s2 or s3 or s4:
+        if sat1 or sat2 or sat3 or sat4:
             saturated_steps += 1
-        if x[0] < 0.0 or x[0] > c.L:
+        if x[_Y] < 0.0 or x[_Y] > c.L:
             contact_steps += 1
-        code = state_violation(x[0], x[1], x[2], x[3], x[4], x[11], c)
+        code = state_violation(x[_Y], x[_V], x[_P1], x[_P2], x[_Z], c)
         if code == 0 and not finite:
             code = 1
         if code != 0:
-            for i in range(N_STATES):
+            for i in range(n):
                 x_end[i] = x[i]
             return rows, saturated_steps, contact_steps, step, code
         ref_start = ref_end
-    a, F, yd, vd, u, s1, F_hat = _loop_rhs(x, k1, ref_start, kind, gains, filters_on,
-                                           filt, c, friction_model)
-    _record(out, rows, n_steps * dt, x, a, F, yd, vd, u, s1, F_hat)
-    for i in range(N_STATES):
+    recorded = _loop_rhs(x, rate1, ref_start, name, gains, filters_on, filt, c, cm,
+                         friction_model)[1]
+    _record(out, rows, n_steps * dt, recorded)
+    for i in range(n):
         x_end[i] = x[i]
     return rows + 1, saturated_steps, contact_steps, -1, 0

@@ -7,9 +7,31 @@ import math
 import control as ct
 import numpy as np
 
+from .layout import BlockStates, Signal
 from .params import Filters
 
-__all__ = ["butterworth2_matrices", "butterworth2_block", "instrument_filters"]
+__all__ = ["butterworth2_matrices", "butterworth2_block", "instrument_filters",
+           "FILTERED_SIGNALS", "filter_states", "filter_initial_state"]
+
+#: The measured signals that are filtered: name, unit and the solver atol of the
+#: filtered value (its rate gets ten times that, in its own unit).
+FILTERED_SIGNALS = (("y", "m", 1e-9), ("v", "m/s", 1e-8), ("a", "m/s^2", 1e-7))
+
+
+def filter_states(signal: str) -> BlockStates:
+    """The declared states of the filter of ``signal``: its output and the output's rate."""
+    for name, unit, atol in FILTERED_SIGNALS:
+        if name == signal:
+            return BlockStates(f"filter_{name}", (
+                Signal(f"{name}_f", unit, f"filtered {name}", atol=atol),
+                Signal(f"{name}_f_dot", f"{unit}/s", f"rate of the filtered {name}",
+                       atol=10 * atol)))
+    raise KeyError(signal)
+
+
+def filter_initial_state(x0: float) -> tuple:
+    """A filter at rest on its initial input ``x0``: ``(x0, 0)``."""
+    return (x0, 0.0)
 
 
 def butterworth2_matrices(wc: float):
@@ -41,12 +63,17 @@ def butterworth2_block(wc: float, signal: str, *, name: str | None = None):
         System name; default ``"filter_" + signal``.
     """
     A, B, C, D = butterworth2_matrices(wc)
+    declared = filter_states(signal)
     return ct.ss(A, B, C, D, inputs=[signal], outputs=[f"{signal}_f"],
-                 states=[f"{signal}_f", f"{signal}_f_dot"], name=name or f"filter_{signal}")
+                 states=list(declared.names), name=name or declared.block)
 
 
 def instrument_filters(filters: Filters):
     """The three filters of the paper: position, velocity and acceleration."""
-    return (butterworth2_block(filters.wc_position, "y"),
-            butterworth2_block(filters.wc_velocity, "v"),
-            butterworth2_block(filters.wc_acceleration, "a"))
+    return tuple(butterworth2_block(wc, name) for wc, (name, _, _) in
+                 zip(cutoffs(filters), FILTERED_SIGNALS))
+
+
+def cutoffs(filters: Filters) -> tuple:
+    """Cut-offs [rad/s] in the order of :data:`FILTERED_SIGNALS`."""
+    return (filters.wc_position, filters.wc_velocity, filters.wc_acceleration)

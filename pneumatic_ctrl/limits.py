@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 from ._jit import jit
+from .cylinder import chamber_volumes
 
 __all__ = ["state_violation", "VIOLATIONS", "SimulationError", "rk4_bristle_dt_limit",
            "RK4_REAL_AXIS_LIMIT", "valve_speed_limit"]
@@ -36,19 +37,23 @@ RK4_REAL_AXIS_LIMIT = 2.785
 
 
 @jit
-def state_violation(y, v, p1, p2, z, z_hat, c):
-    """0 if the state is sound, else the code of the first problem found (see VIOLATIONS)."""
+def state_violation(y, v, p1, p2, z, c):
+    """0 if the plant's state is sound, else the code of the first problem found (see VIOLATIONS).
+
+    The engines check the controller's states for non-finite values themselves.
+    """
     if not (math.isfinite(y) and math.isfinite(v) and math.isfinite(p1) and math.isfinite(p2)
-            and math.isfinite(z) and math.isfinite(z_hat)):
+            and math.isfinite(z)):
         return NOT_FINITE
     if abs(v) > 100.0:
         return RUNAWAY_SPEED
     if not (0.0 < p1 < 100.0 * c.ps and 0.0 < p2 < 100.0 * c.ps):
         return RUNAWAY_PRESSURE
     z_max = 10.0 * c.F_S / c.sigma0
-    if abs(z) > z_max or abs(z_hat) > z_max:
+    if abs(z) > z_max:
         return RUNAWAY_BRISTLE
-    if c.V10 + c.A * y <= 0.0 or c.V20 + c.A * (c.L - y) <= 0.0:
+    V1, V2 = chamber_volumes(y, c)
+    if V1 <= 0.0 or V2 <= 0.0:
         return THROUGH_END_CAP
     return OK
 
@@ -61,7 +66,7 @@ class SimulationError(RuntimeError):
     t : float
         Time [s] at which the failure was detected.
     state : dict
-        The plant state ``y, v, p1, p2, z`` (and ``z_hat``) at that time.
+        The plant state ``y, v, p1, p2, z`` and the controller's states at that time.
     reason : str
         What went wrong (one of :data:`VIOLATIONS`, or the solver's message).
     result : SimulationResult
@@ -93,12 +98,13 @@ def valve_speed_limit(bench) -> float:
     limit is the smallest of the four processes at ``p = p0``.
     """
     from .packed import pack
-    from .valve import exhaust_factor, fill_factor, opening_factor
+    from .valve import opening_factor, process_factors
 
     c = pack(bench)
     p0 = bench.supply.p0
-    flows = [c.q_max * fill_factor(c.fp_fill1, p0, c) * opening_factor(c.fu_fill1, 1.0),
-             c.q_max * exhaust_factor(c.fp_exh2, p0, c) * opening_factor(c.fu_exh2, 1.0),
-             c.q_max * exhaust_factor(c.fp_exh1, p0, c) * opening_factor(c.fu_exh1, 1.0),
-             c.q_max * fill_factor(c.fp_fill2, p0, c) * opening_factor(c.fu_fill2, 1.0)]
+    flows = []
+    for positive in (True, False):
+        fu1, factor1, fu2, factor2 = process_factors(positive, p0, p0, c)
+        flows += [c.q_max * factor1 * opening_factor(fu1, 1.0),
+                  c.q_max * factor2 * opening_factor(fu2, 1.0)]
     return min(flows) * c.R * c.T / (c.A * p0)

@@ -20,6 +20,7 @@ import dataclasses
 
 import numpy as np
 
+from .cylinder import chamber_volumes
 from .params import Bench, Cylinder, Filters, Friction, Supply
 from .valve_fit import fit_valve_polynomials, iso6358_curves
 
@@ -52,7 +53,8 @@ def _cylinder():
 
 
 def _mid_volumes(cyl):
-    return cyl.V10 + cyl.A * cyl.L / 2, cyl.V20 + cyl.A * cyl.L / 2
+    # the compiled function's Python original reads the dataclass's fields by the same names
+    return chamber_volumes.py_func(cyl.L / 2, cyl)
 
 
 def _valve_at(b, ps, patm, u_max):

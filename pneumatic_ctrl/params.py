@@ -199,6 +199,11 @@ class Bench:
                     f"Bench.{name} must be a {kind.__name__}, got {type(value).__name__}")
         object.__setattr__(self, "provenance", MappingProxyType(dict(self.provenance)))
 
+    def __reduce__(self):
+        # the read-only provenance view does not pickle; rebuild it from a plain dict
+        return (type(self), tuple(getattr(self, name) for name in SECTIONS)
+                + (dict(self.provenance),))
+
     def replace(self, **sections) -> "Bench":
         """A copy with whole sections replaced; provenance of replaced sections is dropped."""
         kept = {k: v for k, v in self.provenance.items() if k.split(".")[0] not in sections}

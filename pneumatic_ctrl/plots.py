@@ -12,11 +12,9 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from .bench_io import write_bytes_atomic
+from .controllers import get_controller
 
 __all__ = ["plot_fig3", "plot_fig4", "plot_fig5"]
-
-_COLORS = {"pva": "tab:red", "fl-pd": "tab:blue", "fl-df": "tab:green"}
-_LABELS = {"pva": "PVA", "fl-pd": "FL-PD", "fl-df": "FL-DF"}
 
 
 def _save(fig, path):
@@ -28,19 +26,20 @@ def _save(fig, path):
 def _tracking(base, path, t_final, signal, ref, scale, unit, title):
     fig = Figure(figsize=(9, 7), layout="constrained")
     ax_a, ax_b = fig.subplots(2, 1, sharex=True)
-    any_run = base["on"]["fl-df"]
+    any_run = next(iter(base["on"].values()))
     keep = any_run.t <= t_final
     ax_a.plot(any_run.t[keep], any_run.signals[ref][keep] * scale, "k--", lw=1.2,
               label="reference")
-    for ctrl in ("pva", "fl-pd", "fl-df"):
+    for ctrl in base["on"]:
+        spec = get_controller(ctrl)
         r = base["on"][ctrl]
-        ax_a.plot(r.t[keep], r.signals[signal][keep] * scale, color=_COLORS[ctrl], lw=1,
-                  label=f"{_LABELS[ctrl]} (filters on)")
+        ax_a.plot(r.t[keep], r.signals[signal][keep] * scale, color=spec.color, lw=1,
+                  label=f"{spec.label} (filters on)")
         for row, style in (("on", "-"), ("off", ":")):
             r = base[row][ctrl]
             err = (r.signals[signal] - r.signals[ref]) * scale
-            ax_b.plot(r.t[keep], err[keep], style, color=_COLORS[ctrl], lw=1,
-                      label=f"{_LABELS[ctrl]}, filters {row}")
+            ax_b.plot(r.t[keep], err[keep], style, color=spec.color, lw=1,
+                      label=f"{spec.label}, filters {row}")
     ax_a.set_ylabel(f"{title} [{unit}]")
     ax_a.set_title(f"(a) {title} tracking")
     ax_a.legend(loc="upper right", fontsize=8)
@@ -54,9 +53,10 @@ def _tracking(base, path, t_final, signal, ref, scale, unit, title):
 
 
 def plot_fig3(base, path, t_final):
-    """Fig. 3: position tracking of the three controllers, and errors with and without filters.
+    """Fig. 3: position tracking of the controllers, and errors with and without filters.
 
-    ``base[row][controller]`` holds a :class:`~pneumatic_ctrl.simulate.SimulationResult`.
+    ``base[row][controller]`` holds a :class:`~pneumatic_ctrl.simulate.SimulationResult`;
+    the controllers are drawn in that order, in the colours they declare.
     """
     _tracking(base, path, t_final, "y", "yd", 1e3, "mm", "position")
 

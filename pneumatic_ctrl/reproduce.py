@@ -87,9 +87,12 @@ class _Runner:
         fs, ctrl, row, gains = key
         label = (f"friction x{fs:g}, {ctrl.upper():5}, filters {row:3}"
                  + (f", PVA gains {gains}" if ctrl == "pva" else ""))
-        _progress(self.stream, f"[{self.done:2d}/{self.total}] {label}: "
-                               f"RMS over {scenario.t_final:g} s {result.rms_error_mm():7.3f} mm "
-                               f"({time.perf_counter() - start:.2f} s)")
+        # a 20 s run serves both: Table 1 reads its first 10 s, the study all of it
+        _progress(self.stream, f"[{self.done:2d}/{self.total}] {label}: RMS "
+                               f"{result.rms_error_mm(0.0, DEFAULT_T_FINAL):7.3f} mm over "
+                               f"0-{DEFAULT_T_FINAL:g} s (Table 1), "
+                               f"{result.rms_error_mm():7.3f} mm over 0-{scenario.t_final:g} s "
+                               f"(study) ({time.perf_counter() - start:.2f} s)")
         self.results[key] = result
         return result
 
@@ -100,7 +103,7 @@ def _scaled_friction(bench, scale):
     The bristle deflection z(t) is then unchanged and the LuGre force is
     exactly ``scale`` times larger. Scaling F_C and F_S alone would also raise
     the bristle rate sigma0 |v| / F, and at ``scale = 0.5`` push it past the
-    RK4 stability bound at dt = 1e-4 s (MODEL_NOTES section 5).
+    RK4 stability bound at dt = 1e-4 s (``docs/model.rst``, "Numerical facts").
     """
     fr = bench.friction
     return bench.replace(friction=dataclasses.replace(
@@ -237,8 +240,10 @@ def _report(bench, engine, main, main_claims, readings, all_hold, closest, resul
     fr = bench.friction
     ref = paper_sine(bench.cylinder.L)
     model = linear_model(bench)
-    lin_rule = pva_sine_error_rms(model, pva_gains(model, fl_gains()), ref.amplitude, ref.omega)
-    lin_paper = pva_sine_error_rms(model, paper_pva_gains(), ref.amplitude, ref.omega)
+    rule = pva_gains(model, fl_gains())
+    printed_gains = paper_pva_gains()
+    lin_rule = pva_sine_error_rms(model, rule, ref.amplitude, ref.omega)
+    lin_paper = pva_sine_error_rms(model, printed_gains, ref.amplitude, ref.omega)
     r_on, r_off = reduction(main, "on"), reduction(main, "off")
     sat = sorted({k[1] for k, r in results.items() if r.saturated})
 
@@ -257,8 +262,10 @@ def _report(bench, engine, main, main_claims, readings, all_hold, closest, resul
         f"RMS over every recorded sample (every 1 ms) of the whole run (assumed).")
     add(f"- Integration: {engine} engine, fixed-step RK4 at dt = 1e-4 s as in the paper "
         "(fast engine), or the adaptive solver (iosys).")
-    add("- PVA gains: designed by the paper's stated rule on Eq. 33 (kp 6.312, kv 0.7426, "
-        "ka 0.07696); the printed set (6.31, 1.76, 0.14) is studied below.")
+    add(f"- PVA gains: designed by the paper's stated rule on Eq. 33 (kp {rule.k_pos:.4g} V/m, "
+        f"kv {rule.k_vel:.4g} V s/m, ka {rule.k_acc:.4g} V s^2/m); the printed set "
+        f"({printed_gains.k_pos:g}, {printed_gains.k_vel:g}, {printed_gains.k_acc:g}) is "
+        "studied below.")
     add(f"- Friction (assumed, not printed except kv and sigma2): sigma0 = {fr.sigma0:g} N/m, "
         f"sigma1 = {fr.sigma1:g} N s/m, F_C = {fr.F_C:g} N, F_S = {fr.F_S:g} N, "
         f"v_S = {fr.v_S:g} m/s, kv = {fr.kv:g} s/m (printed), sigma2 = {fr.sigma2:.2f} N s/m "
@@ -323,14 +330,24 @@ def _report(bench, engine, main, main_claims, readings, all_hold, closest, resul
         f"{closest['distance']:.2f}, claims {_verdicts(closest['claims'])}).\n")
     add("## The PVA discrepancy\n")
     printed = _table(results, 1.0, "paper", 0.0, DEFAULT_T_FINAL)["on"]["pva"]
+    paper_pva = PAPER_TABLE1["on"]["pva"]
+    nearest = min(readings, key=lambda r: abs(math.log(r["table"]["on"]["pva"] / paper_pva)))
+    near_pva = nearest["table"]["on"]["pva"]
     add(f"The paper's own linear model (Eq. 33) predicts a steady RMS error of "
         f"{1e3 * lin_paper:.1f} mm with its printed PVA gains and {1e3 * lin_rule:.1f} mm with "
         "the gains of its stated rule, for this sine (computed from Eq. 33 by "
-        "`design.pva_sine_error_rms`); the paper reports 17.8 mm. Our nonlinear runs give "
-        f"{main['on']['pva']:.1f} mm (rule gains, filters on) and {printed:.1f} mm (printed "
-        "gains, filters on); friction adds to the linear prediction. No reading studied here "
-        "brings PVA near 17.8 mm. The printed value is inconsistent with the paper's own Eq. 33 "
-        "and gains; we do not know what was simulated (a feed-forward term, other gains or "
-        "another reference would each change it), and we leave PVA as computed.\n")
+        f"`design.pva_sine_error_rms`); the paper reports {paper_pva:g} mm. Our nonlinear runs "
+        f"give {main['on']['pva']:.1f} mm (rule gains, filters on) and {printed:.1f} mm "
+        "(printed gains, filters on); friction adds to the linear prediction. Of the "
+        f"{len(readings)} readings studied, the one nearest the paper's PVA figure gives "
+        f"{near_pva:.1f} mm ({near_pva / paper_pva:.2f} times {paper_pva:g} mm; friction "
+        f"x{nearest['friction']:g}, PVA {nearest['pva']}, T = {nearest['T']:.2f} s, RMS "
+        f"{nearest['window']}).")
+    if abs(near_pva / paper_pva - 1.0) > 0.1:
+        add(" The printed value is inconsistent with the paper's own Eq. 33 and gains; we do "
+            "not know what was simulated (a feed-forward term, other gains or another "
+            "reference would each change it), and we leave PVA as computed.\n")
+    else:
+        add(" That reading comes within 10 % of the paper's figure.\n")
     add(f"Total wall time of this reproduction: {wall:.1f} s.\n")
     return "\n".join(L)

@@ -17,11 +17,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .bench_io import write_bytes_atomic, write_text_atomic
-from .closed_loop import LOOP_OUTPUTS, Scenario, closed_loop_system, controller_gains, \
-    initial_state
-from .controllers import controller_code
-from .cylinder import friction_model_code
-from .filters import butterworth2_matrices
+from .params import Bench
+from .closed_loop import (Scenario, closed_loop_system, controller_gains, initial_state,
+                          loop_layout, recorded_signals)
+from .controllers import get_controller
+from .cylinder import PLANT_STATE_NAMES, friction_model_code
+from .filters import butterworth2_matrices, cutoffs
 from .limits import (RK4_REAL_AXIS_LIMIT, VIOLATIONS, SimulationError, rk4_bristle_dt_limit,
                      state_violation)
 from .packed import pack
@@ -51,12 +52,13 @@ def time_grid(t_final: float, dt: float, decimate: int):
 class SimulationResult:
     """Signals of one run on the recorded time grid, with how it was obtained.
 
-    ``signals`` maps each name of :data:`~pneumatic_ctrl.closed_loop.LOOP_OUTPUTS`
-    to an array over ``t``. ``saturated_steps`` counts the steps (fast
+    ``signals`` maps each name of
+    :func:`~pneumatic_ctrl.closed_loop.recorded_signals` to an array over ``t``. ``saturated_steps`` counts the steps (fast
     engine: integration steps, any RK4 stage; iosys: recorded samples) at which
     the controller clipped the voltage, and ``end_stop_steps`` those that
     ended against an end stop; ``sim_wall_s`` is the time spent integrating
-    (compilation excluded).
+    (compilation excluded). ``model_mismatch`` says whether the controller
+    believed a bench other than the plant's.
     """
 
     scenario: Scenario
@@ -71,6 +73,8 @@ class SimulationResult:
     solver: dict = field(default_factory=dict)
     end_stop_steps: int = 0
     reference: object = field(default=None, repr=False)
+    model_mismatch: bool = False
+    gains: tuple = ()
 
     @property
     def saturated(self) -> bool:
@@ -113,6 +117,8 @@ class SimulationResult:
             "decimate": self.decimate, "saturated": self.saturated,
             "saturated_steps": self.saturated_steps, "hit_end_stop": self.hit_end_stop,
             "end_stop_steps": self.end_stop_steps, "sim_wall_s": self.sim_wall_s,
+            "model_mismatch": self.model_mismatch,
+            "gains": dict(zip(get_controller(s.controller).gain_names, self.gains)),
             **({"solver": self.solver} if self.solver else {}),
         }
 
@@ -136,21 +142,8 @@ class SimulationResult:
             raise ValueError(f"out = {str(path)!r}: must end in .csv or .npz")
 
 
-# Absolute tolerances per state for the adaptive solver: a pressure of 5e5 Pa and
-# a bristle deflection of 1e-5 m cannot share one atol.
-_ATOL = {"y": 1e-9, "v": 1e-8, "p1": 1e-2, "p2": 1e-2, "z": 1e-13,
-         "y_f": 1e-9, "y_f_dot": 1e-8, "v_f": 1e-8, "v_f_dot": 1e-7,
-         "a_f": 1e-7, "a_f_dot": 1e-6, "z_hat": 1e-13}
-
-
-def _state_name(label: str) -> str:
-    for prefix in ("plant_", "controller_", "filter_y_", "filter_v_", "filter_a_"):
-        if label.startswith(prefix):
-            return label[len(prefix):]
-    raise KeyError(label)
-
-
-def simulate(bench, scenario: Scenario, *, engine: str = "fast", dt: float = 1e-4,
+def simulate(bench, scenario: Scenario, controller_bench=None, *, engine: str = "fast",
+             dt: float = 1e-4,
              decimate: int = 10, method: str = "LSODA", rtol: float = 1e-7, atol=None,
              max_step: float | None = None, gains=None) -> SimulationResult:
     """Run a scenario.
@@ -158,7 +151,12 @@ def simulate(bench, scenario: Scenario, *, engine: str = "fast", dt: float = 1e-
     Parameters
     ----------
     bench : Bench
+        The plant.
     scenario : Scenario
+    controller_bench : Bench, optional
+        What the controller believes: its gains are designed for it, its law,
+        observer and valve inversion use it, and its filters are in the loop.
+        Default ``bench`` (the controller knows the plant exactly).
     engine : {"fast", "iosys"}
     dt : float
         Step [s] of the fast engine (default 1e-4 s, as in the paper), and the
@@ -170,9 +168,9 @@ def simulate(bench, scenario: Scenario, *, engine: str = "fast", dt: float = 1e-
         ``atol`` defaults to a per-state vector (pressures and bristle
         deflections differ by 18 orders of magnitude); ``max_step`` to ``dt *
         decimate``.
-    gains : sequence of 3 floats, optional
-        The controller's gains, instead of those designed by
-        :func:`~pneumatic_ctrl.closed_loop.controller_gains`.
+    gains : sequence of float, optional
+        The controller's gains (as many as it declares), instead of those
+        designed by :func:`~pneumatic_ctrl.closed_loop.controller_gains`.
 
     Returns
     -------
@@ -195,6 +193,10 @@ def simulate(bench, scenario: Scenario, *, engine: str = "fast", dt: float = 1e-
     """
     if engine not in ENGINES:
         raise ValueError(f"engine = {engine!r}: must be one of {', '.join(ENGINES)}")
+    model = bench if controller_bench is None else controller_bench
+    for name, value in (("bench", bench), ("controller_bench", model)):
+        if not isinstance(value, Bench):
+            raise TypeError(f"{name} must be a Bench, got {type(value).__name__}")
     n_steps, times = time_grid(scenario.t_final, dt, decimate)
     reference = scenario.reference_for(bench)
     if engine == "fast":
@@ -206,28 +208,34 @@ def simulate(bench, scenario: Scenario, *, engine: str = "fast", dt: float = 1e-
                           f"the bristle state at speeds up to {v_max:.3g} m/s "
                           f"(sigma0 |v| / F_C = {RK4_REAL_AXIS_LIMIT / dt_limit:.4g} 1/s): "
                           "expect a runaway; use a smaller dt", RuntimeWarning, stacklevel=2)
-    if gains is None:
-        gains = controller_gains(bench, scenario)
-    else:
-        given, gains = gains, np.asarray(gains, dtype=float)
-        if gains.shape != (3,) or not np.all(np.isfinite(gains)):
-            raise ValueError(f"gains = {given!r}: must be 3 finite numbers")
-    if engine == "fast":
-        return _simulate_fast(bench, scenario, reference, gains, dt, n_steps, decimate, times)
-    return _simulate_iosys(bench, scenario, gains, dt, n_steps, decimate, times,
-                           method, rtol, atol, max_step)
+    spec = get_controller(scenario.controller)
+    gains = controller_gains(model, scenario) if gains is None else spec.check_gains(gains)
+    run = (_simulate_fast if engine == "fast" else _simulate_iosys)(
+        bench, model, scenario, reference, gains, dt, n_steps, decimate, times,
+        method, rtol, atol, max_step)
+    return run
 
 
 def _filter_coefficients(bench):
     """``(A00, A01, A10, A11, B0, B1)`` of each filter, for the compiled engine."""
-    f = bench.filters
     return tuple(tuple(float(v) for v in (*A.ravel(), *B.ravel()))
-                 for A, B, _, _ in (butterworth2_matrices(wc) for wc in
-                                    (f.wc_position, f.wc_velocity, f.wc_acceleration)))
+                 for A, B, _, _ in (butterworth2_matrices(wc) for wc in cutoffs(bench.filters)))
 
 
-def _simulate_fast(bench, scenario, reference, gains, dt, n_steps, decimate, times):
-    from .fast_engine import N_OUT, N_STATES, run_rk4
+def _failed_state(x, layout, labels=None):
+    """The plant's and the controller's states of a failed run, by name."""
+    labels = layout.labels if labels is None else labels
+    state = {}
+    for value, label in zip(x, labels):
+        block, name = layout.block_of(label)
+        if block in ("plant", "controller"):
+            state[name] = float(value)
+    return state
+
+
+def _simulate_fast(bench, model, scenario, reference, gains, dt, n_steps, decimate, times,
+                   *solver_options):
+    from .fast_engine import n_columns, run_rk4
 
     if reference.kind == TABLE:
         ref_table = reference.table(np.arange(2 * n_steps + 1) * (dt / 2))
@@ -235,26 +243,29 @@ def _simulate_fast(bench, scenario, reference, gains, dt, n_steps, decimate, tim
     else:
         ref_table = np.zeros((1, 4))
         ref_prm = reference.params
-    out = np.empty((times.size, N_OUT))
-    x_end = np.empty(N_STATES)
-    args = (initial_state(bench), dt, n_steps, decimate,
-            controller_code(scenario.controller), tuple(map(float, gains)), scenario.filters,
-            _filter_coefficients(bench), reference.kind, ref_prm, ref_table, pack(bench),
-            friction_model_code(scenario.friction))
+    name = scenario.controller
+    layout = loop_layout(name, filters=True)     # the filters' states are kept when off
+    columns = n_columns(name)
+    out = np.empty((times.size, columns))
+    x0 = initial_state(bench, name, filters=True)
+    x_end = np.empty(x0.size)
+    args = (name, x0, dt, n_steps, decimate, gains, scenario.filters,
+            _filter_coefficients(model), reference.kind, ref_prm, ref_table, pack(bench),
+            pack(model), friction_model_code(scenario.friction))
     # One step first, so that compiling (or loading from the disk cache) is not timed.
-    run_rk4(*args[:2], 1, *args[3:], np.empty((2, N_OUT)), np.empty(N_STATES))
+    run_rk4(*args[:3], 1, *args[4:], np.empty((2, columns)), np.empty(x0.size))
     start = time.perf_counter()
     rows, saturated_steps, contact_steps, failed, code = run_rk4(*args, out, x_end)
     wall = time.perf_counter() - start
-    signals = {name: out[:rows, i + 1].copy() for i, name in enumerate(LOOP_OUTPUTS)}
+    signals = {s: out[:rows, i + 1].copy() for i, s in enumerate(recorded_signals(name))}
     result = SimulationResult(scenario=scenario, engine="fast", dt=dt, n_steps=n_steps,
                               decimate=decimate, t=out[:rows, 0].copy(), signals=signals,
                               saturated_steps=int(saturated_steps), sim_wall_s=wall,
-                              end_stop_steps=int(contact_steps), reference=reference)
+                              end_stop_steps=int(contact_steps), reference=reference,
+                              model_mismatch=model != bench, gains=gains)
     if failed >= 0:
-        state = dict(zip(("y", "v", "p1", "p2", "z"), map(float, x_end[:5])))
-        state["z_hat"] = float(x_end[11])
-        raise SimulationError(VIOLATIONS[code], (failed + 1) * dt, state, result)
+        raise SimulationError(VIOLATIONS[code], (failed + 1) * dt,
+                              _failed_state(x_end, layout), result)
     return result
 
 
@@ -271,26 +282,28 @@ def _check_solver(method, rtol, max_step):
         raise ValueError(f"max_step = {max_step!r}: must be positive and finite")
 
 
-def _simulate_iosys(bench, scenario, gains, dt, n_steps, decimate, times,
+def _simulate_iosys(bench, model, scenario, reference, gains, dt, n_steps, decimate, times,
                     method, rtol, atol, max_step):
     import control as ct
 
     _check_solver(method, rtol, max_step)
-    sys, x0 = closed_loop_system(bench, scenario, gains=gains)
-    labels = list(sys.state_labels)
+    sys, x0 = closed_loop_system(bench, scenario, controller_bench=model, gains=gains)
+    layout = loop_layout(scenario.controller, scenario.filters)
+    labels = [label.replace(".", "_") for label in sys.state_labels]
     if atol is None:
-        atol = np.array([_ATOL[_state_name(label)] for label in labels])
+        atol = np.array([layout.signals[layout.labels.index(label)].atol for label in labels])
     max_step = dt * decimate if max_step is None else max_step
     solver = {"method": method, "rtol": rtol, "max_step": max_step}
     c = pack(bench)
-    idx = [labels.index(f"plant_{s}") for s in ("y", "v", "p1", "p2", "z")]
-    i_zh = labels.index("controller_z_hat") if "controller_z_hat" in labels else None
+    idx = [labels.index(f"plant_{s}") for s in PLANT_STATE_NAMES]
+    i_ctrl = [i for i, label in enumerate(labels) if label.startswith("controller_")]
     failure = {}
 
     def runaway(t, x):
         # terminal event: +1 while the state is sound, -1 once state_violation objects
-        code = state_violation(*(float(x[i]) for i in idx),
-                               float(x[i_zh]) if i_zh is not None else 0.0, c)
+        code = state_violation(*(float(x[i]) for i in idx), c)
+        if code == 0 and not all(math.isfinite(x[i]) for i in i_ctrl):
+            code = 1
         if code and not failure:
             failure.update(t=t, code=code, x=np.array(x, dtype=float))
         return -1.0 if code else 1.0
@@ -302,10 +315,11 @@ def _simulate_iosys(bench, scenario, gains, dt, n_steps, decimate, times,
         solve_ivp_kwargs=dict(rtol=rtol, atol=atol, max_step=max_step, events=[runaway]))
     wall = time.perf_counter() - start
     out = {name: np.asarray(resp.outputs[i]) for i, name in enumerate(sys.output_labels)}
-    out["z"] = np.asarray(resp.states[labels.index("plant_z")])
-    out["z_hat"] = (np.asarray(resp.states[i_zh]) if i_zh is not None
-                    else np.zeros_like(np.asarray(resp.time)))
-    signals = {name: out[name] for name in LOOP_OUTPUTS}
+    for i, label in enumerate(labels):
+        block, name = layout.block_of(label)
+        if block in ("plant", "controller"):
+            out.setdefault(name, np.asarray(resp.states[i]))
+    signals = {name: out[name] for name in recorded_signals(scenario.controller)}
     sat = signals["saturated"] > 0.5
     y = signals["y"]
     result = SimulationResult(scenario=scenario, engine="iosys", dt=dt, n_steps=n_steps,
@@ -313,7 +327,7 @@ def _simulate_iosys(bench, scenario, gains, dt, n_steps, decimate, times,
                               saturated_steps=int(np.count_nonzero(sat)), sim_wall_s=wall,
                               solver=solver,
                               end_stop_steps=int(np.count_nonzero((y < 0) | (y > bench.cylinder.L))),
-                              reference=scenario.reference_for(bench))
+                              reference=reference, model_mismatch=model != bench, gains=gains)
     if failure or not resp.success:
         if failure:
             t_fail, x_fail, reason = failure["t"], failure["x"], VIOLATIONS[failure["code"]]
@@ -321,7 +335,5 @@ def _simulate_iosys(bench, scenario, gains, dt, n_steps, decimate, times,
             t_fail = float(resp.time[-1]) if len(resp.time) else 0.0
             x_fail = np.asarray(resp.states)[:, -1] if len(resp.time) else x0
             reason = resp.message or "the solver failed"
-        state = {s: float(x_fail[i]) for s, i in zip(("y", "v", "p1", "p2", "z"), idx)}
-        state["z_hat"] = float(x_fail[i_zh]) if i_zh is not None else 0.0
-        raise SimulationError(reason, t_fail, state, result)
+        raise SimulationError(reason, t_fail, _failed_state(x_fail, layout, labels), result)
     return result

@@ -19,7 +19,7 @@ from ._jit import jit
 __all__ = [
     "cubic",
     "valve_flows",
-    "chamber_volumes",
+    "process_factors",
     "u_hat",
     "invert_valve",
 ]
@@ -54,34 +54,44 @@ def opening_factor(poly, s):
 
 
 @jit
+def process_factors(positive, p1, p2, c):
+    """Which polynomials act for the sign of ``u``: the one table of Eq. 3's pairs.
+
+    ``u > 0`` (``positive``) fills chamber 1 and exhausts chamber 2, ``u < 0``
+    the reverse. Returns ``(fu1, factor1, fu2, factor2)``: the opening polynomial of
+    each chamber and its pressure factor ``f_p`` at ``p1``, ``p2`` [Pa].
+    """
+    if positive:
+        return (c.fu_fill1, fill_factor(c.fp_fill1, p1, c),
+                c.fu_exh2, exhaust_factor(c.fp_exh2, p2, c))
+    return (c.fu_exh1, exhaust_factor(c.fp_exh1, p1, c),
+            c.fu_fill2, fill_factor(c.fp_fill2, p2, c))
+
+
+@jit
 def valve_flows(u, p1, p2, c):
     """Eq. 3: mass flows ``(q1, q2)`` [kg/s] into chambers 1 and 2.
 
     ``u`` [V] is clipped to ``[-u_max, u_max]``, as the spool stops there.
     """
+    if not (u > 0.0 or u < 0.0):      # zero (or NaN): the spool is closed
+        return 0.0, 0.0
     s = min(abs(u) / c.u_max, 1.0)
+    fu1, factor1, fu2, factor2 = process_factors(u > 0.0, p1, p2, c)
+    q1 = c.q_max * factor1 * opening_factor(fu1, s)
+    q2 = c.q_max * factor2 * opening_factor(fu2, s)
     if u > 0.0:
-        q1 = c.q_max * fill_factor(c.fp_fill1, p1, c) * opening_factor(c.fu_fill1, s)
-        q2 = -c.q_max * exhaust_factor(c.fp_exh2, p2, c) * opening_factor(c.fu_exh2, s)
-    elif u < 0.0:
-        q1 = -c.q_max * exhaust_factor(c.fp_exh1, p1, c) * opening_factor(c.fu_exh1, s)
-        q2 = c.q_max * fill_factor(c.fp_fill2, p2, c) * opening_factor(c.fu_fill2, s)
-    else:
-        q1 = 0.0
-        q2 = 0.0
-    return q1, q2
+        return q1, -q2          # chamber 2 exhausts
+    return -q1, q2              # chamber 1 exhausts
 
 
 @jit
-def chamber_volumes(y, c):
-    """Chamber volumes ``(V1, V2)`` [m^3] at piston position ``y`` [m]."""
-    return c.V10 + c.A * y, c.V20 + c.A * (c.L - y)
+def u_hat(q1, q2, V1, V2, c):
+    """Eq. 6: the input term of the differential-pressure rate [Pa/s].
 
-
-@jit
-def u_hat(q1, q2, y, c):
-    """Eq. 6: the input term of the differential-pressure rate [Pa/s]."""
-    V1, V2 = chamber_volumes(y, c)
+    ``V1, V2`` [m^3] are the chamber volumes
+    (:func:`~pneumatic_ctrl.cylinder.chamber_volumes`).
+    """
     return c.r * c.R * c.T * (q1 / V1 - q2 / V2)
 
 
@@ -93,27 +103,27 @@ def _cubic_and_slope(poly, x):
 
 
 @jit
-def _branch_flow(poly_a, ka, poly_b, kb, s):
-    """``ka f_a(s) + kb f_b(s)`` (each factor cut at zero) and its slope in s."""
+def _branch_flow(poly_a, weight_a, poly_b, weight_b, s):
+    """``weight_a f_a(s) + weight_b f_b(s)`` (each factor cut at zero) and its slope in s."""
     ya, dya = _cubic_and_slope(poly_a, s)
     yb, dyb = _cubic_and_slope(poly_b, s)
     g = 0.0
     dg = 0.0
     if ya > 0.0:
-        g += ka * ya
-        dg += ka * dya
+        g += weight_a * ya
+        dg += weight_a * dya
     if yb > 0.0:
-        g += kb * yb
-        dg += kb * dyb
+        g += weight_b * yb
+        dg += weight_b * dyb
     return g, dg
 
 
 @jit
-def _first_stationary(poly_a, ka, poly_b, kb):
-    """Smallest s in (0, 1] where ``ka f_a(s) + kb f_b(s)`` stops rising (else 1)."""
-    d1 = ka * poly_a[1] + kb * poly_b[1]
-    d2 = 2.0 * (ka * poly_a[2] + kb * poly_b[2])
-    d3 = 3.0 * (ka * poly_a[3] + kb * poly_b[3])
+def _first_stationary(poly_a, weight_a, poly_b, weight_b):
+    """Smallest s in (0, 1] where ``weight_a f_a(s) + weight_b f_b(s)`` stops rising (else 1)."""
+    d1 = weight_a * poly_a[1] + weight_b * poly_b[1]
+    d2 = 2.0 * (weight_a * poly_a[2] + weight_b * poly_b[2])
+    d3 = 3.0 * (weight_a * poly_a[3] + weight_b * poly_b[3])
     # roots of d1 + d2 s + d3 s^2
     best = 1.0
     if abs(d3) < 1e-300:
@@ -136,7 +146,7 @@ def _first_stationary(poly_a, ka, poly_b, kb):
 
 
 @jit
-def invert_valve(uh, p1, p2, y, c):
+def invert_valve(uh, p1, p2, V1, V2, c):
     """Remark 2: the voltage that realises a desired u^ (Eq. 6).
 
     Parameters
@@ -145,8 +155,8 @@ def invert_valve(uh, p1, p2, y, c):
         Desired value of Eq. 6 [Pa/s].
     p1, p2 : float
         Chamber pressures [Pa].
-    y : float
-        Piston position [m].
+    V1, V2 : float
+        Chamber volumes [m^3] (:func:`~pneumatic_ctrl.cylinder.chamber_volumes`).
     c : PlantConst
         The packed bench.
 
@@ -161,28 +171,23 @@ def invert_valve(uh, p1, p2, y, c):
     """
     if uh == 0.0:
         return 0.0, False
-    V1, V2 = chamber_volumes(y, c)
     scale = c.r * c.R * c.T * c.q_max
-    if uh > 0.0:
-        sign = 1.0
-        poly_a, ka = c.fu_fill1, fill_factor(c.fp_fill1, p1, c) / V1
-        poly_b, kb = c.fu_exh2, exhaust_factor(c.fp_exh2, p2, c) / V2
-    else:
-        sign = -1.0
-        poly_a, ka = c.fu_exh1, exhaust_factor(c.fp_exh1, p1, c) / V1
-        poly_b, kb = c.fu_fill2, fill_factor(c.fp_fill2, p2, c) / V2
+    sign = 1.0 if uh > 0.0 else -1.0
+    poly_a, factor1, poly_b, factor2 = process_factors(uh > 0.0, p1, p2, c)
+    weight_a = factor1 / V1
+    weight_b = factor2 / V2
     target = abs(uh) / scale
     if target < 1e-280:
         # below this the arithmetic turns subnormal and Newton loses its digits;
         # the voltage would be below 1e-270 V anyway
         return 0.0, False
-    s_hi = _first_stationary(poly_a, ka, poly_b, kb)
-    g_hi, _ = _branch_flow(poly_a, ka, poly_b, kb, s_hi)
+    s_hi = _first_stationary(poly_a, weight_a, poly_b, weight_b)
+    g_hi, _ = _branch_flow(poly_a, weight_a, poly_b, weight_b, s_hi)
     if not g_hi > 0.0:
         return 0.0, True
     if target >= g_hi:
         return sign * s_hi * c.u_max, target > g_hi
-    g_lo, _ = _branch_flow(poly_a, ka, poly_b, kb, 0.0)
+    g_lo, _ = _branch_flow(poly_a, weight_a, poly_b, weight_b, 0.0)
     if target <= g_lo:
         return 0.0, False
     # Safeguarded Newton on g(s) = target over the bracket [lo, hi].
@@ -190,7 +195,7 @@ def invert_valve(uh, p1, p2, y, c):
     hi = s_hi
     s = target / g_hi * s_hi
     for _ in range(100):
-        g, dg = _branch_flow(poly_a, ka, poly_b, kb, s)
+        g, dg = _branch_flow(poly_a, weight_a, poly_b, weight_b, s)
         err = g - target
         if abs(err) <= 2e-16 * target:
             break

@@ -7,6 +7,11 @@ import math
 import numpy as np
 
 
+def _controllers():
+    from pneumatic_ctrl.controllers import CONTROLLERS
+    return tuple(CONTROLLERS)
+
+
 def _bench():
     from pneumatic_ctrl import paper_bench
     return paper_bench()
@@ -88,7 +93,7 @@ def _fit_missing():
 
 
 def _controller_gains():
-    from pneumatic_ctrl.controllers import controller_block
+    from pneumatic_ctrl.controllers.block import controller_block
     controller_block("pva", _bench(), [1.0, 2.0])
 
 
@@ -115,7 +120,7 @@ PYTHON_CASES = [
     ("zero voltage range", _replace("valve", u_max=0.0), ValueError, "ServoValve.u_max = 0.0: must be positive"),
     ("valve cubic with 2 coefficients", _replace("valve", fp_fill1=(1.0, 2.0)), ValueError, "ServoValve.fp_fill1 = (1.0, 2.0): must be 4 finite coefficients"),
     ("negative filter cut-off", _replace("filters", wc_velocity=-60.0), ValueError, "Filters.wc_velocity = -60.0: must be positive"),
-    ("unknown controller", _scenario(controller="lqr"), ValueError, "controller = 'lqr': must be one of fl-df, fl-pd, pva"),
+    ("unknown controller", _scenario(controller="lqr"), ValueError, "controller = 'lqr': must be one of " + ", ".join(_controllers())),
     ("zero duration", _scenario(t_final=0.0), ValueError, "t_final = 0.0: must be positive and finite"),
     ("unknown PVA gain set", _scenario(pva_gains="mine"), ValueError, "pva_gains = 'mine': must be one of rule, paper"),
     ("unknown friction model", _scenario(friction="coulomb"), ValueError, "friction = 'coulomb'"),
@@ -125,7 +130,7 @@ PYTHON_CASES = [
     ("decimation of 0", _simulate(decimate=0), ValueError, "decimate = 0: must be an integer >= 1"),
     ("unknown solver", _simulate(engine="iosys", method="Euler"), ValueError, "method = 'Euler': must be one of"),
     ("zero relative tolerance", _simulate(engine="iosys", rtol=0.0), ValueError, "rtol = 0.0: must lie in (0, 1)"),
-    ("gains of the wrong length", _simulate(gains=(1.0, 2.0)), ValueError, "must be 3 finite numbers"),
+    ("gains of the wrong length", _simulate(gains=(1.0, 2.0)), ValueError, "pva takes 3 finite numbers (k_pos, k_vel, k_acc)"),
     ("sine leaving the stroke", _with_reference(_sine(centre=0.5, amplitude=0.6, omega=2.0)), ValueError, "leaves the stroke (0, 1) m"),
     ("sine faster than the valve", _with_reference(_sine(centre=0.5, amplitude=0.45, omega=50.0)), ValueError, "peak speed 22.5 m/s exceeds the 17.89 m/s the valve can feed"),
     ("negative sine amplitude", _sine(centre=0.5, amplitude=-0.1, omega=2.0), ValueError, "SineReference.amplitude = -0.1"),
@@ -143,7 +148,7 @@ PYTHON_CASES = [
     ("operating point outside the stroke", _op(1.2), ValueError, "y = 1.2: operating position must lie inside the stroke"),
     ("negative Gamma for Eq. 31", _call(_gamma), ValueError, "gamma = -1.0: must be finite and >= 0"),
     ("valve fit without a curve", _call(_fit_missing), ValueError, "opening_curves: missing ['fill2']"),
-    ("controller with 2 gains", _call(_controller_gains), ValueError, "must be 3 finite numbers"),
+    ("controller with 2 gains", _call(_controller_gains), ValueError, "pva takes 3 finite numbers"),
 ]
 
 #: (what is wrong, argv after "pneumatic-ctrl", expected exit status, fragment of stderr)

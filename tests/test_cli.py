@@ -26,8 +26,9 @@ def test_design_json_has_the_documented_keys_and_numbers(capsys):
     fl = d["fl_gains"]
     assert (fl["k1"], fl["k2"], fl["k3"]) == pytest.approx((3.90e3, 784.22, 66.67), rel=1e-3)
     rule = d["pva_gains"]["rule"]
-    assert (rule["kp"], rule["kv"], rule["ka"]) == pytest.approx((6.31, 0.743, 0.0770), rel=2e-3)
-    assert d["pva_gains"]["paper"] == {"kp": 6.31, "kv": 1.76, "ka": 0.14}
+    assert (rule["k_pos"], rule["k_vel"], rule["k_acc"]) == pytest.approx((6.31, 0.743, 0.0770),
+                                                                          rel=2e-3)
+    assert d["pva_gains"]["paper"] == {"k_pos": 6.31, "k_vel": 1.76, "k_acc": 0.14}
     paper_poles = sorted(p[0] for p in d["closed_loop_poles"]["pva_paper"])
     assert paper_poles == pytest.approx([-90.5, -11.3, -3.80], abs=0.05)
     assert len(d["closed_loop_poles"]["fl"]) == 3

@@ -6,8 +6,8 @@ import control as ct
 import numpy as np
 import pytest
 
-from pneumatic_ctrl.closed_loop import Scenario, closed_loop_system
-from pneumatic_ctrl.controllers import controller_block
+from pneumatic_ctrl.closed_loop import Scenario, closed_loop_system, recorded_signals
+from pneumatic_ctrl.controllers.block import controller_block
 from pneumatic_ctrl.design import fl_gains, linear_model, pva_gains
 from pneumatic_ctrl.references import MoveReference
 from pneumatic_ctrl.simulate import simulate, time_grid
@@ -83,7 +83,7 @@ def test_pva_small_move_matches_the_linear_design(bench):
     # closed loop of Eq. 33 with u = -K (x - xd): xdot = A x + B K (xd - x)
     A = np.array([[0, 1, 0], [0, 0, 1], [0, -model.a1, -model.a2]])
     B = np.array([[0], [0], [model.b0]])
-    K = np.array([[g.kp, g.kv, g.ka]])
+    K = np.array([[g.k_pos, g.k_vel, g.k_acc]])
     cl = ct.ss(A - B @ K, B @ K, np.eye(3)[:1], 0)
     xd = np.array([move(t)[:3] for t in sim.t]).T
     resp = ct.forced_response(cl, sim.t, xd - np.array([[y0], [0], [0]]))
@@ -154,7 +154,9 @@ def test_results_save(tmp_path, bench):
     r.save(tmp_path / "run.csv")
     r.save(tmp_path / "run.npz")
     data = np.loadtxt(tmp_path / "run.csv", delimiter=",", skiprows=1)
-    assert data.shape == (r.t.size, 14)
+    header = (tmp_path / "run.csv").read_text().splitlines()[0].split(",")
+    assert header == ["t", *recorded_signals("pva")]
+    assert data.shape == (r.t.size, len(header))
     assert np.load(tmp_path / "run.npz")["y"] == pytest.approx(r.signals["y"])
     with pytest.raises(ValueError, match="must end in .csv or .npz"):
         r.save(tmp_path / "run.txt")
@@ -166,7 +168,12 @@ def test_compiled_engine_is_cached_on_disk():
             "from pneumatic_ctrl.simulate import simulate\n"
             "from pneumatic_ctrl.fast_engine import run_rk4\n"
             "simulate(paper_bench(), Scenario(t_final=0.01))\n"
-            "print(sum(run_rk4.stats.cache_hits.values()), sum(run_rk4.stats.cache_misses.values()))\n")
+            "from numba import types\n"
+            # the loop is compiled per controller, for its name as a literal string; the call
+            # with a plain string only asks numba for that literal and compiles nothing
+            "literal = lambda counts: sum(n for key, n in counts.items()\n"
+            "                             if isinstance(key[0], types.StringLiteral))\n"
+            "print(literal(run_rk4.stats.cache_hits), literal(run_rk4.stats.cache_misses))\n")
     run = lambda: subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                                  check=True).stdout.split()
     run()                          # compiles, or finds the cache already there

@@ -6,6 +6,7 @@ import pytest
 from pneumatic_ctrl import cylinder_block
 from pneumatic_ctrl.cylinder import acceleration, h_term, plant_derivatives, pressure_rates
 from pneumatic_ctrl.friction import CONTINUOUS, ORIGINAL
+from pneumatic_ctrl.cylinder import chamber_volumes
 from pneumatic_ctrl.valve import u_hat, valve_flows
 
 
@@ -35,7 +36,8 @@ def test_eq5_split_into_h_and_u_hat(const):
         u = rng.uniform(-10, 10)
         q1, q2 = valve_flows(u, p1, p2, const)
         p1d, p2d = pressure_rates(y, v, p1, p2, q1, q2, const)
-        assert p1d - p2d == pytest.approx(h_term(y, v, p1, p2, const) + u_hat(q1, q2, y, const),
+        uh = u_hat(q1, q2, *chamber_volumes(y, const), const)
+        assert p1d - p2d == pytest.approx(h_term(y, v, p1, p2, const) + uh,
                                           rel=1e-12, abs=1e-6)
 
 

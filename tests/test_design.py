@@ -92,11 +92,11 @@ def test_fl_gains_from_spec():
 def test_pva_gains_place_the_fl_poles(model):
     fl = fl_gains()
     g = pva_gains(model, fl)
-    assert (g.kp, g.kv, g.ka) == pytest.approx((6.312, 0.7426, 0.07696), rel=1e-3)
+    assert (g.k_pos, g.k_vel, g.k_acc) == pytest.approx((6.312, 0.7426, 0.07696), rel=1e-3)
     # coefficient matching, independently: s^3 + (a2 + b0 ka) s^2 + (a1 + b0 kv) s + b0 kp
-    assert g.ka == pytest.approx((fl.k3 - model.a2) / model.b0, rel=1e-9)
-    assert g.kv == pytest.approx((fl.k2 - model.a1) / model.b0, rel=1e-9)
-    assert g.kp == pytest.approx(fl.k1 / model.b0, rel=1e-9)
+    assert g.k_acc == pytest.approx((fl.k3 - model.a2) / model.b0, rel=1e-9)
+    assert g.k_vel == pytest.approx((fl.k2 - model.a1) / model.b0, rel=1e-9)
+    assert g.k_pos == pytest.approx(fl.k1 / model.b0, rel=1e-9)
     poles = np.sort_complex(pva_closed_loop_poles(model, g))
     assert poles == pytest.approx(np.sort_complex(np.array(fl.poles)), rel=1e-8)
 
@@ -128,7 +128,7 @@ def test_design_bundle(bench):
 
 
 def test_pva_sine_error_from_the_linear_model(model):
-    """Eq. 33 under Eq. 32, 0.45 m at 2 rad/s: 46 mm RMS with the printed gains (MODEL_NOTES 5)."""
+    """Eq. 33 under Eq. 32, 0.45 m at 2 rad/s: 46 mm RMS with the printed gains (docs/model.rst, "Numerical facts")."""
     from pneumatic_ctrl.design import pva_sine_error_rms
     assert pva_sine_error_rms(model, paper_pva_gains(), 0.45, 2.0) == pytest.approx(0.0461, rel=1e-2)
     rule = pva_sine_error_rms(model, pva_gains(model, fl_gains()), 0.45, 2.0)
@@ -136,7 +136,7 @@ def test_pva_sine_error_from_the_linear_model(model):
     A = np.array([[0, 1, 0], [0, 0, 1], [0, -model.a1, -model.a2]])
     B = np.array([[0], [0], [model.b0]])
     g = pva_gains(model, fl_gains())
-    K = np.array([[g.kp, g.kv, g.ka]])
+    K = np.array([[g.k_pos, g.k_vel, g.k_acc]])
     cl = ct.ss(A - B @ K, B @ K, np.eye(3)[:1], 0)
     t = np.linspace(0, 30, 30001)
     xd = np.vstack([0.45 * np.sin(2 * t), 0.9 * np.cos(2 * t), -1.8 * np.sin(2 * t)])

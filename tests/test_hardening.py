@@ -59,7 +59,7 @@ def test_runaway_raises_with_time_state_and_trajectory(bench, engine, tmp_path):
                  gains=(-20.0, 0.0, 0.0))
     err = info.value
     assert 0 < err.t < 3.0
-    assert set(err.state) == {"y", "v", "p1", "p2", "z", "z_hat"}
+    assert set(err.state) == {"y", "v", "p1", "p2", "z"}     # PVA has no state of its own
     assert err.result.t[-1] <= err.t + 1e-12 and err.result.t.size > 10
     assert np.all(np.isfinite(err.result.signals["y"]))
     err.result.save(tmp_path / "partial.npz")

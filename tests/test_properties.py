@@ -15,6 +15,7 @@ from pneumatic_ctrl.friction import (switching_functions, zddot_continuous, zdot
                                      zdot_original)
 from pneumatic_ctrl.references import SineReference
 from pneumatic_ctrl.simulate import simulate
+from pneumatic_ctrl.cylinder import chamber_volumes
 from pneumatic_ctrl.valve import invert_valve, u_hat, valve_flows
 
 SETTINGS = settings(max_examples=60, deadline=None,
@@ -122,7 +123,7 @@ positions = st.floats(0.0, 1.0)
 @settings(max_examples=300, deadline=None)
 @given(uh=st.floats(-5e8, 5e8), p1=pressures, p2=pressures, y=positions)
 def test_inversion_stays_in_range(const, uh, p1, p2, y):
-    u, _ = invert_valve(uh, p1, p2, y, const)
+    u, _ = invert_valve(uh, p1, p2, *chamber_volumes(y, const), const)
     assert -const.u_max <= u <= const.u_max
 
 
@@ -131,7 +132,8 @@ def test_inversion_stays_in_range(const, uh, p1, p2, y):
        y=positions)
 def test_inversion_is_monotone(const, uh1, uh2, p1, p2, y):
     lo, hi = sorted((uh1, uh2))
-    assert invert_valve(lo, p1, p2, y, const)[0] <= invert_valve(hi, p1, p2, y, const)[0]
+    V1, V2 = chamber_volumes(y, const)
+    assert invert_valve(lo, p1, p2, V1, V2, const)[0] <= invert_valve(hi, p1, p2, V1, V2, const)[0]
 
 
 @settings(max_examples=300, deadline=None)
@@ -139,7 +141,8 @@ def test_inversion_is_monotone(const, uh1, uh2, p1, p2, y):
        y=positions)
 def test_inversion_round_trip(const, u, p1, p2, y):
     q1, q2 = valve_flows(u, p1, p2, const)
-    u_back, saturated = invert_valve(u_hat(q1, q2, y, const), p1, p2, y, const)
+    V1, V2 = chamber_volumes(y, const)
+    u_back, saturated = invert_valve(u_hat(q1, q2, V1, V2, const), p1, p2, V1, V2, const)
     assert not saturated or abs(u) == const.u_max
     assert u_back == pytest.approx(u, rel=1e-9, abs=1e-9 * const.u_max)
 

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from pneumatic_ctrl.packed import pack
+from pneumatic_ctrl.cylinder import chamber_volumes
 from pneumatic_ctrl.valve import invert_valve, u_hat, valve_flows
 from pneumatic_ctrl.valve_fit import (PROCESSES, fit_cubic, fit_valve_polynomials,
                                       iso6358_curves, iso6358_flow)
@@ -124,8 +125,8 @@ def test_inversion_round_trip(bench, const):
     worst_rel = 0.0
     for u, p1, p2, y in _grid(bench):
         q1, q2 = valve_flows(u, p1, p2, const)
-        uh = u_hat(q1, q2, y, const)
-        u_back, saturated = invert_valve(uh, p1, p2, y, const)
+        uh = u_hat(q1, q2, *chamber_volumes(y, const), const)
+        u_back, saturated = invert_valve(uh, p1, p2, *chamber_volumes(y, const), const)
         if abs(u) < 1e-2:
             assert abs(u_back - u) <= 1e-9 * bench.valve.u_max
         else:
@@ -138,18 +139,19 @@ def test_inversion_saturates_and_says_so(bench, const):
     p1 = p2 = bench.supply.p0
     y = bench.cylinder.L / 2
     q1, q2 = valve_flows(10.0, p1, p2, const)
-    uh_max = u_hat(q1, q2, y, const)
-    u, sat = invert_valve(2 * uh_max, p1, p2, y, const)
+    uh_max = u_hat(q1, q2, *chamber_volumes(y, const), const)
+    u, sat = invert_valve(2 * uh_max, p1, p2, *chamber_volumes(y, const), const)
     assert u == bench.valve.u_max and sat
-    u, sat = invert_valve(-2 * uh_max, p1, p2, y, const)
+    u, sat = invert_valve(-2 * uh_max, p1, p2, *chamber_volumes(y, const), const)
     assert u == -bench.valve.u_max and sat
-    u, sat = invert_valve(0.5 * uh_max, p1, p2, y, const)
+    u, sat = invert_valve(0.5 * uh_max, p1, p2, *chamber_volumes(y, const), const)
     assert 0 < u < bench.valve.u_max and not sat
 
 
 def test_inversion_with_no_flow_available_reports_saturation(bench, const):
     # chamber 1 at supply, chamber 2 at atmosphere: u > 0 can move nothing
-    u, sat = invert_valve(1e6, bench.supply.ps, bench.supply.patm, 0.5, const)
+    V1, V2 = chamber_volumes(0.5, const)
+    u, sat = invert_valve(1e6, bench.supply.ps, bench.supply.patm, V1, V2, const)
     assert u == 0.0 and sat
 
 
@@ -161,18 +163,19 @@ def test_inversion_on_a_non_monotone_opening_curve_stays_on_the_rising_branch(be
     p = bench.supply.p0
     u_peak = 0.6 * valve.u_max
     q1, q2 = valve_flows(u_peak, p, p, c)
-    uh_peak = u_hat(q1, q2, 0.5, c)
-    u, sat = invert_valve(1.01 * uh_peak, p, p, 0.5, c)
+    uh_peak = u_hat(q1, q2, *chamber_volumes(0.5, c), c)
+    u, sat = invert_valve(1.01 * uh_peak, p, p, *chamber_volumes(0.5, c), c)
     assert u == pytest.approx(u_peak, rel=1e-12) and sat
     q1, q2 = valve_flows(0.3 * valve.u_max, p, p, c)
-    u, sat = invert_valve(u_hat(q1, q2, 0.5, c), p, p, 0.5, c)
+    V1, V2 = chamber_volumes(0.5, c)
+    u, sat = invert_valve(u_hat(q1, q2, V1, V2, c), p, p, V1, V2, c)
     assert u == pytest.approx(0.3 * valve.u_max, rel=1e-10) and not sat
 
 
 def test_inversion_is_monotone_for_tiny_targets(const):
     """Found by hypothesis: an absolute tolerance made u(2e-313) > u(3e-167)."""
-    lo = invert_valve(2.2250738585e-313, 1e5, 1e5, 0.0, const)[0]
-    hi = invert_valve(2.5670199867305187e-167, 1e5, 1e5, 0.0, const)[0]
+    lo = invert_valve(2.2250738585e-313, 1e5, 1e5, *chamber_volumes(0.0, const), const)[0]
+    hi = invert_valve(2.5670199867305187e-167, 1e5, 1e5, *chamber_volumes(0.0, const), const)[0]
     assert 0.0 <= lo <= hi < 1e-150
-    assert invert_valve(1e-200, 1e5, 1e5, 0.0, const)[0] == pytest.approx(
-        1e-200 * invert_valve(1.0, 1e5, 1e5, 0.0, const)[0], rel=1e-12)
+    assert invert_valve(1e-200, 1e5, 1e5, *chamber_volumes(0.0, const), const)[0] == pytest.approx(
+        1e-200 * invert_valve(1.0, 1e5, 1e5, *chamber_volumes(0.0, const), const)[0], rel=1e-12)

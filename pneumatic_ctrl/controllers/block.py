@@ -1,0 +1,59 @@
+"""Any registered controller as a python-control block."""
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+
+from ..packed import pack
+
+__all__ = ["controller_block", "CONTROLLER_INPUTS", "CONTROLLER_SIGNALS"]
+
+#: Inputs of every controller block: measured y [m], v [m/s], a [m/s^2], the
+#: pressures [Pa] and the reference with its derivatives.
+CONTROLLER_INPUTS = ("y_m", "v_m", "a_m", "p1", "p2", "yd", "vd", "ad", "jd")
+#: Outputs of every controller block, before those the controller declares.
+CONTROLLER_SIGNALS = ("u", "saturated")
+
+
+def controller_block(name: str, bench, gains, *, block_name: str = "controller"):
+    """A registered controller as a :class:`control.NonlinearIOSystem`.
+
+    Parameters
+    ----------
+    name : str
+        A name of :data:`~pneumatic_ctrl.controllers.CONTROLLERS`.
+    bench : Bench
+        The parameters the controller believes (its model of the plant).
+    gains : sequence of float
+        As many as the controller declares, in its order.
+    block_name : str
+        Name of the system in an interconnection.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Inputs :data:`CONTROLLER_INPUTS`; outputs ``u`` [V], ``saturated``
+        (1.0 when clipped) and the controller's declared outputs; its
+        declared states.
+    """
+    from . import get_controller
+
+    spec = get_controller(name)
+    c = pack(bench)
+    g = spec.check_gains(gains)
+    law = spec.law
+
+    def outfcn(t, x, u, params):
+        volt, saturated, _, outs = law(tuple(map(float, x)), *map(float, u), g, c)
+        return np.array([volt, float(saturated), *outs])
+
+    def updfcn(t, x, u, params):
+        return np.array(law(tuple(map(float, x)), *map(float, u), g, c)[2])
+
+    common = dict(inputs=list(CONTROLLER_INPUTS),
+                  outputs=[*CONTROLLER_SIGNALS, *(s.name for s in spec.outputs)],
+                  name=block_name)
+    if spec.states:
+        return ct.nlsys(updfcn, outfcn, states=[s.name for s in spec.states], **common)
+    return ct.nlsys(None, outfcn, **common)

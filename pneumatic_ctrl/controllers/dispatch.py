@@ -1,0 +1,76 @@
+"""The compiled engine's dispatch to a registered controller, resolved when it compiles.
+
+The fast engine is compiled once per controller: it receives the controller's
+name as a literal string, and these overloads pick that controller's law and
+state count from the registry at typing time. The choice costs nothing per
+step (the law is called directly) and, unlike a compiled function passed as
+an argument, the specialisation has a stable key, so numba's disk cache keeps
+it across processes.
+"""
+
+from __future__ import annotations
+
+from numba import types
+from numba.extending import overload
+from numba.np.unsafe.ndarray import to_fixed_tuple
+
+__all__ = ["controller_law", "load_states", "store_states"]
+
+
+def _spec(name):
+    from . import CONTROLLERS
+    if not isinstance(name, types.StringLiteral):
+        return None
+    return CONTROLLERS[name.literal_value]
+
+
+def controller_law(name, xc, y, v, a, p1, p2, yd, vd, ad, jd, gains, c):
+    """In compiled code: the law of controller ``name`` (a literal string)."""
+    raise NotImplementedError("controller_law is for compiled code only")
+
+
+@overload(controller_law, inline="always")
+def _controller_law(name, xc, y, v, a, p1, p2, yd, vd, ad, jd, gains, c):
+    spec = _spec(name)
+    if spec is None:
+        return None
+    law = spec.law
+
+    def impl(name, xc, y, v, a, p1, p2, yd, vd, ad, jd, gains, c):
+        return law(xc, y, v, a, p1, p2, yd, vd, ad, jd, gains, c)
+    return impl
+
+
+def load_states(x, offset, name):
+    """In compiled code: controller ``name``'s states ``x[offset:offset + n]`` as a tuple."""
+    raise NotImplementedError("load_states is for compiled code only")
+
+
+@overload(load_states, inline="always")
+def _load_states(x, offset, name):
+    spec = _spec(name)
+    if spec is None:
+        return None
+    n = len(spec.states)
+    if n == 0:
+        return lambda x, offset, name: ()
+
+    def impl(x, offset, name):
+        return to_fixed_tuple(x[offset:offset + n], n)
+    return impl
+
+
+def store_states(dx, offset, values):
+    """In compiled code: write the tuple ``values`` into ``dx[offset:]``."""
+    raise NotImplementedError("store_states is for compiled code only")
+
+
+@overload(store_states, inline="always")
+def _store_states(dx, offset, values):
+    if len(values) == 0:
+        return lambda dx, offset, values: None
+
+    def impl(dx, offset, values):
+        for i in range(len(values)):
+            dx[offset + i] = values[i]
+    return impl

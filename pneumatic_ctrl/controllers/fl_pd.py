@@ -1,0 +1,33 @@
+"""FL-PD: feedback linearization without friction compensation (Eqs. 22-24 with F^ = 0)."""
+
+from __future__ import annotations
+
+from .._jit import jit
+from .fl_df import FL_GAINS, design_fl, fl_error_poles
+from .fl_law import fl_u_hat, valve_voltage
+from .spec import ControllerSpec, FLSpec
+
+__all__ = ["CONTROLLER", "law"]
+
+
+@jit
+def law(xc, y, v, a, p1, p2, yd, vd, ad, jd, gains, c):
+    """Eqs. 22-24 with ``dF^/dt = 0``; no state."""
+    uh = fl_u_hat(y, v, a, p1, p2, yd, vd, ad, jd, 0.0, gains[0], gains[1], gains[2], c)
+    u, saturated = valve_voltage(uh, y, p1, p2, c)
+    return u, saturated, (), ()
+
+
+CONTROLLER = ControllerSpec(
+    name="fl-pd",
+    label="FL-PD",
+    description="feedback linearization without friction compensation",
+    gains=FL_GAINS,
+    states=(),
+    outputs=(),
+    law=law,
+    design=design_fl,
+    spec_type=FLSpec,
+    linear_poles=fl_error_poles,
+    color="tab:blue",
+)

@@ -1,0 +1,171 @@
+"""The open architecture: declared layouts, the controller registry, plant and model apart."""
+
+import copy
+import dataclasses
+import json
+import pickle
+
+import numpy as np
+import pytest
+
+from pneumatic_ctrl import paper_bench
+from pneumatic_ctrl.bench_io import bench_to_toml
+from pneumatic_ctrl.cli import main
+from pneumatic_ctrl.closed_loop import (LOOP_SIGNALS, Scenario, closed_loop_system,
+                                        controller_gains, initial_state, loop_layout,
+                                        recorded_signals)
+from pneumatic_ctrl.controllers import CONTROLLERS, get_controller
+from pneumatic_ctrl.cylinder import PLANT_STATES, mechanics
+from pneumatic_ctrl.friction import CONTINUOUS
+from pneumatic_ctrl.packed import pack
+from pneumatic_ctrl.references import paper_sine
+from pneumatic_ctrl.simulate import simulate
+
+ALL = list(CONTROLLERS)
+
+
+def _heavier(bench, kg):
+    return bench.replace(cylinder=dataclasses.replace(bench.cylinder, M=kg))
+
+
+def test_every_parameter_record_pickles_and_deep_copies(bench):
+    records = [bench, bench.cylinder, bench.supply, bench.valve, bench.friction, bench.filters,
+               pack(bench), Scenario(controller="pva", t_final=2.0)]
+    for record in records:
+        for clone in (pickle.loads(pickle.dumps(record)), copy.deepcopy(record)):
+            assert clone == record and type(clone) is type(record)
+    clone = pickle.loads(pickle.dumps(bench))
+    assert dict(clone.provenance) == dict(bench.provenance)
+    with pytest.raises(TypeError):
+        clone.provenance["cylinder.M"] = "edited"      # still read-only after the round trip
+
+
+def test_registry_lists_the_controllers_with_their_declarations():
+    assert {"fl-df", "fl-pd", "pva"} <= set(CONTROLLERS)
+    for name, spec in CONTROLLERS.items():
+        assert spec.name == name and spec.description and spec.gains
+        assert len(set(spec.gain_names)) == len(spec.gain_names)
+    with pytest.raises(ValueError, match="controller = 'lqr': must be one of " + ", ".join(ALL)):
+        get_controller("lqr")
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_each_law_returns_what_its_controller_declares(bench, name):
+    spec = get_controller(name)
+    gains = spec.design_gains(bench)
+    p0 = bench.supply.p0
+    xc = tuple(s.initial for s in spec.states)
+    u, saturated, dxc, outs = spec.law(xc, 0.49, 0.0, 0.0, p0, p0, 0.5, 0.0, 0.0, 0.0, gains,
+                                       pack(bench))
+    assert len(dxc) == len(spec.states) and len(outs) == len(spec.outputs)
+    assert u > 0 and not saturated          # behind the reference: fill chamber 1
+    on_ref = spec.law(xc, 0.5, 0.0, 0.0, p0, p0, 0.5, 0.0, 0.0, 0.0, gains, pack(bench))
+    assert on_ref[0] == 0.0                  # on the reference, at rest: no action
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_layout_is_the_blocks_declarations(bench, name):
+    for filters in (True, False):
+        layout = loop_layout(name, filters)
+        sys_, x0 = closed_loop_system(bench, Scenario(controller=name, filters=filters))
+        labels = [label.replace(".", "_") for label in sys_.state_labels]
+        assert sorted(labels) == sorted(layout.labels)
+        by_label = dict(zip(layout.labels, initial_state(bench, name, filters)))
+        assert np.array_equal(x0, [by_label[label] for label in labels])
+    layout = loop_layout(name)
+    assert layout.labels[:len(PLANT_STATES)] == tuple(f"plant_{s.name}" for s in PLANT_STATES)
+    assert layout.labels[layout.offset("controller"):] == tuple(
+        f"controller_{s.name}" for s in get_controller(name).states)
+    assert np.all(layout.atol() > 0)
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_recorded_columns_hold_the_signals_they_are_named_after(bench, name):
+    """Each column of the fast engine, recomputed from the recorded state by the block functions.
+
+    Filters off, so the controller measures the plant's y, v, a: a column written in
+    another order than ``recorded_signals`` names it fails here.
+    """
+    run = simulate(bench, Scenario(controller=name, filters=False, t_final=0.5))
+    spec = get_controller(name)
+    assert tuple(run.signals) == recorded_signals(name)
+    assert recorded_signals(name)[:len(LOOP_SIGNALS)] == LOOP_SIGNALS
+    c, s = pack(bench), run.signals
+    gains = controller_gains(bench, run.scenario)
+    ref = paper_sine(bench.cylinder.L)
+    for k in range(0, run.t.size, 50):
+        a, _, F = mechanics(s["y"][k], s["v"][k], s["p1"][k], s["p2"][k], s["z"][k], c,
+                            CONTINUOUS)
+        yd, vd, ad, jd = ref(run.t[k])
+        xc = tuple(s[state.name][k] for state in spec.states)
+        u, saturated, _, outs = spec.law(xc, s["y"][k], s["v"][k], a, s["p1"][k], s["p2"][k],
+                                         yd, vd, ad, jd, gains, c)
+        expected = {"a": a, "F": F, "yd": yd, "vd": vd, "u": u, "saturated": float(saturated),
+                    **dict(zip((o.name for o in spec.outputs), outs))}
+        for key, value in expected.items():
+            assert s[key][k] == pytest.approx(value, rel=1e-12, abs=1e-12), key
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ALL)
+def test_engines_agree_for_every_registered_controller(bench, name):
+    for filters in (True, False):
+        sc = Scenario(controller=name, filters=filters, t_final=3.0)
+        fast, slow = simulate(bench, sc), simulate(bench, sc, engine="iosys")
+        assert fast.rms_error_mm() == pytest.approx(slow.rms_error_mm(), rel=0.01)
+        assert set(fast.signals) == set(slow.signals)
+
+
+def test_same_bench_for_both_is_todays_run(bench):
+    sc = Scenario(controller="fl-df", t_final=2.0)
+    alone, both = simulate(bench, sc), simulate(bench, sc, paper_bench())
+    assert not both.model_mismatch and not alone.model_mismatch
+    for key in alone.signals:
+        assert np.array_equal(alone.signals[key], both.signals[key])
+
+
+def test_controller_believes_its_own_model(bench):
+    heavy = _heavier(bench, 10.0)
+    # no filters: knowing the plant, FL-DF cancels everything after the start-up transient
+    sc = Scenario(controller="fl-df", filters=False, t_final=10.0)
+    matched = simulate(bench, sc)
+    mismatched = simulate(heavy, sc, bench)
+    assert mismatched.model_mismatch and not matched.model_mismatch
+    assert matched.rms_error_mm(np.pi) < 1e-3
+    assert mismatched.rms_error_mm(np.pi) > 0.5
+    # the PVA rule designs for the model it is given: other gains for a 10 kg model
+    pva = Scenario(controller="pva")
+    assert controller_gains(heavy, pva) != controller_gains(bench, pva)
+    assert simulate(bench, Scenario(controller="pva", t_final=0.2), heavy).gains == \
+        controller_gains(heavy, pva)
+
+
+def test_cli_controllers_and_mismatch(tmp_path, capsys):
+    assert main(["controllers", "--format", "json"]) == 0
+    listing = json.loads(capsys.readouterr().out)
+    assert [c["name"] for c in listing] == ALL
+    for c in listing:
+        spec = get_controller(c["name"])
+        assert [g["name"] for g in c["gains"]] == list(spec.gain_names)
+        assert [s["name"] for s in c["states"]] == [s.name for s in spec.states]
+    model = tmp_path / "paper.toml"
+    model.write_text(bench_to_toml(paper_bench()))
+    plant = tmp_path / "plant10kg.toml"
+    plant.write_text(bench_to_toml(_heavier(paper_bench(), 10.0)))
+    runs = {}
+    for key, argv in (("mismatch", ["--config", str(plant), "--controller-config", str(model)]),
+                      ("same", ["--config", str(model), "--controller-config", str(model)]),
+                      ("default", [])):
+        assert main(["simulate", "--controller", "fl-df", "--t-final", "2", "--format", "json",
+                     *argv]) == 0
+        runs[key] = json.loads(capsys.readouterr().out)
+    assert runs["mismatch"]["model_mismatch"] is True
+    assert runs["same"]["model_mismatch"] is False
+    assert runs["same"]["rms_error_mm"] == runs["default"]["rms_error_mm"]
+    assert runs["mismatch"]["rms_error_mm"] > runs["same"]["rms_error_mm"]
+
+
+def test_bad_spec_field_is_one_line(capsys):
+    assert main(["simulate", "--controller", "pva", "--spec", "mass_uncertainty=0.1"]) == 2
+    err = capsys.readouterr().err
+    assert "pva has no such design field" in err and err.count("\n") == 1

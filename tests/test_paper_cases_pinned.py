@@ -1,0 +1,30 @@
+"""The paper's six cases (and PVA with the printed gains), pinned at full precision.
+
+Recorded before the open-architecture refactor; a change of any equation, of the
+order of an operation in the compiled loop or of a default moves them. They may
+change only when an issue says so.
+"""
+
+import pytest
+
+from pneumatic_ctrl.closed_loop import Scenario
+from pneumatic_ctrl.simulate import simulate
+
+#: RMS position error [mm] over 10 s, fast engine, dt = 1e-4 s, every 10th step.
+PINNED = {
+    ("pva", True, "rule"): 64.31048424090214,
+    ("pva", False, "rule"): 67.24760294099644,
+    ("pva", True, "paper"): 73.07268446772844,
+    ("pva", False, "paper"): 58.475325837391345,
+    ("fl-pd", True, "rule"): 10.661110239684987,
+    ("fl-pd", False, "rule"): 10.515914884111295,
+    ("fl-df", True, "rule"): 6.893252352237553,
+    ("fl-df", False, "rule"): 8.027619032240835,
+}
+
+
+@pytest.mark.parametrize("controller, filters, gains", list(PINNED))
+def test_paper_case_unchanged(bench, controller, filters, gains):
+    run = simulate(bench, Scenario(controller=controller, filters=filters, t_final=10.0,
+                                   pva_gains=gains))
+    assert run.rms_error_mm() == pytest.approx(PINNED[(controller, filters, gains)], rel=1e-9)
