@@ -2,12 +2,12 @@
 
 Sliding variable ``s = e'' + 2 lambda e' + lambda^2 e`` (``e = y - yd``): on
 ``s = 0`` the error decays with a double pole at ``-lambda``. The law asks the
-model for the jerk
+model for the jerk::
 
     w = jd - 2 lambda e'' - lambda^2 e' - K sat(s / phi)
 
 through the FL law of :mod:`~pneumatic_ctrl.controllers.fl_law` (with the
-friction observer's ``dF^/dt``, as FL-DF), and the switching gain
+friction observer's ``dF^/dt``, as FL-DF), and the switching gain::
 
     K = (1 + dM) (dM / (1 - dM) |w_eq| + dF (|dF^/dt| + sigma2 |a|) / (M (1 - dM))) + eta
 

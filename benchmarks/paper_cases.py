@@ -1,0 +1,84 @@
+"""The paper's six cases timed side by side against another revision of this repository.
+
+Run from a checkout (the project installed, e.g. ``pip install -e .``)::
+
+    python benchmarks/paper_cases.py --baseline c260784 --rounds 7
+
+The baseline is checked out into a temporary git worktree. Each round runs, in fresh
+processes and alternately (baseline, current, baseline, ...), every case once after a
+warm-up run that compiles or loads the compiled engine; the integration time
+``sim_wall_s`` of each run is collected. Alternating spreads a burst of load on a shared
+machine over both. Printed: the median per case and the ratio current / baseline.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+CASES = [(c, f) for c in ("pva", "fl-pd", "fl-df") for f in (True, False)]
+
+_RUN = """
+import json, sys
+from pneumatic_ctrl import paper_bench
+from pneumatic_ctrl.closed_loop import Scenario
+from pneumatic_ctrl.simulate import simulate
+bench = paper_bench()
+out = {}
+for c, f in %r:
+    sc = Scenario(controller=c, filters=f, t_final=10.0)
+    simulate(bench, Scenario(controller=c, filters=f, t_final=0.01))   # compile or load
+    run = simulate(bench, sc)
+    out[f"{c},{'on' if f else 'off'}"] = [run.sim_wall_s, run.rms_error_mm()]
+print(json.dumps(out))
+"""
+
+
+def _run(source: Path) -> dict:
+    # PYTHONPATH first: the worktree's package shadows the installed one
+    done = subprocess.run([sys.executable, "-c", _RUN % (CASES,)], capture_output=True,
+                          text=True, check=True, env={"PYTHONPATH": str(source),
+                                                      "PATH": "/usr/bin:/bin"})
+    return json.loads(done.stdout)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--baseline", required=True, help="git revision to compare with")
+    parser.add_argument("--rounds", type=int, default=5)
+    args = parser.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        base = Path(tmp) / "baseline"
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(base),
+                        args.baseline], check=True, capture_output=True)
+        try:
+            times = {"baseline": {}, "current": {}}
+            for i in range(args.rounds):
+                for label, source in (("baseline", base), ("current", ROOT)):
+                    for case, (wall, rms) in _run(source).items():
+                        times[label].setdefault(case, []).append((wall, rms))
+                print(f"[{i + 1}/{args.rounds}] done", file=sys.stderr, flush=True)
+        finally:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(base)],
+                           check=False, capture_output=True)
+    print(f"median sim_wall_s over {args.rounds} alternating rounds, 10 s simulated")
+    print(f"{'case':14} {'baseline [s]':>12} {'current [s]':>12} {'ratio':>7}  RMS equal")
+    ratios = []
+    for case in times["current"]:
+        b = statistics.median(w for w, _ in times["baseline"][case])
+        c = statistics.median(w for w, _ in times["current"][case])
+        same = times["baseline"][case][0][1] == times["current"][case][0][1]
+        ratios.append(c / b)
+        print(f"{case:14} {b:12.4f} {c:12.4f} {c / b:7.3f}  {'yes' if same else 'NO'}")
+    print(f"median ratio current / baseline: {statistics.median(ratios):.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
