@@ -143,9 +143,8 @@ class SimulationResult:
 
 
 def simulate(bench, scenario: Scenario, controller_bench=None, *, engine: str = "fast",
-             dt: float = 1e-4,
-             decimate: int = 10, method: str = "LSODA", rtol: float = 1e-7, atol=None,
-             max_step: float | None = None, gains=None) -> SimulationResult:
+             dt: float = 1e-4, decimate: int = 10, method: str = "LSODA", rtol: float = 1e-7,
+             atol=None, max_step: float | None = None, gains=None) -> SimulationResult:
     """Run a scenario.
 
     Parameters
@@ -210,10 +209,9 @@ def simulate(bench, scenario: Scenario, controller_bench=None, *, engine: str = 
                           "expect a runaway; use a smaller dt", RuntimeWarning, stacklevel=2)
     spec = get_controller(scenario.controller)
     gains = controller_gains(model, scenario) if gains is None else spec.check_gains(gains)
-    run = (_simulate_fast if engine == "fast" else _simulate_iosys)(
+    return (_simulate_fast if engine == "fast" else _simulate_iosys)(
         bench, model, scenario, reference, gains, dt, n_steps, decimate, times,
         method, rtol, atol, max_step)
-    return run
 
 
 def _filter_coefficients(bench):
