@@ -23,14 +23,15 @@ import numpy as np
 
 from .controllers import get_controller
 from .controllers.block import CONTROLLER_SIGNALS, controller_block
-from .cylinder import PLANT_STATES, cylinder_block, friction_model_code, initial_state as \
-    plant_initial_state
+from .cylinder import (PLANT_OUTPUTS, PLANT_STATES, cylinder_block, friction_model_code,
+                       initial_state as plant_initial_state)
 from .filters import FILTERED_SIGNALS, filter_initial_state, filter_states, instrument_filters
 from .layout import BlockStates, LoopLayout
-from .references import paper_sine, reference_block
+from .references import REFERENCE_SIGNALS, paper_sine, reference_block
 
 __all__ = ["Scenario", "controller_gains", "closed_loop_system", "initial_state",
-           "loop_layout", "recorded_signals", "LOOP_SIGNALS", "PVA_GAIN_SETS"]
+           "loop_layout", "plant_side_blocks", "recorded_signals", "LOOP_SIGNALS",
+           "PVA_GAIN_SETS"]
 
 PVA_GAIN_SETS = get_controller("pva").gain_sets
 
@@ -123,6 +124,14 @@ def controller_gains(bench, scenario: Scenario) -> tuple:
                                                             scenario.gain_set)
 
 
+def plant_side_blocks(filters: bool = True) -> tuple:
+    """The declared states of the plant and (if any) the filters: every loop starts with them."""
+    blocks = (BlockStates("plant", PLANT_STATES),)
+    if filters:
+        blocks += tuple(filter_states(name) for name, _, _ in FILTERED_SIGNALS)
+    return blocks
+
+
 def loop_layout(controller: str, filters: bool = True) -> LoopLayout:
     """The loop's states as the blocks declare them: plant, filters (if any), controller.
 
@@ -130,11 +139,8 @@ def loop_layout(controller: str, filters: bool = True) -> LoopLayout:
     off), so its layout is ``loop_layout(name, True)``; the interconnected
     system has them only when they are on.
     """
-    blocks = [BlockStates("plant", PLANT_STATES)]
-    if filters:
-        blocks += [filter_states(name) for name, _, _ in FILTERED_SIGNALS]
-    blocks.append(BlockStates("controller", get_controller(controller).states))
-    return LoopLayout(tuple(blocks))
+    return LoopLayout(plant_side_blocks(filters)
+                      + (BlockStates("controller", get_controller(controller).states),))
 
 
 def recorded_signals(controller: str) -> tuple:
@@ -201,11 +207,13 @@ def closed_loop_system(bench, scenario: Scenario, *, controller_bench=None, gain
     else:
         connections += [[f"controller.{name}_m", f"plant.{name}"]
                         for name, _, _ in FILTERED_SIGNALS]
-    block_of = {"y": "plant", "v": "plant", "a": "plant", "p1": "plant", "p2": "plant",
-                "F": "plant", "yd": "reference", "vd": "reference"}
-    outputs = [name for name in recorded_signals(scenario.controller)
-               if name not in (*(s.name for s in spec.states), "z")]
-    outlist = [f"{block_of.get(name, 'controller')}.{name}" for name in outputs]
+    # every recorded signal but the states is some block's output
+    source = {**{name: "plant" for name in PLANT_OUTPUTS},
+              **{name: "reference" for name in REFERENCE_SIGNALS}}
+    states = {s.name for s in PLANT_STATES if s.name not in PLANT_OUTPUTS} | \
+        {s.name for s in spec.states}
+    outputs = [name for name in recorded_signals(scenario.controller) if name not in states]
+    outlist = [f"{source.get(name, 'controller')}.{name}" for name in outputs]
     sys = ct.interconnect(blocks, connections=connections, inplist=[], inputs=[],
                           outlist=outlist, outputs=outputs, name="closed_loop",
                           check_unused=False)

@@ -19,20 +19,18 @@ import numba
 import numpy as np
 
 from ._jit import jit, jit_inline
-
+from .closed_loop import plant_side_blocks, recorded_signals
 from .controllers.dispatch import controller_law, load_states, store_states
 from .cylinder import mechanics, pneumatics
-from .layout import BlockStates, LoopLayout
-from .cylinder import PLANT_STATES
-from .filters import FILTERED_SIGNALS, filter_states
+from .filters import FILTERED_SIGNALS
+from .layout import LoopLayout
 from .limits import state_violation
 from .references import TABLE, reference_at
 
 __all__ = ["run_rk4", "n_columns"]
 
 # The indices of the stacked state, from the blocks' declarations.
-_BASE = LoopLayout((BlockStates("plant", PLANT_STATES),
-                    *(filter_states(name) for name, _, _ in FILTERED_SIGNALS)))
+_BASE = LoopLayout(plant_side_blocks(filters=True))
 _Y, _V, _P1, _P2, _Z = (_BASE.index("plant", s) for s in ("y", "v", "p1", "p2", "z"))
 _YF, _VF, _AF = (_BASE.offset(f"filter_{name}") for name, _, _ in FILTERED_SIGNALS)
 #: Index of the controller's first state: after the plant and the filters.
@@ -41,7 +39,6 @@ _CONTROLLER = _BASE.n_states
 
 def n_columns(controller: str) -> int:
     """Columns of the output array for ``controller``: ``t`` and its recorded signals."""
-    from .closed_loop import recorded_signals
     return 1 + len(recorded_signals(controller))
 
 
