@@ -111,7 +111,8 @@ def run_rk4(name, x0, dt, n_steps, decimate, gains, filters_on, filt,
             ref_kind, ref_prm, ref_table, c, cm, friction_model, out, x_end):
     """Integrate ``n_steps`` RK4 steps of ``dt`` [s] from ``x0``.
 
-    ``name`` is the controller's registered name, ``gains`` its gains
+    ``name`` is the controller's
+    :func:`~pneumatic_ctrl.controllers.dispatch.engine_key`, ``gains`` its gains
     tuple; ``c`` and ``cm`` are the packed benches of the plant and of the
     controller's model. ``filt`` holds, for the position, velocity and
     acceleration filters, ``(A00, A01, A10, A11, B0, B1)`` of

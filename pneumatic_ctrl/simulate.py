@@ -21,6 +21,7 @@ from .params import Bench
 from .closed_loop import (Scenario, closed_loop_system, controller_gains, initial_state,
                           loop_layout, recorded_signals)
 from .controllers import get_controller
+from .controllers.dispatch import engine_key
 from .cylinder import PLANT_STATE_NAMES, friction_model_code
 from .filters import butterworth2_matrices, cutoffs
 from .limits import (RK4_REAL_AXIS_LIMIT, VIOLATIONS, SimulationError, rk4_bristle_dt_limit,
@@ -247,7 +248,7 @@ def _simulate_fast(bench, model, scenario, reference, gains, dt, n_steps, decima
     out = np.empty((times.size, columns))
     x0 = initial_state(bench, name, filters=True)
     x_end = np.empty(x0.size)
-    args = (name, x0, dt, n_steps, decimate, gains, scenario.filters,
+    args = (engine_key(name), x0, dt, n_steps, decimate, gains, scenario.filters,
             _filter_coefficients(model), reference.kind, ref_prm, ref_table, pack(bench),
             pack(model), friction_model_code(scenario.friction))
     # One step first, so that compiling (or loading from the disk cache) is not timed.

@@ -1,27 +1,56 @@
 """The compiled engine's dispatch to a registered controller, resolved when it compiles.
 
 The fast engine is compiled once per controller: it receives the controller's
-name as a literal string, and these overloads pick that controller's law and
-state count from the registry at typing time. The choice costs nothing per
-step (the law is called directly) and, unlike a compiled function passed as
-an argument, the specialisation has a stable key, so numba's disk cache keeps
-it across processes.
+:func:`engine_key` as a literal string, and these overloads pick that
+controller's law and state count from the registry at typing time. The choice
+costs nothing per step (the law is called directly) and, unlike a compiled
+function passed as an argument, the specialisation has a stable key, so
+numba's disk cache keeps it across processes.
+
+The key also carries a digest of the package's sources. Numba checks a cached
+loop only against its own file (``fast_engine.py``), not against the law it
+inlined; with the digest in the key, editing any equation of the package
+compiles the loop anew instead of running the old one.
 """
 
 from __future__ import annotations
+
+import hashlib
+from pathlib import Path
 
 from numba import types
 from numba.extending import overload
 from numba.np.unsafe.ndarray import to_fixed_tuple
 
-__all__ = ["controller_law", "load_states", "store_states"]
+__all__ = ["engine_key", "controller_law", "load_states", "store_states", "SOURCE_DIGEST"]
 
 
-def _spec(name):
+def _source_digest() -> str:
+    package = Path(__file__).resolve().parent.parent
+    h = hashlib.sha1()
+    for path in sorted(package.rglob("*.py")):
+        h.update(path.relative_to(package).as_posix().encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:12]
+
+
+#: Digest of every source file of the package, read once at import.
+SOURCE_DIGEST = _source_digest()
+
+
+def engine_key(name: str) -> str:
+    """The literal the compiled engine is specialised on: the name and :data:`SOURCE_DIGEST`."""
+    return f"{name}@{SOURCE_DIGEST}"
+
+
+def _spec(key):
     from . import CONTROLLERS
-    if not isinstance(name, types.StringLiteral):
+    if not isinstance(key, types.StringLiteral):
         return None
-    return CONTROLLERS[name.literal_value]
+    name, _, digest = key.literal_value.partition("@")
+    if digest != SOURCE_DIGEST:
+        raise ValueError(f"engine key {key.literal_value!r}: made from other sources")
+    return CONTROLLERS[name]
 
 
 def controller_law(name, xc, y, v, a, p1, p2, yd, vd, ad, jd, gains, c):
