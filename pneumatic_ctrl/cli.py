@@ -348,14 +348,20 @@ def _cmd_controllers(args):
         return _print_json(listing)
     for c in listing:
         print(f"{c['name']:6}  {c['description']}")
-        print(f"        gains:   " + ", ".join(f"{g['name']} [{g['unit']}]" for g in c["gains"])
+        print("        gains:   " + ", ".join(f"{g['name']} [{g['unit']}]" for g in c["gains"])
               + (f"  (gain sets: {', '.join(c['gain_sets'])})" if len(c["gain_sets"]) > 1 else ""))
-        print(f"        states:  " + (", ".join(f"{s['name']} [{s['unit']}]" for s in c["states"])
+        print("        states:  " + (", ".join(f"{s['name']} [{s['unit']}]" for s in c["states"])
                                      or "none"))
-        print(f"        outputs: u [V], saturated" + "".join(
+        print("        outputs: u [V], saturated" + "".join(
             f", {s['name']} [{s['unit']}]" for s in c["outputs"]))
-        print(f"        design:  " + ", ".join(f"{k} = {v['default']:g} {v['unit']}"
-                                              for k, v in c["design_spec"].items()))
+        spec = [f"{k} = {v['default']:g}" + (f" {v['unit']}" if v["unit"] != "1" else "")
+                for k, v in c["design_spec"].items()]
+        lines = [""]
+        for item in spec:      # wrap between fields, never inside one
+            if lines[-1] and len(lines[-1]) + len(item) > 68:
+                lines.append("")
+            lines[-1] += (", " if lines[-1] else "") + item
+        print("        design:  " + ",\n                 ".join(lines))
 
 
 def main(argv=None) -> int:

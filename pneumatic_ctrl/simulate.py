@@ -112,7 +112,7 @@ class SimulationResult:
         s = self.scenario
         return {
             "controller": s.controller, "filters": "on" if s.filters else "off",
-            "pva_gains": s.pva_gains, "engine": self.engine,
+            "gain_set": s.gain_set, "engine": self.engine,
             "rms_error_mm": self.rms_error_mm(), "max_error_mm": self.max_error_mm(),
             "n_steps": self.n_steps, "t_final": float(self.t[-1]), "dt": self.dt,
             "decimate": self.decimate, "saturated": self.saturated,

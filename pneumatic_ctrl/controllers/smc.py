@@ -27,7 +27,8 @@ import numpy as np
 from .._jit import jit
 from ..layout import Signal
 from .fl_law import fl_u_hat_for, friction_observer, valve_voltage
-from .spec import ControllerSpec, FLSpec, Gain, spec_field
+from ..paper import PAPER_DESIGN_SPEC
+from .spec import ControllerSpec, Gain, check_spec, spec_field
 
 __all__ = ["CONTROLLER", "SMCSpec", "law", "switching_gain", "lambda_for"]
 
@@ -37,14 +38,17 @@ _CRITICAL_SETTLING = 5.833921701917391
 
 
 @dataclass(frozen=True)
-class SMCSpec(FLSpec):
-    """The FL specification plus the uncertainty the switching gain must cover.
+class SMCSpec:
+    """The sliding surface's settling time and the uncertainty the switching gain must cover.
 
     ``lambda`` comes from ``settling_time`` (a critically damped surface with
-    that 2 % settling time); ``overshoot`` and ``third_pole_factor`` are not
-    used.
+    that 2 % settling time).
     """
 
+    settling_time: float = spec_field(
+        PAPER_DESIGN_SPEC["settling_time"], "s",
+        "2 % settling time of the error on the surface s = 0 (double pole -lambda)",
+        "printed: Sec. 5 (the FL specification's, so that SMC and FL are compared alike)")
     mass_uncertainty: float = spec_field(
         0.3, "1", "plant mass within M (1 +/- this)",
         "assumed: +/-30 %, a payload of the order of the moving mass", "nonnegative_fraction")
@@ -60,6 +64,9 @@ class SMCSpec(FLSpec):
         1.0, "m/s^2", "phi: half-width of the boundary layer in s",
         "assumed: eta / phi = 50 rad/s, about the FL third pole (53 rad/s), so that at rest "
         "the layer is as fast as the FL design")
+
+    def __post_init__(self):
+        check_spec(self)
 
 
 def lambda_for(settling_time: float) -> float:

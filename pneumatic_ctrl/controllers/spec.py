@@ -34,9 +34,11 @@ def spec_field(default: float, unit: str, doc: str, provenance: str, rule: str =
 
 
 _RULES = {
-    "positive": (lambda x: x > 0, "must be positive"),
+    "positive": (lambda x: x > 0, "must be positive and finite"),
     "fraction": (lambda x: 0 < x < 1, "must lie in (0, 1)"),
     "nonnegative_fraction": (lambda x: 0 <= x < 1, "must lie in [0, 1)"),
+    "at_least_one": (lambda x: x >= 1, "must be finite and >= 1 (the third pole lies left of "
+                                       "the dominant pair)"),
 }
 
 
@@ -56,6 +58,11 @@ def check_spec(spec) -> None:
             raise ValueError(f"{type(spec).__name__}.{f.name} = {value!r}: {rule}")
 
 
+def _recorded(name):
+    from ..closed_loop import recorded_signals
+    return recorded_signals(name)
+
+
 @dataclass(frozen=True)
 class FLSpec:
     """Specification of the FL error dynamics (Sec. 5), shared by FL-DF, FL-PD and PVA.
@@ -64,12 +71,15 @@ class FLSpec:
     the third pole lies ``third_pole_factor`` times farther left.
     """
 
-    settling_time: float = spec_field(PAPER_DESIGN_SPEC["settling_time"], "s", "2 % settling time of the dominant pair",
-                                      "printed: Sec. 5")
-    overshoot: float = spec_field(PAPER_DESIGN_SPEC["overshoot"], "1", "step overshoot of the dominant pair",
-                                  "printed: Sec. 5", rule="fraction")
-    third_pole_factor: float = spec_field(PAPER_DESIGN_SPEC["third_pole_factor"], "1", "third pole / real part of the pair",
-                                          "printed: Sec. 5")
+    settling_time: float = spec_field(
+        PAPER_DESIGN_SPEC["settling_time"], "s", "2 % settling time of the dominant pair",
+        "printed: Sec. 5")
+    overshoot: float = spec_field(
+        PAPER_DESIGN_SPEC["overshoot"], "1", "step overshoot of the dominant pair",
+        "printed: Sec. 5", rule="fraction")
+    third_pole_factor: float = spec_field(
+        PAPER_DESIGN_SPEC["third_pole_factor"], "1", "third pole / real part of the pair",
+        "printed: Sec. 5", rule="at_least_one")
 
     def __post_init__(self):
         check_spec(self)
@@ -181,6 +191,7 @@ class ControllerSpec:
             "name": self.name, "label": self.label, "description": self.description,
             "gains": signals(self.gains), "gain_sets": list(self.gain_sets),
             "states": signals(self.states), "outputs": signals(self.outputs),
+            "recorded_signals": list(_recorded(self.name)),
             "design_spec": {f.name: {"default": getattr(spec, f.name), "unit": f.metadata["unit"],
                                      "doc": f.metadata["doc"],
                                      "provenance": f.metadata["provenance"]}
