@@ -26,6 +26,7 @@ CASES = [(c, f) for c in ("pva", "fl-pd", "fl-df") for f in (True, False)]
 
 _RUN = """
 import json, sys
+import pneumatic_ctrl
 from pneumatic_ctrl import paper_bench
 from pneumatic_ctrl.closed_loop import Scenario
 from pneumatic_ctrl.simulate import simulate
@@ -36,16 +37,20 @@ for c, f in %r:
     simulate(bench, Scenario(controller=c, filters=f, t_final=0.01))   # compile or load
     run = simulate(bench, sc)
     out[f"{c},{'on' if f else 'off'}"] = [run.sim_wall_s, run.rms_error_mm()]
-print(json.dumps(out))
+print(json.dumps({"package": pneumatic_ctrl.__file__, "cases": out}))
 """
 
 
-def _run(source: Path) -> dict:
-    # PYTHONPATH first: the worktree's package shadows the installed one
+def _run(source: Path, cwd: Path) -> dict:
+    # PYTHONPATH first: the worktree's package shadows the installed one. The process
+    # starts in an empty folder: "python -c" puts its working directory first on the path.
     done = subprocess.run([sys.executable, "-c", _RUN % (CASES,)], capture_output=True,
-                          text=True, check=True, env={"PYTHONPATH": str(source),
-                                                      "PATH": "/usr/bin:/bin"})
-    return json.loads(done.stdout)
+                          text=True, check=True, cwd=cwd,
+                          env={"PYTHONPATH": str(source), "PATH": "/usr/bin:/bin"})
+    report = json.loads(done.stdout)
+    if not Path(report["package"]).resolve().is_relative_to(source.resolve()):
+        raise RuntimeError(f"imported {report['package']}, not the package in {source}")
+    return report["cases"]
 
 
 def main(argv=None) -> int:
@@ -61,7 +66,7 @@ def main(argv=None) -> int:
             times = {"baseline": {}, "current": {}}
             for i in range(args.rounds):
                 for label, source in (("baseline", base), ("current", ROOT)):
-                    for case, (wall, rms) in _run(source).items():
+                    for case, (wall, rms) in _run(source, Path(tmp)).items():
                         times[label].setdefault(case, []).append((wall, rms))
                 print(f"[{i + 1}/{args.rounds}] done", file=sys.stderr, flush=True)
         finally:

@@ -19,10 +19,26 @@ import hashlib
 from pathlib import Path
 
 from numba import types
-from numba.extending import overload
+from numba.extending import overload, typeof_impl
 from numba.np.unsafe.ndarray import to_fixed_tuple
 
-__all__ = ["engine_key", "controller_law", "load_states", "store_states", "SOURCE_DIGEST"]
+__all__ = ["EngineKey", "engine_key", "controller_law", "load_states", "store_states",
+           "SOURCE_DIGEST"]
+
+
+class EngineKey(str):
+    """A string that numba types as its own literal.
+
+    With a plain ``str`` the dispatcher first tries the general string type
+    and is sent back by ``numba.literally`` on every call, which costs a pass
+    of the compiler front end (about 0.3 s); an ``EngineKey`` matches the
+    compiled literal specialisation directly.
+    """
+
+
+@typeof_impl.register(EngineKey)
+def _typeof_engine_key(value, context):
+    return types.literal(str(value))
 
 
 def _source_digest() -> str:
@@ -38,9 +54,9 @@ def _source_digest() -> str:
 SOURCE_DIGEST = _source_digest()
 
 
-def engine_key(name: str) -> str:
+def engine_key(name: str) -> EngineKey:
     """The literal the compiled engine is specialised on: the name and :data:`SOURCE_DIGEST`."""
-    return f"{name}@{SOURCE_DIGEST}"
+    return EngineKey(f"{name}@{SOURCE_DIGEST}")
 
 
 def _spec(key):
