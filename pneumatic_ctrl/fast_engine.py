@@ -20,7 +20,7 @@ import numpy as np
 
 from ._jit import jit, jit_inline
 from .closed_loop import plant_side_blocks, recorded_signals
-from .controllers.dispatch import controller_law, load_states, store_states
+from .controllers.dispatch import controller_law, load_states, state_count, store_states
 from .cylinder import mechanics, pneumatics
 from .filters import FILTERED_SIGNALS
 from .layout import LoopLayout
@@ -140,7 +140,8 @@ def run_rk4(name, x0, dt, n_steps, decimate, gains, filters_on, filt,
         The code of that failure (0 if none).
     """
     numba.literally(name)
-    n = x0.size
+    # a constant when the loop compiles: the stage loops below have a fixed trip count
+    n = _CONTROLLER + state_count(name)
     x = x0.copy()
     rate1 = np.empty(n)
     rate2 = np.empty(n)

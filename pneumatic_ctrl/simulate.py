@@ -247,6 +247,8 @@ def _simulate_fast(bench, model, scenario, reference, gains, dt, n_steps, decima
     columns = n_columns(name)
     out = np.empty((times.size, columns))
     x0 = initial_state(bench, name, filters=True)
+    if x0.size != layout.n_states:      # the compiled loop sizes its arrays from the layout
+        raise RuntimeError(f"initial state has {x0.size} values, the layout {layout.n_states}")
     x_end = np.empty(x0.size)
     args = (engine_key(name), x0, dt, n_steps, decimate, gains, scenario.filters,
             _filter_coefficients(model), reference.kind, ref_prm, ref_table, pack(bench),

@@ -20,10 +20,9 @@ from pathlib import Path
 
 from numba import types
 from numba.extending import overload, typeof_impl
-from numba.np.unsafe.ndarray import to_fixed_tuple
 
-__all__ = ["EngineKey", "engine_key", "controller_law", "load_states", "store_states",
-           "SOURCE_DIGEST"]
+__all__ = ["EngineKey", "engine_key", "controller_law", "state_count", "load_states",
+           "store_states", "SOURCE_DIGEST"]
 
 
 class EngineKey(str):
@@ -86,9 +85,29 @@ def _controller_law(name, xc, y, v, a, p1, p2, yd, vd, ad, jd, gains, c):
     return impl
 
 
+def state_count(name):
+    """In compiled code: the number of states controller ``name`` declares, a constant."""
+    raise NotImplementedError("state_count is for compiled code only")
+
+
+@overload(state_count, inline="always")
+def _state_count(name):
+    spec = _spec(name)
+    if spec is None:
+        return None
+    n = len(spec.states)
+    return lambda name: n
+
+
 def load_states(x, offset, name):
     """In compiled code: controller ``name``'s states ``x[offset:offset + n]`` as a tuple."""
     raise NotImplementedError("load_states is for compiled code only")
+
+
+def _indexed_tuple(n):
+    # (x[offset], x[offset + 1], ...) written out: no slice, no array view per call
+    items = "".join(f"x[offset + {i}], " for i in range(n))
+    return eval(f"lambda x, offset, name: ({items})")   # noqa: S307 - built from an int
 
 
 @overload(load_states, inline="always")
@@ -96,13 +115,7 @@ def _load_states(x, offset, name):
     spec = _spec(name)
     if spec is None:
         return None
-    n = len(spec.states)
-    if n == 0:
-        return lambda x, offset, name: ()
-
-    def impl(x, offset, name):
-        return to_fixed_tuple(x[offset:offset + n], n)
-    return impl
+    return _indexed_tuple(len(spec.states))
 
 
 def store_states(dx, offset, values):
