@@ -13,7 +13,7 @@ Parameter                    Value                                    Unit      
 ``cylinder.T``               293.15                                   K         printed: Sec. 5
 ``cylinder.k_stop``          1e+07                                    N/m       assumed: stiff end cap, 0.1 mm per kN; its 1.65 krad/s mode is resolved by RK4 at dt = 1e-4 s (w dt = 0.17)
 ``cylinder.c_stop``          12099.6                                  N s/m     derived: critical damping 2 sqrt(k_stop M), an almost inelastic stop (assumed)
-``supply.ps``                700000                                   Pa        assumed: 6 bar gauge supply, usual for such benches (not printed)
+``supply.ps``                700000                                   Pa        assumed: 7.0 bar absolute (5.99 bar gauge at the standard atmosphere), a usual supply for such benches (not printed)
 ``supply.patm``              101325                                   Pa        assumed: standard atmosphere, 101325 Pa
 ``supply.p0``                516090                                   Pa        derived: Eq. 33, a1 = r A^2 p0 (1/V1 + 1/V2) / M at y = L/2
 ``valve.q_max``              0.0631651                                kg/s      derived: Eq. 33, b0 = A r R T (K1/V1 + K2/V2) / M at y = L/2

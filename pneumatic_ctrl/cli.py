@@ -20,6 +20,7 @@ class UsageError(Exception):
 
 EXIT_USAGE = 2
 EXIT_SIMULATION_FAILED = 3
+EXIT_INTERRUPTED = 130      # 128 + SIGINT, as shells report it
 
 
 def _print_json(data):
@@ -85,7 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "(Sobczyk, Perondi and Suzuki).",
         epilog="Exit status: 0 success; 2 bad input (one line on stderr); 3 the simulation "
                "failed numerically (one line on stderr; with --out the trajectory up to the "
-               "failure is saved).")
+               "failure is saved); 130 interrupted (Ctrl-C).")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
                                 parser_class=_Parser)
 
@@ -179,18 +180,56 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _check_out_file(option, path, suffixes):
+    """Refuse an output file that could not be written, before any work starts."""
+    import os
+    from pathlib import Path
+    p = Path(path)
+    if p.suffix not in suffixes:
+        raise UsageError(f"{option} {path!r}: must end in {' or '.join(suffixes)}")
+    if p.is_dir():
+        raise UsageError(f"{option} {path!r}: is a directory")
+    folder = p.parent if str(p.parent) else Path(".")
+    if not folder.is_dir():
+        raise UsageError(f"{option} {path!r}: the folder {str(folder)!r} does not exist")
+    if not os.access(folder, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
+        raise UsageError(f"{option} {path!r}: not writable")
+
+
+def _check_out_dir(option, path):
+    """Create the output folder now, or refuse it, before any work starts."""
+    import os
+    from pathlib import Path
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise UsageError(f"{option} {path!r}: exists and is not a folder")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"{option} {path!r}: cannot create the folder "
+                         f"({exc.strerror or exc})") from None
+    if not os.access(p, os.W_OK):
+        raise UsageError(f"{option} {path!r}: the folder is not writable")
+
+
 def _read_trajectory(path):
     """A sampled reference from a CSV file with columns t, y (header line first)."""
     import numpy as np
     from .references import SampledReference
 
     try:
-        data = np.genfromtxt(path, delimiter=",", skip_header=1, dtype=float)
+        with open(path) as f:
+            lines = [line.strip() for line in f if line.strip()]
+        data = np.genfromtxt(lines[1:], delimiter=",", dtype=float, ndmin=2)
     except OSError:
         raise UsageError(f"--reference {path}: no such file or unreadable") from None
-    data = np.atleast_2d(data)
-    if data.ndim != 2 or data.shape[1] < 2 or data.size == 0:
-        raise UsageError(f"--reference {path}: expected a header and two columns t, y")
+    except UnicodeDecodeError:
+        raise UsageError(f"--reference {path}: not a text file") from None
+    if len(lines) < 2 or data.shape[1] < 2 or np.all(np.isnan(data[:, :2]), axis=0).any():
+        first = lines[1] if len(lines) > 1 else (lines[0] if lines else "")
+        raise UsageError(f"--reference {path}: expected a header line, then rows of two "
+                         f"comma-separated numbers t [s], y [m]; the first data line is "
+                         f"{first[:40]!r}")
     try:
         return SampledReference(data[:, 0], data[:, 1])
     except ValueError as exc:
@@ -215,8 +254,8 @@ def _cmd_simulate(args):
 
     bench = _bench(args)
     model = load_bench(args.controller_config) if args.controller_config else None
-    if args.out and not args.out.endswith((".csv", ".npz")):
-        raise UsageError(f"--out {args.out!r}: must end in .csv or .npz")
+    if args.out:
+        _check_out_file("--out", args.out, (".csv", ".npz"))
     try:
         result = simulate(bench, _scenario(args), model, engine=args.engine, dt=args.dt,
                           decimate=args.decimate, method=args.method, rtol=args.rtol,
@@ -249,6 +288,7 @@ def _cmd_simulate(args):
 
 
 def _cmd_reproduce(args):
+    _check_out_dir("--out", args.out)
     from .reproduce import reproduce
     reproduce(args.out, engine=args.engine)
 
@@ -386,6 +426,9 @@ def main(argv=None) -> int:
             status = EXIT_SIMULATION_FAILED
         except BrokenPipeError:
             status = 0
+        except KeyboardInterrupt:
+            print("pneumatic-ctrl: interrupted", file=sys.stderr)
+            status = EXIT_INTERRUPTED
     for w in caught:
         if issubclass(w.category, RuntimeWarning):
             print(f"pneumatic-ctrl: warning: {w.message}", file=sys.stderr)

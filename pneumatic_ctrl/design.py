@@ -21,7 +21,8 @@ from .paper import PAPER_DESIGN_SPEC, PAPER_PVA_GAINS
 from .params import Bench
 
 __all__ = [
-    "OperatingPoint", "operating_point", "linearize_plant", "minimal_realization",
+    "OperatingPoint", "operating_point", "check_valve_opens", "linearize_plant",
+    "minimal_realization",
     "LinearModel", "linear_model", "stroke_family",
     "FLGains", "fl_gains", "PVAGains", "pva_gains", "paper_pva_gains", "pva_closed_loop_poles",
     "pva_sine_error_rms",
@@ -146,6 +147,30 @@ class LinearModel:
         return {"b0": self.b0, "a1": self.a1, "a2": self.a2}
 
 
+def check_valve_opens(valve) -> None:
+    """Raise ValueError unless every opening cubic starts at zero flow and rises from u = 0.
+
+    Eq. 33 is the linearization at ``u = 0``: it needs ``f_u(0) = 0`` and
+    ``f_u'(0) > 0`` for each process. A cubic that is negative near zero (a
+    dead zone or spool overlap) gives no flow gain there, one with a zero slope
+    a gain that only the finite linearization step sees, and one with
+    ``f_u(0) > 0`` a flow that jumps at ``u = 0``; each would give an absurd
+    linear model and PVA gain, so they are refused.
+    """
+    from .params import VALVE_POLYNOMIALS
+    for name in VALVE_POLYNOMIALS:
+        if not name.startswith("fu_"):
+            continue
+        c0, c1 = getattr(valve, name)[:2]
+        if c0 != 0.0 or not c1 > 0.0:
+            why = ("negative near u = 0 (a dead zone or overlap)" if c0 < 0 else
+                   "nonzero at u = 0 (flow that jumps when u changes sign)" if c0 > 0 else
+                   "without slope at u = 0 (zero flow gain)")
+            raise ValueError(f"ServoValve.{name} = {getattr(valve, name)!r}: the opening cubic is "
+                             f"{why}; the linear model of Eq. 33 (and so the PVA rule) needs "
+                             "c0 = 0 and c1 > 0 for every opening polynomial")
+
+
 def linear_model(bench: Bench, y: float | None = None) -> LinearModel:
     """The plant's minimal ``u -> y`` transfer function at rest at ``y`` (default ``L/2``).
 
@@ -158,6 +183,7 @@ def linear_model(bench: Bench, y: float | None = None) -> LinearModel:
     (617.7, 325.5, 19.13)
     """
     op = operating_point(bench, y)
+    check_valve_opens(bench.valve)
     lin = linearize_plant(bench, op.y)
     siso = lin[lin.output_labels.index("y"), 0]
     red = minimal_realization(ct.ss(siso.A, siso.B, siso.C, siso.D, inputs=["u"], outputs=["y"]))
@@ -166,7 +192,8 @@ def linear_model(bench: Bench, y: float | None = None) -> LinearModel:
     den = np.atleast_1d(np.squeeze(tf.den[0][0]))
     num, den = num / den[0], den / den[0]
     if den.size != 4:
-        raise RuntimeError(f"minimal u -> y model has order {den.size - 1}, expected 3 (Eq. 33)")
+        raise ValueError(f"the minimal u -> y model at y = {op.y:.4g} m has order "
+                         f"{den.size - 1}, not the 3 of Eq. 33")
     b0, a2, a1 = float(num[-1]), float(den[1]), float(den[2])
     residual = max(abs(den[3]) / abs(a1), float(np.max(np.abs(num[:-1]), initial=0.0)) / abs(b0))
     return LinearModel(y=op.y, b0=b0, a1=a1, a2=a2, residual=residual, tf=tf)

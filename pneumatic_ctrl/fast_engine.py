@@ -92,10 +92,13 @@ def _loop_rhs(x, dx, ref, name, gains, filters_on, filt, c, cm, friction_model):
 
 @jit_inline
 def _reference(t, half_index, ref_kind, ref_prm, ref_table):
-    """The reference at ``t = half_index * dt / 2``: compiled function or table row."""
+    """The reference at ``t = half_index * dt / 2``: compiled function or table row.
+
+    A table ends just past its last sample; later times repeat its last row (at rest).
+    """
     if ref_kind == TABLE:
-        return (ref_table[half_index, 0], ref_table[half_index, 1],
-                ref_table[half_index, 2], ref_table[half_index, 3])
+        row = min(half_index, ref_table.shape[0] - 1)
+        return (ref_table[row, 0], ref_table[row, 1], ref_table[row, 2], ref_table[row, 3])
     return reference_at(t, ref_kind, ref_prm)
 
 

@@ -93,7 +93,8 @@ def paper_bench() -> Bench:
     ps, patm, u_max = 7.0e5, 1.01325e5, 10.0
     supply = Supply(ps=ps, patm=patm, p0=p0)
     prov.update({
-        "supply.ps": "assumed: 6 bar gauge supply, usual for such benches (not printed)",
+        "supply.ps": ("assumed: 7.0 bar absolute (5.99 bar gauge at the standard atmosphere), "
+                      "a usual supply for such benches (not printed)"),
         "supply.patm": "assumed: standard atmosphere, 101325 Pa",
         "supply.p0": "derived: Eq. 33, a1 = r A^2 p0 (1/V1 + 1/V2) / M at y = L/2",
     })

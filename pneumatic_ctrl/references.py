@@ -161,7 +161,8 @@ class SampledReference:
         Spline smoothing factor (``s`` of :class:`scipy.interpolate.UnivariateSpline`,
         in m^2 summed over the samples); 0 interpolates.
 
-    Outside ``[t[0], t[-1]]`` the reference holds its end value at rest.
+    Outside ``[t[0], t[-1]]`` the reference holds its end value at rest; at
+    the first and last samples it has the spline's derivatives.
     """
 
     kind = TABLE
@@ -190,7 +191,15 @@ class SampledReference:
     def check_stroke(self, L: float, t_final: float) -> None:
         tt = np.linspace(self.t[0], min(self.t[-1], max(t_final, self.t[0])), 2001)
         yy = self._spline(tt)
-        _check_inside("SampledReference", float(np.min(yy)), float(np.max(yy)), L)
+        low, high = float(np.min(yy)), float(np.max(yy))
+        if 0.0 < np.min(self.y) and np.max(self.y) < L and not (0.0 < low and high < L):
+            worst = float(tt[np.argmax(np.abs(yy - 0.5 * L))])
+            raise ValueError(
+                f"SampledReference: the samples lie inside the stroke (0, {L:.6g}) m, but the "
+                f"quintic spline through these {self.t.size} samples swings to "
+                f"{float(self._spline(worst)):.4g} m near t = {worst:.4g} s: sparse, unevenly "
+                "spaced samples make it oscillate; give denser samples or a smoothing factor")
+        _check_inside("SampledReference", low, high, L)
 
     def peak_speed(self, t_final: float) -> float:
         """Largest ``|vd|`` [m/s] of the spline up to ``t_final``."""
@@ -199,14 +208,14 @@ class SampledReference:
 
     def __call__(self, t: float):
         t = float(t)
-        if t <= self.t[0] or t >= self.t[-1]:
+        if t < self.t[0] or t > self.t[-1]:
             return float(self._spline(np.clip(t, self.t[0], self.t[-1]))), 0.0, 0.0, 0.0
         return (float(self._spline(t)), *(float(d(t)) for d in self._derivs))
 
     def table(self, times) -> np.ndarray:
         """``(len(times), 4)`` array of ``(yd, vd, ad, jd)`` at ``times`` (same values as calls)."""
         times = np.asarray(times, dtype=float)
-        inside = (times > self.t[0]) & (times < self.t[-1])
+        inside = (times >= self.t[0]) & (times <= self.t[-1])
         out = np.zeros((times.size, 4))
         out[:, 0] = self._spline(np.clip(times, self.t[0], self.t[-1]))
         for n, d in enumerate(self._derivs, start=1):

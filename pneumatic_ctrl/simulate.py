@@ -29,13 +29,18 @@ from .limits import (RK4_REAL_AXIS_LIMIT, VIOLATIONS, SimulationError, rk4_brist
 from .packed import pack
 from .references import TABLE
 
-__all__ = ["ENGINES", "SimulationResult", "simulate", "time_grid"]
+__all__ = ["ENGINES", "MAX_RECORD_BYTES", "SimulationResult", "simulate", "step_count",
+           "time_grid"]
 
 ENGINES = ("fast", "iosys")
 
+#: Largest memory [bytes] the recorded signals of one run may take: 2 GiB (assumed: a
+#: tenth of a 24 GiB machine, so that a process pool of a few runs still fits).
+MAX_RECORD_BYTES = 2 * 2**30
 
-def time_grid(t_final: float, dt: float, decimate: int):
-    """``(n_steps, times)``: steps of ``dt`` covering ``t_final``, and the recorded times."""
+
+def step_count(t_final: float, dt: float, decimate: int) -> int:
+    """Steps of ``dt`` that cover ``t_final``, after checking the three values."""
     for name, value in (("t_final", t_final), ("dt", dt)):
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise ValueError(f"{name} = {value!r}: must be positive and finite")
@@ -43,7 +48,12 @@ def time_grid(t_final: float, dt: float, decimate: int):
         raise ValueError(f"dt = {dt!r}: must not exceed t_final = {t_final!r}")
     if not (isinstance(decimate, int) and not isinstance(decimate, bool) and decimate >= 1):
         raise ValueError(f"decimate = {decimate!r}: must be an integer >= 1")
-    n_steps = int(math.ceil(t_final / dt - 1e-9))
+    return int(math.ceil(t_final / dt - 1e-9))
+
+
+def time_grid(t_final: float, dt: float, decimate: int):
+    """``(n_steps, times)``: steps of ``dt`` covering ``t_final``, and the recorded times."""
+    n_steps = step_count(t_final, dt, decimate)
     recorded = np.arange(0, n_steps, decimate)
     times = np.append(recorded * dt, n_steps * dt)
     return n_steps, times
@@ -197,6 +207,9 @@ def simulate(bench, scenario: Scenario, controller_bench=None, *, engine: str = 
     for name, value in (("bench", bench), ("controller_bench", model)):
         if not isinstance(value, Bench):
             raise TypeError(f"{name} must be a Bench, got {type(value).__name__}")
+    spec = get_controller(scenario.controller)
+    _check_memory(engine, loop_layout(spec.name).n_states, 1 + len(recorded_signals(spec.name)),
+                  step_count(scenario.t_final, dt, decimate), dt, decimate)
     n_steps, times = time_grid(scenario.t_final, dt, decimate)
     reference = scenario.reference_for(bench)
     if engine == "fast":
@@ -208,11 +221,42 @@ def simulate(bench, scenario: Scenario, controller_bench=None, *, engine: str = 
                           f"the bristle state at speeds up to {v_max:.3g} m/s "
                           f"(sigma0 |v| / F_C = {RK4_REAL_AXIS_LIMIT / dt_limit:.4g} 1/s): "
                           "expect a runaway; use a smaller dt", RuntimeWarning, stacklevel=2)
-    spec = get_controller(scenario.controller)
+    if getattr(reference, "kind", None) == TABLE and reference.t[-1] < scenario.t_final:
+        warnings.warn(f"the sampled reference ends at t = {reference.t[-1]:g} s, before "
+                      f"t_final = {scenario.t_final:g} s: it holds {float(reference.y[-1]):g} m "
+                      "at rest from there on", RuntimeWarning, stacklevel=2)
     gains = controller_gains(model, scenario) if gains is None else spec.check_gains(gains)
     return (_simulate_fast if engine == "fast" else _simulate_iosys)(
         bench, model, scenario, reference, gains, dt, n_steps, decimate, times,
         method, rtol, atol, max_step)
+
+
+def _table_rows(reference, dt, n_steps):
+    """Half steps tabulated for a sampled reference: to just past its last sample.
+
+    Beyond it the reference holds at rest, and the engine repeats the last
+    row, so the table's size is bounded by the samples, not by ``t_final``.
+    """
+    return min(2 * n_steps + 1, int(math.ceil(2 * float(reference.t[-1]) / dt)) + 2)
+
+
+def _check_memory(engine, n_states, columns, n_steps, dt, decimate):
+    """Refuse a recording larger than :data:`MAX_RECORD_BYTES`, saying what would fit.
+
+    Checked before anything of the run's size is allocated.
+    """
+    # the iosys engine also keeps every state on the grid
+    per_row = 8 * (columns + (n_states if engine == "iosys" else 0))
+    rows = (n_steps - 1) // decimate + 2
+    need = per_row * rows
+    if need <= MAX_RECORD_BYTES:
+        return
+    fit = int(math.ceil(n_steps / max(MAX_RECORD_BYTES // per_row - 2, 1)))
+    fit = max(fit, decimate + 1)
+    raise ValueError(f"t_final = {n_steps * dt:g} s with decimate = {decimate} records "
+                     f"{rows} samples of {per_row // 8} values, {need / 2**30:.3g} GiB, "
+                     f"above the {MAX_RECORD_BYTES / 2**30:g} GiB a run may take: record every "
+                     f"{fit}-th step (--decimate {fit}) or simulate less")
 
 
 def _filter_coefficients(bench):
@@ -237,7 +281,7 @@ def _simulate_fast(bench, model, scenario, reference, gains, dt, n_steps, decima
     from .fast_engine import n_columns, run_rk4
 
     if reference.kind == TABLE:
-        ref_table = reference.table(np.arange(2 * n_steps + 1) * (dt / 2))
+        ref_table = reference.table(np.arange(_table_rows(reference, dt, n_steps)) * (dt / 2))
         ref_prm = (0.0, 0.0, 0.0, 0.0)
     else:
         ref_table = np.zeros((1, 4))

@@ -3,6 +3,7 @@ with the message it actually gets, in the docs (docs/hardening.rst, built from h
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -97,6 +98,25 @@ def _controller_gains():
     controller_block("pva", _bench(), [1.0, 2.0])
 
 
+def _valve_opening(cubic):
+    def run():
+        from pneumatic_ctrl.design import linear_model
+        b = _bench()
+        opening = {name: tuple(cubic) for name in ("fu_fill1", "fu_exh1", "fu_fill2", "fu_exh2")}
+        linear_model(b.replace(valve=dataclasses.replace(b.valve, **opening)))
+    return run
+
+
+def _oscillating_spline():
+    from pneumatic_ctrl.references import SampledReference
+    SampledReference([0.475, 4.146, 6.44, 6.666, 6.829, 9.031, 9.46],
+                     [0.653, 0.731, 0.874, 0.518, 0.89, 0.682, 0.84]).check_stroke(1.0, 10.0)
+
+
+#: A reference file written with ';' between the columns.
+SEMICOLON_CSV = str(Path(__file__).resolve().parent / "data" / "semicolon.csv")
+
+
 def _sine(**kw):
     def make():
         from pneumatic_ctrl.references import SineReference
@@ -149,6 +169,9 @@ PYTHON_CASES = [
     ("negative Gamma for Eq. 31", _call(_gamma), ValueError, "gamma = -1.0: must be finite and >= 0"),
     ("valve fit without a curve", _call(_fit_missing), ValueError, "opening_curves: missing ['fill2']"),
     ("controller with 2 gains", _call(_controller_gains), ValueError, "pva takes 3 finite numbers"),
+    ("valve with a dead zone", _valve_opening((-0.02, 1.02, 0.0, 0.0)), ValueError, "ServoValve.fu_fill1 = (-0.02, 1.02, 0.0, 0.0): the opening cubic is negative near u = 0 (a dead zone or overlap)"),
+    ("valve with no gain at u = 0", _valve_opening((0.0, 0.0, 1.0, 0.0)), ValueError, "the opening cubic is without slope at u = 0 (zero flow gain)"),
+    ("sparse samples the spline swings through", _call(_oscillating_spline), ValueError, "but the quintic spline through these 7 samples swings to"),
 ]
 
 #: (what is wrong, argv after "pneumatic-ctrl", expected exit status, fragment of stderr)
@@ -163,4 +186,12 @@ CLI_CASES = [
     ("negative Gamma", ["design", "--gamma", "-1"], 2, "gamma = -1.0: must be finite and >= 0"),
     ("no repetitions", ["bench", "--repeat", "0"], 2, "--repeat 0: must be at least 1"),
     ("unknown solver", ["simulate", "--controller", "pva", "--filters", "on", "--engine", "iosys", "--method", "Euler"], 2, "method = 'Euler'"),
+    ("output into a missing folder", ["simulate", "--controller", "pva", "--out", "/nonexistent/dir/run.csv"], 2, "--out '/nonexistent/dir/run.csv': the folder '/nonexistent/dir' does not exist"),
+    ("reproduction into a file", ["reproduce", "--out", "/proc/version"], 2, "--out '/proc/version': exists and is not a folder"),
+    ("reproduction where no folder can be made", ["reproduce", "--out", "/proc/x"], 2, "--out '/proc/x': cannot create the folder"),
+    ("run too long to record", ["simulate", "--controller", "pva", "--t-final", "1e6"], 2, "above the 2 GiB a run may take: record every 448-th step (--decimate 448)"),
+    ("reference file with ';' between columns", ["simulate", "--controller", "pva", "--reference", SEMICOLON_CSV], 2, "rows of two comma-separated numbers t [s], y [m]; the first data line is '0;0.5'"),
+    ("overshoot of zero", ["design", "--spec", "overshoot=0"], 2, "FLSpec.overshoot = 0.0: must lie in (0, 1)"),
+    ("SMC design field for PVA", ["simulate", "--controller", "pva", "--spec", "mass_uncertainty=0.2"], 2, "--spec mass_uncertainty: pva has no such design field"),
+    ("unknown design field", ["design", "--spec", "foo=1"], 2, "--spec foo: no controller has such a design field"),
 ]

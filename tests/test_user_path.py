@@ -1,0 +1,70 @@
+"""What a user meets on the command line: checked outputs, bounded memory, clear refusals."""
+
+import dataclasses
+import tracemalloc
+
+import numpy as np
+import pytest
+
+from pneumatic_ctrl.bench_io import bench_to_toml
+from pneumatic_ctrl.cli import main
+from pneumatic_ctrl.closed_loop import Scenario
+from pneumatic_ctrl.references import SampledReference, paper_sine
+from pneumatic_ctrl.simulate import simulate
+
+
+def test_interrupt_is_one_line_and_130(monkeypatch, capsys):
+    import pneumatic_ctrl.cli as cli
+
+    def interrupted(args):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(cli, "_cmd_params", interrupted)
+    assert main(["params"]) == 130
+    err = capsys.readouterr().err
+    assert err == "pneumatic-ctrl: interrupted\n"
+
+
+def test_memory_of_a_long_run_does_not_grow_with_its_length(bench):
+    simulate(bench, Scenario(controller="pva", t_final=0.1))          # compiled before measuring
+    peaks = []
+    for t_final in (10.0, 200.0):
+        tracemalloc.start()
+        run = simulate(bench, Scenario(controller="pva", t_final=t_final),
+                       decimate=int(t_final * 1000))
+        peaks.append(tracemalloc.get_traced_memory()[1])
+        tracemalloc.stop()
+        assert run.t.size == 11
+    # 20 times longer, 2 million steps: the same few kilobytes
+    assert peaks[1] < 1.5 * peaks[0] + 100_000
+
+
+def test_sampled_paper_sine_gives_the_paper_sine_result(bench):
+    ref = paper_sine(bench.cylinder.L)
+    t = np.linspace(0.0, 10.0, 10001)
+    sampled = SampledReference(t, [ref(ti)[0] for ti in t])
+    assert sampled(0.0)[1] == pytest.approx(ref(0.0)[1], rel=1e-3)   # not at rest at t[0]
+    assert sampled(10.5)[1:] == (0.0, 0.0, 0.0)                       # at rest after the samples
+    runs = [simulate(bench, Scenario(controller="fl-df", t_final=10.0, reference=r))
+            for r in (ref, sampled)]
+    assert runs[1].rms_error_mm() == pytest.approx(runs[0].rms_error_mm(), abs=2e-4)
+
+
+def test_reference_ending_early_warns_and_holds(bench):
+    t = np.linspace(0.0, 1.0, 101)
+    ref = SampledReference(t, 0.5 + 0.05 * np.sin(2 * t))
+    with pytest.warns(RuntimeWarning, match="ends at t = 1 s, before t_final = 2 s"):
+        run = simulate(bench, Scenario(controller="pva", t_final=2.0, reference=ref))
+    assert np.all(run.signals["yd"][run.t > 1.0] == ref(1.0)[0])
+
+
+def test_pva_on_a_dead_zone_valve_is_refused_with_one_line(tmp_path, capsys, bench):
+    dead = {n: (-0.02, 1.02, 0.0, 0.0) for n in ("fu_fill1", "fu_exh1", "fu_fill2", "fu_exh2")}
+    path = tmp_path / "dead.toml"
+    path.write_text(bench_to_toml(bench.replace(valve=dataclasses.replace(bench.valve, **dead))))
+    for argv in (["design"], ["simulate", "--controller", "pva"]):
+        assert main([*argv, "--config", str(path)]) == 2
+        err = capsys.readouterr().err
+        assert "the opening cubic is negative near u = 0" in err and err.count("\n") == 1
+    # the FL controllers invert the valve as it is: they need no linear model
+    assert main(["simulate", "--controller", "fl-df", "--config", str(path), "--t-final",
+                 "0.5"]) == 0
