@@ -344,6 +344,8 @@ def _cmd_design(args):
             report["lyapunov"].update(gamma=args.gamma, bound=d.lyapunov.bound(args.gamma))
         except ValueError as exc:
             raise UsageError(f"--gamma: {exc}") from None
+    for warning in report["warnings"]:
+        print(f"pneumatic-ctrl: warning: {warning}", file=sys.stderr)
     if args.format == "json":
         return _print_json(report)
     m, fl, op = d.model, d.fl, d.operating_point
@@ -371,7 +373,9 @@ def _cmd_design(args):
         gains = ", ".join(f"{g.name} = {cd.gains[g.name]:.6g} {g.unit}" for g in ctrl.gains)
         out.append(f"  {ctrl.label:6} {cd.gain_set:6} {gains}")
         if cd.poles:
-            out.append(f"  {'':13} poles: {_fmt_poles(sorted(cd.poles, key=lambda z: (z.real, z.imag)))}")
+            out.append(f"  {'':13} poles: {_fmt_poles(_sorted(cd.poles))}")
+        if cd.poles_with_filters:
+            out.append(f"  {'':13} with the filters: {_fmt_poles(_sorted(cd.poles_with_filters))}")
     ly = d.lyapunov
     out += ["", "Lyapunov bound (Eq. 31, Q = I): ||x|| <= 2 lmax(P)/lmin(Q) * Gamma",
             f"  lambda_max(P) = {ly.lambda_max_P:.6g}, lambda_min(Q) = {ly.lambda_min_Q:.6g}, "
@@ -380,6 +384,10 @@ def _cmd_design(args):
         out.append(f"  Gamma = {args.gamma:.6g} m/s^3  ->  ||(e, e', e'')|| <= "
                    f"{report['lyapunov']['bound']:.6g}")
     print("\n".join(out))
+
+
+def _sorted(poles):
+    return sorted(poles, key=lambda z: (z.real, z.imag))
 
 
 def _cmd_controllers(args):

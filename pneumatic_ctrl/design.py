@@ -369,9 +369,26 @@ class ControllerDesign:
     gains: dict
     poles: tuple
     spec: object = field(repr=False)
+    poles_with_filters: tuple = ()
+    warnings: tuple = ()
 
     def as_dict(self):
-        return {"gains": self.gains, "poles": _pole_pairs(self.poles)}
+        out = {"gains": self.gains, "poles": _pole_pairs(self.poles)}
+        if self.poles_with_filters:
+            out["poles_with_filters"] = _pole_pairs(self.poles_with_filters)
+        out["warnings"] = list(self.warnings)
+        return out
+
+
+def _design_warnings(label, gain_set, gains, poles, filtered):
+    """What a designer must hear about: negative gains, unstable poles."""
+    out = [f"{label} ({gain_set}): negative gain {k} = {v:.4g}" for k, v in gains.items() if v < 0]
+    for where, p in (("", poles), (" with the filters", filtered)):
+        unstable = [z for z in p if z.real > 0]
+        if unstable:
+            out.append(f"{label} ({gain_set}): unstable loop{where}, pole at "
+                       f"{max(unstable, key=lambda z: z.real).real:+.4g} 1/s")
+    return tuple(out)
 
 
 def _pole_pairs(p):
@@ -402,9 +419,13 @@ def controller_designs(bench: Bench, y: float | None = None, specs=None, **commo
             gains = ctrl.design_gains(bench, spec, gain_set, y)
             poles = (tuple(ctrl.linear_poles(bench, spec, gains, y))
                      if ctrl.linear_poles is not None else ())
-            out.append(ControllerDesign(name=name, gain_set=gain_set,
-                                        gains=dict(zip(ctrl.gain_names, gains)),
-                                        poles=poles, spec=spec))
+            filtered = (tuple(ctrl.filtered_poles(bench, spec, gains, y))
+                        if ctrl.filtered_poles is not None else ())
+            named = dict(zip(ctrl.gain_names, gains))
+            out.append(ControllerDesign(
+                name=name, gain_set=gain_set, gains=named, poles=poles, spec=spec,
+                poles_with_filters=filtered,
+                warnings=_design_warnings(ctrl.label, gain_set, named, poles, filtered)))
     return tuple(out)
 
 
@@ -435,6 +456,7 @@ class Design:
                 "pva_paper": _pole_pairs(pva_closed_loop_poles(self.model, self.pva_paper)),
             },
             "controllers": controllers,
+            "warnings": [w for d in self.controllers for w in d.warnings],
             "lyapunov": self.lyapunov.as_dict(),
             "operating_point": {"y": op.y, "p0": op.p0, "ps": op.ps},
         }

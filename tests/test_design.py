@@ -143,3 +143,39 @@ def test_pva_sine_error_from_the_linear_model(model):
     e = np.squeeze(ct.forced_response(cl, t, xd).outputs) - xd[0]
     steady = (t > 10) & (t <= 10 + 6 * np.pi)         # whole periods of the sine
     assert np.sqrt(np.mean(e[steady] ** 2)) == pytest.approx(rule, rel=1e-3)
+
+
+def test_pva_poles_with_filters_match_an_interconnected_linear_loop(bench):
+    """The closed-form characteristic polynomial against control.feedback of the blocks."""
+    import control as ct
+    from pneumatic_ctrl.controllers.pva import pva_poles_with_filters
+    from pneumatic_ctrl.filters import butterworth2_matrices, cutoffs
+
+    model = linear_model(bench)
+    s = ct.tf("s")
+    G = ct.tf([model.b0], [1.0, model.a2, model.a1, 0.0])
+    F = [ct.tf(ct.ss(*butterworth2_matrices(wc))) for wc in cutoffs(bench.filters)]
+    for g in (pva_gains(model, fl_gains()), paper_pva_gains()):
+        C = g.k_pos * F[0] + g.k_vel * s * F[1] + g.k_acc * s * s * F[2]
+        expected = np.sort_complex(ct.poles(ct.feedback(G, C)))
+        got = np.sort_complex(pva_poles_with_filters(bench, None, (g.k_pos, g.k_vel, g.k_acc)))
+        assert got == pytest.approx(expected, rel=1e-6)
+    # the printed gains with the filters: a growing oscillation near 51 rad/s
+    assert max(p.real for p in pva_poles_with_filters(
+        bench, None, tuple(paper_pva_gains().as_dict().values()))) > 0
+
+
+def test_design_warns_on_unstable_loops_and_negative_gains(bench, capsys):
+    from pneumatic_ctrl.cli import main
+    from pneumatic_ctrl.design import design
+    d = design(bench).as_dict()
+    assert d["controllers"]["pva"]["paper"]["warnings"] == [
+        w for w in d["warnings"] if w.startswith("PVA (paper)")]
+    assert any("unstable loop with the filters" in w for w in d["warnings"])
+    assert main(["design"]) == 0
+    assert "pneumatic-ctrl: warning: PVA (paper): unstable loop with the filters" in \
+        capsys.readouterr().err
+    # a stiff, light cylinder: a1 above k2 makes the rule's velocity gain negative
+    light = bench.replace(cylinder=dataclasses.replace(bench.cylinder, M=0.3))
+    warnings = design(light).as_dict()["warnings"]
+    assert any(w.startswith("PVA (rule): negative gain k_vel") for w in warnings)

@@ -125,6 +125,9 @@ class ControllerSpec:
     linear_poles : callable, optional
         ``linear_poles(bench, spec, gains, y) -> array``: the poles the design
         places (on the linear model at ``y``, or of the designed error dynamics).
+    filtered_poles : callable, optional
+        The same with the instrumentation filters of ``bench`` in the loop,
+        where the controller's linear loop is known with them.
     color : str
         Matplotlib colour of the controller in figures.
     """
@@ -140,6 +143,7 @@ class ControllerSpec:
     spec_type: type = FLSpec
     gain_sets: tuple = ("rule",)
     linear_poles: Callable | None = field(default=None, repr=False)
+    filtered_poles: Callable | None = field(default=None, repr=False)
     color: str = "tab:gray"
 
     @property
