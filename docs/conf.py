@@ -177,12 +177,32 @@ def _limits_numbers():
     return "\n".join(lines) + "\n"
 
 
+def _columns():
+    """Every column a run records: the common ones, then each controller's."""
+    from pneumatic_ctrl.closed_loop import LOOP_SIGNAL_SPECS
+    from pneumatic_ctrl.controllers import CONTROLLERS
+
+    rows = [("t", "s", "time", "every run")]
+    rows += [(s.name, s.unit, s.doc, "every run") for s in LOOP_SIGNAL_SPECS]
+    for name, ctrl in CONTROLLERS.items():
+        rows += [(s.name, s.unit, s.doc, f"{name} (output)") for s in ctrl.outputs]
+        rows += [(s.name, s.unit, s.doc, f"{name} (state)") for s in ctrl.states]
+    lines = [".. list-table:: Columns of a run (``simulate --out``, ``SimulationResult.signals``), "
+             "read from the declarations when these pages were built",
+             "   :header-rows: 1", "", "   * - column", "     - unit", "     - meaning",
+             "     - recorded for"]
+    for column, unit, doc, where in rows:
+        lines += [f"   * - ``{column}``", f"     - {unit}", f"     - {doc}", f"     - {where}"]
+    return "\n".join(lines) + "\n"
+
+
 def _generate(app):
     sys.path.insert(0, str(HERE))
     from make_parameters import render
     from pneumatic_ctrl.reproduce import reproduce
 
     _write(GENERATED / "cli.rst", _cli_reference())
+    _write(GENERATED / "columns.rst", _columns())
     _write(GENERATED / "design_numbers.rst", _design_numbers())
     _write(GENERATED / "bad_inputs.rst", _bad_inputs())
     _write(GENERATED / "limits_numbers.rst", _limits_numbers())

@@ -11,14 +11,17 @@ from .simulate import simulate
 __all__ = ["run_benchmark"]
 
 
-def run_benchmark(*, t_final: float = 10.0, repeat: int = 5, progress=None) -> dict:
+def run_benchmark(*, t_final: float = 10.0, repeat: int = 5, progress=None,
+                  bench=None) -> dict:
     """Median integration time of the fast and the iosys engine on FL-DF with filters.
+
+    ``bench`` defaults to the paper's.
 
     The runs alternate (fast, iosys, fast, ...) so that a burst of load on a
     shared machine hits both engines alike; compilation is excluded (the fast
     engine compiles, or loads its cache, before its clock starts).
     """
-    bench = paper_bench()
+    bench = paper_bench() if bench is None else bench
     scenario = Scenario(controller="fl-df", filters=True, t_final=t_final)
     fast, iosys = [], []
     for i in range(repeat):

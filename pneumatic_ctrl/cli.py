@@ -37,7 +37,16 @@ def _add_config(p):
                    help="bench file (default: the paper's bench; see 'pneumatic-ctrl params')")
 
 
+#: The FL specification's fields, also given as options of their own.
+_FL_SPEC_OPTIONS = (("settling_time", "S", "2 % settling time of the dominant pair [s] (0.6)"),
+                    ("overshoot", "X", "step overshoot of the dominant pair, a fraction (0.02)"),
+                    ("third_pole_factor", "F", "third pole / real part of the pair (8)"))
+
+
 def _add_spec(p):
+    for name, metavar, text in _FL_SPEC_OPTIONS:
+        p.add_argument("--" + name.replace("_", "-"), type=float, metavar=metavar,
+                       help=f"design: {text}; same as --spec {name}=VALUE")
     p.add_argument("--spec", action="append", default=[], metavar="FIELD=VALUE",
                    help="design specification field, e.g. settling_time=0.8 or "
                         "mass_uncertainty=0.4 (repeatable; 'pneumatic-ctrl controllers' lists "
@@ -55,6 +64,9 @@ def _spec_values(args) -> dict:
             values[key.strip()] = float(text)
         except ValueError:
             raise UsageError(f"--spec {item!r}: must be FIELD=NUMBER") from None
+    for name, _, _ in _FL_SPEC_OPTIONS:
+        if getattr(args, name) is not None:
+            values[name] = getattr(args, name)
     return values
 
 
@@ -64,7 +76,7 @@ def _spec_for(name, values):
     fields = {f.name for f in dataclasses.fields(spec_type)}
     unknown = sorted(set(values) - fields)
     if unknown:
-        raise UsageError(f"--spec {unknown[0]}: {name} has no such design field (it has "
+        raise UsageError(f"design field {unknown[0]}: {name} has no such field (it has "
                          f"{', '.join(sorted(fields))})")
     try:
         return spec_type(**values)
@@ -87,6 +99,8 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="Exit status: 0 success; 2 bad input (one line on stderr); 3 the simulation "
                "failed numerically (one line on stderr; with --out the trajectory up to the "
                "failure is saved); 130 interrupted (Ctrl-C).")
+    from . import __version__
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
                                 parser_class=_Parser)
 
@@ -161,6 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="simulated time per run [s] (default 10)")
     p.add_argument("--repeat", type=int, default=5, metavar="N",
                    help="runs of each engine; the median is reported (default 5)")
+    _add_config(p)
     p.add_argument("--format", choices=("text", "json"), default="text")
     p.set_defaults(run=_cmd_bench)
 
@@ -299,7 +314,8 @@ def _cmd_bench(args):
         raise UsageError(f"--repeat {args.repeat}: must be at least 1")
     if not args.t_final > 0:
         raise UsageError(f"--t-final {args.t_final}: must be positive")
-    report = run_benchmark(t_final=args.t_final, repeat=args.repeat, progress=sys.stderr)
+    report = run_benchmark(t_final=args.t_final, repeat=args.repeat, progress=sys.stderr,
+                           bench=_bench(args))
     if args.format == "json":
         return _print_json(report)
     print(f"FL-DF with filters, {report['t_final']:g} s simulated, median of "
@@ -328,14 +344,17 @@ def _cmd_design(args):
               for name, c in CONTROLLERS.items()}
     unknown = sorted(set(common) - set().union(*fields.values()))
     if unknown:
-        raise UsageError(f"--spec {unknown[0]}: no controller has such a design field")
+        raise UsageError(f"design field {unknown[0]}: no controller has such a field")
     # each controller takes the fields it has
     specs = {name: _spec_for(name, {k: v for k, v in common.items() if k in fields[name]})
              for name in CONTROLLERS}
     fl_spec = {k: v for k, v in common.items()
                if k in ("settling_time", "overshoot", "third_pole_factor")}
+    bench = _bench(args)
+    # the paper's numbers sit beside ours only for the paper's bench and specification
+    paper = bench == paper_bench() and not common
     try:
-        d = design(_bench(args), specs=specs, **fl_spec)
+        d = design(bench, specs=specs, **fl_spec)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     report = d.as_dict()
@@ -353,19 +372,21 @@ def _cmd_design(args):
         f"Operating point: y = {op.y:.4g} m, p1 = p2 = p0 = {op.p0:.6g} Pa, ps = {op.ps:.6g} Pa",
         "",
         "Linear model (Eq. 33): Y/U = b0 / (s (s^2 + a2 s + a1))",
-        f"  {'':4} {'ours':>12} {'paper':>10}",
+        f"  {'':4} {'ours':>12} {'paper':>10}" if paper else None,
     ]
     for key in ("b0", "a1", "a2"):
-        out.append(f"  {key:4} {getattr(m, key):12.5g} {PAPER_EQ33[key]:10.5g}")
+        out.append(f"  {key:4} {getattr(m, key):12.5g}"
+                   + (f" {PAPER_EQ33[key]:10.5g}" if paper else ""))
     out += [
         "",
         f"FL error dynamics (ts = {specs['fl-df'].settling_time:g} s, "
         f"{100 * specs['fl-df'].overshoot:g} % overshoot -> zeta = {fl.zeta:.4f}, "
         f"wn = {fl.wn:.4f} rad/s)",
-        f"  {'':4} {'ours':>12} {'paper':>10}",
+        f"  {'':4} {'ours':>12} {'paper':>10}" if paper else None,
     ]
     for key in ("k1", "k2", "k3"):
-        out.append(f"  {key:4} {getattr(fl, key):12.6g} {PAPER_FL_GAINS[key]:10.6g}")
+        out.append(f"  {key:4} {getattr(fl, key):12.6g}"
+                   + (f" {PAPER_FL_GAINS[key]:10.6g}" if paper else ""))
     out += ["", "Gains of every controller (poles: of the designed error dynamics, or of "
                 "Eq. 33 under the controller)"]
     for cd in d.controllers:
@@ -383,7 +404,7 @@ def _cmd_design(args):
     if args.gamma is not None:
         out.append(f"  Gamma = {args.gamma:.6g} m/s^3  ->  ||(e, e', e'')|| <= "
                    f"{report['lyapunov']['bound']:.6g}")
-    print("\n".join(out))
+    print("\n".join(line for line in out if line is not None))
 
 
 def _sorted(poles):

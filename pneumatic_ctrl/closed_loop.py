@@ -26,18 +26,35 @@ from .controllers.block import CONTROLLER_SIGNALS, controller_block
 from .cylinder import (PLANT_OUTPUTS, PLANT_STATES, cylinder_block, friction_model_code,
                        initial_state as plant_initial_state)
 from .filters import FILTERED_SIGNALS, filter_initial_state, filter_states, instrument_filters
-from .layout import BlockStates, LoopLayout
+from .layout import BlockStates, LoopLayout, Signal
 from .references import REFERENCE_SIGNALS, paper_sine, reference_block
 
 __all__ = ["Scenario", "controller_gains", "closed_loop_system", "initial_state",
-           "loop_layout", "plant_side_blocks", "recorded_signals", "LOOP_SIGNALS",
+           "loop_layout", "plant_side_blocks", "recorded_signals", "recorded_signal_specs",
+           "LOOP_SIGNALS", "LOOP_SIGNAL_SPECS",
            "PVA_GAIN_SETS"]
 
 PVA_GAIN_SETS = get_controller("pva").gain_sets
 
 #: Signals both engines record for every controller, in this order; the
 #: controller's declared outputs and states follow (:func:`recorded_signals`).
-LOOP_SIGNALS = ("y", "v", "a", "p1", "p2", "z", "F", "yd", "vd", *CONTROLLER_SIGNALS)
+LOOP_SIGNAL_SPECS = (
+    Signal("y", "m", "piston position"),
+    Signal("v", "m/s", "piston velocity"),
+    Signal("a", "m/s^2", "piston acceleration"),
+    Signal("p1", "Pa", "absolute pressure in chamber 1"),
+    Signal("p2", "Pa", "absolute pressure in chamber 2"),
+    Signal("z", "m", "LuGre bristle deflection of the plant"),
+    Signal("F", "N", "dry-friction force of the plant (Eq. 9)"),
+    Signal("yd", "m", "reference position"),
+    Signal("vd", "m/s", "reference velocity"),
+    Signal("y_m", "m", "position the controller measured (after the filter, if on)"),
+    Signal("v_m", "m/s", "velocity the controller measured"),
+    Signal("a_m", "m/s^2", "acceleration the controller measured"),
+    Signal("u", "V", "valve voltage"),
+    Signal("saturated", "1", "1 when the controller had to clip u"),
+)
+LOOP_SIGNALS = tuple(s.name for s in LOOP_SIGNAL_SPECS)
 
 
 @dataclass(frozen=True)
@@ -143,10 +160,15 @@ def loop_layout(controller: str, filters: bool = True) -> LoopLayout:
                       + (BlockStates("controller", get_controller(controller).states),))
 
 
+def recorded_signal_specs(controller: str) -> tuple:
+    """The :class:`~pneumatic_ctrl.layout.Signal` of each recorded column, in order."""
+    spec = get_controller(controller)
+    return LOOP_SIGNAL_SPECS + tuple(spec.outputs) + tuple(spec.states)
+
+
 def recorded_signals(controller: str) -> tuple:
     """Names of the signals both engines record for ``controller``, in column order."""
-    spec = get_controller(controller)
-    return LOOP_SIGNALS + tuple(s.name for s in spec.outputs) + tuple(s.name for s in spec.states)
+    return tuple(s.name for s in recorded_signal_specs(controller))
 
 
 def initial_state(bench, controller: str = "fl-df", filters: bool = True) -> np.ndarray:
@@ -210,10 +232,13 @@ def closed_loop_system(bench, scenario: Scenario, *, controller_bench=None, gain
     # every recorded signal but the states is some block's output
     source = {**{name: "plant" for name in PLANT_OUTPUTS},
               **{name: "reference" for name in REFERENCE_SIGNALS}}
+    measured = {f"{name}_m": (f"filter_{name}.{name}_f" if scenario.filters else f"plant.{name}")
+                for name, _, _ in FILTERED_SIGNALS}
     states = {s.name for s in PLANT_STATES if s.name not in PLANT_OUTPUTS} | \
         {s.name for s in spec.states}
     outputs = [name for name in recorded_signals(scenario.controller) if name not in states]
-    outlist = [f"{source.get(name, 'controller')}.{name}" for name in outputs]
+    outlist = [measured.get(name, f"{source.get(name, 'controller')}.{name}")
+               for name in outputs]
     sys = ct.interconnect(blocks, connections=connections, inplist=[], inputs=[],
                           outlist=outlist, outputs=outputs, name="closed_loop",
                           check_unused=False)

@@ -86,7 +86,8 @@ def _loop_rhs(x, dx, ref, name, gains, filters_on, filt, c, cm, friction_model):
             dx[i] = 0.0
     store_states(dx, _CONTROLLER, dxc)
     # in LOOP_SIGNALS order
-    recorded = (y, v, a, p1, p2, z, F, yd, vd, u, 1.0 if saturated else 0.0) + outs + xc
+    recorded = (y, v, a, p1, p2, z, F, yd, vd, ym, vm, am, u,
+                1.0 if saturated else 0.0) + outs + xc
     return saturated, recorded
 
 

@@ -19,7 +19,7 @@ import numpy as np
 from .bench_io import write_bytes_atomic, write_text_atomic
 from .params import Bench
 from .closed_loop import (Scenario, closed_loop_system, controller_gains, initial_state,
-                          loop_layout, recorded_signals)
+                          loop_layout, recorded_signal_specs, recorded_signals)
 from .controllers import get_controller
 from .controllers.dispatch import engine_key
 from .cylinder import PLANT_STATE_NAMES, friction_model_code
@@ -134,11 +134,16 @@ class SimulationResult:
         }
 
     def save(self, path) -> None:
-        """Write ``t`` and the signals to ``.csv`` or ``.npz`` (atomically)."""
+        """Write ``t`` and the signals to ``.csv`` or ``.npz`` (atomically).
+
+        The CSV header names each column with its unit, ``y [m]``.
+        """
         import io
         from pathlib import Path
         path = Path(path)
         columns = {"t": self.t, **self.signals}
+        units = {"t": "s", **{s.name: s.unit for s in
+                             recorded_signal_specs(self.scenario.controller)}}
         if path.suffix == ".npz":
             buf = io.BytesIO()
             np.savez(buf, **columns)
@@ -146,8 +151,8 @@ class SimulationResult:
         elif path.suffix == ".csv":
             buf = io.StringIO()
             data = np.column_stack(list(columns.values()))
-            np.savetxt(buf, data, delimiter=",", header=",".join(columns), comments="",
-                       fmt="%.10g")
+            np.savetxt(buf, data, delimiter=",", comments="", fmt="%.10g",
+                       header=",".join(f"{name} [{units[name]}]" for name in columns))
             write_text_atomic(path, buf.getvalue())
         else:
             raise ValueError(f"out = {str(path)!r}: must end in .csv or .npz")

@@ -189,9 +189,9 @@ CLI_CASES = [
     ("output into a missing folder", ["simulate", "--controller", "pva", "--out", "/nonexistent/dir/run.csv"], 2, "--out '/nonexistent/dir/run.csv': the folder '/nonexistent/dir' does not exist"),
     ("reproduction into a file", ["reproduce", "--out", "/proc/version"], 2, "--out '/proc/version': exists and is not a folder"),
     ("reproduction where no folder can be made", ["reproduce", "--out", "/proc/x"], 2, "--out '/proc/x': cannot create the folder"),
-    ("run too long to record", ["simulate", "--controller", "pva", "--t-final", "1e6"], 2, "above the 2 GiB a run may take: record every 448-th step (--decimate 448)"),
+    ("run too long to record", ["simulate", "--controller", "pva", "--t-final", "1e6"], 2, "GiB, above the 2 GiB a run may take: record every"),
     ("reference file with ';' between columns", ["simulate", "--controller", "pva", "--reference", SEMICOLON_CSV], 2, "rows of two comma-separated numbers t [s], y [m]; the first data line is '0;0.5'"),
     ("overshoot of zero", ["design", "--spec", "overshoot=0"], 2, "FLSpec.overshoot = 0.0: must lie in (0, 1)"),
-    ("SMC design field for PVA", ["simulate", "--controller", "pva", "--spec", "mass_uncertainty=0.2"], 2, "--spec mass_uncertainty: pva has no such design field"),
-    ("unknown design field", ["design", "--spec", "foo=1"], 2, "--spec foo: no controller has such a design field"),
+    ("SMC design field for PVA", ["simulate", "--controller", "pva", "--spec", "mass_uncertainty=0.2"], 2, "design field mass_uncertainty: pva has no such field"),
+    ("unknown design field", ["design", "--spec", "foo=1"], 2, "design field foo: no controller has such a field"),
 ]

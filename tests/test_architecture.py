@@ -15,6 +15,7 @@ from pneumatic_ctrl.closed_loop import (LOOP_SIGNALS, Scenario, closed_loop_syst
                                         controller_gains, initial_state, loop_layout,
                                         recorded_signals)
 from pneumatic_ctrl.controllers import CONTROLLERS, get_controller
+from pneumatic_ctrl.controllers.block import CONTROLLER_SIGNALS
 from pneumatic_ctrl.cylinder import PLANT_STATES, mechanics
 from pneumatic_ctrl.friction import CONTINUOUS
 from pneumatic_ctrl.packed import pack
@@ -90,6 +91,7 @@ def test_recorded_columns_hold_the_signals_they_are_named_after(bench, name):
     spec = get_controller(name)
     assert tuple(run.signals) == recorded_signals(name)
     assert recorded_signals(name)[:len(LOOP_SIGNALS)] == LOOP_SIGNALS
+    assert LOOP_SIGNALS[-len(CONTROLLER_SIGNALS):] == CONTROLLER_SIGNALS
     c, s = pack(bench), run.signals
     gains = controller_gains(bench, run.scenario)
     ref = paper_sine(bench.cylinder.L)
@@ -101,6 +103,7 @@ def test_recorded_columns_hold_the_signals_they_are_named_after(bench, name):
         u, saturated, _, outs = spec.law(xc, s["y"][k], s["v"][k], a, s["p1"][k], s["p2"][k],
                                          yd, vd, ad, jd, gains, c)
         expected = {"a": a, "F": F, "yd": yd, "vd": vd, "u": u, "saturated": float(saturated),
+                    "y_m": s["y"][k], "v_m": s["v"][k], "a_m": a,
                     **dict(zip((o.name for o in spec.outputs), outs))}
         for key, value in expected.items():
             assert s[key][k] == pytest.approx(value, rel=1e-12, abs=1e-12), key
@@ -168,4 +171,4 @@ def test_cli_controllers_and_mismatch(tmp_path, capsys):
 def test_bad_spec_field_is_one_line(capsys):
     assert main(["simulate", "--controller", "pva", "--spec", "mass_uncertainty=0.1"]) == 2
     err = capsys.readouterr().err
-    assert "pva has no such design field" in err and err.count("\n") == 1
+    assert "pva has no such field" in err and err.count("\n") == 1

@@ -155,7 +155,8 @@ def test_results_save(tmp_path, bench):
     r.save(tmp_path / "run.npz")
     data = np.loadtxt(tmp_path / "run.csv", delimiter=",", skiprows=1)
     header = (tmp_path / "run.csv").read_text().splitlines()[0].split(",")
-    assert header == ["t", *recorded_signals("pva")]
+    assert [h.split(" [")[0] for h in header] == ["t", *recorded_signals("pva")]
+    assert header[:3] == ["t [s]", "y [m]", "v [m/s]"]
     assert data.shape == (r.t.size, len(header))
     assert np.load(tmp_path / "run.npz")["y"] == pytest.approx(r.signals["y"])
     with pytest.raises(ValueError, match="must end in .csv or .npz"):

@@ -38,6 +38,18 @@ def test_memory_of_a_long_run_does_not_grow_with_its_length(bench):
     assert peaks[1] < 1.5 * peaks[0] + 100_000
 
 
+def test_the_decimate_a_refusal_suggests_fits(bench, capsys):
+    import re
+    assert main(["simulate", "--controller", "pva", "--t-final", "1e5"]) == 2
+    fit = int(re.search(r"--decimate (\d+)", capsys.readouterr().err).group(1))
+    from pneumatic_ctrl.simulate import _check_memory
+    from pneumatic_ctrl.closed_loop import loop_layout, recorded_signals
+    args = ("fast", loop_layout("pva").n_states, 1 + len(recorded_signals("pva")), 10**9, 1e-4)
+    _check_memory(*args, fit)                    # fits
+    with pytest.raises(ValueError, match="GiB a run may take"):
+        _check_memory(*args, fit - 1)            # and is the smallest that does
+
+
 def test_sampled_paper_sine_gives_the_paper_sine_result(bench):
     ref = paper_sine(bench.cylinder.L)
     t = np.linspace(0.0, 10.0, 10001)
