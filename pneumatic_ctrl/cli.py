@@ -139,9 +139,20 @@ def build_parser() -> argparse.ArgumentParser:
                    help="record every N-th step (default 10)")
     p.add_argument("--pva-gains", choices=("rule", "paper"), default="rule",
                    help="PVA gains by the paper's rule (default) or as printed")
-    p.add_argument("--reference", metavar="FILE.csv",
-                   help="track a sampled trajectory instead of the paper's sine: a CSV file "
-                        "with a header and columns t [s], y [m] (smoothed by a quintic spline)")
+    refs = p.add_mutually_exclusive_group()
+    refs.add_argument("--reference", metavar="FILE.csv",
+                      help="track a sampled trajectory instead of the paper's sine: a CSV file "
+                           "with a header and columns t [s], y [m] (smoothed by a quintic "
+                           "spline)")
+    refs.add_argument("--sine", metavar="CENTRE,AMPLITUDE,OMEGA",
+                      help="track centre + amplitude sin(omega t) [m, m, rad/s] (default: the "
+                           "paper's, L/2, 0.45, 2)")
+    refs.add_argument("--move", metavar="Y0,Y1,DURATION",
+                      help="a smooth rest-to-rest move from Y0 to Y1 [m] in DURATION [s], "
+                           "starting at t = 0; the piston starts at Y0 unless --y0 says "
+                           "otherwise; reports final error, overshoot and 2 %% settling time")
+    p.add_argument("--y0", type=float, metavar="Y",
+                   help="initial piston position [m], at rest (default L/2)")
     p.add_argument("--method", default="LSODA",
                    help="solve_ivp method of the iosys engine (default LSODA)")
     p.add_argument("--rtol", type=float, default=1e-7, help="iosys engine rtol (default 1e-7)")
@@ -153,6 +164,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "its gains are designed for it, its law and filters use it")
     _add_spec(p)
     p.add_argument("--out", metavar="FILE", help="save the signals to FILE.csv or FILE.npz")
+    p.add_argument("--plot", metavar="FILE.png",
+                   help="draw position, error, voltage and pressures on one page "
+                        "(.png, .pdf or .svg)")
     p.add_argument("--format", choices=("text", "json"), default="text")
     p.set_defaults(run=_cmd_simulate)
 
@@ -251,14 +265,40 @@ def _read_trajectory(path):
         raise UsageError(f"--reference {path}: {exc}") from None
 
 
+def _numbers(option, text, count):
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != count:
+        raise UsageError(f"{option} {text!r}: must be {count} comma-separated numbers")
+    return values
+
+
+def _reference(args):
+    """The reference the options ask for, and the initial position it implies."""
+    from .references import MoveReference, SineReference
+    try:
+        if args.reference:
+            return _read_trajectory(args.reference), args.y0
+        if args.sine:
+            return SineReference(*_numbers("--sine", args.sine, 3)), args.y0
+        if args.move:
+            y0, y1, duration = _numbers("--move", args.move, 3)
+            return MoveReference(y0, y1, t0=0.0, T=duration), y0 if args.y0 is None else args.y0
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    return None, args.y0
+
+
 def _scenario(args):
     from .closed_loop import Scenario
-    reference = _read_trajectory(args.reference) if getattr(args, "reference", None) else None
+    reference, y0 = _reference(args)
     spec = _spec_for(args.controller, _spec_values(args))
     try:
         return Scenario(controller=args.controller, filters=args.filters == "on",
                         t_final=args.t_final, pva_gains=args.pva_gains, reference=reference,
-                        spec=spec)
+                        spec=spec, y0=y0)
     except (ValueError, TypeError) as exc:
         raise UsageError(str(exc)) from None
 
@@ -271,6 +311,8 @@ def _cmd_simulate(args):
     model = load_bench(args.controller_config) if args.controller_config else None
     if args.out:
         _check_out_file("--out", args.out, (".csv", ".npz"))
+    if args.plot:
+        _check_out_file("--plot", args.plot, (".png", ".pdf", ".svg"))
     try:
         result = simulate(bench, _scenario(args), model, engine=args.engine, dt=args.dt,
                           decimate=args.decimate, method=args.method, rtol=args.rtol,
@@ -284,6 +326,9 @@ def _cmd_simulate(args):
         raise
     if args.out:
         result.save(args.out)
+    if args.plot:
+        from .plots import plot_run
+        plot_run(result, args.plot)
     summary = result.summary()
     if args.format == "json":
         return _print_json(summary)
@@ -291,6 +336,14 @@ def _cmd_simulate(args):
           f"{summary['t_final']:g} s, {summary['engine']} engine")
     print(f"  RMS position error  {summary['rms_error_mm']:.3f} mm")
     print(f"  max position error  {summary['max_error_mm']:.3f} mm")
+    move = summary.get("move")
+    if move:
+        settle = move["settling_time_s"]
+        print(f"  final error         {move['final_error_mm']:.3f} mm")
+        print(f"  overshoot           {move['overshoot_mm']:.3f} mm "
+              f"({move['overshoot_percent']:.2f} % of the move)")
+        print("  2 % settling time   " + (f"{settle:.3f} s" if settle is not None else
+                                          "not settled by the end of the run"))
     print(f"  steps {summary['n_steps']} of {summary['dt']:g} s, integration took "
           f"{summary['sim_wall_s']:.3f} s")
     print(f"  voltage saturated:  {'yes' if summary['saturated'] else 'no'}")
@@ -300,6 +353,8 @@ def _cmd_simulate(args):
     print("  gains: " + ", ".join(f"{k} = {v:.6g}" for k, v in summary["gains"].items()))
     if args.out:
         print(f"  signals written to {args.out}")
+    if args.plot:
+        print(f"  figure written to {args.plot}")
 
 
 def _cmd_reproduce(args):

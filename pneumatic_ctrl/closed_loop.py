@@ -83,6 +83,9 @@ class Scenario:
     spec : object, optional
         The controller's design specification (its ``spec_type``, e.g.
         :class:`~pneumatic_ctrl.controllers.FLSpec`); default its defaults.
+    y0 : float, optional
+        Initial piston position [m], at rest; default mid-stroke ``L/2`` (assumed:
+        the paper does not say).
     """
 
     controller: str = "fl-df"
@@ -92,6 +95,7 @@ class Scenario:
     pva_gains: str = "rule"
     friction: str = "continuous"
     spec: object = None
+    y0: float | None = None
 
     def __post_init__(self):
         ctrl = get_controller(self.controller)
@@ -104,6 +108,9 @@ class Scenario:
         if self.pva_gains not in PVA_GAIN_SETS:
             raise ValueError(f"pva_gains = {self.pva_gains!r}: must be one of "
                              f"{', '.join(PVA_GAIN_SETS)}")
+        if self.y0 is not None and not (isinstance(self.y0, (int, float))
+                                        and math.isfinite(self.y0)):
+            raise ValueError(f"y0 = {self.y0!r}: must be a finite position [m]")
         if self.spec is not None and not isinstance(self.spec, ctrl.spec_type):
             raise ValueError(f"spec = {self.spec!r}: controller {self.controller!r} takes a "
                              f"{ctrl.spec_type.__name__}")
@@ -125,8 +132,21 @@ class Scenario:
         """
         from .limits import valve_speed_limit
 
-        ref = self.reference if self.reference is not None else paper_sine(bench.cylinder.L)
-        ref.check_stroke(bench.cylinder.L, self.t_final)
+        L = bench.cylinder.L
+        if self.y0 is not None and not 0.0 < self.y0 < L:
+            raise ValueError(f"y0 = {self.y0!r}: must lie inside the stroke (0, {L:.6g}) m")
+        if self.reference is None:
+            ref = paper_sine(L)
+            try:
+                ref.check_stroke(L, self.t_final)
+            except ValueError as exc:
+                raise ValueError(f"{exc}; the paper's sine (amplitude {ref.amplitude:g} m) "
+                                 "does not fit this stroke: give a reference that does "
+                                 "(--sine CENTRE,AMPLITUDE,OMEGA, --move Y0,Y1,DURATION or "
+                                 "--reference FILE.csv)") from None
+        else:
+            ref = self.reference
+        ref.check_stroke(L, self.t_final)
         peak, limit = ref.peak_speed(self.t_final), valve_speed_limit(bench)
         if peak > limit:
             raise ValueError(f"{type(ref).__name__}: peak speed {peak:.4g} m/s exceeds the "
@@ -171,15 +191,16 @@ def recorded_signals(controller: str) -> tuple:
     return tuple(s.name for s in recorded_signal_specs(controller))
 
 
-def initial_state(bench, controller: str = "fl-df", filters: bool = True) -> np.ndarray:
+def initial_state(bench, controller: str = "fl-df", filters: bool = True,
+                  y0: float | None = None) -> np.ndarray:
     """Initial state in the order of :func:`loop_layout`.
 
-    The plant at rest at ``L/2`` with both chambers at ``p0``
+    The plant at rest at ``y0`` (default ``L/2``) with both chambers at ``p0``
     (:func:`~pneumatic_ctrl.cylinder.initial_state`), each filter at rest on
     its initial input, the controller's states at their declared initial
     values.
     """
-    plant = plant_initial_state(bench)
+    plant = plant_initial_state(bench, y0)
     by_signal = dict(zip((s.name for s in PLANT_STATES), plant))
     values = list(plant)
     if filters:
@@ -244,6 +265,6 @@ def closed_loop_system(bench, scenario: Scenario, *, controller_bench=None, gain
                           check_unused=False)
     layout = loop_layout(scenario.controller, scenario.filters)
     x_layout = dict(zip(layout.labels, initial_state(bench, scenario.controller,
-                                                     scenario.filters)))
+                                                     scenario.filters, scenario.y0)))
     x0 = np.array([x_layout[label.replace(".", "_")] for label in sys.state_labels])
     return sys, x0

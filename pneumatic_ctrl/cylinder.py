@@ -49,12 +49,12 @@ PLANT_OUTPUTS = ("y", "v", "a", "p1", "p2", "F", "q1", "q2")
 _FRICTION_MODELS = {"original": ORIGINAL, "continuous": CONTINUOUS}
 
 
-def initial_state(bench: Bench) -> tuple:
-    """The plant at rest at ``L/2``, both chambers at ``p0``, no bristle deflection.
+def initial_state(bench: Bench, y0: float | None = None) -> tuple:
+    """The plant at rest at ``y0`` [m] (default ``L/2``), chambers at ``p0``, ``z = 0``.
 
     In the order of :data:`PLANT_STATES`.
     """
-    y0 = bench.cylinder.L / 2
+    y0 = bench.cylinder.L / 2 if y0 is None else float(y0)
     p0 = bench.supply.p0
     return (y0, 0.0, p0, p0, 0.0)
 

@@ -14,13 +14,47 @@ from matplotlib.figure import Figure
 from .bench_io import write_bytes_atomic
 from .controllers import get_controller
 
-__all__ = ["plot_fig3", "plot_fig4", "plot_fig5"]
+__all__ = ["plot_fig3", "plot_fig4", "plot_fig5", "plot_run"]
 
 
 def _save(fig, path):
+    from pathlib import Path
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=120)
+    fig.savefig(buf, format=Path(path).suffix.lstrip(".") or "png", dpi=120)
     write_bytes_atomic(path, buf.getvalue())
+
+
+def plot_run(run, path, *, title=None):
+    """One run on one page: position and reference, error, voltage, both chamber pressures.
+
+    ``run`` is a :class:`~pneumatic_ctrl.simulate.SimulationResult`; ``path`` ends in
+    ``.png``, ``.pdf`` or ``.svg``.
+    """
+    spec = get_controller(run.scenario.controller)
+    s, t = run.signals, run.t
+    fig = Figure(figsize=(9, 9), layout="constrained")
+    ax_y, ax_e, ax_u, ax_p = fig.subplots(4, 1, sharex=True)
+    ax_y.plot(t, s["yd"] * 1e3, "k--", lw=1.0, label="reference $y_d$")
+    ax_y.plot(t, s["y"] * 1e3, color=spec.color, lw=1.0, label="position $y$")
+    ax_y.set_ylabel("position [mm]")
+    ax_e.plot(t, run.error * 1e3, color=spec.color, lw=1.0,
+              label=f"$y - y_d$, RMS {run.rms_error_mm():.3g} mm")
+    ax_e.set_ylabel("error [mm]")
+    ax_u.plot(t, s["u"], color=spec.color, lw=1.0, label="$u$")
+    clipped = "saturated" if run.saturated else "not saturated"
+    ax_u.set_ylabel("voltage [V]")
+    ax_u.set_title(f"valve voltage ({clipped})", fontsize=9)
+    ax_p.plot(t, s["p1"] * 1e-5, lw=1.0, label="$p_1$")
+    ax_p.plot(t, s["p2"] * 1e-5, lw=1.0, label="$p_2$")
+    ax_p.set_ylabel("pressure [bar abs.]")
+    ax_p.set_xlabel("time [s]")
+    for ax in (ax_y, ax_e, ax_u, ax_p):
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0)
+    filters = "on" if run.scenario.filters else "off"
+    fig.suptitle(title or f"{spec.label}, filters {filters}, {run.engine} engine"
+                 + (", controller model differs from the plant" if run.model_mismatch else ""))
+    _save(fig, path)
 
 
 def _tracking(base, path, t_final, signal, ref, scale, unit, title):

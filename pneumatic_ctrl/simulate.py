@@ -118,6 +118,31 @@ class SimulationResult:
         """Largest absolute position error [mm] in ``[t_from, t_to]`` [s]."""
         return float(np.max(np.abs(self.error[self._window(t_from, t_to)])) * 1e3)
 
+    def move_metrics(self) -> dict | None:
+        """For a rest-to-rest move: final error [mm], overshoot [mm and %] and 2 % settling time [s].
+
+        The settling time counts from the move's start until ``y`` stays within
+        2 % of the move's length around its end; None if it never does in the
+        run. None for a reference that is not a :class:`~pneumatic_ctrl.references.MoveReference`.
+        """
+        from .references import MoveReference
+        ref = self.reference
+        if not isinstance(ref, MoveReference) or ref.y1 == ref.y0:
+            return None
+        y, t = self.signals["y"], self.t
+        span = abs(ref.y1 - ref.y0)
+        direction = 1.0 if ref.y1 > ref.y0 else -1.0
+        beyond = max(float(np.max((y - ref.y1) * direction)), 0.0)
+        outside = np.flatnonzero(np.abs(y - ref.y1) > 0.02 * span)
+        if outside.size == 0:
+            settling = 0.0
+        elif outside[-1] + 1 < t.size:
+            settling = max(float(t[outside[-1] + 1]) - ref.t0, 0.0)
+        else:
+            settling = None
+        return {"final_error_mm": float(y[-1] - ref.y1) * 1e3, "overshoot_mm": beyond * 1e3,
+                "overshoot_percent": 100.0 * beyond / span, "settling_time_s": settling}
+
     def summary(self) -> dict:
         s = self.scenario
         return {
@@ -129,6 +154,7 @@ class SimulationResult:
             "saturated_steps": self.saturated_steps, "hit_end_stop": self.hit_end_stop,
             "end_stop_steps": self.end_stop_steps, "sim_wall_s": self.sim_wall_s,
             "model_mismatch": self.model_mismatch,
+            **({"move": self.move_metrics()} if self.move_metrics() is not None else {}),
             "gains": dict(zip(get_controller(s.controller).gain_names, self.gains)),
             **({"solver": self.solver} if self.solver else {}),
         }
@@ -295,7 +321,7 @@ def _simulate_fast(bench, model, scenario, reference, gains, dt, n_steps, decima
     layout = loop_layout(name, filters=True)     # the filters' states are kept when off
     columns = n_columns(name)
     out = np.empty((times.size, columns))
-    x0 = initial_state(bench, name, filters=True)
+    x0 = initial_state(bench, name, filters=True, y0=scenario.y0)
     if x0.size != layout.n_states:      # the compiled loop sizes its arrays from the layout
         raise RuntimeError(f"initial state has {x0.size} values, the layout {layout.n_states}")
     x_end = np.empty(x0.size)

@@ -80,3 +80,40 @@ def test_pva_on_a_dead_zone_valve_is_refused_with_one_line(tmp_path, capsys, ben
     # the FL controllers invert the valve as it is: they need no linear model
     assert main(["simulate", "--controller", "fl-df", "--config", str(path), "--t-final",
                  "0.5"]) == 0
+
+
+def test_move_reports_final_error_overshoot_and_settling(bench, capsys, tmp_path):
+    import json
+    assert main(["simulate", "--controller", "fl-df", "--filters", "off", "--move",
+                 "0.3,0.7,1.0", "--t-final", "3", "--format", "json"]) == 0
+    move = json.loads(capsys.readouterr().out)["move"]
+    # FL-DF knowing the plant tracks the move exactly from rest at its start
+    assert abs(move["final_error_mm"]) < 1e-3 and move["overshoot_mm"] < 1e-3
+    # so y is within 2 % of the end when the 7th-degree profile is: 35 s^4 - 84 s^5 ... = 0.98
+    from scipy.optimize import brentq
+    s98 = brentq(lambda s: s**4 * (35 - 84 * s + 70 * s**2 - 20 * s**3) - 0.98, 0.5, 1.0)
+    assert move["settling_time_s"] == pytest.approx(s98, abs=2e-3)
+    path = tmp_path / "run.png"
+    assert main(["simulate", "--controller", "pva", "--move", "0.3,0.7,1.0", "--t-final", "2",
+                 "--plot", str(path)]) == 0
+    assert "2 % settling time" in capsys.readouterr().out
+    assert path.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_sine_and_initial_position_from_the_cli(capsys):
+    import json
+    assert main(["simulate", "--controller", "pva", "--sine", "0.6,0.1,3", "--y0", "0.6",
+                 "--t-final", "1", "--format", "json", "--out", "/dev/null/x.csv"]) == 2
+    assert "does not exist" in capsys.readouterr().err          # checked before running
+    assert main(["simulate", "--controller", "pva", "--sine", "0.6,0.1,3", "--y0", "0.6",
+                 "--t-final", "1", "--format", "json"]) == 0
+    assert json.loads(capsys.readouterr().out)["rms_error_mm"] > 0
+    assert main(["simulate", "--controller", "pva", "--y0", "1.5"]) == 2
+    assert "y0 = 1.5: must lie inside the stroke (0, 1) m" in capsys.readouterr().err
+
+
+def test_initial_position_is_where_the_piston_starts(bench):
+    run = simulate(bench, Scenario(controller="pva", t_final=0.01, y0=0.3))
+    assert run.signals["y"][0] == 0.3 and run.signals["y_m"][0] == 0.3
+    slow = simulate(bench, Scenario(controller="pva", t_final=0.01, y0=0.3), engine="iosys")
+    assert slow.signals["y"][0] == 0.3
