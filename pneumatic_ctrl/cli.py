@@ -344,8 +344,14 @@ def _cmd_simulate(args):
               f"({move['overshoot_percent']:.2f} % of the move)")
         print("  2 % settling time   " + (f"{settle:.3f} s" if settle is not None else
                                           "not settled by the end of the run"))
-    print(f"  steps {summary['n_steps']} of {summary['dt']:g} s, integration took "
-          f"{summary['sim_wall_s']:.3f} s")
+    if summary["engine"] == "iosys":
+        sv = summary["solver"]
+        print(f"  {sv['method']} (adaptive, rtol {sv['rtol']:g}): {sv['steps']} steps, "
+              f"{sv['rhs_evaluations']} right-hand-side evaluations, integration took "
+              f"{summary['sim_wall_s']:.3f} s")
+    else:
+        print(f"  RK4: {summary['n_steps']} steps of {summary['dt']:g} s, integration took "
+              f"{summary['sim_wall_s']:.3f} s")
     print(f"  voltage saturated:  {'yes' if summary['saturated'] else 'no'}")
     print(f"  hit an end stop:    {'yes' if summary['hit_end_stop'] else 'no'}")
     print(f"  model mismatch:     "

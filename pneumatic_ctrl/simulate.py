@@ -374,9 +374,20 @@ def _simulate_iosys(bench, model, scenario, reference, gains, dt, n_steps, decim
     idx = [labels.index(f"plant_{s}") for s in PLANT_STATE_NAMES]
     i_ctrl = [i for i, label in enumerate(labels) if label.startswith("controller_")]
     failure = {}
+    # solve_ivp evaluates the event once at the start and once after every step;
+    # the plant's right-hand side runs once per evaluation of the loop's
+    counts = {"event": 0, "rhs": 0}
+    plant = next(s for s in sys.syslist if s.name == "plant")
+    plant_rhs = plant.updfcn
+
+    def counted_rhs(t, x, u, params):
+        counts["rhs"] += 1
+        return plant_rhs(t, x, u, params)
+    plant.updfcn = counted_rhs
 
     def runaway(t, x):
         # terminal event: +1 while the state is sound, -1 once state_violation objects
+        counts["event"] += 1
         code = state_violation(*(float(x[i]) for i in idx), c)
         if code == 0 and not all(math.isfinite(x[i]) for i in i_ctrl):
             code = 1
@@ -390,6 +401,7 @@ def _simulate_iosys(bench, model, scenario, reference, gains, dt, n_steps, decim
         sys, times, 0.0, x0, solve_ivp_method=method, ignore_errors=True,
         solve_ivp_kwargs=dict(rtol=rtol, atol=atol, max_step=max_step, events=[runaway]))
     wall = time.perf_counter() - start
+    solver.update(steps=max(counts["event"] - 1, 0), rhs_evaluations=counts["rhs"])
     out = {name: np.asarray(resp.outputs[i]) for i, name in enumerate(sys.output_labels)}
     for i, label in enumerate(labels):
         block, name = layout.block_of(label)

@@ -117,3 +117,10 @@ def test_initial_position_is_where_the_piston_starts(bench):
     assert run.signals["y"][0] == 0.3 and run.signals["y_m"][0] == 0.3
     slow = simulate(bench, Scenario(controller="pva", t_final=0.01, y0=0.3), engine="iosys")
     assert slow.signals["y"][0] == 0.3
+
+
+def test_iosys_reports_its_own_steps(bench):
+    run = simulate(bench, Scenario(controller="pva", t_final=0.5), engine="iosys")
+    solver = run.summary()["solver"]
+    assert 0 < solver["steps"] <= solver["rhs_evaluations"]
+    assert solver["steps"] < run.n_steps          # adaptive: far fewer than the RK4 grid
