@@ -18,7 +18,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import control as ct
 import numpy as np
 
 from .controllers import get_controller
@@ -260,6 +259,7 @@ def closed_loop_system(bench, scenario: Scenario, *, controller_bench=None, gain
     outputs = [name for name in recorded_signals(scenario.controller) if name not in states]
     outlist = [measured.get(name, f"{source.get(name, 'controller')}.{name}")
                for name in outputs]
+    import control as ct
     sys = ct.interconnect(blocks, connections=connections, inplist=[], inputs=[],
                           outlist=outlist, outputs=outputs, name="closed_loop",
                           check_unused=False)

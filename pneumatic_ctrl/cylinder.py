@@ -10,7 +10,6 @@ calls the same functions.
 from __future__ import annotations
 
 import numpy as np
-import control as ct
 
 from ._jit import jit
 from .friction import (CONTINUOUS, ORIGINAL, friction_force, zdot_continuous,
@@ -196,5 +195,6 @@ def cylinder_block(bench: Bench, *, friction: str = "continuous", name: str = "p
         a, _, _, _, F, q1, q2 = plant_derivatives(y, v, p1, p2, z, float(u[0]), c, code)
         return np.array([y, v, a, p1, p2, F, q1, q2])
 
+    import control as ct
     return ct.nlsys(updfcn, outfcn, name=name, states=list(PLANT_STATE_NAMES),
                     inputs=["u"], outputs=list(PLANT_OUTPUTS))

@@ -12,9 +12,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-import control as ct
 import numpy as np
-import scipy.linalg
 
 from .cylinder import PLANT_STATE_NAMES, cylinder_block
 from .paper import PAPER_DESIGN_SPEC, PAPER_PVA_GAINS
@@ -74,6 +72,7 @@ def linearize_plant(bench: Bench, y: float | None = None, *, friction: str = "co
     fr = bench.friction
     scale = np.array([bench.cylinder.L, 1e-3 / fr.kv, op.ps, op.ps, fr.F_S / fr.sigma0])
 
+    import control as ct
     scaled = ct.nlsys(
         lambda t, xs, u, params: plant.updfcn(t, scale * xs, u, params) / scale,
         lambda t, xs, u, params: plant.outfcn(t, scale * xs, u, params),
@@ -115,6 +114,7 @@ def minimal_realization(sys, tol: float = 1e-9):
     if sys.ninputs != 1 or sys.noutputs != 1:
         raise ValueError(f"minimal_realization takes SISO systems, got {sys.ninputs} inputs "
                          f"and {sys.noutputs} outputs")
+    import scipy.linalg
     _, (scale, _) = scipy.linalg.matrix_balance(sys.A, permute=False, separate=True)
     A = np.diag(1.0 / scale) @ sys.A @ np.diag(scale)
     B = sys.B[:, 0] / scale
@@ -123,6 +123,7 @@ def minimal_realization(sys, tol: float = 1e-9):
     Ac, Bc, Cc = Qc.T @ A @ Qc, Qc.T @ B, C @ Qc
     Qo = _krylov_basis(Ac.T, Cc, tol)
     Ao, Bo, Co = Qo.T @ Ac @ Qo, Qo.T @ Bc, Cc @ Qo
+    import control as ct
     return ct.ss(Ao, Bo[:, None], Co[None, :], sys.D, inputs=sys.input_labels,
                  outputs=sys.output_labels)
 
@@ -186,6 +187,7 @@ def linear_model(bench: Bench, y: float | None = None) -> LinearModel:
     check_valve_opens(bench.valve)
     lin = linearize_plant(bench, op.y)
     siso = lin[lin.output_labels.index("y"), 0]
+    import control as ct
     red = minimal_realization(ct.ss(siso.A, siso.B, siso.C, siso.D, inputs=["u"], outputs=["y"]))
     tf = ct.tf(red)
     num = np.atleast_1d(np.squeeze(tf.num[0][0]))
@@ -292,6 +294,7 @@ def _companion(model: LinearModel):
 def pva_gains(model: LinearModel, fl: FLGains) -> PVAGains:
     """PVA gains that give Eq. 33 the FL error polynomial (``control.place``)."""
     A, B = _companion(model)
+    import control as ct
     K = ct.place(A, B, list(fl.poles))
     return PVAGains(k_pos=float(K[0, 0]), k_vel=float(K[0, 1]), k_acc=float(K[0, 2]),
                     label="rule: same characteristic polynomial as FL, on Eq. 33")
@@ -354,6 +357,7 @@ def lyapunov_bound(fl: FLGains, Q=None) -> LyapunovBound:
     if Q.shape != (3, 3) or not np.allclose(Q, Q.T) or np.min(np.linalg.eigvalsh(Q)) <= 0:
         raise ValueError("Q must be a symmetric positive definite 3x3 matrix")
     # control.lyap(A, Q) solves A X + X A^T + Q = 0; pass Am^T for Am^T P + P Am.
+    import control as ct
     P = ct.lyap(fl.Am.T, Q)
     lmax = float(np.max(np.linalg.eigvalsh(P)))
     lmin = float(np.min(np.linalg.eigvalsh(Q)))

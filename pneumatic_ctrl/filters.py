@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-import control as ct
 import numpy as np
 
 from .layout import BlockStates, Signal
@@ -64,6 +63,7 @@ def butterworth2_block(wc: float, signal: str, *, name: str | None = None):
     """
     A, B, C, D = butterworth2_matrices(wc)
     declared = filter_states(signal)
+    import control as ct
     return ct.ss(A, B, C, D, inputs=[signal], outputs=[f"{signal}_f"],
                  states=list(declared.names), name=name or declared.block)
 

@@ -13,9 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import control as ct
 import numpy as np
-from scipy.interpolate import UnivariateSpline
 
 from ._jit import jit
 
@@ -185,6 +183,7 @@ class SampledReference:
         _check_finite("SampledReference.smoothing", float(smoothing))
         self.t = t
         self.y = y
+        from scipy.interpolate import UnivariateSpline
         self._spline = UnivariateSpline(t, y, k=5, s=float(smoothing))
         self._derivs = [self._spline.derivative(n) for n in (1, 2, 3)]
 
@@ -227,4 +226,5 @@ def reference_block(reference, *, name: str = "reference"):
     """A reference as a python-control system with no input and outputs ``yd, vd, ad, jd``."""
     def outfcn(t, x, u, params):
         return np.array(reference(t))
+    import control as ct
     return ct.nlsys(None, outfcn, inputs=0, outputs=list(REFERENCE_SIGNALS), name=name)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import control as ct
 import numpy as np
 
 from ..packed import pack
@@ -51,6 +50,7 @@ def controller_block(name: str, bench, gains, *, block_name: str = "controller")
     def updfcn(t, x, u, params):
         return np.array(law(tuple(map(float, x)), *map(float, u), g, c)[2])
 
+    import control as ct    # here, not at the top: importing it costs a second
     common = dict(inputs=list(CONTROLLER_INPUTS),
                   outputs=[*CONTROLLER_SIGNALS, *(s.name for s in spec.outputs)],
                   name=block_name)
