@@ -7,8 +7,16 @@ compensation applied to a pneumatic positioning system*.
 
 from .params import Bench, Cylinder, Filters, Friction, ServoValve, Supply
 from .paper import paper_bench
-from .cylinder import cylinder_block
 
 __all__ = ["Bench", "Cylinder", "Filters", "Friction", "ServoValve", "Supply",
            "paper_bench", "cylinder_block"]
 __version__ = "0.1.0"
+
+
+def __getattr__(name):
+    # the plant block on first use: importing it loads numba, which printing a bench
+    # or the CLI's --help does not need
+    if name == "cylinder_block":
+        from .cylinder import cylinder_block
+        return cylinder_block
+    raise AttributeError(f"module 'pneumatic_ctrl' has no attribute {name!r}")

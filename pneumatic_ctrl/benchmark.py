@@ -8,7 +8,7 @@ from .closed_loop import Scenario
 from .paper import paper_bench
 from .simulate import simulate
 
-__all__ = ["run_benchmark"]
+__all__ = ["run_benchmark", "run_startup"]
 
 
 def run_benchmark(*, t_final: float = 10.0, repeat: int = 5, progress=None,
@@ -42,3 +42,62 @@ def run_benchmark(*, t_final: float = 10.0, repeat: int = 5, progress=None,
                         f"max_step {solver['max_step']:g} s",
         "fast_rms_mm": rf.rms_error_mm(), "iosys_rms_mm": ri.rms_error_mm(),
     }
+
+
+def _wall(argv) -> tuple:
+    import json
+    import subprocess
+    import sys
+    import time
+    start = time.perf_counter()
+    done = subprocess.run([sys.executable, *argv], capture_output=True, text=True, check=True)
+    wall = time.perf_counter() - start
+    return wall, done.stdout
+
+
+def run_startup(*, repeat: int = 5, progress=None) -> dict:
+    """Start-up times of the command line against ``python -c "import numpy"``, in one run.
+
+    Each round starts, alternately, ``import numpy``, ``pneumatic-ctrl --help``,
+    ``params`` and a fast-engine ``simulate`` of the paper's FL-DF case (its
+    compiled engine cached by a first, untimed run); medians over ``repeat``
+    rounds. The goals: ``--help`` and ``params`` within 3x of the numpy
+    import, ``simulate`` within 1.5x of its own integration time plus that
+    import.
+    """
+    import json
+    import tempfile
+    from pathlib import Path
+    cli = ["-m", "pneumatic_ctrl.cli"]
+    # numba's own start: a fresh process calling one trivial compiled function from its
+    # disk cache (the target's initialisation, which any compiled call pays)
+    floor_dir = Path(tempfile.mkdtemp(prefix="pneumatic_ctrl_startup_"))
+    (floor_dir / "floor.py").write_text("import numba\n\n@numba.njit(cache=True)\n"
+                                        "def f(x):\n    return x + 1.0\n")
+    floor = ["-c", f"import sys; sys.path.insert(0, {str(floor_dir)!r}); import floor; "
+                   "floor.f(1.0)"]
+    commands = {"import numpy": ["-c", "import numpy"], "numba floor": floor,
+                "--help": [*cli, "--help"], "params": [*cli, "params"],
+                "simulate": [*cli, "simulate", "--controller", "fl-df", "--format", "json"]}
+    _wall(commands["simulate"])                     # compiles or loads the engine once
+    _wall(floor)
+    times = {name: [] for name in commands}
+    sim_wall = []
+    for i in range(repeat):
+        for name, argv in commands.items():
+            wall, out = _wall(argv)
+            times[name].append(wall)
+            if name == "simulate":
+                sim_wall.append(json.loads(out)["sim_wall_s"])
+        if progress is not None:
+            print(f"[{i + 1}/{repeat}] " + ", ".join(f"{k} {v[-1]:.3f} s" for k, v in
+                                                    times.items()), file=progress, flush=True)
+    med = {name: statistics.median(v) for name, v in times.items()}
+    numpy_s, sim_s = med["import numpy"], statistics.median(sim_wall)
+    ratios = {"--help": med["--help"] / numpy_s, "params": med["params"] / numpy_s,
+              "simulate": med["simulate"] / (sim_s + numpy_s),
+              "simulate / numba floor": med["simulate"] / med["numba floor"]}
+    goals = {"--help": 3.0, "params": 3.0, "simulate": 1.5}
+    return {"repeat": repeat, "median_s": med, "simulate_sim_wall_s": sim_s,
+            "ratios": ratios, "goals": goals,
+            "met": {k: ratios[k] <= goals[k] for k in goals}}

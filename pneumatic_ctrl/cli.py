@@ -8,7 +8,7 @@ import json
 import sys
 
 from .bench_io import BenchFileError, bench_to_toml, load_bench
-from .controllers import CONTROLLERS, get_controller
+from .controller_names import controller_names
 from .paper import PAPER_EQ33, PAPER_FL_GAINS, paper_bench
 
 __all__ = ["main", "build_parser"]
@@ -72,6 +72,7 @@ def _spec_values(args) -> dict:
 
 def _spec_for(name, values):
     """Controller ``name``'s design specification with the given fields replaced."""
+    from .controllers import get_controller
     spec_type = get_controller(name).spec_type
     fields = {f.name for f in dataclasses.fields(spec_type)}
     unknown = sorted(set(values) - fields)
@@ -122,7 +123,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("simulate", help="simulate one closed-loop case",
                        description="Simulate the paper's sine with one controller, the filters "
                                    "on or off, and print the tracking error.")
-    p.add_argument("--controller", choices=tuple(CONTROLLERS), required=True,
+    p.add_argument("--controller", choices=controller_names(), required=True,
                    help="a registered controller (see 'pneumatic-ctrl controllers')")
     p.add_argument("--filters", choices=("on", "off"), default="on",
                    help="instrumentation filters on the measured y, v, a (default on, as on "
@@ -189,6 +190,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="simulated time per run [s] (default 10)")
     p.add_argument("--repeat", type=int, default=5, metavar="N",
                    help="runs of each engine; the median is reported (default 5)")
+    p.add_argument("--startup", action="store_true",
+                   help="instead, time the command line's start-up against 'import numpy' "
+                        "(--help, params, a warm simulate) and check the goals")
     _add_config(p)
     p.add_argument("--format", choices=("text", "json"), default="text")
     p.set_defaults(run=_cmd_bench)
@@ -304,7 +308,7 @@ def _scenario(args):
 
 
 def _cmd_simulate(args):
-    from .limits import SimulationError
+    from .errors import SimulationError
     from .simulate import simulate
 
     bench = _bench(args)
@@ -375,6 +379,23 @@ def _cmd_bench(args):
         raise UsageError(f"--repeat {args.repeat}: must be at least 1")
     if not args.t_final > 0:
         raise UsageError(f"--t-final {args.t_final}: must be positive")
+    if args.startup:
+        from .benchmark import run_startup
+        report = run_startup(repeat=args.repeat, progress=sys.stderr)
+        if args.format == "json":
+            return _print_json(report)
+        med, ratios, goals = report["median_s"], report["ratios"], report["goals"]
+        print(f"Start-up, median of {report['repeat']} alternating rounds")
+        print(f"  python -c 'import numpy'  {med['import numpy']:.3f} s")
+        for name, base in (("--help", "the numpy import"), ("params", "the numpy import"),
+                           ("simulate", "its integration + the numpy import")):
+            print(f"  {name:26}{med[name]:.3f} s  {ratios[name]:5.2f}x {base} "
+                  f"(goal {goals[name]:g}x: {'met' if report['met'][name] else 'NOT met'})")
+        print(f"  (the simulate's integration took {report['simulate_sim_wall_s']:.3f} s; "
+              f"numba's own start, a fresh process calling one cached compiled function, "
+              f"takes {med['numba floor']:.3f} s: simulate is "
+              f"{ratios['simulate / numba floor']:.2f}x that)")
+        return None
     report = run_benchmark(t_final=args.t_final, repeat=args.repeat, progress=sys.stderr,
                            bench=_bench(args))
     if args.format == "json":
@@ -398,6 +419,7 @@ def _fmt_poles(poles):
 
 
 def _cmd_design(args):
+    from .controllers import CONTROLLERS, get_controller
     from .design import design
 
     common = _spec_values(args)
@@ -473,6 +495,7 @@ def _sorted(poles):
 
 
 def _cmd_controllers(args):
+    from .controllers import CONTROLLERS
     listing = [c.as_dict() for c in CONTROLLERS.values()]
     if args.format == "json":
         return _print_json(listing)
@@ -496,7 +519,7 @@ def _cmd_controllers(args):
 
 def main(argv=None) -> int:
     import warnings
-    from .limits import SimulationError
+    from .errors import SimulationError
 
     parser = build_parser()
     try:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import geometry
 from ._jit import jit
 from .friction import (CONTINUOUS, ORIGINAL, friction_force, zdot_continuous,
                        zdot_original)
@@ -58,10 +59,9 @@ def initial_state(bench: Bench, y0: float | None = None) -> tuple:
     return (y0, 0.0, p0, p0, 0.0)
 
 
-@jit
-def chamber_volumes(y, c):
-    """Chamber volumes ``(V1, V2)`` [m^3] at piston position ``y`` [m] (Eqs. 1, 2)."""
-    return c.V10 + c.A * y, c.V20 + c.A * (c.L - y)
+#: Eqs. 1, 2: the chamber volumes ``(V1, V2)`` [m^3] at ``y`` [m], compiled from
+#: :func:`pneumatic_ctrl.geometry.chamber_volumes`.
+chamber_volumes = jit(geometry.chamber_volumes)
 
 
 @jit

@@ -12,6 +12,7 @@ import math
 
 from ._jit import jit
 from .cylinder import chamber_volumes
+from .errors import SimulationError
 
 __all__ = ["state_violation", "VIOLATIONS", "SimulationError", "rk4_bristle_dt_limit",
            "RK4_REAL_AXIS_LIMIT", "valve_speed_limit"]
@@ -56,27 +57,6 @@ def state_violation(y, v, p1, p2, z, c):
     if V1 <= 0.0 or V2 <= 0.0:
         return THROUGH_END_CAP
     return OK
-
-
-class SimulationError(RuntimeError):
-    """A run stopped by a numerical failure.
-
-    Attributes
-    ----------
-    t : float
-        Time [s] at which the failure was detected.
-    state : dict
-        The plant state ``y, v, p1, p2, z`` and the controller's states at that time.
-    reason : str
-        What went wrong (one of :data:`VIOLATIONS`, or the solver's message).
-    result : SimulationResult
-        The trajectory up to the failure; ``result.save(path)`` keeps it.
-    """
-
-    def __init__(self, reason, t, state, result):
-        self.reason, self.t, self.state, self.result = reason, t, state, result
-        shown = ", ".join(f"{k} = {v:.6g}" for k, v in state.items())
-        super().__init__(f"simulation failed at t = {t:.6g} s: {reason} ({shown})")
 
 
 def rk4_bristle_dt_limit(friction, v_max: float) -> float:

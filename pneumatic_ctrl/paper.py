@@ -20,7 +20,7 @@ import dataclasses
 
 import numpy as np
 
-from .cylinder import chamber_volumes
+from .geometry import chamber_volumes
 from .params import Bench, Cylinder, Filters, Friction, Supply
 from .valve_fit import fit_valve_polynomials, iso6358_curves
 
@@ -53,8 +53,7 @@ def _cylinder():
 
 
 def _mid_volumes(cyl):
-    # the compiled function's Python original reads the dataclass's fields by the same names
-    return chamber_volumes.py_func(cyl.L / 2, cyl)
+    return chamber_volumes(cyl.L / 2, cyl)     # a Cylinder has the fields it reads
 
 
 def _valve_at(b, ps, patm, u_max):

@@ -124,3 +124,23 @@ def test_iosys_reports_its_own_steps(bench):
     solver = run.summary()["solver"]
     assert 0 < solver["steps"] <= solver["rhs_evaluations"]
     assert solver["steps"] < run.n_steps          # adaptive: far fewer than the RK4 grid
+
+
+def test_cli_names_the_controllers_without_importing_them():
+    from pneumatic_ctrl.controller_names import controller_names
+    from pneumatic_ctrl.controllers import CONTROLLERS
+    assert controller_names() == tuple(CONTROLLERS)
+
+
+def test_help_and_params_load_neither_numba_nor_control():
+    """What makes them start fast (timed by 'pneumatic-ctrl bench --startup', not here)."""
+    import subprocess
+    import sys
+    code = ("import sys, contextlib, io\n"
+            "from pneumatic_ctrl.cli import main\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            "    main(['--help']); main(['params'])\n"
+            "print(sorted(m for m in ('numba', 'control', 'scipy.signal') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"
