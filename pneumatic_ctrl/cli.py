@@ -174,7 +174,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("reproduce", help="reproduce Table 1 and Figs. 3-5 with the study",
                        description="Run the six cases of Table 1 and the study of what the "
                                    "paper leaves unstated; write table1.csv, table1.md, "
-                                   "fig3_position.png, fig4_velocity.png, fig5_friction.png "
+                                   "fig3_position.png, fig4_velocity.png, fig5_friction.png, "
+                                   "fig6_voltage_pressure.png "
                                    "and report.md.")
     p.add_argument("--out", default="reproduction", metavar="DIR",
                    help="output folder (default ./reproduction)")

@@ -14,7 +14,7 @@ from matplotlib.figure import Figure
 from .bench_io import write_bytes_atomic
 from .controllers import get_controller
 
-__all__ = ["plot_fig3", "plot_fig4", "plot_fig5", "plot_run"]
+__all__ = ["plot_fig3", "plot_fig4", "plot_fig5", "plot_fig6", "plot_run"]
 
 
 def _save(fig, path):
@@ -57,31 +57,49 @@ def plot_run(run, path, *, title=None):
     _save(fig, path)
 
 
-def _tracking(base, path, t_final, signal, ref, scale, unit, title):
-    fig = Figure(figsize=(9, 7), layout="constrained")
-    ax_a, ax_b = fig.subplots(2, 1, sharex=True)
-    any_run = next(iter(base["on"].values()))
+def _legend_outside(ax, **kw):
+    """A legend to the right of the axes, off the data."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=8,
+              **kw)
+
+
+def _rms(run, signal, ref, scale, t_final):
+    keep = run.t <= t_final
+    err = (run.signals[signal] - run.signals[ref])[keep] * scale
+    return float(np.sqrt(np.mean(err ** 2)))
+
+
+def _tracking(base, path, t_final, signal, ref, scale, unit, title, symbol):
+    """Tracking on top; the errors below, one panel per controller so none squashes another."""
+    controllers = list(base["on"])
+    fig = Figure(figsize=(10, 3.0 + 2.0 * len(controllers)), layout="constrained")
+    axes = fig.subplots(1 + len(controllers), 1, sharex=True)
+    any_run = base["on"][controllers[0]]
     keep = any_run.t <= t_final
+    ax_a = axes[0]
     ax_a.plot(any_run.t[keep], any_run.signals[ref][keep] * scale, "k--", lw=1.2,
               label="reference")
-    for ctrl in base["on"]:
+    for ctrl in controllers:
         spec = get_controller(ctrl)
         r = base["on"][ctrl]
         ax_a.plot(r.t[keep], r.signals[signal][keep] * scale, color=spec.color, lw=1,
                   label=f"{spec.label} (filters on)")
-        for row, style in (("on", "-"), ("off", ":")):
-            r = base[row][ctrl]
-            err = (r.signals[signal] - r.signals[ref]) * scale
-            ax_b.plot(r.t[keep], err[keep], style, color=spec.color, lw=1,
-                      label=f"{spec.label}, filters {row}")
     ax_a.set_ylabel(f"{title} [{unit}]")
     ax_a.set_title(f"(a) {title} tracking")
-    ax_a.legend(loc="upper right", fontsize=8)
-    ax_b.set_ylabel(f"{title} error [{unit}]")
-    ax_b.set_xlabel("time [s]")
-    ax_b.set_title("(b) tracking error")
-    ax_b.legend(loc="upper right", fontsize=8, ncol=3)
-    for ax in (ax_a, ax_b):
+    _legend_outside(ax_a)
+    for k, (ax, ctrl) in enumerate(zip(axes[1:], controllers)):
+        spec = get_controller(ctrl)
+        for row, style, width in (("off", "-", 1.6), ("on", "-", 0.9)):
+            r = base[row][ctrl]
+            err = (r.signals[signal] - r.signals[ref]) * scale
+            ax.plot(r.t[keep], err[keep], style, color=spec.color, lw=width,
+                    alpha=0.45 if row == "off" else 1.0,
+                    label=f"filters {row}: RMS {_rms(r, signal, ref, scale, t_final):.3g} {unit}")
+        ax.set_ylabel(f"error [{unit}]")
+        ax.set_title(f"({chr(ord('b') + k)}) {spec.label}: {title} error {symbol}", fontsize=10)
+        _legend_outside(ax)
+    axes[-1].set_xlabel("time [s]")
+    for ax in axes:
         ax.grid(True, alpha=0.3)
     _save(fig, path)
 
@@ -92,26 +110,28 @@ def plot_fig3(base, path, t_final):
     ``base[row][controller]`` holds a :class:`~pneumatic_ctrl.simulate.SimulationResult`;
     the controllers are drawn in that order, in the colours they declare.
     """
-    _tracking(base, path, t_final, "y", "yd", 1e3, "mm", "position")
+    _tracking(base, path, t_final, "y", "yd", 1e3, "mm", "position", "$y - y_d$")
 
 
 def plot_fig4(base, path, t_final):
     """Fig. 4: velocity tracking, same layout as Fig. 3."""
-    _tracking(base, path, t_final, "v", "vd", 1.0, "m/s", "velocity")
+    _tracking(base, path, t_final, "v", "vd", 1.0, "m/s", "velocity", r"$\dot y - \dot y_d$")
 
 
 def plot_fig5(run_on, run_off, path, t_final):
     """Fig. 5: true friction force and FL-DF's estimate, with and without filters."""
-    fig = Figure(figsize=(9, 8), layout="constrained")
+    fig = Figure(figsize=(10, 8.5), layout="constrained")
     axes = fig.subplots(3, 1)
     for ax, run, row in ((axes[0], run_on, "on"), (axes[1], run_off, "off")):
         keep = run.t <= t_final
-        ax.plot(run.t[keep], run.signals["F"][keep], "k", lw=1, label="true friction F")
-        ax.plot(run.t[keep], run.signals["F_hat"][keep], color="tab:green", lw=1, ls="--",
-                label="FL-DF estimate F^")
+        ax.plot(run.t[keep], run.signals["F"][keep], color="0.6", lw=2.2,
+                label="true friction $F$")
+        ax.plot(run.t[keep], run.signals["F_hat"][keep], color="tab:green", lw=0.9,
+                label=r"FL-DF estimate $\hat F$")
         ax.set_title(f"({'a' if row == 'on' else 'b'}) filters {row}")
         ax.set_ylabel("force [N]")
-        ax.legend(loc="upper right", fontsize=8)
+        ax.set_xlabel("time [s]")
+        _legend_outside(ax)
         ax.grid(True, alpha=0.3)
     # zoom on a velocity reversal near a stroke end, where the filters' lag shows
     vd = run_on.signals["vd"]
@@ -120,14 +140,38 @@ def plot_fig5(run_on, run_off, path, t_final):
     ax = axes[2]
     for run, row, color in ((run_on, "on", "tab:green"), (run_off, "off", "tab:purple")):
         keep = np.abs(run.t - t0) <= 0.15
-        ax.plot(run.t[keep], run.signals["F"][keep], color="k", lw=1,
-                ls="-" if row == "on" else ":", label=f"F, filters {row}")
-        ax.plot(run.t[keep], run.signals["F_hat"][keep], color=color, lw=1, ls="--",
-                label=f"F^, filters {row}")
+        ax.plot(run.t[keep], run.signals["F"][keep], color=color, lw=2.4, alpha=0.35,
+                label=f"$F$, filters {row}")
+        ax.plot(run.t[keep], run.signals["F_hat"][keep], color=color, lw=1.0,
+                ls="--" if row == "on" else ":", label=rf"$\hat F$, filters {row}")
     ax.set_title(f"(c) around the velocity reversal at t = {t0:.2f} s")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("force [N]")
-    ax.legend(loc="lower right", fontsize=8, ncol=2)
+    _legend_outside(ax)
     ax.grid(True, alpha=0.3)
-    axes[1].set_xlabel("time [s]")
+    _save(fig, path)
+
+
+def plot_fig6(base, path, t_final):
+    """Voltage and chamber pressures of every controller, filters on."""
+    controllers = list(base["on"])
+    fig = Figure(figsize=(10, 2.4 * len(controllers) + 1.0), layout="constrained")
+    axes = fig.subplots(len(controllers), 2, sharex=True, squeeze=False)
+    for (ax_u, ax_p), ctrl in zip(axes, controllers):
+        spec = get_controller(ctrl)
+        r = base["on"][ctrl]
+        keep = r.t <= t_final
+        ax_u.plot(r.t[keep], r.signals["u"][keep], color=spec.color, lw=0.9, label="$u$")
+        ax_u.set_ylabel("voltage [V]")
+        ax_u.set_title(f"{spec.label}: valve voltage, filters on"
+                       + (" (saturated)" if r.saturated else ""), fontsize=10)
+        ax_p.plot(r.t[keep], r.signals["p1"][keep] * 1e-5, lw=0.9, label="$p_1$")
+        ax_p.plot(r.t[keep], r.signals["p2"][keep] * 1e-5, lw=0.9, label="$p_2$")
+        ax_p.set_ylabel("pressure [bar abs.]")
+        ax_p.set_title(f"{spec.label}: chamber pressures", fontsize=10)
+        _legend_outside(ax_p)
+        for ax in (ax_u, ax_p):
+            ax.grid(True, alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
     _save(fig, path)

@@ -148,7 +148,8 @@ def reproduce(out_dir, *, engine: str = "fast", progress=sys.stderr) -> dict:
     """Run the reproduction and write its files to ``out_dir``.
 
     Writes ``table1.csv``, ``table1.md``, ``fig3_position.png``,
-    ``fig4_velocity.png``, ``fig5_friction.png`` and ``report.md``.
+    ``fig4_velocity.png``, ``fig5_friction.png``, ``fig6_voltage_pressure.png`` and
+    ``report.md``.
 
     Returns
     -------
@@ -195,11 +196,12 @@ def reproduce(out_dir, *, engine: str = "fast", progress=sys.stderr) -> dict:
     all_hold = [r for r in readings if all(r["claims"])]
     closest = min(readings, key=lambda r: r["distance"])
 
-    from .plots import plot_fig3, plot_fig4, plot_fig5
+    from .plots import plot_fig3, plot_fig4, plot_fig5, plot_fig6
     base = {row: {ctrl: results[(1.0, ctrl, row, "rule")] for ctrl in CONTROLLER_ORDER}
             for row in FILTER_ROWS}
     plot_fig3(base, out / "fig3_position.png", DEFAULT_T_FINAL)
     plot_fig4(base, out / "fig4_velocity.png", DEFAULT_T_FINAL)
+    plot_fig6(base, out / "fig6_voltage_pressure.png", DEFAULT_T_FINAL)
     plot_fig5(base["on"]["fl-df"], base["off"]["fl-df"], out / "fig5_friction.png",
               DEFAULT_T_FINAL)
 
@@ -207,7 +209,7 @@ def reproduce(out_dir, *, engine: str = "fast", progress=sys.stderr) -> dict:
     report = _report(bench, engine, main, main_claims, readings, all_hold, closest, results,
                      wall)
     write_text_atomic(out / "report.md", report)
-    _progress(progress, f"reproduce: wrote {out}/report.md, table1.csv, table1.md and three "
+    _progress(progress, f"reproduce: wrote {out}/report.md, table1.csv, table1.md and four "
                         f"figures in {wall:.1f} s")
     return {"table": main, "claims": main_claims, "all_hold": all_hold, "closest": closest}
 
@@ -293,7 +295,9 @@ def _report(bench, engine, main, main_claims, readings, all_hold, closest, resul
         f"{100 * abs(on['pva'] - off['pva']) / off['pva']:.1f} %; (4) FL-PD {on['fl-pd']:.2f} "
         f"on vs {off['fl-pd']:.2f} off, FL-DF {on['fl-df']:.2f} on vs {off['fl-df']:.2f} off.\n")
     add("![Fig. 3](fig3_position.png)\n\n![Fig. 4](fig4_velocity.png)\n\n"
-        "![Fig. 5](fig5_friction.png)\n")
+        "![Fig. 5](fig5_friction.png)\n\n"
+        "Valve voltage and chamber pressures (not in the paper):\n\n"
+        "![Voltage and pressures](fig6_voltage_pressure.png)\n")
     add("## How the table moves with what the paper leaves unstated\n")
     add("Each reading fixes the friction level (sigma0, sigma1, F_C and F_S scaled together, so "
         "the dry-friction force scales and the bristle dynamics do not), the PVA gain set, "

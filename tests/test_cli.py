@@ -124,7 +124,7 @@ def test_reproduce_writes_its_files(capsys, tmp_path):
     code, _, err = run(capsys, "reproduce", "--out", str(tmp_path))
     assert code == 0
     for name in ("table1.csv", "table1.md", "fig3_position.png", "fig4_velocity.png",
-                 "fig5_friction.png", "report.md"):
+                 "fig5_friction.png", "fig6_voltage_pressure.png", "report.md"):
         assert (tmp_path / name).stat().st_size > 0, name
     lines = (tmp_path / "table1.csv").read_text().splitlines()
     assert lines[0] == "filters,controller,rms_error_mm,paper_rms_error_mm"
