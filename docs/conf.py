@@ -27,6 +27,8 @@ extensions = [
     "numpydoc",
     "myst_parser",
     "matplotlib.sphinxext.plot_directive",
+    # MathJax copied into the build, so that the math reads without a network
+    "sphinx-mathjax-offline",
 ]
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 exclude_patterns = ["_build", "generated/reproduction/table1.md"]
@@ -39,6 +41,8 @@ plot_html_show_formats = False
 plot_formats = [("png", 110)]
 plot_rcparams = {"figure.figsize": (8, 5), "figure.autolayout": True}
 html_theme = "alabaster"
+html_static_path = ["_static"]
+html_css_files = ["custom.css"]
 html_theme_options = {"page_width": "1100px", "sidebar_width": "230px"}
 myst_heading_anchors = 2
 
@@ -215,5 +219,19 @@ def _generate(app):
         raise RuntimeError("docs/parameter_table.inc is stale: run python docs/make_parameters.py")
 
 
+def _check_offline(app, exc):
+    """Fail the build if a page would fetch its math from the network."""
+    if exc is not None or app.builder.name != "html":
+        return
+    out = Path(app.outdir)
+    if not (out / "_static" / "mathjax" / "tex-chtml.js").is_file():
+        raise RuntimeError("MathJax was not copied into the build")
+    remote = [p.name for p in out.glob("*.html") if "cdn.jsdelivr.net" in p.read_text()]
+    if remote:
+        raise RuntimeError(f"pages load MathJax from the network: {remote}")
+
+
 def setup(app):
     app.connect("builder-inited", _generate)
+    # after sphinx-mathjax-offline's own build-finished handler, which copies MathJax
+    app.connect("build-finished", _check_offline, priority=900)

@@ -53,6 +53,11 @@ def _add_spec(p):
                         "each controller's fields and defaults)")
 
 
+def _add_quiet(p):
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress on stderr (it is shown only when stderr is a terminal)")
+
+
 def _spec_values(args) -> dict:
     """``--spec FIELD=VALUE`` options as a dict of floats."""
     values = {}
@@ -169,6 +174,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="draw position, error, voltage and pressures on one page "
                         "(.png, .pdf or .svg)")
     p.add_argument("--format", choices=("text", "json"), default="text")
+    _add_quiet(p)
     p.set_defaults(run=_cmd_simulate)
 
     p = sub.add_parser("reproduce", help="reproduce Table 1 and Figs. 3-5 with the study",
@@ -181,6 +187,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output folder (default ./reproduction)")
     p.add_argument("--engine", choices=("fast", "iosys"), default="fast",
                    help="fast (default, seconds) or iosys (minutes)")
+    _add_quiet(p)
     p.set_defaults(run=_cmd_reproduce)
 
     p = sub.add_parser("bench", help="time the fast and the iosys engine side by side",
@@ -196,6 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "(--help, params, a warm simulate) and check the goals")
     _add_config(p)
     p.add_argument("--format", choices=("text", "json"), default="text")
+    _add_quiet(p)
     p.set_defaults(run=_cmd_bench)
 
     p = sub.add_parser("controllers", help="list the registered controllers",
@@ -308,6 +316,23 @@ def _scenario(args):
         raise UsageError(str(exc)) from None
 
 
+def _progress_stream(args):
+    """Where progress goes: stderr when it is a terminal and --quiet is not given."""
+    return sys.stderr if sys.stderr.isatty() and not getattr(args, "quiet", False) else None
+
+
+def _progress_bar(stream, label):
+    """A one-line bar redrawn in place on ``stream``; None when there is no stream."""
+    if stream is None:
+        return None
+
+    def draw(fraction):
+        done = int(30 * fraction)
+        stream.write(f"\r{label} [{'#' * done}{'.' * (30 - done)}] {100 * fraction:3.0f} %")
+        stream.flush()
+    return draw
+
+
 def _cmd_simulate(args):
     from .errors import SimulationError
     from .simulate import simulate
@@ -319,9 +344,15 @@ def _cmd_simulate(args):
     if args.plot:
         _check_out_file("--plot", args.plot, (".png", ".pdf", ".svg"))
     try:
-        result = simulate(bench, _scenario(args), model, engine=args.engine, dt=args.dt,
-                          decimate=args.decimate, method=args.method, rtol=args.rtol,
-                          max_step=args.max_step)
+        stream = _progress_stream(args)
+        bar = _progress_bar(stream, f"{args.engine} engine")
+        try:
+            result = simulate(bench, _scenario(args), model, engine=args.engine, dt=args.dt,
+                              decimate=args.decimate, method=args.method, rtol=args.rtol,
+                              max_step=args.max_step, progress=bar)
+        finally:
+            if stream is not None and args.engine == "iosys":
+                stream.write("\r" + " " * 60 + "\r")
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     except SimulationError as exc:
@@ -371,7 +402,7 @@ def _cmd_simulate(args):
 def _cmd_reproduce(args):
     _check_out_dir("--out", args.out)
     from .reproduce import reproduce
-    reproduce(args.out, engine=args.engine)
+    reproduce(args.out, engine=args.engine, progress=_progress_stream(args))
 
 
 def _cmd_bench(args):
@@ -382,7 +413,7 @@ def _cmd_bench(args):
         raise UsageError(f"--t-final {args.t_final}: must be positive")
     if args.startup:
         from .benchmark import run_startup
-        report = run_startup(repeat=args.repeat, progress=sys.stderr)
+        report = run_startup(repeat=args.repeat, progress=_progress_stream(args))
         if args.format == "json":
             return _print_json(report)
         med, ratios, goals = report["median_s"], report["ratios"], report["goals"]
@@ -397,8 +428,8 @@ def _cmd_bench(args):
               f"takes {med['numba floor']:.3f} s: simulate is "
               f"{ratios['simulate / numba floor']:.2f}x that)")
         return None
-    report = run_benchmark(t_final=args.t_final, repeat=args.repeat, progress=sys.stderr,
-                           bench=_bench(args))
+    report = run_benchmark(t_final=args.t_final, repeat=args.repeat,
+                           progress=_progress_stream(args), bench=_bench(args))
     if args.format == "json":
         return _print_json(report)
     print(f"FL-DF with filters, {report['t_final']:g} s simulated, median of "

@@ -186,7 +186,8 @@ class SimulationResult:
 
 def simulate(bench, scenario: Scenario, controller_bench=None, *, engine: str = "fast",
              dt: float = 1e-4, decimate: int = 10, method: str = "LSODA", rtol: float = 1e-7,
-             atol=None, max_step: float | None = None, gains=None) -> SimulationResult:
+             atol=None, max_step: float | None = None, gains=None,
+             progress=None) -> SimulationResult:
     """Run a scenario.
 
     Parameters
@@ -212,6 +213,9 @@ def simulate(bench, scenario: Scenario, controller_bench=None, *, engine: str = 
     gains : sequence of float, optional
         The controller's gains (as many as it declares), instead of those
         designed by :func:`~pneumatic_ctrl.closed_loop.controller_gains`.
+    progress : callable, optional
+        Called with the fraction of ``t_final`` done, at most four times a
+        second, by the iosys engine (the fast engine runs in one compiled call).
 
     Returns
     -------
@@ -257,9 +261,11 @@ def simulate(bench, scenario: Scenario, controller_bench=None, *, engine: str = 
                       f"t_final = {scenario.t_final:g} s: it holds {float(reference.y[-1]):g} m "
                       "at rest from there on", RuntimeWarning, stacklevel=2)
     gains = controller_gains(model, scenario) if gains is None else spec.check_gains(gains)
-    return (_simulate_fast if engine == "fast" else _simulate_iosys)(
-        bench, model, scenario, reference, gains, dt, n_steps, decimate, times,
-        method, rtol, atol, max_step)
+    if engine == "fast":
+        return _simulate_fast(bench, model, scenario, reference, gains, dt, n_steps, decimate,
+                              times)
+    return _simulate_iosys(bench, model, scenario, reference, gains, dt, n_steps, decimate,
+                           times, method, rtol, atol, max_step, progress)
 
 
 def _table_rows(reference, dt, n_steps):
@@ -307,8 +313,7 @@ def _failed_state(x, layout, labels=None):
     return state
 
 
-def _simulate_fast(bench, model, scenario, reference, gains, dt, n_steps, decimate, times,
-                   *solver_options):
+def _simulate_fast(bench, model, scenario, reference, gains, dt, n_steps, decimate, times):
     from .fast_engine import n_columns, run_rk4
 
     if reference.kind == TABLE:
@@ -359,7 +364,7 @@ def _check_solver(method, rtol, max_step):
 
 
 def _simulate_iosys(bench, model, scenario, reference, gains, dt, n_steps, decimate, times,
-                    method, rtol, atol, max_step):
+                    method, rtol, atol, max_step, progress=None):
     import control as ct
 
     _check_solver(method, rtol, max_step)
@@ -385,9 +390,14 @@ def _simulate_iosys(bench, model, scenario, reference, gains, dt, n_steps, decim
         return plant_rhs(t, x, u, params)
     plant.updfcn = counted_rhs
 
+    last_report = [time.perf_counter()]
+
     def runaway(t, x):
         # terminal event: +1 while the state is sound, -1 once state_violation objects
         counts["event"] += 1
+        if progress is not None and time.perf_counter() - last_report[0] > 0.25:
+            last_report[0] = time.perf_counter()
+            progress(min(t / scenario.t_final, 1.0))
         code = state_violation(*(float(x[i]) for i in idx), c)
         if code == 0 and not all(math.isfinite(x[i]) for i in i_ctrl):
             code = 1

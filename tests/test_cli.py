@@ -117,10 +117,20 @@ def test_bench_prints_both_engines(capsys):
     d = json.loads(out)
     assert d["ratio"] == pytest.approx(d["iosys_s"] / d["fast_s"])
     assert d["realtime_factor"] == pytest.approx(0.3 / d["fast_s"])
-    assert "[1/1]" in err
+    assert err == ""                   # progress only on a terminal
 
 
-def test_reproduce_writes_its_files(capsys, tmp_path):
+def test_progress_on_a_terminal_and_quiet(monkeypatch, capsys):
+    monkeypatch.setattr("sys.stderr.isatty", lambda: True, raising=False)
+    code, _, err = run(capsys, "bench", "--t-final", "0.3", "--repeat", "1", "--format", "json")
+    assert code == 0 and "[1/1]" in err
+    code, _, err = run(capsys, "bench", "--t-final", "0.3", "--repeat", "1", "--format", "json",
+                       "--quiet")
+    assert code == 0 and err == ""
+
+
+def test_reproduce_writes_its_files(capsys, tmp_path, monkeypatch):
+    monkeypatch.setattr("sys.stderr.isatty", lambda: True, raising=False)    # show progress
     code, _, err = run(capsys, "reproduce", "--out", str(tmp_path))
     assert code == 0
     for name in ("table1.csv", "table1.md", "fig3_position.png", "fig4_velocity.png",
