@@ -104,7 +104,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "(Sobczyk, Perondi and Suzuki).",
         epilog="Exit status: 0 success; 2 bad input (one line on stderr); 3 the simulation "
                "failed numerically (one line on stderr; with --out the trajectory up to the "
-               "failure is saved); 130 interrupted (Ctrl-C).")
+               "failure is saved); 130 interrupted by Ctrl-C (with --out the fast engine's "
+               "trajectory up to then is saved).")
     from . import __version__
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
@@ -334,7 +335,7 @@ def _progress_bar(stream, label):
 
 
 def _cmd_simulate(args):
-    from .errors import SimulationError
+    from .errors import SimulationError, SimulationInterrupted
     from .simulate import simulate
 
     bench = _bench(args)
@@ -360,6 +361,12 @@ def _cmd_simulate(args):
             exc.result.save(args.out)
             exc.args = (f"{exc.args[0]}; trajectory up to then saved to {args.out}",)
         raise
+    except SimulationInterrupted as exc:
+        saved = ""
+        if args.out:
+            exc.result.save(args.out)
+            saved = f"; trajectory up to then saved to {args.out}"
+        raise KeyboardInterrupt(f"{exc.args[0]}{saved}") from None
     if args.out:
         result.save(args.out)
     if args.plot:
@@ -571,8 +578,9 @@ def main(argv=None) -> int:
             status = EXIT_SIMULATION_FAILED
         except BrokenPipeError:
             status = 0
-        except KeyboardInterrupt:
-            print("pneumatic-ctrl: interrupted", file=sys.stderr)
+        except KeyboardInterrupt as exc:
+            print(f"pneumatic-ctrl: {exc.args[0] if exc.args else 'interrupted'}",
+                  file=sys.stderr)
             status = EXIT_INTERRUPTED
     for w in caught:
         if issubclass(w.category, RuntimeWarning):

@@ -4,7 +4,7 @@ The command line catches it around every command, ``--help`` included, so it
 must not import numba; :mod:`pneumatic_ctrl.limits` re-exports it.
 """
 
-__all__ = ["SimulationError"]
+__all__ = ["SimulationError", "SimulationInterrupted"]
 
 
 class SimulationError(RuntimeError):
@@ -26,3 +26,19 @@ class SimulationError(RuntimeError):
         self.reason, self.t, self.state, self.result = reason, t, state, result
         shown = ", ".join(f"{k} = {v:.6g}" for k, v in state.items())
         super().__init__(f"simulation failed at t = {t:.6g} s: {reason} ({shown})")
+
+
+class SimulationInterrupted(KeyboardInterrupt):
+    """A run stopped by Ctrl-C, with the trajectory up to then (fast engine).
+
+    Attributes
+    ----------
+    t : float
+        Simulated time [s] reached.
+    result : SimulationResult
+        The trajectory so far; ``result.save(path)`` keeps it.
+    """
+
+    def __init__(self, t, result):
+        self.t, self.result = t, result
+        super().__init__(f"interrupted at t = {t:.6g} s")

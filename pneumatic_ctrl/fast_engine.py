@@ -111,9 +111,13 @@ def _record(out, row, t, recorded):
 
 
 @jit
-def run_rk4(name, x0, dt, n_steps, decimate, gains, filters_on, filt,
-            ref_kind, ref_prm, ref_table, c, cm, friction_model, out, x_end):
-    """Integrate ``n_steps`` RK4 steps of ``dt`` [s] from ``x0``.
+def run_rk4(name, x0, dt, first_step, n_steps, total_steps, decimate, gains, filters_on, filt,
+            ref_kind, ref_prm, ref_table, c, cm, friction_model, out, first_row, x_end):
+    """Integrate steps ``first_step`` to ``first_step + n_steps`` of ``dt`` [s] from ``x0``.
+
+    A run of ``total_steps`` may be integrated in one call or in several
+    consecutive ones (each starting from the previous ``x_end``): the
+    arithmetic is the same, bit for bit.
 
     ``name`` is the controller's
     :func:`~pneumatic_ctrl.controllers.dispatch.engine_key`, ``gains`` its gains
@@ -124,14 +128,14 @@ def run_rk4(name, x0, dt, n_steps, decimate, gains, filters_on, filt,
     than arrays: they cross the many small calls per step without reference
     counting.
 
-    The state at the start of every ``decimate``-th step, and the final
-    state, are written to ``out``, which must have at least
-    ``(n_steps - 1) // decimate + 2`` rows and :func:`n_columns` columns.
+    The state at the start of every ``decimate``-th step of the run is
+    written to ``out`` from row ``first_row`` on, and the final state after
+    the run's last step; ``out`` has :func:`n_columns` columns.
 
     Returns
     -------
     rows : int
-        Rows written.
+        Rows of ``out`` filled so far (``first_row`` plus those written).
     saturated_steps : int
         Steps in which any RK4 stage had to clip the voltage.
     contact_steps : int
@@ -152,11 +156,14 @@ def run_rk4(name, x0, dt, n_steps, decimate, gains, filters_on, filt,
     rate3 = np.empty(n)
     rate4 = np.empty(n)
     xt = np.empty(n)
-    rows = 0
+    rows = first_row
     saturated_steps = 0
     contact_steps = 0
-    ref_start = _reference(0.0, 0, ref_kind, ref_prm, ref_table)
-    for step in range(n_steps):
+    # as the previous call computed it, (step - 1) dt + dt, which can differ from
+    # step dt in the last bit
+    t_start = 0.0 if first_step == 0 else (first_step - 1) * dt + dt
+    ref_start = _reference(t_start, 2 * first_step, ref_kind, ref_prm, ref_table)
+    for step in range(first_step, first_step + n_steps):
         t = step * dt
         # the reference at t + dt is the next step's start: each time is evaluated once
         ref_mid = _reference(t + 0.5 * dt, 2 * step + 1, ref_kind, ref_prm, ref_table)
@@ -195,9 +202,11 @@ def run_rk4(name, x0, dt, n_steps, decimate, gains, filters_on, filt,
                 x_end[i] = x[i]
             return rows, saturated_steps, contact_steps, step, code
         ref_start = ref_end
-    recorded = _loop_rhs(x, rate1, ref_start, name, gains, filters_on, filt, c, cm,
-                         friction_model)[1]
-    _record(out, rows, n_steps * dt, recorded)
+    if first_step + n_steps == total_steps:
+        recorded = _loop_rhs(x, rate1, ref_start, name, gains, filters_on, filt, c, cm,
+                             friction_model)[1]
+        _record(out, rows, total_steps * dt, recorded)
+        rows += 1
     for i in range(n):
         x_end[i] = x[i]
-    return rows + 1, saturated_steps, contact_steps, -1, 0
+    return rows, saturated_steps, contact_steps, -1, 0

@@ -24,6 +24,7 @@ from .controllers import get_controller
 from .controllers.dispatch import engine_key
 from .cylinder import PLANT_STATE_NAMES, friction_model_code
 from .filters import butterworth2_matrices, cutoffs
+from .errors import SimulationInterrupted
 from .limits import (RK4_REAL_AXIS_LIMIT, VIOLATIONS, SimulationError, rk4_bristle_dt_limit,
                      state_violation)
 from .packed import pack
@@ -33,6 +34,10 @@ __all__ = ["ENGINES", "MAX_RECORD_BYTES", "SimulationResult", "simulate", "step_
            "time_grid"]
 
 ENGINES = ("fast", "iosys")
+
+#: Steps the compiled engine integrates per call: 20 s of the paper's run, about 0.1 s
+#: of computing, so that a Ctrl-C is honoured that soon and keeps the run so far.
+_CHUNK_STEPS = 200_000
 
 #: Largest memory [bytes] the recorded signals of one run may take: 2 GiB (assumed: a
 #: tenth of a 24 GiB machine, so that a process pool of a few runs still fits).
@@ -316,6 +321,14 @@ def _failed_state(x, layout, labels=None):
 def _simulate_fast(bench, model, scenario, reference, gains, dt, n_steps, decimate, times):
     from .fast_engine import n_columns, run_rk4
 
+    def _result(recorded, saturated_steps, wall, contact_steps):
+        signals = {s: recorded[:, i + 1].copy() for i, s in enumerate(recorded_signals(name))}
+        return SimulationResult(scenario=scenario, engine="fast", dt=dt, n_steps=n_steps,
+                                decimate=decimate, t=recorded[:, 0].copy(), signals=signals,
+                                saturated_steps=int(saturated_steps), sim_wall_s=wall,
+                                end_stop_steps=int(contact_steps), reference=reference,
+                                model_mismatch=model != bench, gains=gains)
+
     if reference.kind == TABLE:
         ref_table = reference.table(np.arange(_table_rows(reference, dt, n_steps)) * (dt / 2))
         ref_prm = (0.0, 0.0, 0.0, 0.0)
@@ -330,20 +343,29 @@ def _simulate_fast(bench, model, scenario, reference, gains, dt, n_steps, decima
     if x0.size != layout.n_states:      # the compiled loop sizes its arrays from the layout
         raise RuntimeError(f"initial state has {x0.size} values, the layout {layout.n_states}")
     x_end = np.empty(x0.size)
-    args = (engine_key(name), x0, dt, n_steps, decimate, gains, scenario.filters,
-            _filter_coefficients(model), reference.kind, ref_prm, ref_table, pack(bench),
-            pack(model), friction_model_code(scenario.friction))
+    key = engine_key(name)
+    fixed = (decimate, gains, scenario.filters, _filter_coefficients(model), reference.kind,
+             ref_prm, ref_table, pack(bench), pack(model), friction_model_code(scenario.friction))
     # One step first, so that compiling (or loading from the disk cache) is not timed.
-    run_rk4(*args[:3], 1, *args[4:], np.empty((2, columns)), np.empty(x0.size))
-    start = time.perf_counter()
-    rows, saturated_steps, contact_steps, failed, code = run_rk4(*args, out, x_end)
-    wall = time.perf_counter() - start
-    signals = {s: out[:rows, i + 1].copy() for i, s in enumerate(recorded_signals(name))}
-    result = SimulationResult(scenario=scenario, engine="fast", dt=dt, n_steps=n_steps,
-                              decimate=decimate, t=out[:rows, 0].copy(), signals=signals,
-                              saturated_steps=int(saturated_steps), sim_wall_s=wall,
-                              end_stop_steps=int(contact_steps), reference=reference,
-                              model_mismatch=model != bench, gains=gains)
+    run_rk4(key, x0, dt, 0, 1, 1, *fixed, np.empty((2, columns)), 0, np.empty(x0.size))
+    # In chunks of simulated time: between two, Python sees a Ctrl-C, and the run so far
+    # is kept; the arithmetic is the same as in one call.
+    rows, saturated_steps, contact_steps, failed, code = 0, 0, 0, -1, 0
+    x, step, wall = x0, 0, 0.0
+    try:
+        while step < n_steps and failed < 0:
+            chunk = min(_CHUNK_STEPS, n_steps - step)
+            start = time.perf_counter()
+            rows, sat, contact, failed, code = run_rk4(key, x, dt, step, chunk, n_steps, *fixed,
+                                                       out, rows, x_end)
+            wall += time.perf_counter() - start
+            saturated_steps += sat
+            contact_steps += contact
+            x, step = x_end.copy(), step + chunk
+    except KeyboardInterrupt:
+        raise SimulationInterrupted(step * dt, _result(out[:rows], saturated_steps, wall,
+                                                       contact_steps)) from None
+    result = _result(out[:rows], saturated_steps, wall, contact_steps)
     if failed >= 0:
         raise SimulationError(VIOLATIONS[code], (failed + 1) * dt,
                               _failed_state(x_end, layout), result)

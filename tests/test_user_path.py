@@ -144,3 +144,36 @@ def test_help_and_params_load_neither_numba_nor_control():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
     assert out.strip() == "[]"
+
+
+def test_chunked_run_equals_one_call(bench, monkeypatch):
+    import pneumatic_ctrl.simulate as sim
+    sc = Scenario(controller="fl-df", t_final=0.5)
+    monkeypatch.setattr(sim, "_CHUNK_STEPS", 700)          # 5000 steps in 8 calls
+    chunked = simulate(bench, sc, decimate=7)
+    monkeypatch.setattr(sim, "_CHUNK_STEPS", 10**9)
+    whole = simulate(bench, sc, decimate=7)
+    for key in whole.signals:
+        assert np.array_equal(chunked.signals[key], whole.signals[key]), key
+    assert np.array_equal(chunked.t, whole.t)
+
+
+def test_ctrl_c_keeps_the_run_so_far(bench, monkeypatch, capsys, tmp_path):
+    import pneumatic_ctrl.fast_engine as fe
+    import pneumatic_ctrl.simulate as sim
+    real = fe.run_rk4
+    calls = []
+
+    def interrupted_after_one_chunk(*args):
+        calls.append(1)
+        if len(calls) == 3:           # the untimed first step, one chunk, then Ctrl-C
+            raise KeyboardInterrupt
+        return real(*args)
+    monkeypatch.setattr(fe, "run_rk4", interrupted_after_one_chunk)
+    monkeypatch.setattr(sim, "_CHUNK_STEPS", 2000)
+    out = tmp_path / "partial.csv"
+    assert main(["simulate", "--controller", "pva", "--t-final", "1", "--out", str(out)]) == 130
+    err = capsys.readouterr().err
+    assert err == f"pneumatic-ctrl: interrupted at t = 0.2 s; trajectory up to then saved to {out}\n"
+    t = np.loadtxt(out, delimiter=",", skiprows=1)[:, 0]
+    assert t[-1] == pytest.approx(0.199) and t.size == 200
