@@ -38,7 +38,7 @@ def _add_config(p):
 
 
 #: The FL specification's fields, also given as options of their own.
-_FL_SPEC_OPTIONS = (("settling_time", "S", "2 % settling time of the dominant pair [s] (0.6)"),
+_FL_SPEC_OPTIONS = (("settling_time", "S", "2 %% settling time of the dominant pair [s] (0.6)"),
                     ("overshoot", "X", "step overshoot of the dominant pair, a fraction (0.02)"),
                     ("third_pole_factor", "F", "third pole / real part of the pair (8)"))
 
@@ -87,7 +87,7 @@ def _spec_for(name, values):
     try:
         return spec_type(**values)
     except ValueError as exc:
-        raise UsageError(f"--spec: {exc}") from None
+        raise UsageError(f"design specification: {exc}") from None
 
 
 class _Parser(argparse.ArgumentParser):
@@ -151,6 +151,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help="track a sampled trajectory instead of the paper's sine: a CSV file "
                            "with a header and columns t [s], y [m] (smoothed by a quintic "
                            "spline)")
+    p.add_argument("--smoothing", type=float, default=0.0, metavar="S",
+                   help="smoothing factor of the --reference spline [m^2, summed over the "
+                        "samples] (default 0: through every sample)")
     refs.add_argument("--sine", metavar="CENTRE,AMPLITUDE,OMEGA",
                       help="track centre + amplitude sin(omega t) [m, m, rad/s] (default: the "
                            "paper's, L/2, 0.45, 2)")
@@ -223,6 +226,17 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _can_create_in(folder) -> bool:
+    """Whether a file can be created in ``folder``: tried, as results are written (atomically,
+    through a temporary file beside the target)."""
+    import tempfile
+    try:
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".pneumatic-ctrl-probe"):
+            return True
+    except OSError:
+        return False
+
+
 def _check_out_file(option, path, suffixes):
     """Refuse an output file that could not be written, before any work starts."""
     import os
@@ -235,8 +249,8 @@ def _check_out_file(option, path, suffixes):
     folder = p.parent if str(p.parent) else Path(".")
     if not folder.is_dir():
         raise UsageError(f"{option} {path!r}: the folder {str(folder)!r} does not exist")
-    if not os.access(folder, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
-        raise UsageError(f"{option} {path!r}: not writable")
+    if not _can_create_in(folder) or (p.exists() and not os.access(p, os.W_OK)):
+        raise UsageError(f"{option} {path!r}: cannot write in {str(folder)!r}")
 
 
 def _check_out_dir(option, path):
@@ -251,11 +265,11 @@ def _check_out_dir(option, path):
     except OSError as exc:
         raise UsageError(f"{option} {path!r}: cannot create the folder "
                          f"({exc.strerror or exc})") from None
-    if not os.access(p, os.W_OK):
-        raise UsageError(f"{option} {path!r}: the folder is not writable")
+    if not _can_create_in(p):
+        raise UsageError(f"{option} {path!r}: cannot write in the folder")
 
 
-def _read_trajectory(path):
+def _read_trajectory(path, smoothing=0.0):
     """A sampled reference from a CSV file with columns t, y (header line first)."""
     import numpy as np
     from .references import SampledReference
@@ -274,7 +288,7 @@ def _read_trajectory(path):
                          f"comma-separated numbers t [s], y [m]; the first data line is "
                          f"{first[:40]!r}")
     try:
-        return SampledReference(data[:, 0], data[:, 1])
+        return SampledReference(data[:, 0], data[:, 1], smoothing=smoothing)
     except ValueError as exc:
         raise UsageError(f"--reference {path}: {exc}") from None
 
@@ -294,7 +308,7 @@ def _reference(args):
     from .references import MoveReference, SineReference
     try:
         if args.reference:
-            return _read_trajectory(args.reference), args.y0
+            return _read_trajectory(args.reference, args.smoothing), args.y0
         if args.sine:
             return SineReference(*_numbers("--sine", args.sine, 3)), args.y0
         if args.move:
@@ -352,7 +366,7 @@ def _cmd_simulate(args):
                               decimate=args.decimate, method=args.method, rtol=args.rtol,
                               max_step=args.max_step, progress=bar)
         finally:
-            if stream is not None and args.engine == "iosys":
+            if stream is not None:
                 stream.write("\r" + " " * 60 + "\r")
     except ValueError as exc:
         raise UsageError(str(exc)) from None
@@ -385,8 +399,11 @@ def _cmd_simulate(args):
         print(f"  final error         {move['final_error_mm']:.3f} mm")
         print(f"  overshoot           {move['overshoot_mm']:.3f} mm "
               f"({move['overshoot_percent']:.2f} % of the move)")
-        print("  2 % settling time   " + (f"{settle:.3f} s" if settle is not None else
-                                          "not settled by the end of the run"))
+        print("  2 % settling time   " + (f"{settle:.3f} s after the move's end" if settle
+                                          is not None else "not settled by the end of the run"))
+        print(f"  after the move      max |y - y1| {move['max_error_after_move_mm']:.3f} mm")
+    elif args.move:
+        print("  (no move metrics: the move has zero length or ends after the run)")
     if summary["engine"] == "iosys":
         sv = summary["solver"]
         print(f"  {sv['method']} (adaptive, rtol {sv['rtol']:g}): {sv['steps']} steps, "
@@ -409,7 +426,9 @@ def _cmd_simulate(args):
 def _cmd_reproduce(args):
     _check_out_dir("--out", args.out)
     from .reproduce import reproduce
-    reproduce(args.out, engine=args.engine, progress=_progress_stream(args))
+    result = reproduce(args.out, engine=args.engine, progress=_progress_stream(args))
+    print(f"wrote {args.out}/report.md, table1.csv, table1.md and the figures "
+          f"({result['wall_s']:.1f} s)")
 
 
 def _cmd_bench(args):
@@ -473,8 +492,10 @@ def _cmd_design(args):
     fl_spec = {k: v for k, v in common.items()
                if k in ("settling_time", "overshoot", "third_pole_factor")}
     bench = _bench(args)
-    # the paper's numbers sit beside ours only for the paper's bench and specification
-    paper = bench == paper_bench() and not common
+    # the paper's numbers sit beside ours only for the paper's bench (Eq. 33) and, for the
+    # FL gains, its specification too
+    paper = bench == paper_bench()
+    paper_spec = paper and not common
     try:
         d = design(bench, specs=specs, **fl_spec)
     except ValueError as exc:
@@ -504,16 +525,17 @@ def _cmd_design(args):
         f"FL error dynamics (ts = {specs['fl-df'].settling_time:g} s, "
         f"{100 * specs['fl-df'].overshoot:g} % overshoot -> zeta = {fl.zeta:.4f}, "
         f"wn = {fl.wn:.4f} rad/s)",
-        f"  {'':4} {'ours':>12} {'paper':>10}" if paper else None,
+        f"  {'':4} {'ours':>12} {'paper':>10}" if paper_spec else None,
     ]
     for key in ("k1", "k2", "k3"):
         out.append(f"  {key:4} {getattr(fl, key):12.6g}"
-                   + (f" {PAPER_FL_GAINS[key]:10.6g}" if paper else ""))
+                   + (f" {PAPER_FL_GAINS[key]:10.6g}" if paper_spec else ""))
     out += ["", "Gains of every controller (poles: of the designed error dynamics, or of "
                 "Eq. 33 under the controller)"]
     for cd in d.controllers:
         ctrl = get_controller(cd.name)
-        gains = ", ".join(f"{g.name} = {cd.gains[g.name]:.6g} {g.unit}" for g in ctrl.gains)
+        gains = ", ".join(f"{g.name} = {cd.gains[g.name]:.6g}" + (f" {g.unit}" if g.unit != "1"
+                                                                  else "") for g in ctrl.gains)
         out.append(f"  {ctrl.label:6} {cd.gain_set:6} {gains}")
         if cd.poles:
             out.append(f"  {'':13} poles: {_fmt_poles(_sorted(cd.poles))}")
@@ -565,8 +587,13 @@ def main(argv=None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:        # --help, or a usage error already reported
         return exc.code
-    with warnings.catch_warnings(record=True) as caught:
+    def show(message, category, filename, lineno, file=None, line=None):
+        # one line, when it happens (before the results it concerns)
+        print(f"pneumatic-ctrl: warning: {message}", file=sys.stderr, flush=True)
+
+    with warnings.catch_warnings():
         warnings.simplefilter("always", RuntimeWarning)
+        warnings.showwarning = show
         try:
             args.run(args)
             status = 0
@@ -582,9 +609,10 @@ def main(argv=None) -> int:
             print(f"pneumatic-ctrl: {exc.args[0] if exc.args else 'interrupted'}",
                   file=sys.stderr)
             status = EXIT_INTERRUPTED
-    for w in caught:
-        if issubclass(w.category, RuntimeWarning):
-            print(f"pneumatic-ctrl: warning: {w.message}", file=sys.stderr)
+        except OSError as exc:       # a write the up-front checks could not foresee
+            print(f"pneumatic-ctrl: error: cannot write {exc.filename or ''}: "
+                  f"{exc.strerror or exc}", file=sys.stderr)
+            status = EXIT_USAGE
     return status
 
 

@@ -77,13 +77,15 @@ def _tracking(base, path, t_final, signal, ref, scale, unit, title, symbol):
     any_run = base["on"][controllers[0]]
     keep = any_run.t <= t_final
     ax_a = axes[0]
-    ax_a.plot(any_run.t[keep], any_run.signals[ref][keep] * scale, "k--", lw=1.2,
+    # the reference wide and light underneath, the controllers in styles of their own:
+    # FL-PD and FL-DF track so closely that colour alone would hide one of them
+    ax_a.plot(any_run.t[keep], any_run.signals[ref][keep] * scale, color="0.75", lw=3.0,
               label="reference")
-    for ctrl in controllers:
+    for ctrl, style in zip(controllers, ("-", "--", ":", "-.")):
         spec = get_controller(ctrl)
         r = base["on"][ctrl]
-        ax_a.plot(r.t[keep], r.signals[signal][keep] * scale, color=spec.color, lw=1,
-                  label=f"{spec.label} (filters on)")
+        ax_a.plot(r.t[keep], r.signals[signal][keep] * scale, color=spec.color, lw=1.2,
+                  ls=style, label=f"{spec.label} (filters on)")
     ax_a.set_ylabel(f"{title} [{unit}]")
     ax_a.set_title(f"(a) {title} tracking")
     _legend_outside(ax_a)
@@ -124,9 +126,10 @@ def plot_fig5(run_on, run_off, path, t_final):
     axes = fig.subplots(3, 1)
     for ax, run, row in ((axes[0], run_on, "on"), (axes[1], run_off, "off")):
         keep = run.t <= t_final
-        ax.plot(run.t[keep], run.signals["F"][keep], color="0.6", lw=2.2,
+        ax.plot(run.t[keep], run.signals["F"][keep], color="0.55", lw=3.0,
                 label="true friction $F$")
-        ax.plot(run.t[keep], run.signals["F_hat"][keep], color="tab:green", lw=0.9,
+        # dashed: without filters the estimate lies on F, which must still show through
+        ax.plot(run.t[keep], run.signals["F_hat"][keep], color="tab:green", lw=1.0, ls="--",
                 label=r"FL-DF estimate $\hat F$")
         ax.set_title(f"({'a' if row == 'on' else 'b'}) filters {row}")
         ax.set_ylabel("force [N]")

@@ -154,7 +154,8 @@ def reproduce(out_dir, *, engine: str = "fast", progress=sys.stderr) -> dict:
     Returns
     -------
     dict
-        ``{"table": ..., "claims": [...], "all_hold": [...readings...]}``.
+        ``{"table": ..., "claims": [...], "all_hold": [...readings...], "closest": ...,
+        "wall_s": ...}``.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -211,7 +212,8 @@ def reproduce(out_dir, *, engine: str = "fast", progress=sys.stderr) -> dict:
     write_text_atomic(out / "report.md", report)
     _progress(progress, f"reproduce: wrote {out}/report.md, table1.csv, table1.md and four "
                         f"figures in {wall:.1f} s")
-    return {"table": main, "claims": main_claims, "all_hold": all_hold, "closest": closest}
+    return {"table": main, "claims": main_claims, "all_hold": all_hold, "closest": closest,
+            "wall_s": wall}
 
 
 def _log_distance(table):

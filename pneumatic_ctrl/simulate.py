@@ -124,29 +124,41 @@ class SimulationResult:
         return float(np.max(np.abs(self.error[self._window(t_from, t_to)])) * 1e3)
 
     def move_metrics(self) -> dict | None:
-        """For a rest-to-rest move: final error [mm], overshoot [mm and %] and 2 % settling time [s].
+        """For a rest-to-rest move: how it ends.
 
-        The settling time counts from the move's start until ``y`` stays within
-        2 % of the move's length around its end; None if it never does in the
-        run. None for a reference that is not a :class:`~pneumatic_ctrl.references.MoveReference`.
+        ``final_error_mm``: ``y - y1`` at the end of the run; ``overshoot_mm``
+        (and ``overshoot_percent`` of the move's length): the farthest ``y``
+        went past ``y1``; ``settling_time_s``: time after the move's end
+        (``t0 + T``) until ``y`` stays within 2 % of the move's length around
+        ``y1`` (0 if it already is; None if it never settles in the run);
+        ``max_error_after_move_mm``: the largest ``|y - y1|`` from the move's
+        end on, which shows a limit cycle that the band hides. None for a
+        reference that is not a :class:`~pneumatic_ctrl.references.MoveReference`,
+        a move of zero length, or a run that ends before the move does.
         """
         from .references import MoveReference
         ref = self.reference
         if not isinstance(ref, MoveReference) or ref.y1 == ref.y0:
             return None
         y, t = self.signals["y"], self.t
+        end = ref.t0 + ref.T
+        if t[-1] < end:
+            return None
         span = abs(ref.y1 - ref.y0)
         direction = 1.0 if ref.y1 > ref.y0 else -1.0
         beyond = max(float(np.max((y - ref.y1) * direction)), 0.0)
-        outside = np.flatnonzero(np.abs(y - ref.y1) > 0.02 * span)
+        after = t >= end
+        off = np.abs(y - ref.y1)
+        outside = np.flatnonzero(after & (off > 0.02 * span))
         if outside.size == 0:
             settling = 0.0
         elif outside[-1] + 1 < t.size:
-            settling = max(float(t[outside[-1] + 1]) - ref.t0, 0.0)
+            settling = float(t[outside[-1] + 1]) - end
         else:
             settling = None
         return {"final_error_mm": float(y[-1] - ref.y1) * 1e3, "overshoot_mm": beyond * 1e3,
-                "overshoot_percent": 100.0 * beyond / span, "settling_time_s": settling}
+                "overshoot_percent": 100.0 * beyond / span, "settling_time_s": settling,
+                "max_error_after_move_mm": float(np.max(off[after])) * 1e3}
 
     def summary(self) -> dict:
         s = self.scenario
@@ -219,8 +231,9 @@ def simulate(bench, scenario: Scenario, controller_bench=None, *, engine: str = 
         The controller's gains (as many as it declares), instead of those
         designed by :func:`~pneumatic_ctrl.closed_loop.controller_gains`.
     progress : callable, optional
-        Called with the fraction of ``t_final`` done, at most four times a
-        second, by the iosys engine (the fast engine runs in one compiled call).
+        Called with the fraction of ``t_final`` done: by the iosys engine at
+        most four times a second, by the fast engine after each chunk of
+        :data:`_CHUNK_STEPS` steps.
 
     Returns
     -------
@@ -261,6 +274,11 @@ def simulate(bench, scenario: Scenario, controller_bench=None, *, engine: str = 
                           f"the bristle state at speeds up to {v_max:.3g} m/s "
                           f"(sigma0 |v| / F_C = {RK4_REAL_AXIS_LIMIT / dt_limit:.4g} 1/s): "
                           "expect a runaway; use a smaller dt", RuntimeWarning, stacklevel=2)
+    move_end = getattr(reference, "t0", 0.0) + getattr(reference, "T", 0.0)
+    if hasattr(reference, "y1") and move_end > scenario.t_final:
+        warnings.warn(f"the move ends at t = {move_end:g} s, after t_final = "
+                      f"{scenario.t_final:g} s: no settling to report", RuntimeWarning,
+                      stacklevel=2)
     if getattr(reference, "kind", None) == TABLE and reference.t[-1] < scenario.t_final:
         warnings.warn(f"the sampled reference ends at t = {reference.t[-1]:g} s, before "
                       f"t_final = {scenario.t_final:g} s: it holds {float(reference.y[-1]):g} m "
@@ -268,7 +286,7 @@ def simulate(bench, scenario: Scenario, controller_bench=None, *, engine: str = 
     gains = controller_gains(model, scenario) if gains is None else spec.check_gains(gains)
     if engine == "fast":
         return _simulate_fast(bench, model, scenario, reference, gains, dt, n_steps, decimate,
-                              times)
+                              times, progress)
     return _simulate_iosys(bench, model, scenario, reference, gains, dt, n_steps, decimate,
                            times, method, rtol, atol, max_step, progress)
 
@@ -318,7 +336,8 @@ def _failed_state(x, layout, labels=None):
     return state
 
 
-def _simulate_fast(bench, model, scenario, reference, gains, dt, n_steps, decimate, times):
+def _simulate_fast(bench, model, scenario, reference, gains, dt, n_steps, decimate, times,
+                   progress=None):
     from .fast_engine import n_columns, run_rk4
 
     def _result(recorded, saturated_steps, wall, contact_steps):
@@ -362,6 +381,8 @@ def _simulate_fast(bench, model, scenario, reference, gains, dt, n_steps, decima
             saturated_steps += sat
             contact_steps += contact
             x, step = x_end.copy(), step + chunk
+            if progress is not None and step < n_steps:
+                progress(step / n_steps)
     except KeyboardInterrupt:
         raise SimulationInterrupted(step * dt, _result(out[:rows], saturated_steps, wall,
                                                        contact_steps)) from None

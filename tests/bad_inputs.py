@@ -193,6 +193,8 @@ CLI_CASES = [
     ("a move leaving the stroke", ["simulate", "--controller", "pva", "--move", "0.5,1.2,1"], 2, "MoveReference: the reference spans [0.5, 1.2] m, which leaves the stroke (0, 1) m"),
     ("initial position outside the stroke", ["simulate", "--controller", "pva", "--y0", "1.5"], 2, "y0 = 1.5: must lie inside the stroke (0, 1) m"),
     ("plot of unknown type", ["simulate", "--controller", "pva", "--plot", "run.jpg"], 2, "--plot 'run.jpg': must end in .png or .pdf or .svg"),
+    ("output into a folder that cannot be written", ["simulate", "--controller", "pva", "--out", "/proc/x.csv"], 2, "--out '/proc/x.csv': cannot write in '/proc'"),
+    ("overshoot given in per cent", ["design", "--overshoot", "2"], 2, "FLSpec.overshoot = 2.0: must lie in (0, 1) (a fraction: 0.02 for 2 %)"),
     ("run too long to record", ["simulate", "--controller", "pva", "--t-final", "1e6"], 2, "GiB, above the 2 GiB a run may take: record every"),
     ("reference file with ';' between columns", ["simulate", "--controller", "pva", "--reference", SEMICOLON_CSV], 2, "rows of two comma-separated numbers t [s], y [m]; the first data line is '0;0.5'"),
     ("overshoot of zero", ["design", "--spec", "overshoot=0"], 2, "FLSpec.overshoot = 0.0: must lie in (0, 1)"),

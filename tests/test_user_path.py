@@ -61,6 +61,14 @@ def test_sampled_paper_sine_gives_the_paper_sine_result(bench):
     assert runs[1].rms_error_mm() == pytest.approx(runs[0].rms_error_mm(), abs=2e-4)
 
 
+def test_move_that_ends_after_the_run_warns(bench):
+    from pneumatic_ctrl.references import MoveReference
+    with pytest.warns(RuntimeWarning, match="the move ends at t = 5 s, after t_final = 3 s"):
+        run = simulate(bench, Scenario(controller="pva", t_final=3.0,
+                                       reference=MoveReference(0.3, 0.7, 0.0, 5.0)))
+    assert run.move_metrics() is None
+
+
 def test_reference_ending_early_warns_and_holds(bench):
     t = np.linspace(0.0, 1.0, 101)
     ref = SampledReference(t, 0.5 + 0.05 * np.sin(2 * t))
@@ -87,16 +95,18 @@ def test_move_reports_final_error_overshoot_and_settling(bench, capsys, tmp_path
     assert main(["simulate", "--controller", "fl-df", "--filters", "off", "--move",
                  "0.3,0.7,1.0", "--t-final", "3", "--format", "json"]) == 0
     move = json.loads(capsys.readouterr().out)["move"]
-    # FL-DF knowing the plant tracks the move exactly from rest at its start
+    # FL-DF knowing the plant tracks the move exactly from rest at its start: settled
+    # when the move ends, and nothing left after it
     assert abs(move["final_error_mm"]) < 1e-3 and move["overshoot_mm"] < 1e-3
-    # so y is within 2 % of the end when the 7th-degree profile is: 35 s^4 - 84 s^5 ... = 0.98
-    from scipy.optimize import brentq
-    s98 = brentq(lambda s: s**4 * (35 - 84 * s + 70 * s**2 - 20 * s**3) - 0.98, 0.5, 1.0)
-    assert move["settling_time_s"] == pytest.approx(s98, abs=2e-3)
+    assert move["settling_time_s"] == 0.0 and move["max_error_after_move_mm"] < 1e-3
     path = tmp_path / "run.png"
     assert main(["simulate", "--controller", "pva", "--move", "0.3,0.7,1.0", "--t-final", "2",
-                 "--plot", str(path)]) == 0
-    assert "2 % settling time" in capsys.readouterr().out
+                 "--plot", str(path), "--format", "json"]) == 0
+    move = json.loads(capsys.readouterr().out)["move"]
+    # PVA lags the move: outside the 8 mm band when the move ends, settled some time later
+    assert move["settling_time_s"] > 0.0
+    assert move["max_error_after_move_mm"] > 0.02 * 400
+    assert move["max_error_after_move_mm"] >= abs(move["final_error_mm"])
     assert path.read_bytes()[:4] == b"\x89PNG"
 
 

@@ -34,7 +34,12 @@ def design_pva(bench, spec: FLSpec, gain_set: str, y=None) -> tuple:
         g = paper_pva_gains()
     else:
         fl = fl_gains(spec.settling_time, spec.overshoot, spec.third_pole_factor)
-        g = pva_gains(linear_model(bench, y), fl)
+        try:
+            model = linear_model(bench, y)
+        except ValueError as exc:
+            raise ValueError(f"{exc} (PVA's printed gains, pva_gains='paper' or --pva-gains "
+                             "paper, need no linear model)") from None
+        g = pva_gains(model, fl)
     return g.k_pos, g.k_vel, g.k_acc
 
 
