@@ -45,7 +45,6 @@ def run_benchmark(*, t_final: float = 10.0, repeat: int = 5, progress=None,
 
 
 def _wall(argv) -> tuple:
-    import json
     import subprocess
     import sys
     import time

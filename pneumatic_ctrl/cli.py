@@ -255,7 +255,6 @@ def _check_out_file(option, path, suffixes):
 
 def _check_out_dir(option, path):
     """Create the output folder now, or refuse it, before any work starts."""
-    import os
     from pathlib import Path
     p = Path(path)
     if p.exists() and not p.is_dir():
@@ -414,8 +413,9 @@ def _cmd_simulate(args):
               f"{summary['sim_wall_s']:.3f} s")
     print(f"  voltage saturated:  {'yes' if summary['saturated'] else 'no'}")
     print(f"  hit an end stop:    {'yes' if summary['hit_end_stop'] else 'no'}")
-    print(f"  model mismatch:     "
-          f"{'yes (the controller believes ' + args.controller_config + ')' if summary['model_mismatch'] else 'no'}")
+    believed = (f"yes (the controller believes {args.controller_config})"
+                if summary["model_mismatch"] else "no")
+    print(f"  model mismatch:     {believed}")
     print("  gains: " + ", ".join(f"{k} = {v:.6g}" for k, v in summary["gains"].items()))
     if args.out:
         print(f"  signals written to {args.out}")
@@ -464,7 +464,8 @@ def _cmd_bench(args):
           "time)")
     print(f"  iosys engine  {report['iosys_s']:.3f} s   ({report['iosys_solver']})")
     print(f"  ratio iosys / fast  {report['ratio']:.0f}")
-    print(f"  RMS error: fast {report['fast_rms_mm']:.4f} mm, iosys {report['iosys_rms_mm']:.4f} mm")
+    print(f"  RMS error: fast {report['fast_rms_mm']:.4f} mm, "
+          f"iosys {report['iosys_rms_mm']:.4f} mm")
 
 
 def _cmd_params(args):

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .controllers import get_controller
-from .controllers.block import CONTROLLER_SIGNALS, controller_block
+from .controllers.block import controller_block
 from .cylinder import (PLANT_OUTPUTS, PLANT_STATES, cylinder_block, friction_model_code,
                        initial_state as plant_initial_state)
 from .filters import FILTERED_SIGNALS, filter_initial_state, filter_states, instrument_filters

@@ -69,7 +69,8 @@ class SimulationResult:
     """Signals of one run on the recorded time grid, with how it was obtained.
 
     ``signals`` maps each name of
-    :func:`~pneumatic_ctrl.closed_loop.recorded_signals` to an array over ``t``. ``saturated_steps`` counts the steps (fast
+    :func:`~pneumatic_ctrl.closed_loop.recorded_signals` to an array over
+    ``t``. ``saturated_steps`` counts the steps (fast
     engine: integration steps, any RK4 stage; iosys: recorded samples) at which
     the controller clipped the voltage, and ``end_stop_steps`` those that
     ended against an end stop; ``sim_wall_s`` is the time spent integrating
@@ -467,7 +468,8 @@ def _simulate_iosys(bench, model, scenario, reference, gains, dt, n_steps, decim
                               decimate=decimate, t=np.asarray(resp.time), signals=signals,
                               saturated_steps=int(np.count_nonzero(sat)), sim_wall_s=wall,
                               solver=solver,
-                              end_stop_steps=int(np.count_nonzero((y < 0) | (y > bench.cylinder.L))),
+                              end_stop_steps=int(np.count_nonzero(
+                                  (y < 0) | (y > bench.cylinder.L))),
                               reference=reference, model_mismatch=model != bench, gains=gains)
     if failure or not resp.success:
         if failure:

@@ -110,7 +110,7 @@ def design_smc(bench, spec: SMCSpec, gain_set: str, y=None) -> tuple:
 
 
 def smc_poles(bench, spec, gains, y=None) -> np.ndarray:
-    """The double surface pole ``-lambda`` and, at rest on the nominal model, the layer's ``-eta/phi``."""
+    """The double surface pole ``-lambda`` and the layer's ``-eta/phi`` (at rest, nominal model)."""
     lam, eta, phi = gains[0], gains[1], gains[2]
     return np.array([-lam, -lam, -eta / phi])
 
