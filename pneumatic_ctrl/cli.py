@@ -127,8 +127,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=_cmd_design)
 
     p = sub.add_parser("simulate", help="simulate one closed-loop case",
-                       description="Simulate the paper's sine with one controller, the filters "
-                                   "on or off, and print the tracking error.")
+                       description="Simulate one controller on a reference (the paper's sine "
+                                   "by default, or --sine, --move, --reference), the filters "
+                                   "on or off, optionally against a controller model other "
+                                   "than the plant (--controller-config); print the tracking "
+                                   "error, and the move metrics for a move.")
     p.add_argument("--controller", choices=controller_names(), required=True,
                    help="a registered controller (see 'pneumatic-ctrl controllers')")
     p.add_argument("--filters", choices=("on", "off"), default="on",

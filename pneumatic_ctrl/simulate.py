@@ -28,7 +28,7 @@ from .errors import SimulationInterrupted
 from .limits import (RK4_REAL_AXIS_LIMIT, VIOLATIONS, SimulationError, rk4_bristle_dt_limit,
                      state_violation)
 from .packed import pack
-from .references import TABLE
+from .references import TABLE, MoveReference
 
 __all__ = ["ENGINES", "MAX_RECORD_BYTES", "SimulationResult", "simulate", "step_count",
            "time_grid"]
@@ -137,7 +137,6 @@ class SimulationResult:
         reference that is not a :class:`~pneumatic_ctrl.references.MoveReference`,
         a move of zero length, or a run that ends before the move does.
         """
-        from .references import MoveReference
         ref = self.reference
         if not isinstance(ref, MoveReference) or ref.y1 == ref.y0:
             return None
@@ -163,6 +162,7 @@ class SimulationResult:
 
     def summary(self) -> dict:
         s = self.scenario
+        move = self.move_metrics()
         return {
             "controller": s.controller, "filters": "on" if s.filters else "off",
             "gain_set": s.gain_set, "engine": self.engine,
@@ -172,7 +172,7 @@ class SimulationResult:
             "saturated_steps": self.saturated_steps, "hit_end_stop": self.hit_end_stop,
             "end_stop_steps": self.end_stop_steps, "sim_wall_s": self.sim_wall_s,
             "model_mismatch": self.model_mismatch,
-            **({"move": self.move_metrics()} if self.move_metrics() is not None else {}),
+            **({"move": move} if move is not None else {}),
             "gains": dict(zip(get_controller(s.controller).gain_names, self.gains)),
             **({"solver": self.solver} if self.solver else {}),
         }
@@ -275,9 +275,8 @@ def simulate(bench, scenario: Scenario, controller_bench=None, *, engine: str = 
                           f"the bristle state at speeds up to {v_max:.3g} m/s "
                           f"(sigma0 |v| / F_C = {RK4_REAL_AXIS_LIMIT / dt_limit:.4g} 1/s): "
                           "expect a runaway; use a smaller dt", RuntimeWarning, stacklevel=2)
-    move_end = getattr(reference, "t0", 0.0) + getattr(reference, "T", 0.0)
-    if hasattr(reference, "y1") and move_end > scenario.t_final:
-        warnings.warn(f"the move ends at t = {move_end:g} s, after t_final = "
+    if isinstance(reference, MoveReference) and reference.t0 + reference.T > scenario.t_final:
+        warnings.warn(f"the move ends at t = {reference.t0 + reference.T:g} s, after t_final = "
                       f"{scenario.t_final:g} s: no settling to report", RuntimeWarning,
                       stacklevel=2)
     if getattr(reference, "kind", None) == TABLE and reference.t[-1] < scenario.t_final:
