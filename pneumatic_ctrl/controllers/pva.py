@@ -52,25 +52,26 @@ def pva_poles(bench, spec, gains, y=None):
 def pva_poles_with_filters(bench, spec, gains, y=None):
     """Poles of Eq. 33 under Eq. 32 with the instrumentation filters on y, v and a.
 
-    The loop measures ``F_y y``, ``F_v s y`` and ``F_a s^2 y`` with the three
-    2nd-order Butterworth filters ``F = wc^2 / D(s)``; its characteristic
-    polynomial is ``D_G D_y D_v D_a + b0 (k_pos wy^2 D_v D_a + k_vel wv^2 s D_y D_a
-    + k_acc wa^2 s^2 D_y D_v)`` with ``D_G = s (s^2 + a2 s + a1)``.
+    The loop measures ``F_y y``, ``F_v s y`` and ``F_a s^2 y`` through the three
+    filters ``F = N(s) / D(s)`` (from their own state-space matrices); its
+    characteristic polynomial is ``D_G D_y D_v D_a + b0 (k_pos N_y D_v D_a +
+    k_vel s N_v D_y D_a + k_acc s^2 N_a D_y D_v)`` with ``D_G = s (s^2 + a2 s + a1)``.
     """
     import numpy as np
+    from scipy.signal import ss2tf
     from ..design import linear_model
-    from ..filters import cutoffs
+    from ..filters import butterworth2_matrices, cutoffs
 
     m = linear_model(bench, y)
-    mul = np.polymul
-    D = [np.array([1.0, np.sqrt(2.0) * wc, wc * wc]) for wc in cutoffs(bench.filters)]
-    W = [wc * wc for wc in cutoffs(bench.filters)]
+    mul, add = np.polymul, np.polyadd
+    tfs = [ss2tf(*butterworth2_matrices(wc)) for wc in cutoffs(bench.filters)]
+    N = [num[0] for num, _ in tfs]       # single output: the first row
+    D = [den for _, den in tfs]
     DG = np.array([1.0, m.a2, m.a1, 0.0])
     k_pos, k_vel, k_acc = gains
-    add = np.polyadd
-    feedback = add(add(k_pos * W[0] * mul(D[1], D[2]),
-                       k_vel * W[1] * mul([1.0, 0.0], mul(D[0], D[2]))),
-                   k_acc * W[2] * mul([1.0, 0.0, 0.0], mul(D[0], D[1])))
+    feedback = add(add(k_pos * mul(N[0], mul(D[1], D[2])),
+                       k_vel * mul([1.0, 0.0], mul(N[1], mul(D[0], D[2])))),
+                   k_acc * mul([1.0, 0.0, 0.0], mul(N[2], mul(D[0], D[1]))))
     char = add(mul(DG, mul(D[0], mul(D[1], D[2]))), m.b0 * feedback)
     return np.roots(char)
 
