@@ -15,12 +15,13 @@ from pneumatic_ctrl.params import SECTIONS
 def render() -> str:
     bench = paper_bench()
     rows = []
-    for name, kind in SECTIONS.items():
+    for name in SECTIONS:
         section = getattr(bench, name)
-        for f in dataclasses.fields(kind):
+        for f in dataclasses.fields(section):
             value = getattr(section, f.name)
             shown = ("[" + ", ".join(f"{c:.6g}" for c in value) + "]"
-                     if isinstance(value, tuple) else f"{value:.6g}")
+                     if isinstance(value, tuple) else "none" if value is None
+                     else f"{value:.6g}")
             # "|" starts a substitution in reST
             rows.append((f"``{name}.{f.name}``", shown, f.metadata["unit"],
                          bench.provenance[f"{name}.{f.name}"].replace("|", "\\|")))

@@ -3,7 +3,8 @@
 ===========================  =======================================  ========  ================================================================================================================================================================================
 Parameter                    Value                                    Unit      Provenance
 ===========================  =======================================  ========  ================================================================================================================================================================================
-``cylinder.A``               0.000419                                 m^2       printed: Sec. 5
+``cylinder.A1``              0.000419                                 m^2       printed: Sec. 5 (one area A: a rodless cylinder)
+``cylinder.A2``              0.000419                                 m^2       printed: Sec. 5 (one area A: a rodless cylinder)
 ``cylinder.L``               1                                        m         printed: Sec. 5
 ``cylinder.V10``             1.96e-06                                 m^3       printed: Sec. 5
 ``cylinder.V20``             4.91e-06                                 m^3       printed: Sec. 5
@@ -16,8 +17,10 @@ Parameter                    Value                                    Unit      
 ``supply.ps``                700000                                   Pa        assumed: 7.0 bar absolute (5.99 bar gauge at the standard atmosphere), a usual supply for such benches (not printed)
 ``supply.patm``              101325                                   Pa        assumed: standard atmosphere, 101325 Pa
 ``supply.p0``                516090                                   Pa        derived: Eq. 33, a1 = r A^2 p0 (1/V1 + 1/V2) / M at y = L/2
-``valve.q_max``              0.0631651                                kg/s      derived: Eq. 33, b0 = A r R T (K1/V1 + K2/V2) / M at y = L/2
 ``valve.u_max``              10                                       V         assumed: +/-10 V command range, usual for proportional valves
+``valve.bandwidth_hz``       none                                     Hz        assumed: none, the spool follows u at once (Eq. 3 has no spool dynamics)
+``valve.damping``            none                                     1         assumed: none (no spool dynamics)
+``valve.q_max``              0.0631651                                kg/s      derived: Eq. 33, b0 = A r R T (K1/V1 + K2/V2) / M at y = L/2
 ``valve.fp_fill1``           [1.3447, -2.77032, 6.59955, -5.17393]    1         derived: cubic fit to ISO 6358 orifice flow, supply to chamber or chamber to atmosphere (critical ratio b = 0.3 assumed, low end of the 0.3-0.5 usual for spool valves; m = 0.5)
 ``valve.fp_exh1``            [-0.368113, 2.97968, -3.25823, 1.67279]  1         derived: cubic fit to ISO 6358 orifice flow, supply to chamber or chamber to atmosphere (critical ratio b = 0.3 assumed, low end of the 0.3-0.5 usual for spool valves; m = 0.5)
 ``valve.fp_fill2``           [1.3447, -2.77032, 6.59955, -5.17393]    1         derived: cubic fit to ISO 6358 orifice flow, supply to chamber or chamber to atmosphere (critical ratio b = 0.3 assumed, low end of the 0.3-0.5 usual for spool valves; m = 0.5)
@@ -36,4 +39,6 @@ Parameter                    Value                                    Unit      
 ``filters.wc_position``      350                                      rad/s     printed: Sec. 5
 ``filters.wc_velocity``      60                                       rad/s     printed: Sec. 5
 ``filters.wc_acceleration``  40                                       rad/s     printed: Sec. 5
+``load.F_ext``               0                                        N         assumed: none (the paper names no external force)
+``load.incline_deg``         0                                        deg       assumed: horizontal (the paper's figures show a horizontal rodless cylinder; gravity plays no part in its model)
 ===========================  =======================================  ========  ================================================================================================================================================================================

@@ -1,8 +1,9 @@
 """Reading and writing a bench as TOML.
 
 The file has one table per section (``[cylinder]``, ``[supply]``, ``[valve]``,
-``[friction]``, ``[filters]``) and exactly the fields of the matching
-dataclass, in SI units. :func:`bench_to_toml` writes each value with its unit
+``[friction]``, ``[filters]``, and optionally ``[load]``) with the fields of
+the matching dataclass, in SI units; ``[valve] law`` chooses the valve law
+(default ``"polynomial"``, the paper's Eq. 3) and so the table's fields. :func:`bench_to_toml` writes each value with its unit
 and provenance as a comment, so ``pneumatic-ctrl params > my_bench.toml`` is
 a starting point for a user's own cylinder.
 """
@@ -14,7 +15,8 @@ import os
 import tomllib
 from pathlib import Path
 
-from .params import SECTIONS, Bench
+from .params import OPTIONAL_SECTIONS, SECTIONS, Bench
+from .valve_laws import VALVE_LAWS
 
 __all__ = ["BenchFileError", "bench_from_toml", "load_bench", "bench_to_toml"]
 
@@ -42,29 +44,85 @@ def bench_from_toml(text: str, *, source: str = "<string>") -> Bench:
         raise BenchFileError(f"{source}: unknown section [{unknown[0]}]; "
                              f"expected {', '.join(SECTIONS)}")
     sections = {}
-    for name, kind in SECTIONS.items():
+    read = []
+    for name in SECTIONS:
         if name not in data:
+            if name in OPTIONAL_SECTIONS:
+                continue
             raise BenchFileError(f"{source}: missing section [{name}]")
         table = data[name]
         if not isinstance(table, dict):
             raise BenchFileError(f"{source}: {name} must be a table [{name}]")
+        table = dict(table)
+        kind = _section_kind(source, name, table)
         fields = {f.name: f for f in dataclasses.fields(kind)}
-        extra = sorted(set(table) - set(fields))
+        allowed = set(fields) | ({"A"} if name == "cylinder" else set())
+        extra = sorted(set(table) - allowed)
         if extra:
-            raise BenchFileError(f"{source}: unknown key {name}.{extra[0]}; "
-                                 f"expected {', '.join(fields)}")
-        missing = [k for k in fields if k not in table]
+            raise BenchFileError(f"{source}: unknown key {name}.{extra[0]}"
+                                 f"{_other_law_hint(name, extra[0], kind)}; "
+                                 f"expected {', '.join(_keys(name, kind))}")
+        if name == "cylinder" and "A" in table:
+            both = [k for k in ("A1", "A2") if k in table]
+            if both:
+                raise BenchFileError(f"{source}: cylinder.A and cylinder.{both[0]} both given: "
+                                     "A means both areas (A1 = A2 = A); give A, or A1 and A2")
+        required = [k for k, f in fields.items()
+                    if f.default is dataclasses.MISSING
+                    and f.default_factory is dataclasses.MISSING]
+        if name == "cylinder":
+            required = [k for k in required if k not in ("A1", "A2")]
+            if "A" not in table:
+                required = ["A1", "A2"] + required
+        missing = [k for k in required if k not in table]
         if missing:
-            raise BenchFileError(f"{source}: missing key {name}.{missing[0]}")
+            hint = " (or cylinder.A for both areas)" if missing[0] in ("A1", "A2") else ""
+            raise BenchFileError(f"{source}: missing key {name}.{missing[0]}{hint}")
         for key, value in table.items():
-            _check_type(source, f"{name}.{key}", value, fields[key].metadata["rule"])
+            rule = fields[key].metadata["rule"] if key in fields else "positive"
+            _check_type(source, f"{name}.{key}", value, rule)
         try:
             sections[name] = kind(**table)
         except ValueError as exc:
             raise BenchFileError(f"{source}: {exc}") from None
-    prov = {f"{name}.{f.name}": f"read from {source}"
-            for name, kind in SECTIONS.items() for f in dataclasses.fields(kind)}
-    return Bench(**sections, provenance=prov)
+        read += [f"{name}.{key}" for key in table if key != "A"]
+        if name == "cylinder" and "A" in table:
+            read += ["cylinder.A1", "cylinder.A2"]
+    prov = {key: f"read from {source}" for key in read}
+    try:
+        return Bench(**sections, provenance=prov)
+    except ValueError as exc:
+        raise BenchFileError(f"{source}: {exc}") from None
+
+
+def _section_kind(source, name, table):
+    """The dataclass of a table; the ``[valve]`` one chosen (and removed) by its ``law`` key."""
+    if name != "valve":
+        return SECTIONS[name]
+    law = table.pop("law", "polynomial")
+    if law not in VALVE_LAWS:
+        raise BenchFileError(f"{source}: valve.law = {law!r}: must be one of "
+                             f"{', '.join(VALVE_LAWS)}")
+    return VALVE_LAWS[law].params
+
+
+def _keys(name, kind):
+    keys = [f.name for f in dataclasses.fields(kind)]
+    if name == "valve":
+        keys = ["law"] + keys
+    if name == "cylinder":
+        keys = ["A (or A1, A2)"] + [k for k in keys if k not in ("A1", "A2")]
+    return keys
+
+
+def _other_law_hint(section, key, kind):
+    if section != "valve":
+        return ""
+    for law in VALVE_LAWS.values():
+        if law.params is not kind and key in {f.name for f in dataclasses.fields(law.params)}:
+            return (f" for law {kind.law!r}: it belongs to law {law.name!r} "
+                    f"(set valve.law = {law.name!r} to use it)")
+    return ""
 
 
 def _check_type(source, key, value, rule):
@@ -101,18 +159,26 @@ def bench_to_toml(bench: Bench) -> str:
     """The bench as TOML, each value followed by its unit, meaning and provenance.
 
     ``bench_from_toml(bench_to_toml(b)) == b`` holds exactly: floats are
-    written with ``repr``, which round-trips.
+    written with ``repr``, which round-trips. Optional fields left unset are
+    written as comments, ready to be filled in.
     """
     lines = ["# pneumatic-ctrl bench: SI units throughout; pressures absolute.",
-             "# Edit the values for your own cylinder; every key is required."]
-    for name, kind in SECTIONS.items():
+             "# Edit the values for your own cylinder; commented keys are optional."]
+    for name in SECTIONS:
         section = getattr(bench, name)
         lines += ["", f"[{name}]"]
-        for f in dataclasses.fields(kind):
+        if name == "valve":
+            lines.append(f'law = "{section.law}"  # valve law: '
+                         + ", ".join(VALVE_LAWS))
+        for f in dataclasses.fields(section):
             meta = f.metadata
             prov = bench.provenance.get(f"{name}.{f.name}", "")
             comment = f"{meta['unit']}; {meta['doc']}" + (f". {prov}" if prov else "")
-            lines.append(f"{f.name} = {_fmt(getattr(section, f.name))}  # {comment}")
+            value = getattr(section, f.name)
+            if value is None:
+                lines.append(f"# {f.name} =  # {comment}")
+            else:
+                lines.append(f"{f.name} = {_fmt(value)}  # {comment}")
     return "\n".join(lines) + "\n"
 
 

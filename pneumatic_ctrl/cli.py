@@ -516,7 +516,8 @@ def _cmd_design(args):
         return _print_json(report)
     m, fl, op = d.model, d.fl, d.operating_point
     out = [
-        f"Operating point: y = {op.y:.4g} m, p1 = p2 = p0 = {op.p0:.6g} Pa, ps = {op.ps:.6g} Pa",
+        f"Operating point: y = {op.y:.4g} m, p1 = {op.p1:.6g} Pa, p2 = {op.p2:.6g} Pa, "
+        f"u = {op.u:.4g} V (load {op.F_load:.4g} N along +y; ps = {op.ps:.6g} Pa)",
         "",
         "Linear model (Eq. 33): Y/U = b0 / (s (s^2 + a2 s + a1))",
         f"  {'':4} {'ours':>12} {'paper':>10}" if paper else None,

@@ -27,6 +27,7 @@ from .cylinder import (PLANT_OUTPUTS, PLANT_STATES, cylinder_block, friction_mod
 from .filters import FILTERED_SIGNALS, filter_initial_state, filter_states, instrument_filters
 from .layout import BlockStates, LoopLayout, Signal
 from .references import REFERENCE_SIGNALS, paper_sine, reference_block
+from .spool import spool_block, spool_states
 
 __all__ = ["Scenario", "controller_gains", "closed_loop_system", "initial_state",
            "loop_layout", "plant_side_blocks", "recorded_signals", "recorded_signal_specs",
@@ -50,8 +51,12 @@ LOOP_SIGNAL_SPECS = (
     Signal("y_m", "m", "position the controller measured (after the filter, if on)"),
     Signal("v_m", "m/s", "velocity the controller measured"),
     Signal("a_m", "m/s^2", "acceleration the controller measured"),
-    Signal("u", "V", "valve voltage"),
+    Signal("u", "V", "valve voltage the controller sends"),
     Signal("saturated", "1", "1 when the controller had to clip u"),
+    Signal("u_valve", "V", "voltage the spool's position corresponds to (u without a spool "
+           "model)"),
+    Signal("q_supply", "kg/s", "mass flow drawn from the supply"),
+    Signal("m_air", "kg", "air drawn from the supply since t = 0"),
 )
 LOOP_SIGNALS = tuple(s.name for s in LOOP_SIGNAL_SPECS)
 
@@ -160,22 +165,27 @@ def controller_gains(bench, scenario: Scenario) -> tuple:
                                                             scenario.gain_set)
 
 
-def plant_side_blocks(filters: bool = True) -> tuple:
-    """The declared states of the plant and (if any) the filters: every loop starts with them."""
+def plant_side_blocks(filters: bool = True, spool: bool = True) -> tuple:
+    """The declared states of the plant, the filters and the spool (each if present).
+
+    Every loop starts with them, the controller's states follow.
+    """
     blocks = (BlockStates("plant", PLANT_STATES),)
     if filters:
         blocks += tuple(filter_states(name) for name, _, _ in FILTERED_SIGNALS)
+    if spool:
+        blocks += (spool_states(),)
     return blocks
 
 
-def loop_layout(controller: str, filters: bool = True) -> LoopLayout:
-    """The loop's states as the blocks declare them: plant, filters (if any), controller.
+def loop_layout(controller: str, filters: bool = True, spool: bool = True) -> LoopLayout:
+    """The loop's states as the blocks declare them: plant, filters, spool, controller.
 
-    The compiled engine always carries the filters (at rest when they are
-    off), so its layout is ``loop_layout(name, True)``; the interconnected
-    system has them only when they are on.
+    The compiled engine always carries the filters and the spool (at rest
+    when they are off), so its layout is ``loop_layout(name)``; the
+    interconnected system has each only when it is on.
     """
-    return LoopLayout(plant_side_blocks(filters)
+    return LoopLayout(plant_side_blocks(filters, spool)
                       + (BlockStates("controller", get_controller(controller).states),))
 
 
@@ -191,14 +201,15 @@ def recorded_signals(controller: str) -> tuple:
 
 
 def initial_state(bench, controller: str = "fl-df", filters: bool = True,
-                  y0: float | None = None) -> np.ndarray:
+                  y0: float | None = None, spool: bool = True) -> np.ndarray:
     """Initial state in the order of :func:`loop_layout`.
 
-    The plant at rest at ``y0`` (default ``L/2``) with both chambers at ``p0``
-    (:func:`~pneumatic_ctrl.cylinder.initial_state`), each filter at rest on
-    its initial input, the controller's states at their declared initial
-    values.
+    The plant at rest at ``y0`` (default ``L/2``) at the pressures that hold
+    its load (:func:`~pneumatic_ctrl.cylinder.initial_state`), each filter at
+    rest on its initial input, the spool at the rest voltage, the
+    controller's states at their declared initial values.
     """
+    from .equilibrium import operating_point
     plant = plant_initial_state(bench, y0)
     by_signal = dict(zip((s.name for s in PLANT_STATES), plant))
     values = list(plant)
@@ -206,6 +217,8 @@ def initial_state(bench, controller: str = "fl-df", filters: bool = True,
         for name, _, _ in FILTERED_SIGNALS:
             # the acceleration is not a state: at rest it is zero
             values += filter_initial_state(by_signal.get(name, 0.0))
+    if spool:
+        values += [operating_point(bench, plant[0], inside=False).u, 0.0]
     values += [s.initial for s in get_controller(controller).states]
     return np.array(values, dtype=float)
 
@@ -238,8 +251,13 @@ def closed_loop_system(bench, scenario: Scenario, *, controller_bench=None, gain
     ctrl = controller_block(scenario.controller, model, gains)
     ref = reference_block(reference)
     blocks = [ref, plant, ctrl]
-    connections = [["plant.u", "controller.u"],
-                   ["controller.p1", "plant.p1"], ["controller.p2", "plant.p2"]]
+    spool = bench.valve.spool_order > 0
+    if spool:
+        blocks.append(spool_block(bench))
+        connections = [["spool.u", "controller.u"], ["plant.u", "spool.u_valve"]]
+    else:
+        connections = [["plant.u", "controller.u"]]
+    connections += [["controller.p1", "plant.p1"], ["controller.p2", "plant.p2"]]
     connections += [[f"controller.{s}", f"reference.{s}"] for s in ("yd", "vd", "ad", "jd")]
     if scenario.filters:
         blocks += list(instrument_filters(model.filters))
@@ -254,6 +272,7 @@ def closed_loop_system(bench, scenario: Scenario, *, controller_bench=None, gain
               **{name: "reference" for name in REFERENCE_SIGNALS}}
     measured = {f"{name}_m": (f"filter_{name}.{name}_f" if scenario.filters else f"plant.{name}")
                 for name, _, _ in FILTERED_SIGNALS}
+    measured["u_valve"] = "spool.u_valve" if spool else "controller.u"
     states = {s.name for s in PLANT_STATES if s.name not in PLANT_OUTPUTS} | \
         {s.name for s in spec.states}
     outputs = [name for name in recorded_signals(scenario.controller) if name not in states]
@@ -263,8 +282,8 @@ def closed_loop_system(bench, scenario: Scenario, *, controller_bench=None, gain
     sys = ct.interconnect(blocks, connections=connections, inplist=[], inputs=[],
                           outlist=outlist, outputs=outputs, name="closed_loop",
                           check_unused=False)
-    layout = loop_layout(scenario.controller, scenario.filters)
+    layout = loop_layout(scenario.controller, scenario.filters, spool)
     x_layout = dict(zip(layout.labels, initial_state(bench, scenario.controller,
-                                                     scenario.filters, scenario.y0)))
+                                                     scenario.filters, scenario.y0, spool)))
     x0 = np.array([x_layout[label.replace(".", "_")] for label in sys.state_labels])
     return sys, x0

@@ -1,8 +1,9 @@
 """The 4th-order cylinder model (Eqs. 1-4, 7) with LuGre friction, and its block.
 
-States ``(y, v, p1, p2, z)``: position [m], velocity [m/s], chamber pressures
-[Pa] (absolute) and LuGre bristle deflection [m]. Input: valve voltage ``u``
-[V]. The equations are compiled scalar functions; :func:`cylinder_block`
+States ``(y, v, p1, p2, z, m_air)``: position [m], velocity [m/s], chamber
+pressures [Pa] (absolute), LuGre bristle deflection [m] and the air drawn
+from the supply so far [kg] (a meter: nothing depends on it). Input: the
+voltage ``u`` [V] at the valve's spool. The equations are compiled scalar functions; :func:`cylinder_block`
 wraps them as a :class:`control.NonlinearIOSystem`, and the compiled engine
 calls the same functions.
 """
@@ -18,7 +19,7 @@ from .friction import (CONTINUOUS, ORIGINAL, friction_force, zdot_continuous,
 from .layout import Signal
 from .packed import pack
 from .params import Bench
-from .valve import valve_flows
+from .valve import valve_flows_and_supply
 
 __all__ = [
     "chamber_volumes",
@@ -43,20 +44,25 @@ PLANT_STATES = (
     Signal("p1", "Pa", "absolute pressure in chamber 1", atol=1e-2),
     Signal("p2", "Pa", "absolute pressure in chamber 2", atol=1e-2),
     Signal("z", "m", "LuGre bristle deflection", atol=1e-13),
+    # loose: a meter must not steer the adaptive solver's steps
+    Signal("m_air", "kg", "air drawn from the supply since t = 0", atol=1e-6),
 )
 PLANT_STATE_NAMES = tuple(s.name for s in PLANT_STATES)
-PLANT_OUTPUTS = ("y", "v", "a", "p1", "p2", "F", "q1", "q2")
+PLANT_OUTPUTS = ("y", "v", "a", "p1", "p2", "F", "q1", "q2", "q_supply")
 _FRICTION_MODELS = {"original": ORIGINAL, "continuous": CONTINUOUS}
 
 
 def initial_state(bench: Bench, y0: float | None = None) -> tuple:
-    """The plant at rest at ``y0`` [m] (default ``L/2``), chambers at ``p0``, ``z = 0``.
+    """The plant at rest at ``y0`` [m] (default ``L/2``), at the rest pressures, ``z = 0``.
 
-    In the order of :data:`PLANT_STATES`.
+    The pressures are :func:`pneumatic_ctrl.equilibrium.operating_point`'s:
+    the ones that hold the load (both ``p0`` for the paper's bench). In the
+    order of :data:`PLANT_STATES`.
     """
-    y0 = bench.cylinder.L / 2 if y0 is None else float(y0)
-    p0 = bench.supply.p0
-    return (y0, 0.0, p0, p0, 0.0)
+    from .equilibrium import operating_point
+    op = operating_point(bench, bench.cylinder.L / 2 if y0 is None else float(y0),
+                         inside=False)
+    return (op.y, 0.0, op.p1, op.p2, 0.0, 0.0)
 
 
 #: Eqs. 1, 2: the chamber volumes ``(V1, V2)`` [m^3] at ``y`` [m], compiled from
@@ -69,20 +75,22 @@ def pressure_rates(y, v, p1, p2, q1, q2, c):
     """Eqs. 1 and 2: ``(dp1/dt, dp2/dt)`` [Pa/s] for flows ``q1, q2`` [kg/s]."""
     V1, V2 = chamber_volumes(y, c)
     rRT = c.r * c.R * c.T
-    p1_dot = (-c.A * c.r * v * p1 + rRT * q1) / V1
-    p2_dot = (c.A * c.r * v * p2 + rRT * q2) / V2
+    p1_dot = (-c.A1 * c.r * v * p1 + rRT * q1) / V1
+    p2_dot = (c.A2 * c.r * v * p2 + rRT * q2) / V2
     return p1_dot, p2_dot
 
 
 @jit
 def h_term(y, v, p1, p2, c):
-    """Eq. 7 (sign corrected): the state term of ``d(p1 - p2)/dt`` [Pa/s].
+    """Eq. 7 (sign corrected), on the bench's areas: the state term of ``d(p1 - (A2/A1) p2)/dt``.
 
-    Eq. 1 minus Eq. 2 gives ``-r A v (p1/V1 + p2/V2)``; the paper prints a
-    minus between the two fractions.
+    [Pa/s]. Eq. 1 minus ``A2/A1`` times Eq. 2 gives
+    ``-r A1 v (p1/V1 + (A2/A1)^2 p2/V2)``; with equal areas the paper's
+    ``-r A v (p1/V1 + p2/V2)`` (it prints a minus between the two fractions).
     """
     V1, V2 = chamber_volumes(y, c)
-    return -c.r * c.A * v * (p1 / V1 + p2 / V2)
+    ratio = c.area_ratio
+    return -c.r * c.A1 * v * (p1 / V1 + ratio * ratio * p2 / V2)
 
 
 @jit
@@ -102,8 +110,14 @@ def end_stop_force(y, v, c):
 
 @jit
 def acceleration(y, v, p1, p2, F, c):
-    """Eq. 4 with the end stops: piston acceleration [m/s^2]."""
-    return (c.A * (p1 - p2) - c.sigma2 * v - F + end_stop_force(y, v, c)) / c.M
+    """Eq. 4 with the rod's area, the load and the end stops: piston acceleration [m/s^2].
+
+    ``M a = A1 p1 - A2 p2 - patm (A1 - A2) - sigma2 v - F + F_load + F_stop``,
+    the pneumatic force written ``A1 (p1 - (A2/A1) p2)``: with equal areas the
+    paper's ``A (p1 - p2)``, to the last bit.
+    """
+    return (c.A1 * (p1 - c.area_ratio * p2) - c.F_atm - c.sigma2 * v - F + c.F_load
+            + end_stop_force(y, v, c)) / c.M
 
 
 @jit
@@ -124,10 +138,10 @@ def mechanics(y, v, p1, p2, z, c, friction_model):
 
 @jit
 def pneumatics(y, v, p1, p2, u, c):
-    """Eqs. 1-3: ``(p1_dot, p2_dot, q1, q2)`` for valve voltage ``u`` [V]."""
-    q1, q2 = valve_flows(u, p1, p2, c)
+    """Eqs. 1-3: ``(p1_dot, p2_dot, q1, q2, q_supply)`` for spool voltage ``u`` [V]."""
+    q1, q2, q_supply = valve_flows_and_supply(u, p1, p2, c)
     p1_dot, p2_dot = pressure_rates(y, v, p1, p2, q1, q2, c)
-    return p1_dot, p2_dot, q1, q2
+    return p1_dot, p2_dot, q1, q2, q_supply
 
 
 @jit
@@ -137,12 +151,12 @@ def plant_derivatives(y, v, p1, p2, z, u, c, friction_model):
     Returns
     -------
     tuple of float
-        ``(a, p1_dot, p2_dot, z_dot, F, q1, q2)``; ``dy/dt = v`` and
-        ``dv/dt = a``.
+        ``(a, p1_dot, p2_dot, z_dot, F, q1, q2, q_supply)``; ``dy/dt = v``,
+        ``dv/dt = a`` and ``dm_air/dt = q_supply``.
     """
     a, z_dot, F = mechanics(y, v, p1, p2, z, c, friction_model)
-    p1_dot, p2_dot, q1, q2 = pneumatics(y, v, p1, p2, u, c)
-    return a, p1_dot, p2_dot, z_dot, F, q1, q2
+    p1_dot, p2_dot, q1, q2, q_supply = pneumatics(y, v, p1, p2, u, c)
+    return a, p1_dot, p2_dot, z_dot, F, q1, q2, q_supply
 
 
 def friction_model_code(friction: str) -> int:
@@ -169,9 +183,10 @@ def cylinder_block(bench: Bench, *, friction: str = "continuous", name: str = "p
     Returns
     -------
     control.NonlinearIOSystem
-        States ``y, v, p1, p2, z``; input ``u`` [V]; outputs ``y`` [m],
+        States ``y, v, p1, p2, z, m_air``; input ``u`` [V]; outputs ``y`` [m],
         ``v`` [m/s], ``a`` [m/s^2], ``p1``, ``p2`` [Pa], ``F`` [N] (dry
-        friction) and ``q1``, ``q2`` [kg/s] (valve flows).
+        friction), ``q1``, ``q2`` [kg/s] (valve flows) and ``q_supply``
+        [kg/s] (drawn from the supply).
 
     Examples
     --------
@@ -179,21 +194,22 @@ def cylinder_block(bench: Bench, *, friction: str = "continuous", name: str = "p
     >>> from pneumatic_ctrl import paper_bench, cylinder_block
     >>> plant = cylinder_block(paper_bench())
     >>> plant.state_labels
-    ['y', 'v', 'p1', 'p2', 'z']
+    ['y', 'v', 'p1', 'p2', 'z', 'm_air']
     """
     c = pack(bench)
     code = friction_model_code(friction)
 
     def updfcn(t, x, u, params):
-        y, v, p1, p2, z = x
-        a, p1_dot, p2_dot, z_dot, _, _, _ = plant_derivatives(
+        y, v, p1, p2, z, _ = x
+        a, p1_dot, p2_dot, z_dot, _, _, _, q_supply = plant_derivatives(
             y, v, p1, p2, z, float(u[0]), c, code)
-        return np.array([v, a, p1_dot, p2_dot, z_dot])
+        return np.array([v, a, p1_dot, p2_dot, z_dot, q_supply])
 
     def outfcn(t, x, u, params):
-        y, v, p1, p2, z = x
-        a, _, _, _, F, q1, q2 = plant_derivatives(y, v, p1, p2, z, float(u[0]), c, code)
-        return np.array([y, v, a, p1, p2, F, q1, q2])
+        y, v, p1, p2, z, _ = x
+        a, _, _, _, F, q1, q2, q_supply = plant_derivatives(y, v, p1, p2, z, float(u[0]), c,
+                                                            code)
+        return np.array([y, v, a, p1, p2, F, q1, q2, q_supply])
 
     import control as ct
     return ct.nlsys(updfcn, outfcn, name=name, states=list(PLANT_STATE_NAMES),

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .cylinder import PLANT_STATE_NAMES, cylinder_block
+from .equilibrium import OperatingPoint, operating_point
 from .paper import PAPER_DESIGN_SPEC, PAPER_PVA_GAINS
 from .params import Bench
 
@@ -29,31 +30,8 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True)
-class OperatingPoint:
-    """Equilibrium of the plant: at rest at ``y`` [m], both chambers at ``p0`` [Pa], ``u = 0``."""
-
-    y: float
-    p0: float
-    ps: float
-
-    @property
-    def x(self) -> np.ndarray:
-        """State vector ``(y, v, p1, p2, z)``."""
-        return np.array([self.y, 0.0, self.p0, self.p0, 0.0])
-
-
-def operating_point(bench: Bench, y: float | None = None) -> OperatingPoint:
-    """The rest state at position ``y`` [m] (mid-stroke ``L/2`` by default)."""
-    L = bench.cylinder.L
-    y = L / 2 if y is None else float(y)
-    if not (math.isfinite(y) and 0.0 < y < L):
-        raise ValueError(f"y = {y!r}: operating position must lie inside the stroke (0, {L!r}) m")
-    return OperatingPoint(y=y, p0=bench.supply.p0, ps=bench.supply.ps)
-
-
 def linearize_plant(bench: Bench, y: float | None = None, *, friction: str = "continuous"):
-    """Linearize the plant block at the rest state, in SI units.
+    """Linearize the plant block at the rest state that holds its load, in SI units.
 
     :func:`control.linearize` perturbs every state by the same absolute
     ``eps``. In SI that step is lost in the roundoff of a pressure of 5e5 Pa,
@@ -65,12 +43,13 @@ def linearize_plant(bench: Bench, y: float | None = None, *, friction: str = "co
     Returns
     -------
     control.StateSpace
-        States ``y, v, p1, p2, z``; input ``u``; the block's outputs.
+        States ``y, v, p1, p2, z`` (the air meter ``m_air`` feeds nothing back and
+        is left out); input ``u``; the block's outputs.
     """
     op = operating_point(bench, y)
     plant = cylinder_block(bench, friction=friction)
     fr = bench.friction
-    scale = np.array([bench.cylinder.L, 1e-3 / fr.kv, op.ps, op.ps, fr.F_S / fr.sigma0])
+    scale = np.array([bench.cylinder.L, 1e-3 / fr.kv, op.ps, op.ps, fr.F_S / fr.sigma0, 1e-3])
 
     import control as ct
     scaled = ct.nlsys(
@@ -78,10 +57,13 @@ def linearize_plant(bench: Bench, y: float | None = None, *, friction: str = "co
         lambda t, xs, u, params: plant.outfcn(t, scale * xs, u, params),
         states=plant.nstates, inputs=plant.input_labels, outputs=plant.output_labels,
         name="plant_scaled")
-    lin = ct.linearize(scaled, op.x / scale, [0.0])
-    S, S_inv = np.diag(scale), np.diag(1.0 / scale)
-    return ct.ss(S @ lin.A @ S_inv, S @ lin.B, lin.C @ S_inv, lin.D,
-                 states=list(PLANT_STATE_NAMES), inputs=plant.input_labels,
+    lin = ct.linearize(scaled, op.x / scale, [op.u])
+    # the air meter feeds nothing back: its state is left out of the model
+    keep = [i for i, name in enumerate(PLANT_STATE_NAMES) if name != "m_air"]
+    S, S_inv = np.diag(scale[keep]), np.diag(1.0 / scale[keep])
+    A, B, C = lin.A[np.ix_(keep, keep)], lin.B[keep, :], lin.C[:, keep]
+    return ct.ss(S @ A @ S_inv, S @ B, C @ S_inv, lin.D,
+                 states=[PLANT_STATE_NAMES[i] for i in keep], inputs=plant.input_labels,
                  outputs=plant.output_labels, name="plant_linear")
 
 
@@ -149,27 +131,14 @@ class LinearModel:
 
 
 def check_valve_opens(valve) -> None:
-    """Raise ValueError unless every opening cubic starts at zero flow and rises from u = 0.
+    """Raise ValueError unless the valve has a flow gain at its rest voltage (Eq. 33 needs it).
 
-    Eq. 33 is the linearization at ``u = 0``: it needs ``f_u(0) = 0`` and
-    ``f_u'(0) > 0`` for each process. A cubic that is negative near zero (a
-    dead zone or spool overlap) gives no flow gain there, one with a zero slope
-    a gain that only the finite linearization step sees, and one with
-    ``f_u(0) > 0`` a flow that jumps at ``u = 0``; each would give an absurd
-    linear model and PVA gain, so they are refused.
+    Each valve law says what that takes (``check_linear`` of its
+    :class:`~pneumatic_ctrl.valve_laws.spec.ValveLaw`): for Eq. 3, opening
+    cubics that start at zero and rise; for ISO 6358, no dead zone.
     """
-    from .params import VALVE_POLYNOMIALS
-    for name in VALVE_POLYNOMIALS:
-        if not name.startswith("fu_"):
-            continue
-        c0, c1 = getattr(valve, name)[:2]
-        if c0 != 0.0 or not c1 > 0.0:
-            why = ("negative near u = 0 (a dead zone or overlap)" if c0 < 0 else
-                   "nonzero at u = 0 (flow that jumps when u changes sign)" if c0 > 0 else
-                   "without slope at u = 0 (zero flow gain)")
-            raise ValueError(f"ServoValve.{name} = {getattr(valve, name)!r}: the opening cubic is "
-                             f"{why}; the linear model of Eq. 33 (and so the PVA rule) needs "
-                             "c0 = 0 and c1 > 0 for every opening polynomial")
+    from .valve_laws import law_of
+    law_of(valve).check_linear(valve)
 
 
 def linear_model(bench: Bench, y: float | None = None) -> LinearModel:
@@ -462,7 +431,7 @@ class Design:
             "controllers": controllers,
             "warnings": [w for d in self.controllers for w in d.warnings],
             "lyapunov": self.lyapunov.as_dict(),
-            "operating_point": {"y": op.y, "p0": op.p0, "ps": op.ps},
+            "operating_point": op.as_dict(),
         }
 
 

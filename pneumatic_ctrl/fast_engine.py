@@ -5,7 +5,7 @@ It calls the same compiled functions as the python-control blocks
 the registered controller's law, the reference functions) and the filters'
 own state-space matrices; no equation is written again here. The state
 vector is :func:`~pneumatic_ctrl.closed_loop.loop_layout` with the filters
-(at rest when they are off): every index below is read from it.
+and the spool (at rest when they are off): every index below is read from it.
 
 The loop is compiled once per controller (its name is a literal argument, see
 :mod:`pneumatic_ctrl.controllers.dispatch`) and cached on disk.
@@ -22,6 +22,7 @@ from ._jit import jit, jit_inline
 from .closed_loop import plant_side_blocks, recorded_signals
 from .controllers.dispatch import controller_law, load_states, state_count, store_states
 from .cylinder import mechanics, pneumatics
+from .spool import spool_output, spool_rates
 from .filters import FILTERED_SIGNALS
 from .layout import LoopLayout
 from .limits import state_violation
@@ -30,9 +31,12 @@ from .references import TABLE, reference_at
 __all__ = ["run_rk4", "n_columns"]
 
 # The indices of the stacked state, from the blocks' declarations.
-_BASE = LoopLayout(plant_side_blocks(filters=True))
-_Y, _V, _P1, _P2, _Z = (_BASE.index("plant", s) for s in ("y", "v", "p1", "p2", "z"))
+_BASE = LoopLayout(plant_side_blocks(filters=True, spool=True))
+_Y, _V, _P1, _P2, _Z, _AIR = (_BASE.index("plant", s)
+                              for s in ("y", "v", "p1", "p2", "z", "m_air"))
 _YF, _VF, _AF = (_BASE.offset(f"filter_{name}") for name, _, _ in FILTERED_SIGNALS)
+_XS = _BASE.offset("spool")
+_FILTERS_END = max(_YF, _VF, _AF) + 2
 #: Index of the controller's first state: after the plant and the filters.
 _CONTROLLER = _BASE.n_states
 
@@ -71,23 +75,26 @@ def _loop_rhs(x, dx, ref, name, gains, filters_on, filt, c, cm, friction_model):
     xc = load_states(x, _CONTROLLER, name)
     u, saturated, dxc, outs = controller_law(name, xc, ym, vm, am, p1, p2, yd, vd, ad, jd,
                                              gains, cm)
-    p1_dot, p2_dot, q1, q2 = pneumatics(y, v, p1, p2, u, c)
+    u_valve = spool_output(x[_XS], u, c)
+    p1_dot, p2_dot, q1, q2, q_supply = pneumatics(y, v, p1, p2, u_valve, c)
     dx[_Y] = v
     dx[_V] = a
     dx[_P1] = p1_dot
     dx[_P2] = p2_dot
     dx[_Z] = z_dot
+    dx[_AIR] = q_supply
     if filters_on:
         dx[_YF], dx[_YF + 1] = _filter_rate(x[_YF], x[_YF + 1], filt[0], y)
         dx[_VF], dx[_VF + 1] = _filter_rate(x[_VF], x[_VF + 1], filt[1], v)
         dx[_AF], dx[_AF + 1] = _filter_rate(x[_AF], x[_AF + 1], filt[2], a)
     else:
-        for i in range(_YF, _CONTROLLER):
+        for i in range(_YF, _FILTERS_END):
             dx[i] = 0.0
+    dx[_XS], dx[_XS + 1] = spool_rates(x[_XS], x[_XS + 1], u, c)
     store_states(dx, _CONTROLLER, dxc)
     # in LOOP_SIGNALS order
     recorded = (y, v, a, p1, p2, z, F, yd, vd, ym, vm, am, u,
-                1.0 if saturated else 0.0) + outs + xc
+                1.0 if saturated else 0.0, u_valve, q_supply, x[_AIR]) + outs + xc
     return saturated, recorded
 
 

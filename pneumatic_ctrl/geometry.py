@@ -12,7 +12,7 @@ __all__ = ["chamber_volumes"]
 def chamber_volumes(y, c):
     """Chamber volumes ``(V1, V2)`` [m^3] at piston position ``y`` [m] (Eqs. 1, 2).
 
-    ``c`` has the cylinder's ``A``, ``L``, ``V10`` and ``V20``: a packed bench
-    or a :class:`~pneumatic_ctrl.params.Cylinder`.
+    ``c`` has the cylinder's ``A1``, ``A2``, ``L``, ``V10`` and ``V20``: a
+    packed bench or a :class:`~pneumatic_ctrl.params.Cylinder`.
     """
-    return c.V10 + c.A * y, c.V20 + c.A * (c.L - y)
+    return c.V10 + c.A1 * y, c.V20 + c.A2 * (c.L - y)

@@ -70,21 +70,22 @@ def rk4_bristle_dt_limit(friction, v_max: float) -> float:
 
 
 def valve_speed_limit(bench) -> float:
-    """Fastest steady piston speed [m/s] the valve can feed, at ``p0`` and full opening.
+    """Fastest steady piston speed [m/s] the valve can feed, at rest pressures and full opening.
 
-    A chamber held at pressure p while the piston moves at v needs the mass
-    flow ``p A v / (R T)`` (Eq. 1 with ``dp/dt = 0``); the valve gives at most
-    ``q_max f_p(p/ps) f_u(1)`` when filling, likewise when exhausting. The
-    limit is the smallest of the four processes at ``p = p0``.
+    A chamber of area ``A_i`` held at pressure p while the piston moves at v
+    needs the mass flow ``p A_i v / (R T)`` (Eq. 1 with ``dp/dt = 0``); the
+    valve gives at most its flow at full opening. The limit is the smallest
+    of the four processes (each chamber filling and exhausting) at the rest
+    pressures of :func:`~pneumatic_ctrl.equilibrium.operating_point`.
     """
+    from .equilibrium import operating_point
     from .packed import pack
-    from .valve import opening_factor, process_factors
+    from .valve import valve_flows
 
     c = pack(bench)
-    p0 = bench.supply.p0
-    flows = []
-    for positive in (True, False):
-        fu1, factor1, fu2, factor2 = process_factors(positive, p0, p0, c)
-        flows += [c.q_max * factor1 * opening_factor(fu1, 1.0),
-                  c.q_max * factor2 * opening_factor(fu2, 1.0)]
-    return min(flows) * c.R * c.T / (c.A * p0)
+    op = operating_point(bench)
+    speeds = []
+    for u in (c.u_max, -c.u_max):
+        q1, q2 = valve_flows(u, op.p1, op.p2, c)
+        speeds += [abs(q1) * c.R * c.T / (c.A1 * op.p1), abs(q2) * c.R * c.T / (c.A2 * op.p2)]
+    return min(speeds)

@@ -21,7 +21,7 @@ import dataclasses
 import numpy as np
 
 from .geometry import chamber_volumes
-from .params import Bench, Cylinder, Filters, Friction, Supply
+from .params import Bench, Cylinder, Filters, Friction, Load, Supply
 from .valve_fit import fit_valve_polynomials, iso6358_curves
 
 __all__ = ["paper_bench", "PAPER_EQ33", "PAPER_FL_GAINS", "PAPER_PVA_GAINS",
@@ -44,6 +44,8 @@ def _cylinder():
     cyl = Cylinder(A=4.19e-4, L=1.0, V10=1.96e-6, V20=4.91e-6, M=M,
                    r=1.4, R=286.9, T=293.15, k_stop=k_stop, c_stop=2.0 * (k_stop * M) ** 0.5)
     prov = {f"cylinder.{f.name}": _SEC5 for f in dataclasses.fields(cyl)}
+    for side in ("A1", "A2"):
+        prov[f"cylinder.{side}"] = "printed: Sec. 5 (one area A: a rodless cylinder)"
     prov["cylinder.R"] = "printed: Sec. 5 (unit printed as 'Jkg/K'; J/(kg K) is meant)"
     prov["cylinder.k_stop"] = ("assumed: stiff end cap, 0.1 mm per kN; its 1.65 krad/s mode is "
                                "resolved by RK4 at dt = 1e-4 s (w dt = 0.17)")
@@ -88,7 +90,7 @@ def paper_bench() -> Bench:
     eq = PAPER_EQ33
 
     sigma2 = eq["a2"] * cyl.M
-    p0 = eq["a1"] * cyl.M / (cyl.r * cyl.A**2 * (1 / V1 + 1 / V2))
+    p0 = eq["a1"] * cyl.M / (cyl.r * cyl.A1**2 * (1 / V1 + 1 / V2))
     ps, patm, u_max = 7.0e5, 1.01325e5, 10.0
     supply = Supply(ps=ps, patm=patm, p0=p0)
     prov.update({
@@ -106,7 +108,7 @@ def paper_bench() -> Bench:
     # perturbs. At mid-stroke the u < 0 side differs only through V1 != V2.
     gain = (_cubic(unit_valve.fp_fill1, x0) * unit_valve.fu_fill1[1] / V1
             + _cubic(unit_valve.fp_exh2, x0) * unit_valve.fu_exh2[1] / V2)
-    q_max = eq["b0"] * cyl.M * u_max / (cyl.A * cyl.r * cyl.R * cyl.T * gain)
+    q_max = eq["b0"] * cyl.M * u_max / (cyl.A1 * cyl.r * cyl.R * cyl.T * gain)
     valve = dataclasses.replace(unit_valve, q_max=q_max)
     fp_note = (f"derived: cubic fit to ISO 6358 orifice flow, supply to chamber or chamber "
                f"to atmosphere (critical ratio b = {b} assumed, low end of the 0.3-0.5 usual "
@@ -131,7 +133,15 @@ def paper_bench() -> Bench:
         "friction.kv": "printed: Sec. 3 (kv of the order of 1e7 s/m or greater)",
     })
 
+    prov["valve.bandwidth_hz"] = ("assumed: none, the spool follows u at once (Eq. 3 has no "
+                                  "spool dynamics)")
+    prov["valve.damping"] = "assumed: none (no spool dynamics)"
+
     filters = Filters(wc_position=350.0, wc_velocity=60.0, wc_acceleration=40.0)
     prov.update({f"filters.{f.name}": _SEC5 for f in dataclasses.fields(filters)})
+    load = Load()
+    prov["load.F_ext"] = "assumed: none (the paper names no external force)"
+    prov["load.incline_deg"] = ("assumed: horizontal (the paper's figures show a horizontal "
+                                "rodless cylinder; gravity plays no part in its model)")
     return Bench(cylinder=cyl, supply=supply, valve=valve, friction=friction,
-                 filters=filters, provenance=prov)
+                 filters=filters, load=load, provenance=prov)

@@ -10,9 +10,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import InitVar, dataclass, field
 from types import MappingProxyType
 from typing import Mapping
+
+from .fields import Validated as _Validated, fail as _fail, spec as _spec
+from .valve_laws import ValveBase, law_of
+from .valve_laws.polynomial import VALVE_POLYNOMIALS, ServoValve
 
 __all__ = [
     "Cylinder",
@@ -20,133 +24,82 @@ __all__ = [
     "ServoValve",
     "Friction",
     "Filters",
+    "Load",
     "Bench",
     "VALVE_POLYNOMIALS",
+    "STANDARD_GRAVITY",
 ]
 
-#: Names of the eight valve polynomials of Eq. 3, in storage order.
-VALVE_POLYNOMIALS = (
-    "fp_fill1", "fp_exh1", "fp_fill2", "fp_exh2",
-    "fu_fill1", "fu_exh1", "fu_fill2", "fu_exh2",
-)
+#: Standard acceleration of gravity [m/s^2] (ISO 80000-3).
+STANDARD_GRAVITY = 9.80665
 
 
-def _spec(unit: str, doc: str, rule: str = "positive"):
-    """Field metadata: unit, one-line meaning and validation rule."""
-    return field(metadata={"unit": unit, "doc": doc, "rule": rule})
-
-
-def _fail(obj, name, value, rule):
-    raise ValueError(f"{type(obj).__name__}.{name} = {value!r}: {rule}")
-
-
-def _validate_fields(obj) -> None:
-    """Check every field of `obj` against the rule in its metadata."""
-    for f in dataclasses.fields(obj):
-        rule = f.metadata.get("rule")
-        if rule is None:
-            continue
-        value = getattr(obj, f.name)
-        if rule == "cubic":
-            if (not isinstance(value, tuple) or len(value) != 4
-                    or not all(_is_real(c) and math.isfinite(c) for c in value)):
-                _fail(obj, f.name, value, "must be 4 finite coefficients (c0, c1, c2, c3)")
-            continue
-        if not _is_real(value):
-            _fail(obj, f.name, value, "must be a real number")
-        if not math.isfinite(value):
-            _fail(obj, f.name, value, "must be finite")
-        if rule == "positive" and not value > 0:
-            _fail(obj, f.name, value, "must be positive")
-        if rule == "nonnegative" and not value >= 0:
-            _fail(obj, f.name, value, "must be >= 0")
-        if rule == "gt1" and not value > 1:
-            _fail(obj, f.name, value, "must be greater than 1")
-
-
-def _is_real(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
-def _as_floats(obj) -> None:
-    """Store ints as floats (and lists as tuples) so equality and TOML are exact."""
-    for f in dataclasses.fields(obj):
-        value = getattr(obj, f.name)
-        if f.metadata.get("rule") == "cubic" and isinstance(value, list):
-            value = tuple(value)
-        if isinstance(value, tuple):
-            value = tuple(float(c) if _is_real(c) else c for c in value)
-        elif _is_real(value):
-            value = float(value)
-        object.__setattr__(obj, f.name, value)
-
-
-class _Validated:
-    def __post_init__(self):
-        _as_floats(self)
-        _validate_fields(self)
-        self._check_relations()
-
-    def _check_relations(self) -> None:
-        """Rules that involve more than one field."""
-
-
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Cylinder(_Validated):
-    """Double-acting cylinder and load (Eqs. 1, 2, 4)."""
+    """Double-acting cylinder and load (Eqs. 1, 2, 4), rodless or single-rod.
 
-    A: float = _spec("m^2", "piston area")
+    ``A1`` is the piston area on the cap side (chamber 1), ``A2`` on the rod
+    side (chamber 2): the bore area less the rod's. ``A=`` sets both (a
+    rodless or double-rod cylinder, as the paper's).
+    """
+
+    A1: float = _spec("m^2", "piston area on the cap side (chamber 1)", default=None)
+    A2: float = _spec("m^2", "piston area on the rod side (chamber 2): bore less rod",
+                      default=None)
     L: float = _spec("m", "stroke")
     V10: float = _spec("m^3", "dead volume of chamber 1 (lines and end cap)")
     V20: float = _spec("m^3", "dead volume of chamber 2 (lines and end cap)")
-    M: float = _spec("kg", "mass of piston and load")
+    M: float = _spec("kg", "moving mass: piston, rod and payload")
     r: float = _spec("1", "ratio of specific heats of air", rule="gt1")
     R: float = _spec("J/(kg K)", "gas constant of air")
     T: float = _spec("K", "supply air temperature")
     k_stop: float = _spec("N/m", "stiffness of the end stops at y = 0 and y = L")
     c_stop: float = _spec("N s/m", "damping of the end stops", rule="nonnegative")
+    A: InitVar[float | None] = None
+
+    def __post_init__(self, A=None):
+        if A is not None:
+            if self.A1 is not None or self.A2 is not None:
+                raise ValueError(f"Cylinder.A = {A!r}: give A (both areas) or A1 and A2, "
+                                 "not both")
+            object.__setattr__(self, "A1", A)
+            object.__setattr__(self, "A2", A)
+        for name in ("A1", "A2"):
+            if getattr(self, name) is None:
+                raise ValueError(f"Cylinder.{name} missing: give A (both areas) or A1 and A2")
+        super().__post_init__()
+
+    def _check_relations(self):
+        if not self.A2 <= self.A1:
+            _fail(self, "A2", self.A2, f"must not exceed A1 = {self.A1!r} (the rod takes "
+                  "area from the rod side)")
+
+    @property
+    def rodless(self) -> bool:
+        """True when both sides have the same area."""
+        return self.A1 == self.A2
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Supply(_Validated):
-    """Supply, exhaust and equilibrium chamber pressures (absolute)."""
+    """Supply, exhaust and rest chamber pressures (absolute).
+
+    ``p0`` sets the rest pressures of a valve that does not leak (which holds
+    any pressures when closed); a leaking valve sets them itself, and then
+    ``p0`` must be left out (see :mod:`pneumatic_ctrl.equilibrium`).
+    """
 
     ps: float = _spec("Pa", "supply pressure")
     patm: float = _spec("Pa", "atmospheric (exhaust) pressure")
-    p0: float = _spec("Pa", "equilibrium chamber pressure at rest")
+    p0: float | None = _spec("Pa", "rest chamber pressure (area-weighted mean of the two); "
+                             "only for a valve without leakage", default=None)
 
     def _check_relations(self):
         if not self.ps > self.patm:
             _fail(self, "ps", self.ps, f"must be greater than patm = {self.patm!r}")
-        if not self.patm <= self.p0 <= self.ps:
+        if self.p0 is not None and not self.patm <= self.p0 <= self.ps:
             _fail(self, "p0", self.p0,
                   f"must lie in [patm, ps] = [{self.patm!r}, {self.ps!r}]")
-
-
-@dataclass(frozen=True)
-class ServoValve(_Validated):
-    """Proportional servovalve of Eq. 3: ``q = q_max f_p(p / ps) f_u(|u| / u_max)``.
-
-    Each polynomial is stored as ``(c0, c1, c2, c3)`` and evaluated as
-    ``c0 + c1 x + c2 x**2 + c3 x**3``. The ``fp_*`` polynomials take the
-    pressure ratio ``x = p / ps``; the ``fu_*`` ones take the opening
-    ``s = |u| / u_max``. ``u > 0`` fills chamber 1 and exhausts chamber 2.
-    """
-
-    q_max: float = _spec("kg/s", "largest mass flow through the valve")
-    u_max: float = _spec("V", "largest control voltage (|u| <= u_max)")
-    fp_fill1: tuple = _spec("1", "chamber 1 filling, pressure factor", "cubic")
-    fp_exh1: tuple = _spec("1", "chamber 1 exhausting, pressure factor", "cubic")
-    fp_fill2: tuple = _spec("1", "chamber 2 filling, pressure factor", "cubic")
-    fp_exh2: tuple = _spec("1", "chamber 2 exhausting, pressure factor", "cubic")
-    fu_fill1: tuple = _spec("1", "chamber 1 filling, opening factor", "cubic")
-    fu_exh1: tuple = _spec("1", "chamber 1 exhausting, opening factor", "cubic")
-    fu_fill2: tuple = _spec("1", "chamber 2 filling, opening factor", "cubic")
-    fu_exh2: tuple = _spec("1", "chamber 2 exhausting, opening factor", "cubic")
-
-    def polynomials(self):
-        """The eight coefficient tuples in :data:`VALVE_POLYNOMIALS` order."""
-        return tuple(getattr(self, name) for name in VALVE_POLYNOMIALS)
 
 
 @dataclass(frozen=True)
@@ -175,20 +128,42 @@ class Filters(_Validated):
     wc_acceleration: float = _spec("rad/s", "acceleration filter cut-off")
 
 
+@dataclass(frozen=True, kw_only=True)
+class Load(_Validated):
+    """External force and mounting of the axis.
+
+    ``F_ext`` pushes the piston towards ``+y`` (out of the cap end). With the
+    axis inclined by ``incline_deg`` (``+y`` pointing up at positive angles),
+    gravity pulls the moving mass with ``M g sin(incline)`` towards ``-y``.
+    """
+
+    F_ext: float = _spec("N", "constant external force along +y", "real", default=0.0)
+    incline_deg: float = _spec("deg", "angle of +y above the horizontal (90: extends upwards)",
+                               "incline", default=0.0)
+
+    def force(self, M: float) -> float:
+        """Net constant force [N] along ``+y`` on a moving mass ``M`` [kg]."""
+        return self.F_ext - M * STANDARD_GRAVITY * math.sin(math.radians(self.incline_deg))
+
+
 @dataclass(frozen=True)
 class Bench:
-    """A complete bench: cylinder, supply, valve, friction and filters.
+    """A complete bench: cylinder, supply, valve, friction, filters and load.
 
-    ``provenance`` maps ``"section.field"`` to a sentence saying where the
-    value comes from (printed in the paper, derived from an equation, or
-    assumed and why). It is informative only and takes no part in equality.
+    ``valve`` is the table of any registered valve law
+    (:data:`pneumatic_ctrl.valve_laws.VALVE_LAWS`): a :class:`ServoValve` for
+    the paper's Eq. 3. ``provenance`` maps ``"section.field"`` to a sentence
+    saying where the value comes from (printed in the paper, derived from an
+    equation, or assumed and why). It is informative only and takes no part
+    in equality.
     """
 
     cylinder: Cylinder
     supply: Supply
-    valve: ServoValve
+    valve: ValveBase
     friction: Friction
     filters: Filters
+    load: "Load" = field(default_factory=lambda: Load())
     provenance: Mapping[str, str] = field(default_factory=dict, compare=False, repr=False)
 
     def __post_init__(self):
@@ -197,7 +172,32 @@ class Bench:
             if not isinstance(value, kind):
                 raise TypeError(
                     f"Bench.{name} must be a {kind.__name__}, got {type(value).__name__}")
+        law_of(self.valve)
+        self._check_rest_pressure()
+        self._check_load()
         object.__setattr__(self, "provenance", MappingProxyType(dict(self.provenance)))
+
+    def _check_rest_pressure(self):
+        p0, leaks = self.supply.p0, self.valve.leaks()
+        if leaks and p0 is not None:
+            _fail(self.supply, "p0", p0, "must be left out: the valve leaks (valve.C_leak > 0), "
+                  "so the rest pressures follow from its leakage flows")
+        if not leaks and p0 is None:
+            raise ValueError("Supply.p0 missing: a valve without leakage holds any pressure "
+                             "when closed, so the rest pressure must be given")
+
+    def _check_load(self):
+        cyl, sup = self.cylinder, self.supply
+        need = -self.load.force(cyl.M)          # A1 (p1 - patm) - A2 (p2 - patm) at rest
+        push, pull = cyl.A1 * (sup.ps - sup.patm), cyl.A2 * (sup.ps - sup.patm)
+        if not -pull < need < push:
+            largest = push if need > 0 else pull
+            field_name = "F_ext" if self.load.incline_deg == 0 else "incline_deg"
+            _fail(self.load, field_name, getattr(self.load, field_name),
+                  f"the cylinder cannot hold this load: it needs {abs(need):.6g} N "
+                  f"{'pushing' if need > 0 else 'pulling'} at rest, and at full supply "
+                  f"pressure it {'pushes' if need > 0 else 'pulls'} at most {largest:.6g} N "
+                  f"({'A1' if need > 0 else 'A2'} (ps - patm))")
 
     def __reduce__(self):
         # the read-only provenance view does not pickle; rebuild it from a plain dict
@@ -209,20 +209,37 @@ class Bench:
         kept = {k: v for k, v in self.provenance.items() if k.split(".")[0] not in sections}
         return dataclasses.replace(self, provenance=kept, **sections)
 
+    @property
+    def valve_law(self) -> str:
+        """The name of the valve's law (``"polynomial"`` for the paper's Eq. 3)."""
+        return law_of(self.valve).name
 
-#: Section name of a :class:`Bench` -> its dataclass, in file order.
+
+#: Section name of a :class:`Bench` -> its dataclass (the valve: any law's), in file order.
 SECTIONS = {
     "cylinder": Cylinder,
     "supply": Supply,
-    "valve": ServoValve,
+    "valve": ValveBase,
     "friction": Friction,
     "filters": Filters,
+    "load": Load,
 }
 
+#: Sections a bench file may leave out (their dataclass's defaults are taken).
+OPTIONAL_SECTIONS = ("load",)
 
-def field_info(section: str, name: str) -> Mapping[str, str]:
-    """Unit, meaning and rule of one field, e.g. ``field_info("cylinder", "A")``."""
-    for f in dataclasses.fields(SECTIONS[section]):
+
+def section_class(section: str, law: str = "polynomial") -> type:
+    """The dataclass of a section; for ``"valve"``, the one of valve law ``law``."""
+    if section == "valve":
+        from .valve_laws import get_valve_law
+        return get_valve_law(law).params
+    return SECTIONS[section]
+
+
+def field_info(section: str, name: str, law: str = "polynomial") -> Mapping[str, str]:
+    """Unit, meaning and rule of one field, e.g. ``field_info("cylinder", "A1")``."""
+    for f in dataclasses.fields(section_class(section, law)):
         if f.name == name:
             return f.metadata
     raise KeyError(f"{section}.{name}")

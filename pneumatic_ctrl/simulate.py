@@ -22,7 +22,7 @@ from .closed_loop import (Scenario, closed_loop_system, controller_gains, initia
                           loop_layout, recorded_signal_specs, recorded_signals)
 from .controllers import get_controller
 from .controllers.dispatch import engine_key
-from .cylinder import PLANT_STATE_NAMES, friction_model_code
+from .cylinder import friction_model_code
 from .filters import butterworth2_matrices, cutoffs
 from .errors import SimulationInterrupted
 from .limits import (RK4_REAL_AXIS_LIMIT, VIOLATIONS, SimulationError, rk4_bristle_dt_limit,
@@ -355,10 +355,10 @@ def _simulate_fast(bench, model, scenario, reference, gains, dt, n_steps, decima
         ref_table = np.zeros((1, 4))
         ref_prm = reference.params
     name = scenario.controller
-    layout = loop_layout(name, filters=True)     # the filters' states are kept when off
+    layout = loop_layout(name)     # the filters' and the spool's states are kept when off
     columns = n_columns(name)
     out = np.empty((times.size, columns))
-    x0 = initial_state(bench, name, filters=True, y0=scenario.y0)
+    x0 = initial_state(bench, name, y0=scenario.y0)
     if x0.size != layout.n_states:      # the compiled loop sizes its arrays from the layout
         raise RuntimeError(f"initial state has {x0.size} values, the layout {layout.n_states}")
     x_end = np.empty(x0.size)
@@ -412,14 +412,14 @@ def _simulate_iosys(bench, model, scenario, reference, gains, dt, n_steps, decim
 
     _check_solver(method, rtol, max_step)
     sys, x0 = closed_loop_system(bench, scenario, controller_bench=model, gains=gains)
-    layout = loop_layout(scenario.controller, scenario.filters)
+    layout = loop_layout(scenario.controller, scenario.filters, bench.valve.spool_order > 0)
     labels = [label.replace(".", "_") for label in sys.state_labels]
     if atol is None:
         atol = np.array([layout.signals[layout.labels.index(label)].atol for label in labels])
     max_step = dt * decimate if max_step is None else max_step
     solver = {"method": method, "rtol": rtol, "max_step": max_step}
     c = pack(bench)
-    idx = [labels.index(f"plant_{s}") for s in PLANT_STATE_NAMES]
+    idx = [labels.index(f"plant_{s}") for s in ("y", "v", "p1", "p2", "z")]
     i_ctrl = [i for i, label in enumerate(labels) if label.startswith("controller_")]
     failure = {}
     # solve_ivp evaluates the event once at the start and once after every step;

@@ -1,158 +1,90 @@
-"""Servovalve mass flows (Eq. 3) and their inversion (Remark 2).
+"""Servovalve mass flows and their inversion (Remark 2), for the bench's valve law.
 
-Each chamber has a filling and an exhausting pair of cubics (Eq. 3):
-``q = q_max f_p(p / ps) f_u(|u| / u_max)``. The sign of ``u`` chooses the
-pair: ``u > 0`` fills chamber 1 and exhausts chamber 2, ``u < 0`` the
-reverse. Flows are in kg/s, positive into the chamber.
+The laws are the modules of :mod:`pneumatic_ctrl.valve_laws` (the paper's
+Eq. 3 is ``polynomial``); each is compiled here once, and the functions below
+dispatch on the packed bench's ``c.valve_law``. The dispatch is written by an
+overload from the registry when the caller compiles, so a new law needs no
+edit here; the test of a code costs one integer comparison per call.
 
-Outside the valve's physical range the factors are cut to zero: no filling at
-or above ``ps``, no exhausting at or below ``patm``, and a polynomial that dips
-below zero gives no flow rather than a reversed one.
+Flows are in kg/s, positive into the chamber; ``u > 0`` fills chamber 1.
 """
 
 from __future__ import annotations
 
-import math
+from numba.extending import overload
 
 from ._jit import jit
+from .valve_laws import VALVE_LAWS
 
-__all__ = [
-    "cubic",
-    "valve_flows",
-    "process_factors",
-    "u_hat",
-    "invert_valve",
-]
+__all__ = ["valve_flows", "valve_flows_and_supply", "u_hat", "invert_valve", "LAW_EQUATIONS"]
+
+#: Law code -> its compiled :class:`~pneumatic_ctrl.valve_laws.spec.LawEquations`.
+LAW_EQUATIONS = {law.code: law.equations(jit) for law in VALVE_LAWS.values()}
+
+
+def _dispatch(kind: str, args: str):
+    """An implementation that calls law ``c.valve_law``'s ``kind`` function with ``args``."""
+    namespace = {}
+    lines = [f"def impl({args}):"]
+    for code, eqs in sorted(LAW_EQUATIONS.items()):
+        namespace[f"law{code}"] = getattr(eqs, kind)
+        lines += [f"    if c.valve_law == {code}:", f"        return law{code}({args})"]
+    # never reached (pack writes a registered code); numba needs a value of the same type
+    lines.append(f"    return law{min(LAW_EQUATIONS)}({args})")
+    exec("\n".join(lines), namespace)       # noqa: S102 - built from the registry's ints
+    return namespace["impl"]
+
+
+def _law_flows(u, p1, p2, c):
+    raise NotImplementedError("for compiled code only")
+
+
+def _law_invert(uh, p1, p2, V1, V2, c):
+    raise NotImplementedError("for compiled code only")
+
+
+@overload(_law_flows, inline="always")
+def _overload_flows(u, p1, p2, c):
+    return _dispatch("flows", "u, p1, p2, c")
+
+
+@overload(_law_invert, inline="always")
+def _overload_invert(uh, p1, p2, V1, V2, c):
+    return _dispatch("invert", "uh, p1, p2, V1, V2, c")
 
 
 @jit
-def cubic(poly, x):
-    """``c0 + c1 x + c2 x^2 + c3 x^3`` for ``poly = (c0, c1, c2, c3)`` (Horner)."""
-    return poly[0] + x * (poly[1] + x * (poly[2] + x * poly[3]))
-
-
-@jit
-def fill_factor(poly, p, c):
-    """f_p of a filling chamber at pressure ``p`` [Pa]; zero at or above ps."""
-    if p >= c.ps:
-        return 0.0
-    return max(cubic(poly, p / c.ps), 0.0)
-
-
-@jit
-def exhaust_factor(poly, p, c):
-    """f_p of an exhausting chamber at pressure ``p`` [Pa]; zero at or below patm."""
-    if p <= c.patm:
-        return 0.0
-    return max(cubic(poly, p / c.ps), 0.0)
-
-
-@jit
-def opening_factor(poly, s):
-    """f_u at opening ``s = |u| / u_max`` in [0, 1]."""
-    return max(cubic(poly, s), 0.0)
-
-
-@jit
-def process_factors(positive, p1, p2, c):
-    """Which polynomials act for the sign of ``u``: the one table of Eq. 3's pairs.
-
-    ``u > 0`` (``positive``) fills chamber 1 and exhausts chamber 2, ``u < 0``
-    the reverse. Returns ``(fu1, factor1, fu2, factor2)``: the opening polynomial of
-    each chamber and its pressure factor ``f_p`` at ``p1``, ``p2`` [Pa].
-    """
-    if positive:
-        return (c.fu_fill1, fill_factor(c.fp_fill1, p1, c),
-                c.fu_exh2, exhaust_factor(c.fp_exh2, p2, c))
-    return (c.fu_exh1, exhaust_factor(c.fp_exh1, p1, c),
-            c.fu_fill2, fill_factor(c.fp_fill2, p2, c))
+def valve_flows_and_supply(u, p1, p2, c):
+    """``(q1, q2, q_supply)`` [kg/s]: flows into the chambers and from the supply at ``u`` [V]."""
+    return _law_flows(u, p1, p2, c)
 
 
 @jit
 def valve_flows(u, p1, p2, c):
-    """Eq. 3: mass flows ``(q1, q2)`` [kg/s] into chambers 1 and 2.
-
-    ``u`` [V] is clipped to ``[-u_max, u_max]``, as the spool stops there.
-    """
-    if not (u > 0.0 or u < 0.0):      # zero (or NaN): the spool is closed
-        return 0.0, 0.0
-    s = min(abs(u) / c.u_max, 1.0)
-    fu1, factor1, fu2, factor2 = process_factors(u > 0.0, p1, p2, c)
-    q1 = c.q_max * factor1 * opening_factor(fu1, s)
-    q2 = c.q_max * factor2 * opening_factor(fu2, s)
-    if u > 0.0:
-        return q1, -q2          # chamber 2 exhausts
-    return -q1, q2              # chamber 1 exhausts
+    """Mass flows ``(q1, q2)`` [kg/s] into chambers 1 and 2 at spool voltage ``u`` [V]."""
+    q1, q2, _ = _law_flows(u, p1, p2, c)
+    return q1, q2
 
 
 @jit
 def u_hat(q1, q2, V1, V2, c):
-    """Eq. 6: the input term of the differential-pressure rate [Pa/s].
+    """Eq. 6 on the bench's areas: the input term of ``d(p1 - (A2/A1) p2)/dt`` [Pa/s].
 
     ``V1, V2`` [m^3] are the chamber volumes
-    (:func:`~pneumatic_ctrl.cylinder.chamber_volumes`).
+    (:func:`~pneumatic_ctrl.cylinder.chamber_volumes`). With equal areas it is
+    the paper's ``r R T (q1/V1 - q2/V2)``.
     """
-    return c.r * c.R * c.T * (q1 / V1 - q2 / V2)
-
-
-@jit
-def _cubic_and_slope(poly, x):
-    """Value and x-derivative of a cubic, in one Horner pass."""
-    c1, c2, c3 = poly[1], poly[2], poly[3]
-    return poly[0] + x * (c1 + x * (c2 + x * c3)), c1 + x * (2.0 * c2 + 3.0 * x * c3)
-
-
-@jit
-def _branch_flow(poly_a, weight_a, poly_b, weight_b, s):
-    """``weight_a f_a(s) + weight_b f_b(s)`` (each factor cut at zero) and its slope in s."""
-    ya, dya = _cubic_and_slope(poly_a, s)
-    yb, dyb = _cubic_and_slope(poly_b, s)
-    g = 0.0
-    dg = 0.0
-    if ya > 0.0:
-        g += weight_a * ya
-        dg += weight_a * dya
-    if yb > 0.0:
-        g += weight_b * yb
-        dg += weight_b * dyb
-    return g, dg
-
-
-@jit
-def _first_stationary(poly_a, weight_a, poly_b, weight_b):
-    """Smallest s in (0, 1] where ``weight_a f_a(s) + weight_b f_b(s)`` stops rising (else 1)."""
-    d1 = weight_a * poly_a[1] + weight_b * poly_b[1]
-    d2 = 2.0 * (weight_a * poly_a[2] + weight_b * poly_b[2])
-    d3 = 3.0 * (weight_a * poly_a[3] + weight_b * poly_b[3])
-    # roots of d1 + d2 s + d3 s^2
-    best = 1.0
-    if abs(d3) < 1e-300:
-        if d2 != 0.0:
-            s = -d1 / d2
-            if 0.0 < s < best:
-                best = s
-        return best
-    disc = d2 * d2 - 4.0 * d3 * d1
-    if disc < 0.0:
-        return best
-    sq = math.sqrt(disc)
-    # numerically stable pair of roots
-    qq = -0.5 * (d2 + math.copysign(sq, d2))
-    roots = (qq / d3, d1 / qq if qq != 0.0 else 2.0)
-    for s in roots:
-        if 0.0 < s < best:
-            best = s
-    return best
+    return c.r * c.R * c.T * (q1 / V1 - c.area_ratio * q2 / V2)
 
 
 @jit
 def invert_valve(uh, p1, p2, V1, V2, c):
-    """Remark 2: the voltage that realises a desired u^ (Eq. 6).
+    """Remark 2: the voltage that realises a desired u^ (:func:`u_hat`).
 
     Parameters
     ----------
     uh : float
-        Desired value of Eq. 6 [Pa/s].
+        Desired value of :func:`u_hat` [Pa/s].
     p1, p2 : float
         Chamber pressures [Pa].
     V1, V2 : float
@@ -163,56 +95,9 @@ def invert_valve(uh, p1, p2, V1, V2, c):
     Returns
     -------
     u : float
-        Voltage [V] in ``[-u_max, u_max]``; the exact root on the rising
-        branch of the valve characteristic that starts at ``u = 0``.
+        Voltage [V] in ``[-u_max, u_max]``.
     saturated : bool
         True when ``uh`` lies beyond what the valve can deliver at these
-        pressures, in which case ``u`` is the end of that branch.
+        pressures, in which case ``u`` is the most it can.
     """
-    if uh == 0.0:
-        return 0.0, False
-    scale = c.r * c.R * c.T * c.q_max
-    sign = 1.0 if uh > 0.0 else -1.0
-    poly_a, factor1, poly_b, factor2 = process_factors(uh > 0.0, p1, p2, c)
-    weight_a = factor1 / V1
-    weight_b = factor2 / V2
-    target = abs(uh) / scale
-    if target < 1e-280:
-        # below this the arithmetic turns subnormal and Newton loses its digits;
-        # the voltage would be below 1e-270 V anyway
-        return 0.0, False
-    s_hi = _first_stationary(poly_a, weight_a, poly_b, weight_b)
-    g_hi, _ = _branch_flow(poly_a, weight_a, poly_b, weight_b, s_hi)
-    if not g_hi > 0.0:
-        return 0.0, True
-    if target >= g_hi:
-        return sign * s_hi * c.u_max, target > g_hi
-    g_lo, _ = _branch_flow(poly_a, weight_a, poly_b, weight_b, 0.0)
-    if target <= g_lo:
-        return 0.0, False
-    # Safeguarded Newton on g(s) = target over the bracket [lo, hi].
-    lo = 0.0
-    hi = s_hi
-    s = target / g_hi * s_hi
-    for _ in range(100):
-        g, dg = _branch_flow(poly_a, weight_a, poly_b, weight_b, s)
-        err = g - target
-        if abs(err) <= 2e-16 * target:
-            break
-        if err > 0.0:
-            hi = s
-        else:
-            lo = s
-        if dg > 0.0:
-            s_new = s - err / dg
-        else:
-            s_new = 0.5 * (lo + hi)
-        if not lo < s_new < hi:
-            s_new = 0.5 * (lo + hi)
-        # relative tolerances only: an absolute one would stop early for tiny targets
-        # and break monotonicity in u^ there
-        if abs(s_new - s) <= 2e-16 * s or hi - lo <= 2e-16 * hi:
-            s = s_new
-            break
-        s = s_new
-    return sign * s * c.u_max, False
+    return _law_invert(uh, p1, p2, V1, V2, c)

@@ -126,7 +126,7 @@ def _sine(**kw):
 
 #: (what is wrong, Python call or CLI argv, expected exception or exit status, fragment)
 PYTHON_CASES = [
-    ("negative piston area", _replace("cylinder", A=-4.19e-4), ValueError, "Cylinder.A = -0.000419: must be positive"),
+    ("negative piston area", _replace("cylinder", A1=-4.19e-4), ValueError, "Cylinder.A1 = -0.000419: must be positive"),
     ("zero dead volume V10", _replace("cylinder", V10=0.0), ValueError, "Cylinder.V10 = 0.0: must be positive"),
     ("NaN mass", _replace("cylinder", M=math.nan), ValueError, "Cylinder.M = nan: must be finite"),
     ("infinite stroke", _replace("cylinder", L=math.inf), ValueError, "Cylinder.L = inf: must be finite"),

@@ -17,6 +17,7 @@ from pneumatic_ctrl.closed_loop import (LOOP_SIGNALS, Scenario, closed_loop_syst
 from pneumatic_ctrl.controllers import CONTROLLERS, get_controller
 from pneumatic_ctrl.controllers.block import CONTROLLER_SIGNALS
 from pneumatic_ctrl.cylinder import PLANT_STATES, mechanics
+from pneumatic_ctrl.valve import valve_flows_and_supply
 from pneumatic_ctrl.friction import CONTINUOUS
 from pneumatic_ctrl.packed import pack
 from pneumatic_ctrl.references import paper_sine
@@ -66,12 +67,14 @@ def test_each_law_returns_what_its_controller_declares(bench, name):
 
 @pytest.mark.parametrize("name", ALL)
 def test_layout_is_the_blocks_declarations(bench, name):
-    for filters in (True, False):
-        layout = loop_layout(name, filters)
-        sys_, x0 = closed_loop_system(bench, Scenario(controller=name, filters=filters))
+    spooled = bench.replace(valve=dataclasses.replace(bench.valve, bandwidth_hz=100.0))
+    for filters, spool in ((True, False), (False, False), (True, True)):
+        layout = loop_layout(name, filters, spool)
+        sys_, x0 = closed_loop_system(spooled if spool else bench,
+                                      Scenario(controller=name, filters=filters))
         labels = [label.replace(".", "_") for label in sys_.state_labels]
         assert sorted(labels) == sorted(layout.labels)
-        by_label = dict(zip(layout.labels, initial_state(bench, name, filters)))
+        by_label = dict(zip(layout.labels, initial_state(bench, name, filters, spool=spool)))
         assert np.array_equal(x0, [by_label[label] for label in labels])
     layout = loop_layout(name)
     assert layout.labels[:len(PLANT_STATES)] == tuple(f"plant_{s.name}" for s in PLANT_STATES)
@@ -91,7 +94,8 @@ def test_recorded_columns_hold_the_signals_they_are_named_after(bench, name):
     spec = get_controller(name)
     assert tuple(run.signals) == recorded_signals(name)
     assert recorded_signals(name)[:len(LOOP_SIGNALS)] == LOOP_SIGNALS
-    assert LOOP_SIGNALS[-len(CONTROLLER_SIGNALS):] == CONTROLLER_SIGNALS
+    i = LOOP_SIGNALS.index(CONTROLLER_SIGNALS[0])
+    assert LOOP_SIGNALS[i:i + len(CONTROLLER_SIGNALS)] == CONTROLLER_SIGNALS
     c, s = pack(bench), run.signals
     gains = controller_gains(bench, run.scenario)
     ref = paper_sine(bench.cylinder.L)
@@ -102,8 +106,10 @@ def test_recorded_columns_hold_the_signals_they_are_named_after(bench, name):
         xc = tuple(s[state.name][k] for state in spec.states)
         u, saturated, _, outs = spec.law(xc, s["y"][k], s["v"][k], a, s["p1"][k], s["p2"][k],
                                          yd, vd, ad, jd, gains, c)
+        q_supply = valve_flows_and_supply(u, s["p1"][k], s["p2"][k], c)[2]
         expected = {"a": a, "F": F, "yd": yd, "vd": vd, "u": u, "saturated": float(saturated),
-                    "y_m": s["y"][k], "v_m": s["v"][k], "a_m": a,
+                    "y_m": s["y"][k], "v_m": s["v"][k], "a_m": a, "u_valve": u,
+                    "q_supply": q_supply,
                     **dict(zip((o.name for o in spec.outputs), outs))}
         for key, value in expected.items():
             assert s[key][k] == pytest.approx(value, rel=1e-12, abs=1e-12), key

@@ -33,7 +33,7 @@ def test_design_json_has_the_documented_keys_and_numbers(capsys):
     assert paper_poles == pytest.approx([-90.5, -11.3, -3.80], abs=0.05)
     assert len(d["closed_loop_poles"]["fl"]) == 3
     assert set(d["lyapunov"]) == {"lambda_max_P", "lambda_min_Q", "factor"}
-    assert set(d["operating_point"]) == {"y", "p0", "ps"}
+    assert set(d["operating_point"]) == {"y", "p1", "p2", "u", "F_load", "ps"}
 
 
 def test_design_text_is_a_table(capsys):
@@ -44,7 +44,7 @@ def test_design_text_is_a_table(capsys):
 
 def test_params_output_reads_back(capsys, tmp_path, bench):
     code, out, _ = run(capsys, "params")
-    assert code == 0 and "# m^2; piston area. printed" in out
+    assert code == 0 and "# m^2; piston area on the cap side (chamber 1). printed" in out
     path = tmp_path / "bench.toml"
     path.write_text(out.replace("M = 3.66", "M = 7.32"))
     code, out2, _ = run(capsys, "design", "--config", str(path), "--format", "json")

@@ -12,9 +12,9 @@ from pneumatic_ctrl.valve import u_hat, valve_flows
 
 def test_block_signals(bench):
     plant = cylinder_block(bench)
-    assert plant.state_labels == ["y", "v", "p1", "p2", "z"]
+    assert plant.state_labels == ["y", "v", "p1", "p2", "z", "m_air"]
     assert plant.input_labels == ["u"]
-    assert plant.output_labels == ["y", "v", "a", "p1", "p2", "F", "q1", "q2"]
+    assert plant.output_labels == ["y", "v", "a", "p1", "p2", "F", "q1", "q2", "q_supply"]
     with pytest.raises(ValueError, match="friction = 'coulomb'"):
         cylinder_block(bench, friction="coulomb")
 
@@ -23,7 +23,7 @@ def test_rest_state_is_an_equilibrium(bench):
     plant = cylinder_block(bench)
     p0 = bench.supply.p0
     for y in (0.1, 0.5, 0.9):
-        assert np.all(plant.updfcn(0, np.array([y, 0, p0, p0, 0]), np.array([0.0]), {}) == 0)
+        assert np.all(plant.updfcn(0, np.array([y, 0, p0, p0, 0, 0]), np.array([0.0]), {}) == 0)
 
 
 def test_eq5_split_into_h_and_u_hat(const):
@@ -43,14 +43,14 @@ def test_eq5_split_into_h_and_u_hat(const):
 
 def test_directions(bench, const):
     p0 = bench.supply.p0
-    a, p1d, p2d, zd, F, q1, q2 = plant_derivatives(0.5, 0.0, p0, p0, 0.0, 3.0, const, CONTINUOUS)
+    a, p1d, p2d, zd, F, q1, q2, _ = plant_derivatives(0.5, 0.0, p0, p0, 0.0, 3.0, const, CONTINUOUS)
     assert p1d > 0 and p2d < 0 and a == 0.0
     # moving towards chamber 2 with the valve shut: chamber 1 expands, chamber 2 is compressed
-    a, p1d, p2d, zd, F, q1, q2 = plant_derivatives(0.5, 0.2, p0, p0, 0.0, 0.0, const, CONTINUOUS)
+    a, p1d, p2d, zd, F, q1, q2, _ = plant_derivatives(0.5, 0.2, p0, p0, 0.0, 0.0, const, CONTINUOUS)
     assert p1d < 0 and p2d > 0 and F > 0 and a < 0
     # more pressure in chamber 1 pushes the piston towards y = L
     assert acceleration(0.5, 0.0, p0 + 1e5, p0, 0.0, const) == pytest.approx(
-        bench.cylinder.A * 1e5 / bench.cylinder.M)
+        bench.cylinder.A1 * 1e5 / bench.cylinder.M)
 
 
 def test_closed_valve_motion_is_adiabatic(bench):
@@ -58,13 +58,13 @@ def test_closed_valve_motion_is_adiabatic(bench):
     plant = cylinder_block(bench)
     cyl, p0 = bench.cylinder, bench.supply.p0
     t = np.linspace(0, 0.5, 201)
-    resp = ct.input_output_response(plant, t, 0.0, [0.5, 0.4, p0, p0, 0.0],
+    resp = ct.input_output_response(plant, t, 0.0, [0.5, 0.4, p0, p0, 0.0, 0.0],
                                     solve_ivp_kwargs=dict(rtol=1e-10, atol=1e-12, max_step=1e-4),
                                     solve_ivp_method="LSODA")
     y, p1, p2 = resp.states[0], resp.states[2], resp.states[3]
     assert np.ptp(y) > 3e-3          # it moved (the air springs and friction stop it)
-    inv1 = p1 * (cyl.V10 + cyl.A * y) ** cyl.r
-    inv2 = p2 * (cyl.V20 + cyl.A * (cyl.L - y)) ** cyl.r
+    inv1 = p1 * (cyl.V10 + cyl.A1 * y) ** cyl.r
+    inv2 = p2 * (cyl.V20 + cyl.A2 * (cyl.L - y)) ** cyl.r
     assert np.ptp(inv1) / inv1[0] < 1e-6 and np.ptp(inv2) / inv2[0] < 1e-6
 
 
@@ -78,9 +78,10 @@ def test_original_and_continuous_plant_agree_when_sliding(const):
 def test_outputs(bench):
     plant = cylinder_block(bench)
     p0 = bench.supply.p0
-    out = plant.outfcn(0, np.array([0.5, 0.1, p0 + 2e4, p0, 1e-5]), np.array([2.0]), {})
-    y, v, a, p1, p2, F, q1, q2 = out
+    out = plant.outfcn(0, np.array([0.5, 0.1, p0 + 2e4, p0, 1e-5, 0.0]), np.array([2.0]), {})
+    y, v, a, p1, p2, F, q1, q2, q_supply = out
     cyl, fr = bench.cylinder, bench.friction
     assert (y, v, p1, p2) == (0.5, 0.1, p0 + 2e4, p0)
-    assert a == pytest.approx((cyl.A * 2e4 - fr.sigma2 * 0.1 - F) / cyl.M)
+    assert a == pytest.approx((cyl.A1 * 2e4 - fr.sigma2 * 0.1 - F) / cyl.M)
     assert q1 > 0 > q2
+    assert q_supply == q1           # u > 0: chamber 1 fills from the supply

@@ -26,16 +26,16 @@ def test_jacobian_against_hand_derivation(bench):
     """Entries of the linearized plant, each derived by hand from Eqs. 1-4, 9-13."""
     lin = linearize_plant(bench)
     cyl, fr, p0 = bench.cylinder, bench.friction, bench.supply.p0
-    V1 = cyl.V10 + cyl.A * cyl.L / 2
-    V2 = cyl.V20 + cyl.A * cyl.L / 2
+    V1 = cyl.V10 + cyl.A1 * cyl.L / 2
+    V2 = cyl.V20 + cyl.A1 * cyl.L / 2
     A = lin.A
     assert A[0, 1] == pytest.approx(1.0)
-    assert A[1, 2] == pytest.approx(cyl.A / cyl.M, rel=1e-6)
-    assert A[1, 3] == pytest.approx(-cyl.A / cyl.M, rel=1e-6)
+    assert A[1, 2] == pytest.approx(cyl.A1 / cyl.M, rel=1e-6)
+    assert A[1, 3] == pytest.approx(-cyl.A1 / cyl.M, rel=1e-6)
     assert A[1, 1] == pytest.approx(-fr.sigma2 / cyl.M, rel=1e-6)
     assert A[1, 4] == pytest.approx(-fr.sigma0 / cyl.M, rel=1e-6)
-    assert A[2, 1] == pytest.approx(-cyl.A * cyl.r * p0 / V1, rel=1e-6)
-    assert A[3, 1] == pytest.approx(cyl.A * cyl.r * p0 / V2, rel=1e-6)
+    assert A[2, 1] == pytest.approx(-cyl.A1 * cyl.r * p0 / V1, rel=1e-6)
+    assert A[3, 1] == pytest.approx(cyl.A1 * cyl.r * p0 / V2, rel=1e-6)
     # continuous LuGre at v = 0: S1(0) = 0 and d(v S1)/dv = 0, so z neither moves nor is moved
     assert abs(A[4, 1]) < 1e-6 and abs(A[4, 4]) < 1e-6
     assert lin.B[2, 0] > 0 and lin.B[3, 0] < 0

@@ -31,7 +31,7 @@ def test_plant_pushed_into_the_end_stop_stays_there(bench):
     cyl = bench.cylinder
     depth = y.max() - cyl.L
     assert 0 < depth < 2e-4                              # stopped within 0.2 mm
-    assert cyl.V20 + cyl.A * (cyl.L - y.max()) > 0.5 * cyl.V20
+    assert cyl.V20 + cyl.A1 * (cyl.L - y.max()) > 0.5 * cyl.V20
     assert abs(v[-1]) < 1e-3 and y[-1] > cyl.L - 1e-4   # at rest on the stop
     # chamber 2 exhausted; the model has no reverse flow through the exhaust port, so a
     # small rebound can leave it a little below patm (documented)
@@ -59,7 +59,7 @@ def test_runaway_raises_with_time_state_and_trajectory(bench, engine, tmp_path):
                  gains=(-20.0, 0.0, 0.0))
     err = info.value
     assert 0 < err.t < 3.0
-    assert set(err.state) == {"y", "v", "p1", "p2", "z"}     # PVA has no state of its own
+    assert set(err.state) == {"y", "v", "p1", "p2", "z", "m_air"}   # PVA has no state of its own
     assert err.result.t[-1] <= err.t + 1e-12 and err.result.t.size > 10
     assert np.all(np.isfinite(err.result.signals["y"]))
     err.result.save(tmp_path / "partial.npz")

@@ -11,7 +11,7 @@ def _replace(bench, section, **changes):
 
 
 @pytest.mark.parametrize("section, field, value, rule", [
-    ("cylinder", "A", -4.19e-4, "must be positive"),
+    ("cylinder", "A1", -4.19e-4, "must be positive"),
     ("cylinder", "V10", 0.0, "must be positive"),
     ("cylinder", "M", math.nan, "must be finite"),
     ("cylinder", "L", math.inf, "must be finite"),
@@ -46,7 +46,7 @@ def test_valid_values_are_stored_as_floats(bench):
 
 def test_dataclasses_are_frozen(bench):
     with pytest.raises(dataclasses.FrozenInstanceError):
-        bench.cylinder.A = 1.0
+        bench.cylinder.A1 = 1.0
 
 
 def test_every_default_has_a_provenance_of_a_known_kind(bench):
@@ -58,7 +58,7 @@ def test_every_default_has_a_provenance_of_a_known_kind(bench):
 
 def test_printed_values_are_the_papers(bench):
     cyl = bench.cylinder
-    assert (cyl.A, cyl.L, cyl.V10, cyl.V20, cyl.M) == (4.19e-4, 1.0, 1.96e-6, 4.91e-6, 3.66)
+    assert (cyl.A1, cyl.L, cyl.V10, cyl.V20, cyl.M) == (4.19e-4, 1.0, 1.96e-6, 4.91e-6, 3.66)
     assert (cyl.r, cyl.R, cyl.T) == (1.4, 286.9, 293.15)
     assert bench.provenance["cylinder.k_stop"].startswith("assumed")
     f = bench.filters
@@ -70,9 +70,9 @@ def test_derived_values_follow_eq33(bench):
     # a2 = sigma2 / M and a1 = r A^2 p0 (1/V1 + 1/V2) / M at mid-stroke, independently recomputed
     cyl = bench.cylinder
     assert bench.friction.sigma2 / cyl.M == pytest.approx(19.13, rel=1e-12)
-    V1 = cyl.V10 + cyl.A * cyl.L / 2
-    V2 = cyl.V20 + cyl.A * cyl.L / 2
-    a1 = cyl.r * cyl.A**2 * bench.supply.p0 * (1 / V1 + 1 / V2) / cyl.M
+    V1 = cyl.V10 + cyl.A1 * cyl.L / 2
+    V2 = cyl.V20 + cyl.A1 * cyl.L / 2
+    a1 = cyl.r * cyl.A1**2 * bench.supply.p0 * (1 / V1 + 1 / V2) / cyl.M
     assert a1 == pytest.approx(325.54, rel=1e-12)
     assert bench.supply.p0 == pytest.approx(5.161e5, rel=1e-3)
 
@@ -85,4 +85,4 @@ def test_bench_rejects_wrong_section_type(bench):
 def test_replace_drops_provenance_of_replaced_section(bench):
     new = bench.replace(friction=_replace(bench, "friction", F_C=20.0))
     assert "friction.F_C" not in new.provenance
-    assert new.provenance["cylinder.A"] == bench.provenance["cylinder.A"]
+    assert new.provenance["cylinder.A1"] == bench.provenance["cylinder.A1"]

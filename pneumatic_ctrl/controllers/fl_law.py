@@ -1,11 +1,15 @@
 """The pieces the feedback-linearizing controllers share (Eqs. 22-27 and Remark 2).
 
-The FL law in its dimensionally consistent form (see ``docs/model.rst``)::
+The FL law in its dimensionally consistent form (see ``docs/model.rst``),
+on the bench's areas::
 
-    u^ = M/A (w + sigma2/M a) - h + Fdot^/A,   w = jd - k1 e - k2 e' - k3 e''
+    u^ = M/A1 (w + sigma2/M a) - h + Fdot^/A1,   w = jd - k1 e - k2 e' - k3 e''
 
-with ``e = y - yd`` and the measured ``y, v, a``, then the valve inversion of
-Remark 2 turns ``u^`` into a voltage. ``Fdot^`` comes from a friction observer
+with ``e = y - yd`` and the measured ``y, v, a``, ``u^`` and ``h`` the input
+and state terms of ``d(p1 - (A2/A1) p2)/dt``; then the valve inversion of
+Remark 2 turns ``u^`` into a voltage. A constant load or gravity has no
+term: the law asks for a jerk, and their derivative is zero; what the
+controller must know is the moving mass ``M``, payload included. ``Fdot^`` comes from a friction observer
 with the structure of the continuous LuGre model, driven by the measured
 velocity and acceleration. Every function takes the packed bench ``c`` the
 controller believes, which need not be the plant's.
@@ -32,8 +36,8 @@ def friction_observer(v, a, z_hat, c):
 @jit
 def fl_u_hat_for(w, y, v, a, p1, p2, F_hat_dot, c):
     """Eq. 22 (corrected): the ``u^`` [Pa/s] that gives the jerk ``w`` [m/s^3] on the model."""
-    alpha = c.M / c.A * (w + c.sigma2 / c.M * a)
-    return alpha - h_term(y, v, p1, p2, c) + F_hat_dot / c.A
+    alpha = c.M / c.A1 * (w + c.sigma2 / c.M * a)
+    return alpha - h_term(y, v, p1, p2, c) + F_hat_dot / c.A1
 
 
 @jit
