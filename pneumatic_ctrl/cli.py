@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import sys
 
 from .bench_io import BenchFileError, bench_to_toml, load_bench
@@ -113,12 +114,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("design", help="linear model (Eq. 33), every controller's gains, "
                                       "Lyapunov bound",
-                       description="Linearize the plant at mid-stroke, design the gains of "
-                                   "every registered controller (FL error dynamics, PVA "
-                                   "pole placement, SMC surface and switching gain) and solve "
-                                   "the Lyapunov equation of Eq. 31.")
+                       description="Linearize the plant at rest at a position (mid-stroke "
+                                   "by default), at the pressures that hold its load, design "
+                                   "the gains of every registered controller (FL error "
+                                   "dynamics, PVA pole placement, SMC surface and switching "
+                                   "gain) and solve the Lyapunov equation of Eq. 31.")
     _add_config(p)
     _add_spec(p)
+    p.add_argument("--at", type=float, metavar="Y",
+                   help="position [m] from the cap end where the plant is linearized "
+                        "(default: mid-stroke, L/2)")
     p.add_argument("--format", choices=("text", "json"), default="text",
                    help="text table (default) or JSON for scripts (SI units)")
     p.add_argument("--gamma", type=float, metavar="G",
@@ -414,6 +419,10 @@ def _cmd_simulate(args):
     else:
         print(f"  RK4: {summary['n_steps']} steps of {summary['dt']:g} s, integration took "
               f"{summary['sim_wall_s']:.3f} s")
+    peak = summary["peak_pressure_pa"]
+    print(f"  air consumption     {summary['air_consumption_nl']:.3f} normal litres (ANR)")
+    print(f"  peak pressures      p1 {peak['p1'] / 1e5:.3f} bar, p2 {peak['p2'] / 1e5:.3f} bar "
+          "(absolute)")
     print(f"  voltage saturated:  {'yes' if summary['saturated'] else 'no'}")
     print(f"  hit an end stop:    {'yes' if summary['hit_end_stop'] else 'no'}")
     believed = (f"yes (the controller believes {args.controller_config})"
@@ -498,10 +507,14 @@ def _cmd_design(args):
     bench = _bench(args)
     # the paper's numbers sit beside ours only for the paper's bench (Eq. 33) and, for the
     # FL gains, its specification too
-    paper = bench == paper_bench()
+    paper = bench == paper_bench() and (args.at is None or args.at == bench.cylinder.L / 2)
     paper_spec = paper and not common
+    if args.at is not None and not (math.isfinite(args.at)
+                                    and 0.0 < args.at < bench.cylinder.L):
+        raise UsageError(f"--at {args.at!r}: the position must lie inside the stroke "
+                         f"(0, {bench.cylinder.L:g}) m")
     try:
-        d = design(bench, specs=specs, **fl_spec)
+        d = design(bench, args.at, specs=specs, **fl_spec)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     report = d.as_dict()
@@ -519,7 +532,7 @@ def _cmd_design(args):
         f"Operating point: y = {op.y:.4g} m, p1 = {op.p1:.6g} Pa, p2 = {op.p2:.6g} Pa, "
         f"u = {op.u:.4g} V (load {op.F_load:.4g} N along +y; ps = {op.ps:.6g} Pa)",
         "",
-        "Linear model (Eq. 33): Y/U = b0 / (s (s^2 + a2 s + a1))",
+        f"Linear model (Eq. 33) at y = {op.y:.4g} m: Y/U = b0 / (s (s^2 + a2 s + a1))",
         f"  {'':4} {'ours':>12} {'paper':>10}" if paper else None,
     ]
     for key in ("b0", "a1", "a2"):

@@ -111,7 +111,7 @@ def _sealed_rest(bench):
 def _chamber_balance(flow_of, lo, hi):
     """The pressure in ``[lo, hi]`` where ``flow_of(p)`` (falling in p) vanishes."""
     from scipy.optimize import brentq
-    return brentq(flow_of, lo, hi, xtol=1e-9, rtol=4e-16, maxiter=200)
+    return brentq(flow_of, lo, hi, xtol=1e-9, rtol=1e-15, maxiter=200)
 
 
 def _pressures_at(u, c):
@@ -147,6 +147,6 @@ def _leaking_rest(bench, y):
         raise ValueError(f"Load: the leaking valve cannot hold this load at any voltage: "
                          f"A1 p1 - A2 p2 - {need:.6g} N spans [{f_lo:.6g}, {f_hi:.6g}] N "
                          "over u in [-u_max, u_max]")
-    u = brentq(excess, lo, hi, xtol=1e-12, rtol=4e-16, maxiter=200)
+    u = brentq(excess, lo, hi, xtol=1e-12, rtol=1e-15, maxiter=200)
     p1, p2 = _pressures_at(u, c)
     return p1, p2, u

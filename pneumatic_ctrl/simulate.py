@@ -64,6 +64,10 @@ def time_grid(t_final: float, dt: float, decimate: int):
     return n_steps, times
 
 
+#: Density [kg/m^3] of air at the ISO 8778 reference atmosphere (20 C, 100 kPa, 65 % RH).
+ANR_DENSITY = 1.185
+
+
 @dataclass
 class SimulationResult:
     """Signals of one run on the recorded time grid, with how it was obtained.
@@ -124,6 +128,19 @@ class SimulationResult:
         """Largest absolute position error [mm] in ``[t_from, t_to]`` [s]."""
         return float(np.max(np.abs(self.error[self._window(t_from, t_to)])) * 1e3)
 
+    def air_consumption_nl(self) -> float:
+        """Air drawn from the supply over the run, in normal litres.
+
+        The mass ``m_air`` [kg] integrated with the loop, over the density of
+        the ISO 8778 reference atmosphere (20 C, 100 kPa: 1.185 kg/m^3), the
+        "ANR" litres of pneumatic catalogues.
+        """
+        return float(self.signals["m_air"][-1]) / ANR_DENSITY * 1e3
+
+    def peak_pressures_pa(self) -> dict:
+        """The largest absolute pressure [Pa] recorded in each chamber."""
+        return {"p1": float(np.max(self.signals["p1"])), "p2": float(np.max(self.signals["p2"]))}
+
     def move_metrics(self) -> dict | None:
         """For a rest-to-rest move: how it ends.
 
@@ -172,6 +189,8 @@ class SimulationResult:
             "saturated_steps": self.saturated_steps, "hit_end_stop": self.hit_end_stop,
             "end_stop_steps": self.end_stop_steps, "sim_wall_s": self.sim_wall_s,
             "model_mismatch": self.model_mismatch,
+            "air_consumption_nl": self.air_consumption_nl(),
+            "peak_pressure_pa": self.peak_pressures_pa(),
             **({"move": move} if move is not None else {}),
             "gains": dict(zip(get_controller(s.controller).gain_names, self.gains)),
             **({"solver": self.solver} if self.solver else {}),
