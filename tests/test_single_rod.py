@@ -1,0 +1,150 @@
+"""Single-rod cylinders, loads and gravity: the equilibrium, Eq. 33 generalised, holding a load."""
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pneumatic_ctrl import paper_bench
+from pneumatic_ctrl.bench_io import load_bench
+from pneumatic_ctrl.closed_loop import Scenario
+from pneumatic_ctrl.cylinder import acceleration, chamber_volumes, pressure_rates
+from pneumatic_ctrl.design import linear_model
+from pneumatic_ctrl.equilibrium import holding_force, operating_point
+from pneumatic_ctrl.packed import pack
+from pneumatic_ctrl.params import STANDARD_GRAVITY, Cylinder, Load
+from pneumatic_ctrl.references import MoveReference
+from pneumatic_ctrl.simulate import simulate
+
+EXAMPLE = Path(__file__).resolve().parent.parent / "docs" / "examples" / "vertical_axis.toml"
+
+
+def dnci32(bench, *, incline_deg=0.0, payload=0.0):
+    """A DNCI-32-like cylinder on the paper's valve: 32 mm bore, 12 mm rod, 500 mm stroke."""
+    bore, rod = 0.032, 0.012
+    A1 = math.pi / 4 * bore**2
+    cyl = dataclasses.replace(bench.cylinder, A1=A1, A2=A1 - math.pi / 4 * rod**2, L=0.5,
+                              V10=9e-6, V20=9e-6, M=1.0 + payload)
+    return bench.replace(cylinder=cyl, load=Load(incline_deg=incline_deg))
+
+
+@pytest.mark.parametrize("incline, payload", [(0.0, 0.0), (90.0, 5.0), (-30.0, 2.0)])
+def test_equilibrium_balances_the_forces_and_eq33_generalises(bench, incline, payload):
+    b = dnci32(bench, incline_deg=incline, payload=payload)
+    cyl, c = b.cylinder, pack(b)
+    for y in (0.1, 0.25, 0.4):
+        op = operating_point(b, y)
+        # the force balance at rest, to 1e-9 of the pneumatic force
+        net = cyl.A1 * op.p1 - cyl.A2 * op.p2 - b.supply.patm * (cyl.A1 - cyl.A2) \
+            + b.load.force(cyl.M)
+        assert abs(net) <= 1e-9 * cyl.A1 * op.p1
+        assert acceleration(y, 0.0, op.p1, op.p2, 0.0, c) == pytest.approx(0.0, abs=1e-9)
+        # the convention of the sealed valve: the area-weighted mean pressure is p0
+        assert (cyl.A1 * op.p1 + cyl.A2 * op.p2) / (cyl.A1 + cyl.A2) == pytest.approx(
+            b.supply.p0, rel=1e-12)
+        # by hand: a1 = r (A1^2 p1 / V1 + A2^2 p2 / V2) / M at the computed equilibrium
+        V1, V2 = chamber_volumes(y, c)
+        a1 = cyl.r * (cyl.A1**2 * op.p1 / V1 + cyl.A2**2 * op.p2 / V2) / cyl.M
+        assert linear_model(b, y).a1 == pytest.approx(a1, rel=5e-3)
+
+
+def test_gravity_and_load_signs(bench):
+    up = dnci32(bench, incline_deg=90.0, payload=5.0)
+    assert up.load.force(up.cylinder.M) == pytest.approx(-6.0 * STANDARD_GRAVITY)
+    # lifting against gravity needs more pressure on the cap side than the unloaded axis
+    flat = dnci32(bench, payload=5.0)
+    assert operating_point(up).p1 > operating_point(flat).p1
+    pushed = flat.replace(load=Load(F_ext=50.0))
+    assert holding_force(pushed) == pytest.approx(holding_force(flat) - 50.0)
+
+
+def test_rod_side_volume_and_pressure_rate_use_its_own_area(bench):
+    b = dnci32(bench)
+    c = pack(b)
+    V1, V2 = chamber_volumes(0.2, c)
+    assert V1 == pytest.approx(9e-6 + b.cylinder.A1 * 0.2)
+    assert V2 == pytest.approx(9e-6 + b.cylinder.A2 * 0.3)
+    # closed valve, moving: each chamber is compressed by its own area (Eqs. 1, 2)
+    p1d, p2d = pressure_rates(0.2, 0.1, 5e5, 5e5, 0.0, 0.0, c)
+    assert p1d == pytest.approx(-c.r * 5e5 * b.cylinder.A1 * 0.1 / V1)
+    assert p2d == pytest.approx(c.r * 5e5 * b.cylinder.A2 * 0.1 / V2)
+
+
+def test_a_rodless_cylinder_is_the_paper_bench(bench):
+    assert Cylinder(**{**{f.name: getattr(bench.cylinder, f.name)
+                          for f in dataclasses.fields(bench.cylinder)
+                          if f.name not in ("A1", "A2")}, "A": 4.19e-4}) == bench.cylinder
+    assert operating_point(bench).p1 == operating_point(bench).p2 == bench.supply.p0
+
+
+def _move(L):
+    # at rest for 0.3 s first: holding the load before it moves
+    return MoveReference(y0=0.1, y1=0.4, t0=0.3, T=1.0)
+
+
+@pytest.mark.parametrize("filters", [False, True])
+def test_vertical_axis_holds_and_tracks_with_the_payload_known(bench, filters):
+    """FL-DF lifts 5 kg on a vertical axis; told the payload (its mass) or not.
+
+    Measured: filters off, 3e-12 mm RMS known, 8.4 mm unknown; filters on, 2.0 mm known
+    (a +/-1.2 mm hunt after the move, the filters' lag), 28 mm unknown.
+    """
+    plant = dnci32(bench, incline_deg=90.0, payload=5.0)
+    sc = Scenario(controller="fl-df", t_final=2.8, reference=_move(0.5), y0=0.1,
+                  filters=filters)
+    known = simulate(plant, sc)
+    # the controller that does not know of the payload: 1 kg moving mass, horizontal
+    unknown = simulate(plant, sc, dnci32(bench))
+    # holding: at rest before the move it does not sag
+    assert abs(known.signals["y"][known.t <= 0.3] - 0.1).max() < 1e-6
+    if filters:
+        assert known.rms_error_mm() < 3.0
+        assert unknown.rms_error_mm() > 10.0 * known.rms_error_mm()
+    else:
+        # exact cancellation: gravity drops out of the jerk law, the mass does not
+        assert known.rms_error_mm() < 1e-6
+        assert unknown.rms_error_mm() > 5.0
+    assert unknown.model_mismatch and not known.model_mismatch
+
+
+def test_a_load_the_cylinder_cannot_hold_is_refused(bench):
+    b = dnci32(bench)
+    push = b.cylinder.A1 * (b.supply.ps - b.supply.patm)
+    with pytest.raises(ValueError, match=r"Load.F_ext = -500.0: the cylinder cannot hold this "
+                                         r"load: it needs 500 N pushing .* at most 481\.48\d N"):
+        b.replace(load=Load(F_ext=-500.0))
+    assert push == pytest.approx(481.483, abs=1e-3)
+    with pytest.raises(ValueError, match="Load.incline_deg = 90.0: .* pushes at most"):
+        b.replace(cylinder=dataclasses.replace(b.cylinder, M=60.0), load=Load(incline_deg=90.0))
+
+
+def test_example_bench_file_reads_and_holds_its_load():
+    b = load_bench(EXAMPLE)
+    assert b.valve_law == "iso6358" and b.valve.leaks() and b.supply.p0 is None
+    op = operating_point(b)
+    # the leaking valve holds the payload with a small steady voltage
+    assert 0.0 < op.u < 0.05 * b.valve.u_max
+    net = b.cylinder.A1 * op.p1 - b.cylinder.A2 * op.p2 - holding_force(b)
+    assert abs(net) <= 1e-9 * b.cylinder.A1 * op.p1
+    run = simulate(b, Scenario(controller="fl-df", t_final=1.5, reference=_move(b.cylinder.L),
+                               y0=0.1))
+    assert np.all(np.abs(run.signals["y"][run.t <= 0.3] - 0.1) < 1e-6)
+    # the air drawn from the supply is the integral of the recorded supply flow
+    m = np.trapezoid(run.signals["q_supply"], run.t)
+    assert run.signals["m_air"][-1] == pytest.approx(m, rel=1e-3)
+    assert run.air_consumption_nl() == pytest.approx(m / 1.185 * 1e3, rel=1e-3)
+    # holding still, the leaking valve draws its null leakage
+    leak = run.signals["q_supply"][run.t <= 0.3]
+    assert np.all(leak > 0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", ["fl-df", "pva"])
+def test_engines_agree_on_the_vertical_iso_axis(controller):
+    b = load_bench(EXAMPLE)
+    sc = Scenario(controller=controller, t_final=2.0, reference=_move(b.cylinder.L), y0=0.1)
+    fast, slow = simulate(b, sc), simulate(b, sc, engine="iosys")
+    assert fast.rms_error_mm() == pytest.approx(slow.rms_error_mm(), rel=0.01)
+    assert fast.air_consumption_nl() == pytest.approx(slow.air_consumption_nl(), rel=0.01)
