@@ -25,6 +25,21 @@ def _replace(section, **change):
     return run
 
 
+def _iso(**change):
+    def run():
+        from pneumatic_ctrl.valve_laws.iso6358 import ISO6358Valve
+        ISO6358Valve(**{"u_max": 10.0, "C": 2.75e-8, "b": 0.3, **change})
+    return run
+
+
+def _with_load(**load):
+    def run():
+        from pneumatic_ctrl.params import Load
+        b = _bench()
+        b.replace(load=Load(**load))
+    return run
+
+
 def _simulate(engine="fast", **kwargs):
     def run():
         from pneumatic_ctrl.closed_loop import Scenario
@@ -124,6 +139,12 @@ def _sine(**kw):
     return make
 
 
+def _leaking_with_p0():
+    from pneumatic_ctrl.valve_laws.iso6358 import ISO6358Valve
+    b = _bench()
+    b.replace(valve=ISO6358Valve(u_max=10.0, C=2.75e-8, b=0.3, C_leak=1e-10))
+
+
 #: (what is wrong, Python call or CLI argv, expected exception or exit status, fragment)
 PYTHON_CASES = [
     ("negative piston area", _replace("cylinder", A1=-4.19e-4), ValueError, "Cylinder.A1 = -0.000419: must be positive"),
@@ -172,6 +193,20 @@ PYTHON_CASES = [
     ("valve with a dead zone", _valve_opening((-0.02, 1.02, 0.0, 0.0)), ValueError, "ServoValve.fu_fill1 = (-0.02, 1.02, 0.0, 0.0): the opening cubic is negative near u = 0 (a dead zone or overlap)"),
     ("valve with no gain at u = 0", _valve_opening((0.0, 0.0, 1.0, 0.0)), ValueError, "the opening cubic is without slope at u = 0 (zero flow gain)"),
     ("sparse samples the spline swings through", _call(_oscillating_spline), ValueError, "but the quintic spline through these 7 samples swings to"),
+    ("rod-side area above the cap side's", _replace("cylinder", A2=5e-4), ValueError, "Cylinder.A2 = 0.0005: must not exceed A1 = 0.000419"),
+    ("zero rod-side area", _replace("cylinder", A2=0.0), ValueError, "Cylinder.A2 = 0.0: must be positive"),
+    ("negative sonic conductance", _iso(C=-1e-8), ValueError, "ISO6358Valve.C = -1e-08: must be positive"),
+    ("negative leakage conductance", _iso(C_leak=-1e-10), ValueError, "ISO6358Valve.C_leak = -1e-10: must be >= 0"),
+    ("critical ratio of 1", _iso(b=1.0), ValueError, "ISO6358Valve.b = 1.0: must lie in (0, 1)"),
+    ("dead zone beyond the voltage range", _iso(u_dead=12.0), ValueError, "ISO6358Valve.u_dead = 12.0: must be below u_max = 10.0"),
+    ("spool damping without a bandwidth", _replace("valve", damping=0.7), ValueError, "ServoValve.damping = 0.7: needs bandwidth_hz"),
+    ("incline beyond vertical", _with_load(incline_deg=120.0), ValueError, "Load.incline_deg = 120.0: must lie in [-90, 90] degrees"),
+    ("load the cylinder cannot push", _with_load(F_ext=-300.0), ValueError, "Load.F_ext = -300.0: the cylinder cannot hold this load: it needs 300 N pushing at rest, and at full supply pressure it pushes at most 250.845 N (A1 (ps - patm))"),
+    ("load the cylinder cannot pull", _with_load(F_ext=300.0), ValueError, "it pulls at most 250.845 N (A2 (ps - patm))"),
+    ("unknown valve law", _toml(lambda t: t.replace('law = "polynomial"', 'law = "bernoulli"')), ValueError, "bench.toml: valve.law = 'bernoulli': must be one of polynomial, iso6358"),
+    ("a key of another valve law", _toml(lambda t: t.replace("u_max = 10.0", "u_max = 10.0\nC = 2.75e-8")), ValueError, "unknown key valve.C for law 'polynomial': it belongs to law 'iso6358' (set valve.law = 'iso6358' to use it)"),
+    ("both A and A1 in a bench file", _toml(lambda t: t.replace("A1 = 0.000419", "A = 0.000419\nA1 = 0.000419")), ValueError, "cylinder.A and cylinder.A1 both given"),
+    ("p0 with a leaking valve", _call(_leaking_with_p0), ValueError, "Supply.p0 = 516090.1614549524: must be left out: the valve leaks"),
 ]
 
 #: (what is wrong, argv after "pneumatic-ctrl", expected exit status, fragment of stderr)
@@ -198,6 +233,7 @@ CLI_CASES = [
     ("run too long to record", ["simulate", "--controller", "pva", "--t-final", "1e6"], 2, "GiB, above the 2 GiB a run may take: record every"),
     ("reference file with ';' between columns", ["simulate", "--controller", "pva", "--reference", SEMICOLON_CSV], 2, "rows of two comma-separated numbers t [s], y [m]; the first data line is '0;0.5'"),
     ("overshoot of zero", ["design", "--spec", "overshoot=0"], 2, "FLSpec.overshoot = 0.0: must lie in (0, 1)"),
+    ("linearization outside the stroke", ["design", "--at", "1.5"], 2, "--at 1.5: the position must lie inside the stroke (0, 1) m"),
     ("SMC design field for PVA", ["simulate", "--controller", "pva", "--spec", "mass_uncertainty=0.2"], 2, "design field mass_uncertainty: pva has no such field"),
     ("unknown design field", ["design", "--spec", "foo=1"], 2, "design field foo: no controller has such a field"),
 ]
