@@ -15,6 +15,7 @@ from .cylinder import chamber_volumes
 from .errors import SimulationError
 
 __all__ = ["state_violation", "VIOLATIONS", "SimulationError", "rk4_bristle_dt_limit",
+           "rk4_spool_dt_limit",
            "RK4_REAL_AXIS_LIMIT", "valve_speed_limit"]
 
 OK = 0
@@ -67,6 +68,21 @@ def rk4_bristle_dt_limit(friction, v_max: float) -> float:
     """
     rate = friction.sigma0 * v_max / friction.F_C
     return math.inf if rate == 0 else RK4_REAL_AXIS_LIMIT / rate
+
+
+def rk4_spool_dt_limit(valve) -> float:
+    """Largest RK4 step [s] that is stable on the spool's response (inf without one).
+
+    A first-order spool has the real eigenvalue ``-w``; a second-order one
+    ``w (-zeta +/- j sqrt(1 - zeta^2))``, of modulus ``w``. RK4's stability
+    region reaches 2.785 along the negative real axis and 2.828 along the
+    imaginary one, and no less than 2.61 in any direction between: ``w dt <= 2.5``
+    is inside it for any damping.
+    """
+    if valve.bandwidth_hz is None:
+        return math.inf
+    w = 2.0 * math.pi * valve.bandwidth_hz
+    return (RK4_REAL_AXIS_LIMIT if valve.damping is None else 2.5) / w
 
 
 def valve_speed_limit(bench) -> float:

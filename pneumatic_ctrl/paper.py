@@ -24,7 +24,7 @@ from .geometry import chamber_volumes
 from .params import Bench, Cylinder, Filters, Friction, Load, Supply
 from .valve_fit import fit_valve_polynomials, iso6358_curves
 
-__all__ = ["paper_bench", "PAPER_EQ33", "PAPER_FL_GAINS", "PAPER_PVA_GAINS",
+__all__ = ["paper_bench", "paper_iso_valve", "PAPER_EQ33", "PAPER_FL_GAINS", "PAPER_PVA_GAINS",
            "PAPER_DESIGN_SPEC"]
 
 #: Eq. 33 as printed: ``Y/U = b0 / (s (s^2 + a2 s + a1))`` [b0 in m/(V s^3)].
@@ -100,7 +100,7 @@ def paper_bench() -> Bench:
         "supply.p0": "derived: Eq. 33, a1 = r A^2 p0 (1/V1 + 1/V2) / M at y = L/2",
     })
 
-    b = 0.3
+    b = PAPER_VALVE_B
     x0 = p0 / ps
     unit_valve = _valve_at(b, ps, patm, u_max)
     # Eq. 33's b0 = A r R T / M * q_max / u_max * (fp_fill1 fu_fill1'(0) / V1
@@ -145,3 +145,30 @@ def paper_bench() -> Bench:
                                 "rodless cylinder; gravity plays no part in its model)")
     return Bench(cylinder=cyl, supply=supply, valve=valve, friction=friction,
                  filters=filters, load=load, provenance=prov)
+
+
+#: The critical pressure ratio assumed for the paper's valve (its cubics are fitted to it).
+PAPER_VALVE_B = 0.3
+
+
+def paper_iso_valve(bench: Bench | None = None):
+    """The ISO 6358 valve that the paper bench's cubics of Eq. 3 are fitted to.
+
+    The cubics approximate an ISO 6358 orifice of critical ratio ``b = 0.3``
+    on each port with a linear spool, normalised by the choked flow from the
+    supply; so ``q_max = C rho0 sqrt(T0/T) ps`` gives the conductance ``C``.
+    Simulating with it instead of the cubics shows what the fit costs.
+
+    Returns
+    -------
+    ISO6358Valve
+        With ``u_max`` of the bench's valve, no dead zone, no leakage.
+    """
+    import math
+
+    from .valve_laws.iso6358 import ISO6358Valve
+
+    bench = paper_bench() if bench is None else bench
+    proto = ISO6358Valve(u_max=bench.valve.u_max, C=1.0, b=PAPER_VALVE_B)
+    choked = proto.rho0 * math.sqrt(proto.T0 / bench.cylinder.T) * bench.supply.ps
+    return dataclasses.replace(proto, C=bench.valve.q_max / choked)

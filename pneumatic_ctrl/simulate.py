@@ -26,6 +26,7 @@ from .cylinder import friction_model_code
 from .filters import butterworth2_matrices, cutoffs
 from .errors import SimulationInterrupted
 from .limits import (RK4_REAL_AXIS_LIMIT, VIOLATIONS, SimulationError, rk4_bristle_dt_limit,
+                     rk4_spool_dt_limit,
                      state_violation)
 from .packed import pack
 from .references import TABLE, MoveReference
@@ -294,6 +295,12 @@ def simulate(bench, scenario: Scenario, controller_bench=None, *, engine: str = 
                           f"the bristle state at speeds up to {v_max:.3g} m/s "
                           f"(sigma0 |v| / F_C = {RK4_REAL_AXIS_LIMIT / dt_limit:.4g} 1/s): "
                           "expect a runaway; use a smaller dt", RuntimeWarning, stacklevel=2)
+        spool_dt = rk4_spool_dt_limit(bench.valve)
+        if dt > spool_dt:
+            raise ValueError(f"valve.bandwidth_hz = {bench.valve.bandwidth_hz!r}: the spool's "
+                             f"response is too fast for the fixed step dt = {dt:g} s (RK4 "
+                             f"is stable on it up to dt = {spool_dt:.3g} s); use a smaller dt "
+                             "or leave the spool out if it is that fast")
     if isinstance(reference, MoveReference) and reference.t0 + reference.T > scenario.t_final:
         warnings.warn(f"the move ends at t = {reference.t0 + reference.T:g} s, after t_final = "
                       f"{scenario.t_final:g} s: no settling to report", RuntimeWarning,

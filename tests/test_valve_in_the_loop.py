@@ -1,0 +1,71 @@
+"""The valve law and the spool in the closed loop: ISO 6358 against its cubic fit, spool lag."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from pneumatic_ctrl.closed_loop import Scenario
+from pneumatic_ctrl.packed import pack
+from pneumatic_ctrl.paper import paper_iso_valve
+from pneumatic_ctrl.simulate import simulate
+from pneumatic_ctrl.spool import spool_rates
+
+
+def _spooled(bench, hz, damping=None):
+    return bench.replace(valve=dataclasses.replace(bench.valve, bandwidth_hz=hz,
+                                                   damping=damping))
+
+
+@pytest.mark.parametrize("controller, filters", [("fl-df", True), ("fl-df", False),
+                                                 ("fl-pd", True), ("pva", True)])
+def test_iso_law_and_its_cubic_fit_give_close_closed_loops(bench, controller, filters):
+    """The paper's cubics are a fit of this ISO 6358 valve; the loops differ by the fit.
+
+    Measured over 10 s: FL-DF +0.5 % (filters on), 0 % (off: the inversion is exact for
+    either law), FL-PD +0.6 %, PVA -0.9 %.
+    """
+    iso = bench.replace(valve=paper_iso_valve(bench))
+    sc = Scenario(controller=controller, filters=filters)
+    cubic, exact = simulate(bench, sc).rms_error_mm(), simulate(iso, sc).rms_error_mm()
+    assert exact == pytest.approx(cubic, rel=0.015)
+    if controller == "fl-df" and not filters:
+        assert exact == pytest.approx(cubic, rel=1e-6)
+
+
+def test_spool_rates_are_the_declared_responses(bench):
+    first = pack(_spooled(bench, 100.0))
+    w = 2 * math.pi * 100.0
+    assert spool_rates(1.0, 0.0, 3.0, first) == pytest.approx((w * 2.0, 0.0))
+    second = pack(_spooled(bench, 100.0, 0.7))
+    assert spool_rates(1.0, 5.0, 3.0, second) == pytest.approx(
+        (5.0, w * w * 2.0 - 2 * 0.7 * w * 5.0))
+    assert spool_rates(1.0, 5.0, 3.0, pack(bench)) == (0.0, 0.0)
+
+
+def test_spool_lag_costs_the_fl_design_more_the_slower_it_is(bench):
+    """FL-DF on the paper's case with the spool's lag it does not know of (fig. in docs).
+
+    Measured: 6.89 mm RMS without, 7.18 at 200 Hz, 7.49 at 100 Hz, 8.17 at 50 Hz.
+    """
+    sc = Scenario(controller="fl-df")
+    ideal = simulate(bench, sc)
+    rms = {hz: simulate(_spooled(bench, hz), sc).rms_error_mm() for hz in (50.0, 200.0, 2000.0)}
+    assert rms[50.0] > rms[200.0] > ideal.rms_error_mm()
+    # a fast spool is the ideal one
+    assert rms[2000.0] == pytest.approx(ideal.rms_error_mm(), rel=5e-3)
+    run = simulate(_spooled(bench, 50.0), Scenario(controller="fl-df", t_final=1.0))
+    u, uv = run.signals["u"], run.signals["u_valve"]
+    assert not np.allclose(u, uv) and np.max(np.abs(uv)) <= bench.valve.u_max
+    assert np.array_equal(ideal.signals["u"], ideal.signals["u_valve"])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", ["fl-df", "pva"])
+def test_engines_agree_with_an_iso_valve_and_a_second_order_spool(bench, controller):
+    b = _spooled(bench.replace(valve=paper_iso_valve(bench)), 100.0, 0.7)
+    sc = Scenario(controller=controller, t_final=3.0)
+    fast, slow = simulate(b, sc), simulate(b, sc, engine="iosys")
+    assert fast.rms_error_mm() == pytest.approx(slow.rms_error_mm(), rel=0.01)
+    assert fast.air_consumption_nl() == pytest.approx(slow.air_consumption_nl(), rel=0.01)
