@@ -152,8 +152,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "sample spacing [s] (default 1e-4)")
     p.add_argument("--decimate", type=int, default=10, metavar="N",
                    help="record every N-th step (default 10)")
-    p.add_argument("--pva-gains", choices=("rule", "paper"), default="rule",
-                   help="PVA gains by the paper's rule (default) or as printed")
+    p.add_argument("--pva-gains", choices=("rule", "paper", "scheduled"), default="rule",
+                   help="PVA gains by the paper's rule at mid-stroke (default), as printed, "
+                        "or scheduled: the rule at 10 positions along the stroke, "
+                        "interpolated (the same as --controller pva-scheduled)")
     refs = p.add_mutually_exclusive_group()
     refs.add_argument("--reference", metavar="FILE.csv",
                       help="track a sampled trajectory instead of the paper's sine: a CSV file "
@@ -329,10 +331,17 @@ def _reference(args):
 def _scenario(args):
     from .closed_loop import Scenario
     reference, y0 = _reference(args)
-    spec = _spec_for(args.controller, _spec_values(args))
+    controller, gain_set = args.controller, args.pva_gains
+    if gain_set == "scheduled":
+        if controller not in ("pva", "pva-scheduled"):
+            raise UsageError(f"--pva-gains scheduled: only for --controller pva, not "
+                             f"{controller!r}")
+        # scheduling changes the law (it interpolates): a controller of its own
+        controller, gain_set = "pva-scheduled", "rule"
+    spec = _spec_for(controller, _spec_values(args))
     try:
-        return Scenario(controller=args.controller, filters=args.filters == "on",
-                        t_final=args.t_final, pva_gains=args.pva_gains, reference=reference,
+        return Scenario(controller=controller, filters=args.filters == "on",
+                        t_final=args.t_final, pva_gains=gain_set, reference=reference,
                         spec=spec, y0=y0)
     except (ValueError, TypeError) as exc:
         raise UsageError(str(exc)) from None

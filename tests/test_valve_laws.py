@@ -55,7 +55,7 @@ def _phi(x, b, m):
 
 
 def _orifice(p_up, p_down, v, T):
-    """Flow per unit conductance from p_up to p_down >= ... (p_up >= p_down) [kg/s / (m^3/(s Pa))]."""
+    """Mass flow per unit conductance from p_up to p_down <= p_up [kg/s per m^3/(s Pa)]."""
     assert p_up >= p_down
     return v.rho0 * math.sqrt(v.T0 / T) * p_up * _phi(p_down / p_up, v.b, v.m)
 
@@ -258,15 +258,17 @@ ROUND_TRIP_CASES = ("polynomial", "polynomial-single-rod", "iso", "iso-dead", "i
 def test_inversion_round_trip(bench, case):
     """u, sat = invert_valve(uh); unless saturated, u_hat(valve_flows(u)) == uh.
 
-    Measured (seeded, 10^4 uniform uh per case): worst relative error 6.0e-16 (2.7 eps)
-    for the laws without dead zone and leakage, 4.4e-13 with them. The relative error is
+    Measured (this seed, 10^4 uniform uh per case): worst relative error 6.0e-16 (2.7 eps)
+    for the laws without dead zone and leakage, 3.4e-14 with them (4.4e-13 with another
+    seed), so the 1e-9 asked for holds with a wide margin. The relative error is
     not the right measure there: u = u_dead + s (u_max - u_dead) is stored to an ulp of
     the voltage, and with leakage u^ crosses zero inside the range (uh = uh_0 + s G), so
     the error of u^ is absolute, about one voltage ulp times the flow gain. In units of
     eps u_max G, with G = (uh(u_max) - uh(-u_max)) / (2 (u_max - u_dead)) the mean gain,
-    the worst over all cases, tiny targets included, is 3.2; asserted below 4. For tiny
-    targets (uh - uh_0 down to 1e-12 of full scale) with a dead zone the relative error
-    reaches 6e-6: the inverse cannot be finer than the voltage's resolution at u_dead.
+    the worst over all cases, tiny targets included, is 3.1 (3.2 with another seed);
+    asserted below 4. For tiny targets (uh - uh_0 down to 1e-12 of full scale) with a
+    dead zone the relative error reaches 6e-6: the inverse cannot be finer than the
+    voltage's resolution at u_dead, so only the absolute bound is asserted for them.
     """
     b = _case_bench(bench, case)
     c = pack(b)

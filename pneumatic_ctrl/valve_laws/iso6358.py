@@ -59,6 +59,8 @@ class ISO6358Valve(ValveBase):
 
     def _check_relations(self):
         super()._check_relations()
+        if not self.b < X_LAMINAR:
+            fail(self, "b", self.b, f"must be below {X_LAMINAR} (where the flow turns laminar)")
         if not self.u_dead < self.u_max:
             fail(self, "u_dead", self.u_dead, f"must be below u_max = {self.u_max!r}")
 
@@ -91,7 +93,9 @@ def equations(jit) -> LawEquations:
 
     @jit
     def opening(u, c):
-        """Spool opening ``s`` in [0, 1] at voltage ``u`` [V]."""
+        """Spool opening ``s`` in [0, 1] at voltage ``u`` [V] (closed for a NaN, as Eq. 3)."""
+        if not (u > 0.0 or u < 0.0):
+            return 0.0
         s = (abs(u) - c.u_dead) / (c.u_max - c.u_dead)
         return min(max(s, 0.0), 1.0)
 
