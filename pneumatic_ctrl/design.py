@@ -355,7 +355,9 @@ class ControllerDesign:
 
 def _design_warnings(label, gain_set, gains, poles, filtered):
     """What a designer must hear about: negative gains, unstable poles."""
-    out = [f"{label} ({gain_set}): negative gain {k} = {v:.4g}" for k, v in gains.items() if v < 0]
+    negative = [f"{k} = {v:.4g}" for k, v in gains.items() if v < 0]
+    out = ([f"{label} ({gain_set}): negative gain{'s' if len(negative) > 1 else ''} "
+            + ", ".join(negative)] if negative else [])
     for where, p in (("", poles), (" with the filters", filtered)):
         unstable = [z for z in p if z.real > 0]
         if unstable:

@@ -47,7 +47,8 @@ def test_equilibrium_balances_the_forces_and_eq33_generalises(bench, incline, pa
         # by hand: a1 = r (A1^2 p1 / V1 + A2^2 p2 / V2) / M at the computed equilibrium
         V1, V2 = chamber_volumes(y, c)
         a1 = cyl.r * (cyl.A1**2 * op.p1 / V1 + cyl.A2**2 * op.p2 / V2) / cyl.M
-        assert linear_model(b, y).a1 == pytest.approx(a1, rel=5e-3)
+        # measured: 1.5e-11 (the issue asks 0.5 %)
+        assert linear_model(b, y).a1 == pytest.approx(a1, rel=1e-8)
 
 
 def test_gravity_and_load_signs(bench):
