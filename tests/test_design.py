@@ -178,4 +178,4 @@ def test_design_warns_on_unstable_loops_and_negative_gains(bench, capsys):
     # a stiff, light cylinder: a1 above k2 makes the rule's velocity gain negative
     light = bench.replace(cylinder=dataclasses.replace(bench.cylinder, M=0.3))
     warnings = design(light).as_dict()["warnings"]
-    assert any(w.startswith("PVA (rule): negative gain k_vel") for w in warnings)
+    assert any(w.startswith("PVA (rule): negative gain") and "k_vel = -" in w for w in warnings)

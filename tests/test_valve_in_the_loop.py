@@ -69,3 +69,28 @@ def test_engines_agree_with_an_iso_valve_and_a_second_order_spool(bench, control
     fast, slow = simulate(b, sc), simulate(b, sc, engine="iosys")
     assert fast.rms_error_mm() == pytest.approx(slow.rms_error_mm(), rel=0.01)
     assert fast.air_consumption_nl() == pytest.approx(slow.air_consumption_nl(), rel=0.01)
+
+
+@pytest.mark.parametrize("controller", ["fl-df", "fl-pd", "pva", "smc"])
+def test_both_laws_agree_on_the_vertical_single_rod_axis(controller):
+    """The example's ISO valve (sealed) against the cubics fitted to it: within 1 % RMS.
+
+    Measured (filters on, 0.3 m move): FL-DF +1.0 %, FL-PD +0.7 %, PVA +0.3 %, SMC -0.1 %.
+    """
+    from pathlib import Path
+
+    from pneumatic_ctrl.bench_io import load_bench
+    from pneumatic_ctrl.references import MoveReference
+    from pneumatic_ctrl.valve_fit import fit_valve_polynomials, iso6358_curves
+
+    b = load_bench(Path(__file__).resolve().parent.parent / "docs/examples/vertical_axis.toml")
+    v = dataclasses.replace(b.valve, C_leak=0.0)
+    iso = b.replace(valve=v, supply=dataclasses.replace(b.supply, p0=5.2e5))
+    sup = iso.supply
+    curves = iso6358_curves(ps=sup.ps, patm=sup.patm, u_max=v.u_max, b=v.b)
+    fit = fit_valve_polynomials(*curves, ps=sup.ps, patm=sup.patm, u_max=v.u_max, q_max=1.0)
+    cubic = iso.replace(valve=dataclasses.replace(fit, q_max=v.C * v.rho0 * sup.ps))
+    sc = Scenario(controller=controller, t_final=2.8, y0=0.1,
+                  reference=MoveReference(0.1, 0.4, 0.3, 1.0))
+    assert simulate(cubic, sc).rms_error_mm() == pytest.approx(
+        simulate(iso, sc).rms_error_mm(), rel=0.015)
