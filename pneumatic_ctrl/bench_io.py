@@ -45,6 +45,7 @@ def bench_from_toml(text: str, *, source: str = "<string>") -> Bench:
                              f"expected {', '.join(SECTIONS)}")
     sections = {}
     read = []
+    defaults = {}
     for name in SECTIONS:
         if name not in data:
             if name in OPTIONAL_SECTIONS:
@@ -88,7 +89,14 @@ def bench_from_toml(text: str, *, source: str = "<string>") -> Bench:
         read += [f"{name}.{key}" for key in table if key != "A"]
         if name == "cylinder" and "A" in table:
             read += ["cylinder.A1", "cylinder.A2"]
-    prov = {key: f"read from {source}" for key in read}
+        defaults.update({f"{name}.{k}": f.metadata["provenance"] for k, f in fields.items()
+                         if k not in table and "provenance" in f.metadata})
+    for name in OPTIONAL_SECTIONS:
+        if name not in data:
+            defaults.update({f"{name}.{f.name}": f.metadata["provenance"]
+                             for f in dataclasses.fields(SECTIONS[name])
+                             if "provenance" in f.metadata})
+    prov = {**defaults, **{key: f"read from {source}" for key in read}}
     try:
         return Bench(**sections, provenance=prov)
     except ValueError as exc:

@@ -26,15 +26,23 @@ RULES = {
 }
 
 
-def spec(unit: str, doc: str, rule: str = "positive", **default):
-    """Field metadata: unit, one-line meaning and validation rule.
+def spec(unit: str, doc: str, rule: str = "positive", *, provenance: str | None = None,
+         **default):
+    """Field metadata: unit, one-line meaning, validation rule and, for a default, its provenance.
 
     ``default=`` (or ``default=None`` for an optional field) is passed on to
     :func:`dataclasses.field`; an optional field left at None is not checked.
+    A field with a default must say where the default comes from
+    (``provenance``): a bench file that leaves it out gets that sentence.
     """
     if rule not in RULES:
         raise ValueError(f"unknown rule {rule!r}")
-    return field(metadata={"unit": unit, "doc": doc, "rule": rule}, **default)
+    if default.get("default") is not None and provenance is None:
+        raise ValueError(f"a default needs its provenance ({doc})")
+    meta = {"unit": unit, "doc": doc, "rule": rule}
+    if provenance is not None:
+        meta["provenance"] = provenance
+    return field(metadata=meta, **default)
 
 
 def fail(obj, name, value, rule):

@@ -137,9 +137,11 @@ class Load(_Validated):
     gravity pulls the moving mass with ``M g sin(incline)`` towards ``-y``.
     """
 
-    F_ext: float = _spec("N", "constant external force along +y", "real", default=0.0)
+    F_ext: float = _spec("N", "constant external force along +y", "real", default=0.0,
+                         provenance="default: no external force")
     incline_deg: float = _spec("deg", "angle of +y above the horizontal (90: extends upwards)",
-                               "incline", default=0.0)
+                               "incline", default=0.0,
+                               provenance="default: horizontal axis (no gravity along it)")
 
     def force(self, M: float) -> float:
         """Net constant force [N] along ``+y`` on a moving mass ``M`` [kg]."""

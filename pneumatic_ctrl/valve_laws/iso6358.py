@@ -48,14 +48,18 @@ class ISO6358Valve(ValveBase):
 
     C: float = spec("m^3/(s Pa)", "sonic conductance of a port at full opening")
     b: float = spec("1", "critical pressure ratio", "open_fraction")
-    m: float = spec("1", "subsonic index", default=0.5)
+    m: float = spec("1", "subsonic index", default=0.5,
+                    provenance="default: 0.5, ISO 6358's index when none is measured")
     u_dead: float = spec("V", "dead zone (overlap) of the spool around u = 0",
-                         "nonnegative", default=0.0)
+                         "nonnegative", default=0.0,
+                         provenance="default: a critically centred spool (no overlap)")
     C_leak: float = spec("m^3/(s Pa)", "null leakage conductance of each chamber to supply "
-                         "and to exhaust", "nonnegative", default=0.0)
+                         "and to exhaust", "nonnegative", default=0.0,
+                         provenance="default: no leakage")
     rho0: float = spec("kg/m^3", "density of air at the ISO 8778 reference conditions",
-                       default=1.185)
-    T0: float = spec("K", "temperature of the ISO 8778 reference conditions", default=293.15)
+                       default=1.185, provenance="printed: ISO 8778 (20 C, 100 kPa, 65 % RH)")
+    T0: float = spec("K", "temperature of the ISO 8778 reference conditions", default=293.15,
+                     provenance="printed: ISO 8778 (20 C)")
 
     def _check_relations(self):
         super()._check_relations()

@@ -39,9 +39,11 @@ class ValveBase(Validated):
 
     u_max: float = spec("V", "largest control voltage (|u| <= u_max)")
     bandwidth_hz: float | None = spec(
-        "Hz", "spool bandwidth (optional; none: the spool follows u at once)", default=None)
+        "Hz", "spool bandwidth (optional; none: the spool follows u at once)", default=None,
+        provenance="default: none, the spool follows u at once")
     damping: float | None = spec(
-        "1", "spool damping ratio (optional; given: a second-order spool)", default=None)
+        "1", "spool damping ratio (optional; given: a second-order spool)", default=None,
+        provenance="default: none (a first-order spool if bandwidth_hz is given)")
 
     def _check_relations(self):
         if self.damping is not None and self.bandwidth_hz is None:
