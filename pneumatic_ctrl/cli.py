@@ -173,6 +173,13 @@ def build_parser() -> argparse.ArgumentParser:
                            "otherwise; reports final error, overshoot and 2 %% settling time")
     p.add_argument("--y0", type=float, metavar="Y",
                    help="initial piston position [m], at rest (default L/2)")
+    p.add_argument("--load", metavar="FILE.csv",
+                   help="a time-varying external force along +y: CSV with a header line and "
+                        "columns t [s], F [N] (cubic spline through the samples), added to "
+                        "the bench's [load]")
+    p.add_argument("--load-feedforward", action="store_true",
+                   help="tell the controller the --load profile: the FL laws feed its rate "
+                        "forward (default: a disturbance it does not know)")
     p.add_argument("--method", default="LSODA",
                    help="solve_ivp method of the iosys engine (default LSODA)")
     p.add_argument("--rtol", type=float, default=1e-7, help="iosys engine rtol (default 1e-7)")
@@ -278,28 +285,46 @@ def _check_out_dir(option, path):
         raise UsageError(f"{option} {path!r}: cannot write in the folder")
 
 
-def _read_trajectory(path, smoothing=0.0):
-    """A sampled reference from a CSV file with columns t, y (header line first)."""
+def _read_columns(option, path, names):
+    """The first two columns of a CSV file (header line first) as float arrays."""
     import numpy as np
-    from .references import SampledReference
 
     try:
         with open(path) as f:
             lines = [line.strip() for line in f if line.strip()]
         data = np.genfromtxt(lines[1:], delimiter=",", dtype=float, ndmin=2)
     except OSError:
-        raise UsageError(f"--reference {path}: no such file or unreadable") from None
+        raise UsageError(f"{option} {path}: no such file or unreadable") from None
     except UnicodeDecodeError:
-        raise UsageError(f"--reference {path}: not a text file") from None
+        raise UsageError(f"{option} {path}: not a text file") from None
     if len(lines) < 2 or data.shape[1] < 2 or np.all(np.isnan(data[:, :2]), axis=0).any():
         first = lines[1] if len(lines) > 1 else (lines[0] if lines else "")
-        raise UsageError(f"--reference {path}: expected a header line, then rows of two "
-                         f"comma-separated numbers t [s], y [m]; the first data line is "
+        raise UsageError(f"{option} {path}: expected a header line, then rows of two "
+                         f"comma-separated numbers {names}; the first data line is "
                          f"{first[:40]!r}")
+    return data[:, 0], data[:, 1]
+
+
+def _read_trajectory(path, smoothing=0.0):
+    """A sampled reference from a CSV file with columns t, y (header line first)."""
+    from .references import SampledReference
+
+    t, y = _read_columns("--reference", path, "t [s], y [m]")
     try:
-        return SampledReference(data[:, 0], data[:, 1], smoothing=smoothing)
+        return SampledReference(t, y, smoothing=smoothing)
     except ValueError as exc:
         raise UsageError(f"--reference {path}: {exc}") from None
+
+
+def _read_load(path):
+    """A load profile from a CSV file with columns t, F (header line first)."""
+    from .loads import LoadProfile
+
+    t, F = _read_columns("--load", path, "t [s], F [N]")
+    try:
+        return LoadProfile(t, F)
+    except ValueError as exc:
+        raise UsageError(f"--load {path}: {exc}") from None
 
 
 def _numbers(option, text, count):
@@ -342,7 +367,8 @@ def _scenario(args):
     try:
         return Scenario(controller=controller, filters=args.filters == "on",
                         t_final=args.t_final, pva_gains=gain_set, reference=reference,
-                        spec=spec, y0=y0)
+                        spec=spec, y0=y0, load=_read_load(args.load) if args.load else None,
+                        load_feedforward=args.load_feedforward)
     except (ValueError, TypeError) as exc:
         raise UsageError(str(exc)) from None
 
@@ -437,6 +463,9 @@ def _cmd_simulate(args):
     believed = (f"yes (the controller believes {args.controller_config})"
                 if summary["model_mismatch"] else "no")
     print(f"  model mismatch:     {believed}")
+    if args.load:
+        told = "told the controller" if args.load_feedforward else "not told the controller"
+        print(f"  load profile:       {args.load} ({told})")
     print("  gains: " + ", ".join(f"{k} = {v:.6g}" for k, v in summary["gains"].items()))
     if args.out:
         print(f"  signals written to {args.out}")

@@ -30,6 +30,7 @@ from .references import REFERENCE_SIGNALS, paper_sine, reference_block
 from .spool import spool_block, spool_states
 
 __all__ = ["Scenario", "controller_gains", "closed_loop_system", "initial_state",
+           "bench_at_start",
            "loop_layout", "plant_side_blocks", "recorded_signals", "recorded_signal_specs",
            "LOOP_SIGNALS", "LOOP_SIGNAL_SPECS",
            "PVA_GAIN_SETS"]
@@ -57,6 +58,7 @@ LOOP_SIGNAL_SPECS = (
            "model)"),
     Signal("q_supply", "kg/s", "mass flow drawn from the supply"),
     Signal("m_air", "kg", "air drawn from the supply since t = 0"),
+    Signal("F_load", "N", "external load and gravity along +y (the bench's and the profile's)"),
 )
 LOOP_SIGNALS = tuple(s.name for s in LOOP_SIGNAL_SPECS)
 
@@ -90,6 +92,14 @@ class Scenario:
     y0 : float, optional
         Initial piston position [m], at rest; default mid-stroke ``L/2`` (assumed:
         the paper does not say).
+    load : LoadProfile, optional
+        A time-varying external force added to the bench's constant load
+        (:class:`~pneumatic_ctrl.loads.LoadProfile`); the run starts at rest
+        holding the total load at ``t = 0``.
+    load_feedforward : bool
+        Whether the controller is told the load profile: the FL laws then feed
+        its rate forward (a constant load needs nothing, see ``docs/cylinders.rst``).
+        Default False: the profile is a disturbance the controller does not know.
     """
 
     controller: str = "fl-df"
@@ -100,6 +110,8 @@ class Scenario:
     friction: str = "continuous"
     spec: object = None
     y0: float | None = None
+    load: object = field(default=None, compare=False)
+    load_feedforward: bool = False
 
     def __post_init__(self):
         ctrl = get_controller(self.controller)
@@ -115,6 +127,12 @@ class Scenario:
         if self.y0 is not None and not (isinstance(self.y0, (int, float))
                                         and math.isfinite(self.y0)):
             raise ValueError(f"y0 = {self.y0!r}: must be a finite position [m]")
+        from .loads import LoadProfile
+        if self.load is not None and not isinstance(self.load, LoadProfile):
+            raise TypeError(f"load = {self.load!r}: must be a LoadProfile or None")
+        if not isinstance(self.load_feedforward, bool):
+            raise TypeError(f"load_feedforward = {self.load_feedforward!r}: must be True or "
+                            "False")
         if self.spec is not None and not isinstance(self.spec, ctrl.spec_type):
             raise ValueError(f"spec = {self.spec!r}: controller {self.controller!r} takes a "
                              f"{ctrl.spec_type.__name__}")
@@ -200,6 +218,22 @@ def recorded_signals(controller: str) -> tuple:
     return tuple(s.name for s in recorded_signal_specs(controller))
 
 
+def bench_at_start(bench, load=None):
+    """``bench`` with the load profile's force at ``t = 0`` added to its constant load.
+
+    The run starts at rest holding that total; a profile the cylinder cannot
+    hold at ``t = 0`` is refused, naming the force.
+    """
+    if load is None:
+        return bench
+    import dataclasses
+    F0 = load(0.0)[0]
+    try:
+        return bench.replace(load=dataclasses.replace(bench.load, F_ext=bench.load.F_ext + F0))
+    except ValueError as exc:
+        raise ValueError(f"load profile at t = 0 ({F0:.6g} N): {exc}") from None
+
+
 def initial_state(bench, controller: str = "fl-df", filters: bool = True,
                   y0: float | None = None, spool: bool = True) -> np.ndarray:
     """Initial state in the order of :func:`loop_layout`.
@@ -251,6 +285,9 @@ def closed_loop_system(bench, scenario: Scenario, *, controller_bench=None, gain
     ctrl = controller_block(scenario.controller, model, gains)
     ref = reference_block(reference)
     blocks = [ref, plant, ctrl]
+    if scenario.load is not None:
+        from .loads import load_block
+        blocks.append(load_block(scenario.load))
     spool = bench.valve.spool_order > 0
     if spool:
         blocks.append(spool_block(bench))
@@ -258,6 +295,10 @@ def closed_loop_system(bench, scenario: Scenario, *, controller_bench=None, gain
     else:
         connections = [["plant.u", "controller.u"]]
     connections += [["controller.p1", "plant.p1"], ["controller.p2", "plant.p2"]]
+    if scenario.load is not None:
+        connections.append(["plant.F_var", "load.F_var"])
+        if scenario.load_feedforward:
+            connections.append(["controller.load_rate", "load.F_var_dot"])
     connections += [[f"controller.{s}", f"reference.{s}"] for s in ("yd", "vd", "ad", "jd")]
     if scenario.filters:
         blocks += list(instrument_filters(model.filters))
@@ -283,7 +324,8 @@ def closed_loop_system(bench, scenario: Scenario, *, controller_bench=None, gain
                           outlist=outlist, outputs=outputs, name="closed_loop",
                           check_unused=False)
     layout = loop_layout(scenario.controller, scenario.filters, spool)
-    x_layout = dict(zip(layout.labels, initial_state(bench, scenario.controller,
+    start = bench_at_start(bench, scenario.load)
+    x_layout = dict(zip(layout.labels, initial_state(start, scenario.controller,
                                                      scenario.filters, scenario.y0, spool)))
     x0 = np.array([x_layout[label.replace(".", "_")] for label in sys.state_labels])
     return sys, x0

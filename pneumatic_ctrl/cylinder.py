@@ -34,6 +34,8 @@ __all__ = [
     "PLANT_STATES",
     "PLANT_STATE_NAMES",
     "PLANT_OUTPUTS",
+    "PLANT_INPUTS",
+    "with_varying_load",
     "initial_state",
 ]
 
@@ -48,7 +50,9 @@ PLANT_STATES = (
     Signal("m_air", "kg", "air drawn from the supply since t = 0", atol=1e-6),
 )
 PLANT_STATE_NAMES = tuple(s.name for s in PLANT_STATES)
-PLANT_OUTPUTS = ("y", "v", "a", "p1", "p2", "F", "q1", "q2", "q_supply")
+PLANT_OUTPUTS = ("y", "v", "a", "p1", "p2", "F", "q1", "q2", "q_supply", "F_load")
+#: The plant's inputs: the spool's voltage [V] and the time-varying external force [N].
+PLANT_INPUTS = ("u", "F_var")
 _FRICTION_MODELS = {"original": ORIGINAL, "continuous": CONTINUOUS}
 
 
@@ -145,8 +149,21 @@ def pneumatics(y, v, p1, p2, u, c):
 
 
 @jit
-def plant_derivatives(y, v, p1, p2, z, u, c, friction_model):
+def with_varying_load(a, F_var, c):
+    """Eq. 4's time-varying external force ``F_var`` [N]: the acceleration [m/s^2] with it.
+
+    The constant load and gravity are in :func:`acceleration` (``c.F_load``);
+    a load profile adds ``F_var / M`` (zero without one, exactly).
+    """
+    return a + F_var / c.M
+
+
+@jit
+def plant_derivatives(y, v, p1, p2, z, u, F_var, c, friction_model):
     """Right-hand side of the plant and the signals it produces on the way.
+
+    ``F_var`` [N] is the time-varying part of the external force (0 without a
+    load profile).
 
     Returns
     -------
@@ -155,6 +172,7 @@ def plant_derivatives(y, v, p1, p2, z, u, c, friction_model):
         ``dv/dt = a`` and ``dm_air/dt = q_supply``.
     """
     a, z_dot, F = mechanics(y, v, p1, p2, z, c, friction_model)
+    a = with_varying_load(a, F_var, c)
     p1_dot, p2_dot, q1, q2, q_supply = pneumatics(y, v, p1, p2, u, c)
     return a, p1_dot, p2_dot, z_dot, F, q1, q2, q_supply
 
@@ -183,10 +201,13 @@ def cylinder_block(bench: Bench, *, friction: str = "continuous", name: str = "p
     Returns
     -------
     control.NonlinearIOSystem
-        States ``y, v, p1, p2, z, m_air``; input ``u`` [V]; outputs ``y`` [m],
+        States ``y, v, p1, p2, z, m_air``; inputs ``u`` [V] and ``F_var`` [N]
+        (the time-varying part of the external force; leave it unconnected
+        for none); outputs ``y`` [m],
         ``v`` [m/s], ``a`` [m/s^2], ``p1``, ``p2`` [Pa], ``F`` [N] (dry
-        friction), ``q1``, ``q2`` [kg/s] (valve flows) and ``q_supply``
-        [kg/s] (drawn from the supply).
+        friction), ``q1``, ``q2`` [kg/s] (valve flows), ``q_supply``
+        [kg/s] (drawn from the supply) and ``F_load`` [N] (load and gravity
+        along +y).
 
     Examples
     --------
@@ -195,6 +216,8 @@ def cylinder_block(bench: Bench, *, friction: str = "continuous", name: str = "p
     >>> plant = cylinder_block(paper_bench())
     >>> plant.state_labels
     ['y', 'v', 'p1', 'p2', 'z', 'm_air']
+    >>> plant.input_labels
+    ['u', 'F_var']
     """
     c = pack(bench)
     code = friction_model_code(friction)
@@ -202,15 +225,15 @@ def cylinder_block(bench: Bench, *, friction: str = "continuous", name: str = "p
     def updfcn(t, x, u, params):
         y, v, p1, p2, z, _ = x
         a, p1_dot, p2_dot, z_dot, _, _, _, q_supply = plant_derivatives(
-            y, v, p1, p2, z, float(u[0]), c, code)
+            y, v, p1, p2, z, float(u[0]), float(u[1]), c, code)
         return np.array([v, a, p1_dot, p2_dot, z_dot, q_supply])
 
     def outfcn(t, x, u, params):
         y, v, p1, p2, z, _ = x
-        a, _, _, _, F, q1, q2, q_supply = plant_derivatives(y, v, p1, p2, z, float(u[0]), c,
-                                                            code)
-        return np.array([y, v, a, p1, p2, F, q1, q2, q_supply])
+        a, _, _, _, F, q1, q2, q_supply = plant_derivatives(y, v, p1, p2, z, float(u[0]),
+                                                            float(u[1]), c, code)
+        return np.array([y, v, a, p1, p2, F, q1, q2, q_supply, c.F_load + float(u[1])])
 
     import control as ct
     return ct.nlsys(updfcn, outfcn, name=name, states=list(PLANT_STATE_NAMES),
-                    inputs=["u"], outputs=list(PLANT_OUTPUTS))
+                    inputs=list(PLANT_INPUTS), outputs=list(PLANT_OUTPUTS))

@@ -57,13 +57,13 @@ def linearize_plant(bench: Bench, y: float | None = None, *, friction: str = "co
         lambda t, xs, u, params: plant.outfcn(t, scale * xs, u, params),
         states=plant.nstates, inputs=plant.input_labels, outputs=plant.output_labels,
         name="plant_scaled")
-    lin = ct.linearize(scaled, op.x / scale, [op.u])
-    # the air meter feeds nothing back: its state is left out of the model
+    lin = ct.linearize(scaled, op.x / scale, [op.u, 0.0])
+    # the air meter feeds nothing back: its state is left out of the model; the input is u
     keep = [i for i, name in enumerate(PLANT_STATE_NAMES) if name != "m_air"]
     S, S_inv = np.diag(scale[keep]), np.diag(1.0 / scale[keep])
-    A, B, C = lin.A[np.ix_(keep, keep)], lin.B[keep, :], lin.C[:, keep]
-    return ct.ss(S @ A @ S_inv, S @ B, C @ S_inv, lin.D,
-                 states=[PLANT_STATE_NAMES[i] for i in keep], inputs=plant.input_labels,
+    A, B, C = lin.A[np.ix_(keep, keep)], lin.B[keep, :1], lin.C[:, keep]
+    return ct.ss(S @ A @ S_inv, S @ B, C @ S_inv, lin.D[:, :1],
+                 states=[PLANT_STATE_NAMES[i] for i in keep], inputs=["u"],
                  outputs=plant.output_labels, name="plant_linear")
 
 

@@ -21,7 +21,7 @@ import numpy as np
 from ._jit import jit, jit_inline
 from .closed_loop import plant_side_blocks, recorded_signals
 from .controllers.dispatch import controller_law, load_states, state_count, store_states
-from .cylinder import mechanics, pneumatics
+from .cylinder import mechanics, pneumatics, with_varying_load
 from .spool import spool_output, spool_rates
 from .filters import FILTERED_SIGNALS
 from .layout import LoopLayout
@@ -57,16 +57,20 @@ def _filter_rate(s0, s1, m, signal):
 
 
 @jit_inline
-def _loop_rhs(x, dx, ref, name, gains, filters_on, filt, c, cm, friction_model):
+def _loop_rhs(x, dx, ref, load, name, gains, filters_on, filt, c, cm, friction_model):
     """Closed-loop derivatives into ``dx`` for reference values ``ref = (yd, vd, ad, jd)``.
 
-    ``c`` is the plant's packed bench, ``cm`` the controller's. Returns
+    ``load = (F_var, load_rate)``: the time-varying external force [N] and the
+    rate the controller is told of [N/s]. ``c`` is the plant's packed bench,
+    ``cm`` the controller's. Returns
     ``(saturated, recorded)``: ``recorded`` holds the values of
     :data:`~pneumatic_ctrl.closed_loop.LOOP_SIGNALS`, then the controller's
     outputs and states, in :func:`~pneumatic_ctrl.closed_loop.recorded_signals` order.
     """
     y, v, p1, p2, z = x[_Y], x[_V], x[_P1], x[_P2], x[_Z]
     a, z_dot, F = mechanics(y, v, p1, p2, z, c, friction_model)
+    F_var, load_rate = load
+    a = with_varying_load(a, F_var, c)
     if filters_on:
         ym, vm, am = x[_YF], x[_VF], x[_AF]
     else:
@@ -74,7 +78,7 @@ def _loop_rhs(x, dx, ref, name, gains, filters_on, filt, c, cm, friction_model):
     yd, vd, ad, jd = ref
     xc = load_states(x, _CONTROLLER, name)
     u, saturated, dxc, outs = controller_law(name, xc, ym, vm, am, p1, p2, yd, vd, ad, jd,
-                                             gains, cm)
+                                             load_rate, gains, cm)
     u_valve = spool_output(x[_XS], u, c)
     p1_dot, p2_dot, q1, q2, q_supply = pneumatics(y, v, p1, p2, u_valve, c)
     dx[_Y] = v
@@ -94,7 +98,8 @@ def _loop_rhs(x, dx, ref, name, gains, filters_on, filt, c, cm, friction_model):
     store_states(dx, _CONTROLLER, dxc)
     # in LOOP_SIGNALS order
     recorded = (y, v, a, p1, p2, z, F, yd, vd, ym, vm, am, u,
-                1.0 if saturated else 0.0, u_valve, q_supply, x[_AIR]) + outs + xc
+                1.0 if saturated else 0.0, u_valve, q_supply, x[_AIR], c.F_load + F_var) \
+        + outs + xc
     return saturated, recorded
 
 
@@ -111,6 +116,19 @@ def _reference(t, half_index, ref_kind, ref_prm, ref_table):
 
 
 @jit_inline
+def _load(half_index, load_table, feedforward):
+    """``(F_var, load_rate)`` at half step ``half_index`` from the load table, or zeros.
+
+    A table of one row means no load profile; the rate reaches the controller
+    only when it is told (``feedforward``).
+    """
+    if load_table.shape[0] == 1:
+        return 0.0, 0.0
+    row = min(half_index, load_table.shape[0] - 1)
+    return load_table[row, 0], load_table[row, 1] if feedforward else 0.0
+
+
+@jit_inline
 def _record(out, row, t, recorded):
     out[row, 0] = t
     for i in range(len(recorded)):
@@ -119,7 +137,8 @@ def _record(out, row, t, recorded):
 
 @jit
 def run_rk4(name, x0, dt, first_step, n_steps, total_steps, decimate, gains, filters_on, filt,
-            ref_kind, ref_prm, ref_table, c, cm, friction_model, out, first_row, x_end):
+            ref_kind, ref_prm, ref_table, load_table, feedforward, c, cm, friction_model, out,
+            first_row, x_end):
     """Integrate steps ``first_step`` to ``first_step + n_steps`` of ``dt`` [s] from ``x0``.
 
     A run of ``total_steps`` may be integrated in one call or in several
@@ -133,7 +152,9 @@ def run_rk4(name, x0, dt, first_step, n_steps, total_steps, decimate, gains, fil
     acceleration filters, ``(A00, A01, A10, A11, B0, B1)`` of
     :func:`~pneumatic_ctrl.filters.butterworth2_matrices`. Tuples rather
     than arrays: they cross the many small calls per step without reference
-    counting.
+    counting. ``load_table`` holds ``(F_var, dF_var/dt)`` at every half step
+    (one row of zeros: no load profile); ``feedforward`` tells the controller
+    the rate.
 
     The state at the start of every ``decimate``-th step of the run is
     written to ``out`` from row ``first_row`` on, and the final state after
@@ -170,27 +191,30 @@ def run_rk4(name, x0, dt, first_step, n_steps, total_steps, decimate, gains, fil
     # step dt in the last bit
     t_start = 0.0 if first_step == 0 else (first_step - 1) * dt + dt
     ref_start = _reference(t_start, 2 * first_step, ref_kind, ref_prm, ref_table)
+    load_start = _load(2 * first_step, load_table, feedforward)
     for step in range(first_step, first_step + n_steps):
         t = step * dt
         # the reference at t + dt is the next step's start: each time is evaluated once
         ref_mid = _reference(t + 0.5 * dt, 2 * step + 1, ref_kind, ref_prm, ref_table)
         ref_end = _reference(t + dt, 2 * step + 2, ref_kind, ref_prm, ref_table)
-        sat1, recorded = _loop_rhs(x, rate1, ref_start, name, gains, filters_on, filt, c, cm,
-                                   friction_model)
+        load_mid = _load(2 * step + 1, load_table, feedforward)
+        load_end = _load(2 * step + 2, load_table, feedforward)
+        sat1, recorded = _loop_rhs(x, rate1, ref_start, load_start, name, gains, filters_on,
+                                   filt, c, cm, friction_model)
         if step % decimate == 0:
             _record(out, rows, t, recorded)
             rows += 1
         for i in range(n):
             xt[i] = x[i] + 0.5 * dt * rate1[i]
-        sat2 = _loop_rhs(xt, rate2, ref_mid, name, gains, filters_on, filt, c, cm,
+        sat2 = _loop_rhs(xt, rate2, ref_mid, load_mid, name, gains, filters_on, filt, c, cm,
                          friction_model)[0]
         for i in range(n):
             xt[i] = x[i] + 0.5 * dt * rate2[i]
-        sat3 = _loop_rhs(xt, rate3, ref_mid, name, gains, filters_on, filt, c, cm,
+        sat3 = _loop_rhs(xt, rate3, ref_mid, load_mid, name, gains, filters_on, filt, c, cm,
                          friction_model)[0]
         for i in range(n):
             xt[i] = x[i] + dt * rate3[i]
-        sat4 = _loop_rhs(xt, rate4, ref_end, name, gains, filters_on, filt, c, cm,
+        sat4 = _loop_rhs(xt, rate4, ref_end, load_end, name, gains, filters_on, filt, c, cm,
                          friction_model)[0]
         finite = True
         for i in range(n):
@@ -209,9 +233,10 @@ def run_rk4(name, x0, dt, first_step, n_steps, total_steps, decimate, gains, fil
                 x_end[i] = x[i]
             return rows, saturated_steps, contact_steps, step, code
         ref_start = ref_end
+        load_start = load_end
     if first_step + n_steps == total_steps:
-        recorded = _loop_rhs(x, rate1, ref_start, name, gains, filters_on, filt, c, cm,
-                             friction_model)[1]
+        recorded = _loop_rhs(x, rate1, ref_start, load_start, name, gains, filters_on, filt, c,
+                             cm, friction_model)[1]
         _record(out, rows, total_steps * dt, recorded)
         rows += 1
     for i in range(n):

@@ -18,8 +18,8 @@ import numpy as np
 
 from .bench_io import write_bytes_atomic, write_text_atomic
 from .params import Bench
-from .closed_loop import (Scenario, closed_loop_system, controller_gains, initial_state,
-                          loop_layout, recorded_signal_specs, recorded_signals)
+from .closed_loop import (Scenario, bench_at_start, closed_loop_system, controller_gains,
+                          initial_state, loop_layout, recorded_signal_specs, recorded_signals)
 from .controllers import get_controller
 from .controllers.dispatch import engine_key
 from .cylinder import friction_model_code
@@ -190,6 +190,7 @@ class SimulationResult:
             "saturated_steps": self.saturated_steps, "hit_end_stop": self.hit_end_stop,
             "end_stop_steps": self.end_stop_steps, "sim_wall_s": self.sim_wall_s,
             "model_mismatch": self.model_mismatch,
+            "load_profile": s.load is not None, "load_feedforward": s.load_feedforward,
             "air_consumption_nl": self.air_consumption_nl(),
             "peak_pressure_pa": self.peak_pressures_pa(),
             **({"move": move} if move is not None else {}),
@@ -318,7 +319,7 @@ def simulate(bench, scenario: Scenario, controller_bench=None, *, engine: str = 
 
 
 def _table_rows(reference, dt, n_steps):
-    """Half steps tabulated for a sampled reference: to just past its last sample.
+    """Half steps tabulated for a sampled reference or load: to just past its last sample.
 
     Beyond it the reference holds at rest, and the engine repeats the last
     row, so the table's size is bounded by the samples, not by ``t_final``.
@@ -384,13 +385,19 @@ def _simulate_fast(bench, model, scenario, reference, gains, dt, n_steps, decima
     layout = loop_layout(name)     # the filters' and the spool's states are kept when off
     columns = n_columns(name)
     out = np.empty((times.size, columns))
-    x0 = initial_state(bench, name, y0=scenario.y0)
+    x0 = initial_state(bench_at_start(bench, scenario.load), name, y0=scenario.y0)
+    if scenario.load is None:
+        load_table = np.zeros((1, 2))
+    else:
+        load_table = scenario.load.table(
+            np.arange(_table_rows(scenario.load, dt, n_steps)) * (dt / 2))
     if x0.size != layout.n_states:      # the compiled loop sizes its arrays from the layout
         raise RuntimeError(f"initial state has {x0.size} values, the layout {layout.n_states}")
     x_end = np.empty(x0.size)
     key = engine_key(name)
     fixed = (decimate, gains, scenario.filters, _filter_coefficients(model), reference.kind,
-             ref_prm, ref_table, pack(bench), pack(model), friction_model_code(scenario.friction))
+             ref_prm, ref_table, load_table, scenario.load_feedforward, pack(bench), pack(model),
+             friction_model_code(scenario.friction))
     # One step first, so that compiling (or loading from the disk cache) is not timed.
     run_rk4(key, x0, dt, 0, 1, 1, *fixed, np.empty((2, columns)), 0, np.empty(x0.size))
     # In chunks of simulated time: between two, Python sees a Ctrl-C, and the run so far

@@ -139,6 +139,11 @@ def _sine(**kw):
     return make
 
 
+def _repeated_load():
+    from pneumatic_ctrl.loads import LoadProfile
+    LoadProfile([0.0, 1.0, 1.0, 2.0, 3.0], [0.0] * 5)
+
+
 def _leaking_with_p0():
     from pneumatic_ctrl.valve_laws.iso6358 import ISO6358Valve
     b = _bench()
@@ -206,6 +211,7 @@ PYTHON_CASES = [
     ("unknown valve law", _toml(lambda t: t.replace('law = "polynomial"', 'law = "bernoulli"')), ValueError, "bench.toml: valve.law = 'bernoulli': must be one of polynomial, iso6358"),
     ("a key of another valve law", _toml(lambda t: t.replace("u_max = 10.0", "u_max = 10.0\nC = 2.75e-8")), ValueError, "unknown key valve.C for law 'polynomial': it belongs to law 'iso6358' (set valve.law = 'iso6358' to use it)"),
     ("both A and A1 in a bench file", _toml(lambda t: t.replace("A1 = 0.000419", "A = 0.000419\nA1 = 0.000419")), ValueError, "cylinder.A and cylinder.A1 both given"),
+    ("load profile with repeated time", _call(_repeated_load), ValueError, "t must be strictly increasing: t[1] = 1.0, t[2] = 1.0"),
     ("p0 with a leaking valve", _call(_leaking_with_p0), ValueError, "Supply.p0 = 516090.1614549524: must be left out: the valve leaks"),
 ]
 
@@ -234,6 +240,9 @@ CLI_CASES = [
     ("reference file with ';' between columns", ["simulate", "--controller", "pva", "--reference", SEMICOLON_CSV], 2, "rows of two comma-separated numbers t [s], y [m]; the first data line is '0;0.5'"),
     ("overshoot of zero", ["design", "--spec", "overshoot=0"], 2, "FLSpec.overshoot = 0.0: must lie in (0, 1)"),
     ("linearization outside the stroke", ["design", "--at", "1.5"], 2, "--at 1.5: the position must lie inside the stroke (0, 1) m"),
+    ("missing load file", ["simulate", "--controller", "fl-df", "--load", "no-such-load.csv"], 2, "--load no-such-load.csv: no such file or unreadable"),
+    ("load file with ';' between columns", ["simulate", "--controller", "fl-df", "--load", SEMICOLON_CSV], 2, "--load " + SEMICOLON_CSV + ": expected a header line, then rows of two comma-separated numbers t [s], F [N]"),
+    ("scheduled gains for an FL controller", ["simulate", "--controller", "fl-df", "--pva-gains", "scheduled"], 2, "--pva-gains scheduled: only for --controller pva, not 'fl-df'"),
     ("SMC design field for PVA", ["simulate", "--controller", "pva", "--spec", "mass_uncertainty=0.2"], 2, "design field mass_uncertainty: pva has no such field"),
     ("unknown design field", ["design", "--spec", "foo=1"], 2, "design field foo: no controller has such a field"),
 ]

@@ -57,11 +57,11 @@ def test_each_law_returns_what_its_controller_declares(bench, name):
     gains = spec.design_gains(bench)
     p0 = bench.supply.p0
     xc = tuple(s.initial for s in spec.states)
-    u, saturated, dxc, outs = spec.law(xc, 0.49, 0.0, 0.0, p0, p0, 0.5, 0.0, 0.0, 0.0, gains,
+    u, saturated, dxc, outs = spec.law(xc, 0.49, 0.0, 0.0, p0, p0, 0.5, 0.0, 0.0, 0.0, 0.0, gains,
                                        pack(bench))
     assert len(dxc) == len(spec.states) and len(outs) == len(spec.outputs)
     assert u > 0 and not saturated          # behind the reference: fill chamber 1
-    on_ref = spec.law(xc, 0.5, 0.0, 0.0, p0, p0, 0.5, 0.0, 0.0, 0.0, gains, pack(bench))
+    on_ref = spec.law(xc, 0.5, 0.0, 0.0, p0, p0, 0.5, 0.0, 0.0, 0.0, 0.0, gains, pack(bench))
     assert on_ref[0] == 0.0                  # on the reference, at rest: no action
 
 
@@ -105,11 +105,11 @@ def test_recorded_columns_hold_the_signals_they_are_named_after(bench, name):
         yd, vd, ad, jd = ref(run.t[k])
         xc = tuple(s[state.name][k] for state in spec.states)
         u, saturated, _, outs = spec.law(xc, s["y"][k], s["v"][k], a, s["p1"][k], s["p2"][k],
-                                         yd, vd, ad, jd, gains, c)
+                                         yd, vd, ad, jd, 0.0, gains, c)
         q_supply = valve_flows_and_supply(u, s["p1"][k], s["p2"][k], c)[2]
         expected = {"a": a, "F": F, "yd": yd, "vd": vd, "u": u, "saturated": float(saturated),
                     "y_m": s["y"][k], "v_m": s["v"][k], "a_m": a, "u_valve": u,
-                    "q_supply": q_supply,
+                    "q_supply": q_supply, "F_load": c.F_load,
                     **dict(zip((o.name for o in spec.outputs), outs))}
         for key, value in expected.items():
             assert s[key][k] == pytest.approx(value, rel=1e-12, abs=1e-12), key

@@ -114,9 +114,9 @@ def test_controller_block_matches_law(bench):
     g = fl_gains()
     block = controller_block("fl-pd", bench, g)
     p0 = bench.supply.p0
-    u = block.outfcn(0.0, [], np.array([0.5, 0.0, 0.0, p0, p0, 0.5, 0.0, 0.0, 0.0]), {})
+    u = block.outfcn(0.0, [], np.array([0.5, 0.0, 0.0, p0, p0, 0.5, 0.0, 0.0, 0.0, 0.0]), {})
     assert u[0] == 0.0 and u[1] == 0.0          # on the reference, at rest: no action
-    u = block.outfcn(0.0, [], np.array([0.49, 0.0, 0.0, p0, p0, 0.5, 0.0, 0.0, 0.0]), {})
+    u = block.outfcn(0.0, [], np.array([0.49, 0.0, 0.0, p0, p0, 0.5, 0.0, 0.0, 0.0, 0.0]), {})
     assert u[0] > 0                              # behind the reference: fill chamber 1
     with pytest.raises(ValueError, match="controller = 'pid'"):
         controller_block("pid", bench, g)

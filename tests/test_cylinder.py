@@ -13,8 +13,9 @@ from pneumatic_ctrl.valve import u_hat, valve_flows
 def test_block_signals(bench):
     plant = cylinder_block(bench)
     assert plant.state_labels == ["y", "v", "p1", "p2", "z", "m_air"]
-    assert plant.input_labels == ["u"]
-    assert plant.output_labels == ["y", "v", "a", "p1", "p2", "F", "q1", "q2", "q_supply"]
+    assert plant.input_labels == ["u", "F_var"]
+    assert plant.output_labels == ["y", "v", "a", "p1", "p2", "F", "q1", "q2", "q_supply",
+                                   "F_load"]
     with pytest.raises(ValueError, match="friction = 'coulomb'"):
         cylinder_block(bench, friction="coulomb")
 
@@ -23,7 +24,7 @@ def test_rest_state_is_an_equilibrium(bench):
     plant = cylinder_block(bench)
     p0 = bench.supply.p0
     for y in (0.1, 0.5, 0.9):
-        assert np.all(plant.updfcn(0, np.array([y, 0, p0, p0, 0, 0]), np.array([0.0]), {}) == 0)
+        assert np.all(plant.updfcn(0, np.array([y, 0, p0, p0, 0, 0]), np.array([0.0, 0.0]), {}) == 0)
 
 
 def test_eq5_split_into_h_and_u_hat(const):
@@ -43,10 +44,10 @@ def test_eq5_split_into_h_and_u_hat(const):
 
 def test_directions(bench, const):
     p0 = bench.supply.p0
-    a, p1d, p2d, zd, F, q1, q2, _ = plant_derivatives(0.5, 0.0, p0, p0, 0.0, 3.0, const, CONTINUOUS)
+    a, p1d, p2d, zd, F, q1, q2, _ = plant_derivatives(0.5, 0.0, p0, p0, 0.0, 3.0, 0.0, const, CONTINUOUS)
     assert p1d > 0 and p2d < 0 and a == 0.0
     # moving towards chamber 2 with the valve shut: chamber 1 expands, chamber 2 is compressed
-    a, p1d, p2d, zd, F, q1, q2, _ = plant_derivatives(0.5, 0.2, p0, p0, 0.0, 0.0, const, CONTINUOUS)
+    a, p1d, p2d, zd, F, q1, q2, _ = plant_derivatives(0.5, 0.2, p0, p0, 0.0, 0.0, 0.0, const, CONTINUOUS)
     assert p1d < 0 and p2d > 0 and F > 0 and a < 0
     # more pressure in chamber 1 pushes the piston towards y = L
     assert acceleration(0.5, 0.0, p0 + 1e5, p0, 0.0, const) == pytest.approx(
@@ -70,16 +71,18 @@ def test_closed_valve_motion_is_adiabatic(bench):
 
 def test_original_and_continuous_plant_agree_when_sliding(const):
     p0 = 5e5
-    out_c = plant_derivatives(0.3, 0.4, p0, p0, 1e-5, 2.0, const, CONTINUOUS)
-    out_o = plant_derivatives(0.3, 0.4, p0, p0, 1e-5, 2.0, const, ORIGINAL)
+    out_c = plant_derivatives(0.3, 0.4, p0, p0, 1e-5, 2.0, 0.0, const, CONTINUOUS)
+    out_o = plant_derivatives(0.3, 0.4, p0, p0, 1e-5, 2.0, 0.0, const, ORIGINAL)
     assert out_c == pytest.approx(out_o, rel=1e-6)
 
 
 def test_outputs(bench):
     plant = cylinder_block(bench)
     p0 = bench.supply.p0
-    out = plant.outfcn(0, np.array([0.5, 0.1, p0 + 2e4, p0, 1e-5, 0.0]), np.array([2.0]), {})
-    y, v, a, p1, p2, F, q1, q2, q_supply = out
+    out = plant.outfcn(0, np.array([0.5, 0.1, p0 + 2e4, p0, 1e-5, 0.0]), np.array([2.0, 0.0]),
+                       {})
+    y, v, a, p1, p2, F, q1, q2, q_supply, F_load = out
+    assert F_load == 0.0
     cyl, fr = bench.cylinder, bench.friction
     assert (y, v, p1, p2) == (0.5, 0.1, p0 + 2e4, p0)
     assert a == pytest.approx((cyl.A1 * 2e4 - fr.sigma2 * 0.1 - F) / cyl.M)

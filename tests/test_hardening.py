@@ -24,14 +24,16 @@ def test_plant_pushed_into_the_end_stop_stays_there(bench):
     """Full voltage for 2 s: the piston reaches y = L and rests on the stop, V2 > 0."""
     plant = cylinder_block(bench)
     p0 = bench.supply.p0
-    resp = ct.input_output_response(plant, np.linspace(0, 2, 401), 10.0,
-                                    [0.9, 0.0, p0, p0, 0.0], solve_ivp_method="LSODA",
+    t = np.linspace(0, 2, 401)
+    u = np.vstack([np.full(t.size, 10.0), np.zeros(t.size)])      # no varying load
+    resp = ct.input_output_response(plant, t, u, [0.9, 0.0, p0, p0, 0.0, 0.0],
+                                    solve_ivp_method="LSODA",
                                     solve_ivp_kwargs=dict(rtol=1e-8, max_step=1e-3))
     y, v = resp.states[0], resp.states[1]
     cyl = bench.cylinder
     depth = y.max() - cyl.L
     assert 0 < depth < 2e-4                              # stopped within 0.2 mm
-    assert cyl.V20 + cyl.A1 * (cyl.L - y.max()) > 0.5 * cyl.V20
+    assert cyl.V20 + cyl.A2 * (cyl.L - y.max()) > 0.5 * cyl.V20
     assert abs(v[-1]) < 1e-3 and y[-1] > cyl.L - 1e-4   # at rest on the stop
     # chamber 2 exhausted; the model has no reverse flow through the exhaust port, so a
     # small rebound can leave it a little below patm (documented)

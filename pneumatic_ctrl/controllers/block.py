@@ -9,8 +9,9 @@ from ..packed import pack
 __all__ = ["controller_block", "CONTROLLER_INPUTS", "CONTROLLER_SIGNALS"]
 
 #: Inputs of every controller block: measured y [m], v [m/s], a [m/s^2], the
-#: pressures [Pa] and the reference with its derivatives.
-CONTROLLER_INPUTS = ("y_m", "v_m", "a_m", "p1", "p2", "yd", "vd", "ad", "jd")
+#: pressures [Pa], the reference with its derivatives and the known rate of the
+#: external load [N/s] (unconnected: not told, zero).
+CONTROLLER_INPUTS = ("y_m", "v_m", "a_m", "p1", "p2", "yd", "vd", "ad", "jd", "load_rate")
 #: Outputs of every controller block, before those the controller declares.
 CONTROLLER_SIGNALS = ("u", "saturated")
 

@@ -68,20 +68,20 @@ def _spec(key):
     return CONTROLLERS[name]
 
 
-def controller_law(name, xc, y, v, a, p1, p2, yd, vd, ad, jd, gains, c):
+def controller_law(name, xc, y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c):
     """In compiled code: the law of controller ``name`` (a literal string)."""
     raise NotImplementedError("controller_law is for compiled code only")
 
 
 @overload(controller_law, inline="always")
-def _controller_law(name, xc, y, v, a, p1, p2, yd, vd, ad, jd, gains, c):
+def _controller_law(name, xc, y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c):
     spec = _spec(name)
     if spec is None:
         return None
     law = spec.law
 
-    def impl(name, xc, y, v, a, p1, p2, yd, vd, ad, jd, gains, c):
-        return law(xc, y, v, a, p1, p2, yd, vd, ad, jd, gains, c)
+    def impl(name, xc, y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c):
+        return law(xc, y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c)
     return impl
 
 

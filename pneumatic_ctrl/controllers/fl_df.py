@@ -20,10 +20,14 @@ FL_GAINS = (
 
 
 @jit
-def law(xc, y, v, a, p1, p2, yd, vd, ad, jd, gains, c):
-    """Eqs. 22-27: FL with ``dF^/dt`` from the observer state ``xc = (z_hat,)``."""
+def law(xc, y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c):
+    """Eqs. 22-27: FL with ``dF^/dt`` from the observer state ``xc = (z_hat,)``.
+
+    ``load_rate`` [N/s] is the known rate of the external load (fed forward; 0 if not told).
+    """
     z_hat_dot, F_hat, F_hat_dot = friction_observer(v, a, xc[0], c)
-    uh = fl_u_hat(y, v, a, p1, p2, yd, vd, ad, jd, F_hat_dot, gains[0], gains[1], gains[2], c)
+    uh = fl_u_hat(y, v, a, p1, p2, yd, vd, ad, jd, F_hat_dot - load_rate, gains[0], gains[1],
+                  gains[2], c)
     u, saturated = valve_voltage(uh, y, p1, p2, c)
     return u, saturated, (z_hat_dot,), (F_hat,)
 

@@ -35,7 +35,11 @@ def friction_observer(v, a, z_hat, c):
 
 @jit
 def fl_u_hat_for(w, y, v, a, p1, p2, F_hat_dot, c):
-    """Eq. 22 (corrected): the ``u^`` [Pa/s] that gives the jerk ``w`` [m/s^3] on the model."""
+    """Eq. 22 (corrected): the ``u^`` [Pa/s] that gives the jerk ``w`` [m/s^3] on the model.
+
+    ``F_hat_dot`` [N/s] is the rate of the forces the law cancels: the friction
+    estimate's, less a known load's.
+    """
     alpha = c.M / c.A1 * (w + c.sigma2 / c.M * a)
     return alpha - h_term(y, v, p1, p2, c) + F_hat_dot / c.A1
 

@@ -11,9 +11,10 @@ __all__ = ["CONTROLLER", "law"]
 
 
 @jit
-def law(xc, y, v, a, p1, p2, yd, vd, ad, jd, gains, c):
+def law(xc, y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c):
     """Eqs. 22-24 with ``dF^/dt = 0``; no state."""
-    uh = fl_u_hat(y, v, a, p1, p2, yd, vd, ad, jd, 0.0, gains[0], gains[1], gains[2], c)
+    uh = fl_u_hat(y, v, a, p1, p2, yd, vd, ad, jd, 0.0 - load_rate, gains[0], gains[1],
+                  gains[2], c)
     u, saturated = valve_voltage(uh, y, p1, p2, c)
     return u, saturated, (), ()
 

@@ -20,7 +20,7 @@ def pva_voltage(y, v, a, yd, vd, ad, k_pos, k_vel, k_acc):
 
 
 @jit
-def law(xc, y, v, a, p1, p2, yd, vd, ad, jd, gains, c):
+def law(xc, y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c):
     """Eq. 32, clipped to the valve's voltage range; no state."""
     u, saturated = clip_voltage(pva_voltage(y, v, a, yd, vd, ad, gains[0], gains[1], gains[2]),
                                 c)

@@ -47,7 +47,7 @@ def gains_at(gains, y):
 
 
 @jit
-def law(xc, y, v, a, p1, p2, yd, vd, ad, jd, gains, c):
+def law(xc, y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c):
     """Eq. 32 with the gains at the measured ``y``, clipped to the valve's range; no state."""
     k_pos, k_vel, k_acc = gains_at(gains, y)
     u, saturated = clip_voltage(pva_voltage(y, v, a, yd, vd, ad, k_pos, k_vel, k_acc), c)

@@ -83,7 +83,7 @@ def switching_gain(w_eq, a, F_hat_dot, delta_M, delta_F, eta, c):
 
 
 @jit
-def law(xc, y, v, a, p1, p2, yd, vd, ad, jd, gains, c):
+def law(xc, y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c):
     """Sliding mode with a boundary layer; state ``xc = (z_hat,)`` of the friction observer."""
     lam, eta, phi, delta_M, delta_F = gains[0], gains[1], gains[2], gains[3], gains[4]
     e0 = y - yd
@@ -98,7 +98,7 @@ def law(xc, y, v, a, p1, p2, yd, vd, ad, jd, gains, c):
         ratio = 1.0
     elif ratio < -1.0:
         ratio = -1.0
-    uh = fl_u_hat_for(w_eq - K * ratio, y, v, a, p1, p2, F_hat_dot, c)
+    uh = fl_u_hat_for(w_eq - K * ratio, y, v, a, p1, p2, F_hat_dot - load_rate, c)
     u, saturated = valve_voltage(uh, y, p1, p2, c)
     return u, saturated, (z_hat_dot,), (F_hat, s, K)
 

@@ -106,7 +106,7 @@ class ControllerSpec:
         Signals the law returns besides ``u`` and ``saturated``, recorded by
         both engines.
     law : compiled function
-        ``law(xc, y, v, a, p1, p2, yd, vd, ad, jd, gains, c) -> (u, saturated,
+        ``law(xc, y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c) -> (u, saturated,
         dxc, outputs)``: measured position [m], velocity [m/s], acceleration
         [m/s^2] and pressures [Pa], the reference and its derivatives, the
         gains tuple and the packed bench ``c`` the controller believes. ``u``

@@ -1,0 +1,85 @@
+"""An external force that varies in time, from samples: ``F_ext(t)`` [N] along ``+y``.
+
+It adds to the bench's constant ``[load]`` (force and gravity). A cubic
+spline through the samples gives the force and its rate, so that a
+controller told of the load can feed its rate forward (the FL law asks for a
+jerk, and a varying load enters it through ``dF_ext/dt``, see
+``docs/cylinders.rst``). Before the first sample and after the last the
+force holds its end value.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["LoadProfile", "LOAD_SIGNALS"]
+
+#: What a load profile gives at each time: the force [N] and its rate [N/s].
+LOAD_SIGNALS = ("F_var", "F_var_dot")
+
+
+class LoadProfile:
+    """A time series of external force, interpolated by a cubic spline.
+
+    Parameters
+    ----------
+    t, F : array_like
+        Sample times [s] (strictly increasing, at least 4) and forces [N]
+        along ``+y`` (positive pushes the piston out of the cap end).
+    smoothing : float
+        Spline smoothing factor (``s`` of :class:`scipy.interpolate.UnivariateSpline`,
+        in N^2 summed over the samples); 0 interpolates.
+    """
+
+    def __init__(self, t, F, smoothing: float = 0.0):
+        t = np.asarray(t, dtype=float)
+        F = np.asarray(F, dtype=float)
+        if t.ndim != 1 or t.shape != F.shape:
+            raise ValueError(f"t and F must be 1-D of equal length, got {t.shape} and {F.shape}")
+        if t.size < 4:
+            raise ValueError(f"t has {t.size} samples: a cubic spline needs at least 4")
+        for name, values in (("t", t), ("F", F)):
+            if not np.all(np.isfinite(values)):
+                raise ValueError(f"{name} has missing or non-finite samples")
+        steps = np.diff(t)
+        if np.any(steps <= 0):
+            i = int(np.argmax(steps <= 0))
+            raise ValueError(f"t must be strictly increasing: t[{i}] = {float(t[i])!r}, "
+                             f"t[{i + 1}] = {float(t[i + 1])!r}")
+        if not (isinstance(smoothing, (int, float)) and math.isfinite(smoothing)
+                and smoothing >= 0):
+            raise ValueError(f"LoadProfile.smoothing = {smoothing!r}: must be finite and >= 0")
+        self.t, self.F = t, F
+        from scipy.interpolate import UnivariateSpline
+        self._spline = UnivariateSpline(t, F, k=3, s=float(smoothing))
+        self._rate = self._spline.derivative(1)
+
+    def __call__(self, t: float):
+        """``(F, dF/dt)`` at ``t`` [s]: [N], [N/s]."""
+        row = self.table(np.array([float(t)]))[0]
+        return float(row[0]), float(row[1])
+
+    def table(self, times) -> np.ndarray:
+        """``(len(times), 2)`` array of ``(F, dF/dt)`` at ``times``."""
+        times = np.asarray(times, dtype=float)
+        inside = (times >= self.t[0]) & (times <= self.t[-1])
+        out = np.zeros((times.size, 2))
+        out[:, 0] = self._spline(np.clip(times, self.t[0], self.t[-1]))
+        out[inside, 1] = self._rate(times[inside])
+        return out
+
+    def extremes(self, t_final: float) -> tuple:
+        """Smallest and largest force [N] of the spline up to ``t_final`` [s]."""
+        tt = np.linspace(self.t[0], min(self.t[-1], max(t_final, self.t[0])), 2001)
+        values = np.append(self._spline(tt), self._spline(np.clip(0.0, self.t[0], self.t[-1])))
+        return float(np.min(values)), float(np.max(values))
+
+
+def load_block(profile: LoadProfile, *, name: str = "load"):
+    """A load profile as a python-control system with no input and outputs ``F_var, F_var_dot``."""
+    def outfcn(t, x, u, params):
+        return np.array(profile(t))
+    import control as ct
+    return ct.nlsys(None, outfcn, inputs=0, outputs=list(LOAD_SIGNALS), name=name)
