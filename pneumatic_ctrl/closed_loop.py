@@ -3,7 +3,8 @@
 :class:`Scenario` says what to simulate; :func:`loop_layout` stacks the
 states the blocks declare; :func:`closed_loop_system` assembles the loop from
 named blocks with :func:`control.interconnect` and gives the initial state:
-the piston at rest at ``L/2``, ``p1 = p2 = p0``, ``z = 0``, the filters at
+the piston at rest at ``y0`` (``L/2`` by default) at the pressures that hold
+its load (``p1 = p2 = p0`` on the paper's bench), ``z = 0``, the filters at
 rest on their initial inputs, the controller's states at their declared
 initial values.
 
@@ -173,7 +174,7 @@ class Scenario:
         if peak > limit:
             raise ValueError(f"{type(ref).__name__}: peak speed {peak:.4g} m/s exceeds the "
                              f"{limit:.4g} m/s the valve can feed (full opening, chambers "
-                             "at p0)")
+                             "at their rest pressures)")
         return ref
 
 

@@ -120,8 +120,11 @@ def acceleration(y, v, p1, p2, F, c):
     the pneumatic force written ``A1 (p1 - (A2/A1) p2)``: with equal areas the
     paper's ``A (p1 - p2)``, to the last bit.
     """
-    return (c.A1 * (p1 - c.area_ratio * p2) - c.F_atm - c.sigma2 * v - F + c.F_load
-            + end_stop_force(y, v, c)) / c.M
+    # the static forces first: at rest they nearly cancel, and what moves with v and z is
+    # then added to a small number, not absorbed in the roundoff of a large one (which lost
+    # the velocity step of the linearization on a loaded bench)
+    static = c.A1 * (p1 - c.area_ratio * p2) - c.F_atm + c.F_load
+    return (static - c.sigma2 * v - F + end_stop_force(y, v, c)) / c.M
 
 
 @jit

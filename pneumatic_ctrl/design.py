@@ -162,12 +162,75 @@ def linear_model(bench: Bench, y: float | None = None) -> LinearModel:
     num = np.atleast_1d(np.squeeze(tf.num[0][0]))
     den = np.atleast_1d(np.squeeze(tf.den[0][0]))
     num, den = num / den[0], den / den[0]
+    fits = den.size == 4 and _eq33_residual(num, den) < _EQ33_TOLERANCE
+    if not fits and bench.valve.leaks():
+        # a leak makes the common-mode pressure a slow stable mode, seen by y with a zero
+        # next to it: cancel that pair, keep Eq. 33
+        num, den, gap = _cancel_leak_pair(siso, lin.state_labels)
+        tf = ct.tf(num, den, inputs=["u"], outputs=["y"])
+    else:
+        gap = 0.0
     if den.size != 4:
         raise ValueError(f"the minimal u -> y model at y = {op.y:.4g} m has order "
                          f"{den.size - 1}, not the 3 of Eq. 33")
     b0, a2, a1 = float(num[-1]), float(den[1]), float(den[2])
-    residual = max(abs(den[3]) / abs(a1), float(np.max(np.abs(num[:-1]), initial=0.0)) / abs(b0))
+    residual = max(_eq33_residual(num, den), gap)
     return LinearModel(y=op.y, b0=b0, a1=a1, a2=a2, residual=residual, tf=tf)
+
+
+#: Largest residual (relative) a transfer function may have beyond Eq. 33's form.
+_EQ33_TOLERANCE = 1e-6
+#: Largest gap between a leak's common-mode pole and the zero that cancels it, relative to
+#: the natural frequency sqrt(a1) of what remains (their effect on the response above it).
+_LEAK_PAIR_GAP = 0.05
+
+
+def _eq33_residual(num, den):
+    """What a monic ``num/den`` of order 3 has beyond ``b0 / (s (s^2 + a2 s + a1))``."""
+    return max(abs(den[3]) / abs(den[2]), float(np.max(np.abs(num[:-1]), initial=0.0))
+               / abs(num[-1]))
+
+
+def _cancel_leak_pair(siso, labels):
+    """Eq. 33 of a plant whose valve leaks: its ``u -> y`` poles and zeros, one pair cancelled.
+
+    The states kept are ``y, v, p1, p2`` (the bristle state is not moved at rest, see
+    ``docs/model.rst``). Returns ``num``, the monic ``den`` and the gap of the
+    cancelled pole and zero relative to the natural frequency of the pair that remains.
+    """
+    import scipy.linalg
+    import scipy.signal
+
+    keep = [labels.index(name) for name in ("y", "v", "p1", "p2")]
+    A = siso.A[np.ix_(keep, keep)]
+    _, (scale, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
+    A = np.diag(1.0 / scale) @ A @ np.diag(scale)
+    B = siso.B[keep, :] / scale[:, None]
+    C = siso.C[:, keep] * scale[None, :]
+    num, den = scipy.signal.ss2tf(A, B, C, siso.D)
+    num = num[0].copy()
+    # leading coefficients at roundoff level: y is three integrations from u
+    num[np.abs(num) < 1e-9 * np.max(np.abs(num))] = 0.0
+    num = np.trim_zeros(num, "f")
+    gain = num[0] / den[0]
+    zeros, poles = list(np.roots(num)), list(np.roots(den))
+    if len(zeros) != 1:
+        raise ValueError(f"a leaking valve's u -> y model has {len(zeros)} zeros, not the one "
+                         "its common-mode pressure brings")
+    z = zeros[0]
+    p = min(poles, key=lambda q: abs(q - z))
+    poles.remove(p)
+    den = np.real(np.poly(poles))
+    # the integrator is exact: the remaining root nearest zero is roundoff
+    den[-1] = 0.0
+    # at and above the natural frequency of Eq. 33's pair, (s - z)/(s - p) differs from 1
+    # by at most about |p - z| / wn: the pair's share of the response there
+    gap = abs(p - z) / math.sqrt(abs(den[2]))
+    if gap > _LEAK_PAIR_GAP:
+        raise ValueError(f"the leak's pole {p.real:.4g} and zero {z.real:.4g} 1/s are "
+                         f"{100 * gap:.1f} % of the natural frequency apart: Eq. 33's "
+                         "third-order form does not hold")
+    return np.array([float(np.real(gain))]), den, float(gap)
 
 
 def stroke_family(bench: Bench, fractions=None):

@@ -149,3 +149,39 @@ def test_engines_agree_on_the_vertical_iso_axis(controller):
     fast, slow = simulate(b, sc), simulate(b, sc, engine="iosys")
     assert fast.rms_error_mm() == pytest.approx(slow.rms_error_mm(), rel=0.01)
     assert fast.air_consumption_nl() == pytest.approx(slow.air_consumption_nl(), rel=0.01)
+
+
+def test_eq33_a2_and_b0_by_hand_on_a_loaded_single_rod_bench(bench):
+    """The velocity column of the linearization survives the large static forces of a load."""
+    from pneumatic_ctrl.valve import valve_flows
+    b = dnci32(bench, incline_deg=90.0, payload=5.0)
+    cyl, c = b.cylinder, pack(b)
+    y = 0.2
+    m, op = linear_model(b, y), operating_point(b, y)
+    assert m.a2 == pytest.approx(b.friction.sigma2 / cyl.M, rel=1e-8)
+    h = 1e-6        # the polynomial valve is linear in u near 0 (a linear spool)
+    q1, q2 = valve_flows(h, op.p1, op.p2, c)
+    V1, V2 = chamber_volumes(y, c)
+    b0 = cyl.r * cyl.R * cyl.T / cyl.M * (cyl.A1 * q1 / h / V1 - cyl.A2 * q2 / h / V2)
+    assert m.b0 == pytest.approx(b0, rel=1e-6)
+
+
+def test_a_leaking_valve_keeps_eq33_once_its_common_mode_pair_is_cancelled():
+    """A leak adds a slow common-mode pole and a zero beside it; Eq. 33 is the rest.
+
+    Measured on the example: pole -0.2441, zero -0.2430 1/s, 4e-5 of the natural frequency
+    apart.
+    """
+    import control as ct
+    from pneumatic_ctrl.design import linearize_plant
+    b = load_bench(EXAMPLE)
+    for bench in (b, b.replace(load=Load())):      # vertical, and flat (order 4 before)
+        m = linear_model(bench)
+        assert 0.0 < m.residual < 1e-3
+        lin = linearize_plant(bench)
+        keep = [lin.state_labels.index(s) for s in ("y", "v", "p1", "p2")]
+        full = ct.ss(lin.A[np.ix_(keep, keep)], lin.B[keep, :],
+                     lin.C[lin.output_labels.index("y"), keep], 0.0)
+        eq33 = ct.tf([m.b0], [1.0, m.a2, m.a1, 0.0])
+        for w in (1.0, 10.0, 26.0, 100.0):
+            assert abs(eq33(1j * w)) == pytest.approx(abs(full(1j * w)), rel=1e-2)
