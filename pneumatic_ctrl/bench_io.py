@@ -108,7 +108,7 @@ def _section_kind(source, name, table):
     if name != "valve":
         return SECTIONS[name]
     law = table.pop("law", "polynomial")
-    if law not in VALVE_LAWS:
+    if not isinstance(law, str) or law not in VALVE_LAWS:
         raise BenchFileError(f"{source}: valve.law = {law!r}: must be one of "
                              f"{', '.join(VALVE_LAWS)}")
     return VALVE_LAWS[law].params

@@ -297,7 +297,8 @@ def _read_columns(option, path, names):
         raise UsageError(f"{option} {path}: no such file or unreadable") from None
     except UnicodeDecodeError:
         raise UsageError(f"{option} {path}: not a text file") from None
-    if len(lines) < 2 or data.shape[1] < 2 or np.all(np.isnan(data[:, :2]), axis=0).any():
+    if (len(lines) < 2 or data.shape[1] != 2
+            or np.all(np.isnan(data[:, :2]), axis=0).any()):
         first = lines[1] if len(lines) > 1 else (lines[0] if lines else "")
         raise UsageError(f"{option} {path}: expected a header line, then rows of two "
                          f"comma-separated numbers {names}; the first data line is "
@@ -357,6 +358,12 @@ def _scenario(args):
     from .closed_loop import Scenario
     reference, y0 = _reference(args)
     controller, gain_set = args.controller, args.pva_gains
+    if args.load_feedforward and not args.load:
+        raise UsageError("--load-feedforward: there is no --load profile to tell the "
+                         "controller of")
+    if controller == "pva-scheduled" and gain_set == "paper":
+        raise UsageError("--pva-gains paper: the printed gains are for --controller pva; "
+                         "pva-scheduled designs the rule along the stroke")
     if gain_set == "scheduled":
         if controller not in ("pva", "pva-scheduled"):
             raise UsageError(f"--pva-gains scheduled: only for --controller pva, not "

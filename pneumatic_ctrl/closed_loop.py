@@ -24,7 +24,7 @@ import numpy as np
 from .controllers import get_controller
 from .controllers.block import controller_block
 from .cylinder import (PLANT_OUTPUTS, PLANT_STATES, cylinder_block, friction_model_code,
-                       initial_state as plant_initial_state)
+                       rest_state)
 from .filters import FILTERED_SIGNALS, filter_initial_state, filter_states, instrument_filters
 from .layout import BlockStates, LoopLayout, Signal
 from .references import REFERENCE_SIGNALS, paper_sine, reference_block
@@ -245,7 +245,9 @@ def initial_state(bench, controller: str = "fl-df", filters: bool = True,
     controller's states at their declared initial values.
     """
     from .equilibrium import operating_point
-    plant = plant_initial_state(bench, y0)
+    op = operating_point(bench, bench.cylinder.L / 2 if y0 is None else float(y0),
+                         inside=False)
+    plant = rest_state(op)
     by_signal = dict(zip((s.name for s in PLANT_STATES), plant))
     values = list(plant)
     if filters:
@@ -253,7 +255,7 @@ def initial_state(bench, controller: str = "fl-df", filters: bool = True,
             # the acceleration is not a state: at rest it is zero
             values += filter_initial_state(by_signal.get(name, 0.0))
     if spool:
-        values += [operating_point(bench, plant[0], inside=False).u, 0.0]
+        values += [op.u, 0.0]
     values += [s.initial for s in get_controller(controller).states]
     return np.array(values, dtype=float)
 

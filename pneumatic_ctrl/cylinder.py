@@ -37,6 +37,7 @@ __all__ = [
     "PLANT_INPUTS",
     "with_varying_load",
     "initial_state",
+    "rest_state",
 ]
 
 #: The plant's states, declared once (the loop layout and both engines read them).
@@ -64,8 +65,16 @@ def initial_state(bench: Bench, y0: float | None = None) -> tuple:
     order of :data:`PLANT_STATES`.
     """
     from .equilibrium import operating_point
-    op = operating_point(bench, bench.cylinder.L / 2 if y0 is None else float(y0),
-                         inside=False)
+    return rest_state(operating_point(bench, bench.cylinder.L / 2 if y0 is None
+                                      else float(y0), inside=False))
+
+
+def rest_state(op) -> tuple:
+    """The plant's state at an :class:`~pneumatic_ctrl.equilibrium.OperatingPoint`.
+
+    At rest, no bristle deflection, no air drawn yet; in the order of
+    :data:`PLANT_STATES`.
+    """
     return (op.y, 0.0, op.p1, op.p2, 0.0, 0.0)
 
 

@@ -16,7 +16,7 @@ one equation for two pressures. Which pair the bench settles at depends on the v
   alone set the rest pressure of each chamber (:func:`rest_pressures`); holding a load
   takes a small steady voltage.
 
-The derivation and the pictures are in ``docs/model.rst``.
+The derivation is in ``docs/cylinders.rst``.
 """
 
 from __future__ import annotations
@@ -44,9 +44,11 @@ class OperatingPoint:
 
     @property
     def x(self):
-        """The plant's state ``(y, v, p1, p2, z, m_air)`` as an array."""
+        """The plant's state ``(y, v, p1, p2, z, m_air)`` here, as an array."""
         import numpy as np
-        return np.array([self.y, 0.0, self.p1, self.p2, 0.0, 0.0])
+
+        from .cylinder import rest_state
+        return np.array(rest_state(self))
 
     def as_dict(self):
         return {"y": self.y, "p1": self.p1, "p2": self.p2, "u": self.u,
@@ -144,9 +146,15 @@ def _leaking_rest(bench, y):
     lo, hi = -c.u_max, c.u_max
     f_lo, f_hi = excess(lo), excess(hi)
     if not f_lo <= 0.0 <= f_hi:
-        raise ValueError(f"Load: the leaking valve cannot hold this load at any voltage: "
-                         f"A1 p1 - A2 p2 - {need:.6g} N spans [{f_lo:.6g}, {f_hi:.6g}] N "
-                         "over u in [-u_max, u_max]")
+        load = bench.load
+        name = "F_ext" if load.incline_deg == 0 else "incline_deg"
+        pushing = f_hi < 0.0
+        largest = (f_hi if pushing else f_lo) + need
+        raise ValueError(
+            f"Load.{name} = {getattr(load, name)!r}: the leaking valve cannot hold this load: "
+            f"it needs A1 p1 - A2 p2 = {need:.6g} N at rest, and with its leaks the valve "
+            f"reaches at most {largest:.6g} N {'at +u_max' if pushing else 'at -u_max'} "
+            "(less leakage, valve.C_leak, or a lighter load)")
     u = brentq(excess, lo, hi, xtol=1e-12, rtol=1e-15, maxiter=200)
     p1, p2 = _pressures_at(u, c)
     return p1, p2, u

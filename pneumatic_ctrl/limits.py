@@ -73,16 +73,22 @@ def rk4_bristle_dt_limit(friction, v_max: float) -> float:
 def rk4_spool_dt_limit(valve) -> float:
     """Largest RK4 step [s] that is stable on the spool's response (inf without one).
 
-    A first-order spool has the real eigenvalue ``-w``; a second-order one
-    ``w (-zeta +/- j sqrt(1 - zeta^2))``, of modulus ``w``. RK4's stability
-    region reaches 2.785 along the negative real axis and 2.828 along the
-    imaginary one, and no less than 2.61 in any direction between: ``w dt <= 2.5``
-    is inside it for any damping.
+    A first-order spool has the real eigenvalue ``-w``. A second-order one with
+    ``zeta <= 1`` has ``w (-zeta +/- j sqrt(1 - zeta^2))``, of modulus ``w``:
+    RK4's stability region reaches 2.785 along the negative real axis, 2.828
+    along the imaginary one and no less than 2.61 in any direction between, so
+    ``w dt <= 2.5`` is inside it. With ``zeta > 1`` both eigenvalues are real, the
+    faster ``-w (zeta + sqrt(zeta^2 - 1))``.
     """
     if valve.bandwidth_hz is None:
         return math.inf
     w = 2.0 * math.pi * valve.bandwidth_hz
-    return (RK4_REAL_AXIS_LIMIT if valve.damping is None else 2.5) / w
+    if valve.damping is None:
+        return RK4_REAL_AXIS_LIMIT / w
+    zeta = valve.damping
+    if zeta <= 1.0:
+        return 2.5 / w
+    return RK4_REAL_AXIS_LIMIT / (w * (zeta + math.sqrt(zeta * zeta - 1.0)))
 
 
 def valve_speed_limit(bench) -> float:

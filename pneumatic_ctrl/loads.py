@@ -70,12 +70,6 @@ class LoadProfile:
         out[inside, 1] = self._rate(times[inside])
         return out
 
-    def extremes(self, t_final: float) -> tuple:
-        """Smallest and largest force [N] of the spline up to ``t_final`` [s]."""
-        tt = np.linspace(self.t[0], min(self.t[-1], max(t_final, self.t[0])), 2001)
-        values = np.append(self._spline(tt), self._spline(np.clip(0.0, self.t[0], self.t[-1])))
-        return float(np.min(values)), float(np.max(values))
-
 
 def load_block(profile: LoadProfile, *, name: str = "load"):
     """A load profile as a python-control system with no input and outputs ``F_var, F_var_dot``."""

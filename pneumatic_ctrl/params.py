@@ -59,6 +59,9 @@ class Cylinder(_Validated):
 
     def __post_init__(self, A=None):
         if A is not None:
+            if not (isinstance(A, (int, float)) and not isinstance(A, bool)
+                    and math.isfinite(A) and A > 0):
+                _fail(self, "A", A, "must be positive and finite")
             if self.A1 is not None or self.A2 is not None:
                 raise ValueError(f"Cylinder.A = {A!r}: give A (both areas) or A1 and A2, "
                                  "not both")

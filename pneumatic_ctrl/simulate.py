@@ -30,6 +30,7 @@ from .limits import (RK4_REAL_AXIS_LIMIT, VIOLATIONS, SimulationError, rk4_brist
                      state_violation)
 from .packed import pack
 from .references import TABLE, MoveReference
+from .valve_laws.iso6358 import ANR_DENSITY
 
 __all__ = ["ENGINES", "MAX_RECORD_BYTES", "SimulationResult", "simulate", "step_count",
            "time_grid"]
@@ -63,10 +64,6 @@ def time_grid(t_final: float, dt: float, decimate: int):
     recorded = np.arange(0, n_steps, decimate)
     times = np.append(recorded * dt, n_steps * dt)
     return n_steps, times
-
-
-#: Density [kg/m^3] of air at the ISO 8778 reference atmosphere (20 C, 100 kPa, 65 % RH).
-ANR_DENSITY = 1.185
 
 
 @dataclass

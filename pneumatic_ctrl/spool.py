@@ -23,7 +23,7 @@ SPOOL_STATES = (
 )
 
 
-def spool_states(bench=None) -> BlockStates:
+def spool_states() -> BlockStates:
     """The spool block's declared states (both; a first-order spool leaves the second at 0)."""
     return BlockStates("spool", SPOOL_STATES)
 

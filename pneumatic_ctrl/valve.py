@@ -15,6 +15,7 @@ from numba.extending import overload
 
 from ._jit import jit
 from .valve_laws import VALVE_LAWS
+from .valve_laws import spec as _spec
 
 __all__ = ["valve_flows", "valve_flows_and_supply", "u_hat", "invert_valve", "LAW_EQUATIONS"]
 
@@ -66,15 +67,9 @@ def valve_flows(u, p1, p2, c):
     return q1, q2
 
 
-@jit
-def u_hat(q1, q2, V1, V2, c):
-    """Eq. 6 on the bench's areas: the input term of ``d(p1 - (A2/A1) p2)/dt`` [Pa/s].
-
-    ``V1, V2`` [m^3] are the chamber volumes
-    (:func:`~pneumatic_ctrl.cylinder.chamber_volumes`). With equal areas it is
-    the paper's ``r R T (q1/V1 - q2/V2)``.
-    """
-    return c.r * c.R * c.T * (q1 / V1 - c.area_ratio * q2 / V2)
+#: Eq. 6 on the bench's areas (:func:`pneumatic_ctrl.valve_laws.spec.u_hat`), compiled;
+#: ``V1, V2`` are :func:`~pneumatic_ctrl.cylinder.chamber_volumes`.
+u_hat = jit(_spec.u_hat)
 
 
 @jit

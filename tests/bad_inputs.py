@@ -130,6 +130,8 @@ def _oscillating_spline():
 
 #: A reference file written with ';' between the columns.
 SEMICOLON_CSV = str(Path(__file__).resolve().parent / "data" / "semicolon.csv")
+THREE_COLUMN_CSV = str(Path(__file__).resolve().parent / "data" / "three_columns.csv")
+EXAMPLE_BENCH = Path(__file__).resolve().parent.parent / "docs" / "examples" / "vertical_axis.toml"
 
 
 def _sine(**kw):
@@ -137,6 +139,15 @@ def _sine(**kw):
         from pneumatic_ctrl.references import SineReference
         return SineReference(**kw)
     return make
+
+
+def _leaky_overload():
+    from pneumatic_ctrl.bench_io import load_bench
+    from pneumatic_ctrl.equilibrium import operating_point
+    b = load_bench(EXAMPLE_BENCH)
+    heavy = b.replace(cylinder=dataclasses.replace(b.cylinder, M=45.0),
+                      valve=dataclasses.replace(b.valve, C_leak=1e-8))
+    operating_point(heavy)
 
 
 def _repeated_load():
@@ -211,6 +222,8 @@ PYTHON_CASES = [
     ("unknown valve law", _toml(lambda t: t.replace('law = "polynomial"', 'law = "bernoulli"')), ValueError, "bench.toml: valve.law = 'bernoulli': must be one of polynomial, iso6358"),
     ("a key of another valve law", _toml(lambda t: t.replace("u_max = 10.0", "u_max = 10.0\nC = 2.75e-8")), ValueError, "unknown key valve.C for law 'polynomial': it belongs to law 'iso6358' (set valve.law = 'iso6358' to use it)"),
     ("both A and A1 in a bench file", _toml(lambda t: t.replace("A1 = 0.000419", "A = 0.000419\nA1 = 0.000419")), ValueError, "cylinder.A and cylinder.A1 both given"),
+    ("valve law given as a list", _toml(lambda t: t.replace('law = "polynomial"', 'law = ["iso6358"]')), ValueError, "bench.toml: valve.law = ['iso6358']: must be one of polynomial, iso6358"),
+    ("load a leaking valve cannot hold", _call(_leaky_overload), ValueError, "Load.incline_deg = 90.0: the leaking valve cannot hold this load: it needs A1 p1 - A2 p2 = "),
     ("load profile with repeated time", _call(_repeated_load), ValueError, "t must be strictly increasing: t[1] = 1.0, t[2] = 1.0"),
     ("p0 with a leaking valve", _call(_leaking_with_p0), ValueError, "Supply.p0 = 516090.1614549524: must be left out: the valve leaks"),
 ]
@@ -242,6 +255,9 @@ CLI_CASES = [
     ("linearization outside the stroke", ["design", "--at", "1.5"], 2, "--at 1.5: the position must lie inside the stroke (0, 1) m"),
     ("missing load file", ["simulate", "--controller", "fl-df", "--load", "no-such-load.csv"], 2, "--load no-such-load.csv: no such file or unreadable"),
     ("load file with ';' between columns", ["simulate", "--controller", "fl-df", "--load", SEMICOLON_CSV], 2, "--load " + SEMICOLON_CSV + ": expected a header line, then rows of two comma-separated numbers t [s], F [N]"),
+    ("feed-forward without a load", ["simulate", "--controller", "fl-df", "--load-feedforward"], 2, "--load-feedforward: there is no --load profile to tell the controller of"),
+    ("printed gains for the scheduled PVA", ["simulate", "--controller", "pva-scheduled", "--pva-gains", "paper"], 2, "--pva-gains paper: the printed gains are for --controller pva"),
+    ("load file with three columns", ["simulate", "--controller", "fl-df", "--load", THREE_COLUMN_CSV], 2, "expected a header line, then rows of two comma-separated numbers t [s], F [N]"),
     ("scheduled gains for an FL controller", ["simulate", "--controller", "fl-df", "--pva-gains", "scheduled"], 2, "--pva-gains scheduled: only for --controller pva, not 'fl-df'"),
     ("SMC design field for PVA", ["simulate", "--controller", "pva", "--spec", "mass_uncertainty=0.2"], 2, "design field mass_uncertainty: pva has no such field"),
     ("unknown design field", ["design", "--spec", "foo=1"], 2, "design field foo: no controller has such a field"),

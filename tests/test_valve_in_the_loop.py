@@ -94,3 +94,17 @@ def test_both_laws_agree_on_the_vertical_single_rod_axis(controller):
                   reference=MoveReference(0.1, 0.4, 0.3, 1.0))
     assert simulate(cubic, sc).rms_error_mm() == pytest.approx(
         simulate(iso, sc).rms_error_mm(), rel=0.015)
+
+
+def test_an_overdamped_spool_is_held_to_its_fast_real_eigenvalue(bench):
+    """zeta > 1: the faster eigenvalue w (zeta + sqrt(zeta^2 - 1)) sets the RK4 step."""
+    from pneumatic_ctrl.limits import rk4_spool_dt_limit
+    fast = _spooled(bench, 3500.0, 2.0)
+    w = 2 * math.pi * 3500.0
+    assert rk4_spool_dt_limit(fast.valve) == pytest.approx(2.785 / (w * (2 + math.sqrt(3))))
+    with pytest.raises(ValueError, match="valve.bandwidth_hz = 3500.0: the spool's response is "
+                                         "too fast"):
+        simulate(fast, Scenario(controller="fl-df", t_final=0.1))
+    # within the bound it runs
+    ok = _spooled(bench, 500.0, 2.0)
+    assert simulate(ok, Scenario(controller="fl-df", t_final=0.5)).rms_error_mm() > 0

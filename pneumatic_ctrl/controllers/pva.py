@@ -27,20 +27,25 @@ def law(xc, y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c):
     return u, saturated, (), ()
 
 
+def rule_gains(bench, spec: FLSpec, y=None) -> tuple:
+    """The paper's rule: the FL error polynomial placed on Eq. 33 of ``bench`` at ``y``."""
+    from ..design import fl_gains, linear_model, pva_gains
+    g = pva_gains(linear_model(bench, y),
+                  fl_gains(spec.settling_time, spec.overshoot, spec.third_pole_factor))
+    return g.k_pos, g.k_vel, g.k_acc
+
+
 def design_pva(bench, spec: FLSpec, gain_set: str, y=None) -> tuple:
-    """By the paper's rule (the FL poles on Eq. 33 of ``bench`` at ``y``), or the printed set."""
-    from ..design import fl_gains, linear_model, paper_pva_gains, pva_gains
+    """By the paper's rule (:func:`rule_gains`), or the printed set."""
+    from ..design import paper_pva_gains
     if gain_set == "paper":
         g = paper_pva_gains()
-    else:
-        fl = fl_gains(spec.settling_time, spec.overshoot, spec.third_pole_factor)
-        try:
-            model = linear_model(bench, y)
-        except ValueError as exc:
-            raise ValueError(f"{exc} (PVA's printed gains, pva_gains='paper' or --pva-gains "
-                             "paper, need no linear model)") from None
-        g = pva_gains(model, fl)
-    return g.k_pos, g.k_vel, g.k_acc
+        return g.k_pos, g.k_vel, g.k_acc
+    try:
+        return rule_gains(bench, spec, y)
+    except ValueError as exc:
+        raise ValueError(f"{exc} (PVA's printed gains, pva_gains='paper' or --pva-gains "
+                         "paper, need no linear model)") from None
 
 
 def pva_poles(bench, spec, gains, y=None):

@@ -56,9 +56,9 @@ def law(xc, y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c):
 
 def scheduled_gains(bench, spec: FLSpec, gain_set: str = "rule", y=None) -> tuple:
     """The PVA rule at every grid position of ``bench``'s stroke, as the law's gains tuple."""
-    from .pva import design_pva
+    from .pva import rule_gains
     grid = [f * bench.cylinder.L for f in GRID_FRACTIONS]
-    table = [design_pva(bench, spec, "rule", yi) for yi in grid]
+    table = [rule_gains(bench, spec, yi) for yi in grid]
     return tuple(grid) + tuple(g[k] for k in range(3) for g in table)
 
 

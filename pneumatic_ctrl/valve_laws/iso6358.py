@@ -28,9 +28,13 @@ import math
 from dataclasses import dataclass
 
 from ..fields import fail, spec
-from .spec import LawEquations, ValveBase, ValveLaw
+from .spec import LawEquations, ValveBase, ValveLaw, u_hat as _u_hat
 
 __all__ = ["VALVE_LAW", "ISO6358Valve", "equations", "X_LAMINAR"]
+
+#: Density [kg/m^3] of air at the ISO 8778 reference atmosphere (20 C, 100 kPa, 65 % RH),
+#: the "ANR" of catalogues' normal litres.
+ANR_DENSITY = 1.185
 
 #: Pressure ratio above which the flow is taken laminar (linear in the pressure drop).
 #: Assumed: Simscape Fluids' default for its pneumatic orifices.
@@ -57,7 +61,8 @@ class ISO6358Valve(ValveBase):
                          "and to exhaust", "nonnegative", default=0.0,
                          provenance="default: no leakage")
     rho0: float = spec("kg/m^3", "density of air at the ISO 8778 reference conditions",
-                       default=1.185, provenance="printed: ISO 8778 (20 C, 100 kPa, 65 % RH)")
+                       default=ANR_DENSITY,
+                       provenance="printed: ISO 8778 (20 C, 100 kPa, 65 % RH)")
     T0: float = spec("K", "temperature of the ISO 8778 reference conditions", default=293.15,
                      provenance="printed: ISO 8778 (20 C)")
 
@@ -74,6 +79,7 @@ class ISO6358Valve(ValveBase):
 
 def equations(jit) -> LawEquations:
     """The ISO 6358 flows and their closed-form inversion, compiled with ``jit``."""
+    u_hat = jit(_u_hat)
 
     @jit
     def phi(x, b, m):
@@ -142,14 +148,13 @@ def equations(jit) -> LawEquations:
         ``uh`` is affine in the opening for each sign of ``u``:
         ``uh = uh_0 + s G`` with ``uh_0`` the leakage's share.
         """
-        rRT = c.r * c.R * c.T
         l1, l2, _ = leak_terms(p1, p2, c)
-        uh_0 = rRT * (l1 / V1 - c.area_ratio * l2 / V2)
+        uh_0 = u_hat(l1, l2, V1, V2, c)
         if uh == uh_0:
             return 0.0, False
         positive = uh > uh_0
         g1, g2 = port_terms(positive, p1, p2, c)
-        gain = rRT * (g1 / V1 - c.area_ratio * g2 / V2)
+        gain = u_hat(g1, g2, V1, V2, c)
         sign = 1.0 if positive else -1.0
         if not sign * gain > 0.0:
             return 0.0, True

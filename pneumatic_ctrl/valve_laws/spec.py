@@ -9,14 +9,23 @@ decorator, so that printing a bench never waits for the compiler.
 
 from __future__ import annotations
 
-import math
 from collections import namedtuple
 from dataclasses import dataclass
 from typing import Callable
 
 from ..fields import Validated, fail, spec
 
-__all__ = ["ValveLaw", "ValveBase", "LawEquations"]
+__all__ = ["ValveLaw", "ValveBase", "LawEquations", "u_hat"]
+
+
+def u_hat(q1, q2, V1, V2, c):
+    """Eq. 6 on the bench's areas: the input term of ``d(p1 - (A2/A1) p2)/dt`` [Pa/s].
+
+    For flows ``q1, q2`` [kg/s] into chambers of volumes ``V1, V2`` [m^3]. With
+    equal areas it is the paper's ``r R T (q1/V1 - q2/V2)``. Plain Python: the
+    laws and :mod:`pneumatic_ctrl.valve` compile it where they need it.
+    """
+    return c.r * c.R * c.T * (q1 / V1 - c.area_ratio * q2 / V2)
 
 #: The compiled functions a law provides.
 #:
