@@ -618,6 +618,25 @@ def _sorted(poles):
     return sorted(poles, key=lambda z: (z.real, z.imag))
 
 
+def _gain_groups(gains):
+    """``name [unit]`` for each gain; a run ``k_0 .. k_9`` of one unit is written as a range."""
+    import re
+    out, i = [], 0
+    while i < len(gains):
+        base = re.fullmatch(r"(.*)_(\d+)", gains[i]["name"])
+        j = i + 1
+        if base:
+            while (j < len(gains) and gains[j]["unit"] == gains[i]["unit"]
+                   and re.fullmatch(rf"{re.escape(base.group(1))}_\d+", gains[j]["name"])):
+                j += 1
+        if j - i > 2:
+            out.append(f"{gains[i]['name']} .. {gains[j - 1]['name']} [{gains[i]['unit']}]")
+        else:
+            out += [f"{g['name']} [{g['unit']}]" for g in gains[i:j]]
+        i = j
+    return out
+
+
 def _cmd_controllers(args):
     from .controllers import CONTROLLERS
     listing = [c.as_dict() for c in CONTROLLERS.values()]
@@ -625,7 +644,7 @@ def _cmd_controllers(args):
         return _print_json(listing)
     for c in listing:
         print(f"{c['name']:6}  {c['description']}")
-        print("        gains:   " + ", ".join(f"{g['name']} [{g['unit']}]" for g in c["gains"])
+        print("        gains:   " + ", ".join(_gain_groups(c["gains"]))
               + (f"  (gain sets: {', '.join(c['gain_sets'])})" if len(c["gain_sets"]) > 1 else ""))
         print("        states:  " + (", ".join(f"{s['name']} [{s['unit']}]" for s in c["states"])
                                      or "none"))
