@@ -361,6 +361,11 @@ def _scenario(args):
     if args.load_feedforward and not args.load:
         raise UsageError("--load-feedforward: there is no --load profile to tell the "
                          "controller of")
+    if args.load_feedforward and controller in ("pva", "pva-scheduled"):
+        import warnings
+        warnings.warn(f"--load-feedforward: {controller} has no feed-forward of the load "
+                      "(a linear law of the error); the profile acts as a disturbance",
+                      RuntimeWarning, stacklevel=2)
     if controller == "pva-scheduled" and gain_set == "paper":
         raise UsageError("--pva-gains paper: the printed gains are for --controller pva; "
                          "pva-scheduled designs the rule along the stroke")
@@ -580,7 +585,9 @@ def _cmd_design(args):
         f"Linear model (Eq. 33) at y = {op.y:.4g} m: Y/U = b0 / (s (s^2 + a2 s + a1))",
         f"  {'':4} {'ours':>12} {'paper':>10}" if paper else None,
     ]
-    for key in ("b0", "a1", "a2"):
+    if m is None:
+        out.append(f"  none: {d.model_error}")
+    for key in ("b0", "a1", "a2") if m is not None else ():
         out.append(f"  {key:4} {getattr(m, key):12.5g}"
                    + (f" {PAPER_EQ33[key]:10.5g}" if paper else ""))
     out += [
@@ -597,6 +604,9 @@ def _cmd_design(args):
                 "Eq. 33 under the controller)"]
     for cd in d.controllers:
         ctrl = get_controller(cd.name)
+        if not cd.gains:
+            out.append(f"  {ctrl.label:6} {cd.gain_set:6} not designed (see the warning)")
+            continue
         gains = ", ".join(f"{g.name} = {cd.gains[g.name]:.6g}" + (f" {g.unit}" if g.unit != "1"
                                                                   else "") for g in ctrl.gains)
         out.append(f"  {ctrl.label:6} {cd.gain_set:6} {gains}")

@@ -434,12 +434,16 @@ def _pole_pairs(p):
             for z in sorted(p, key=lambda z: (z.real, z.imag))]
 
 
-def controller_designs(bench: Bench, y: float | None = None, specs=None, **common) -> tuple:
+def controller_designs(bench: Bench, y: float | None = None, specs=None, *,
+                       skip_undesignable: bool = False, **common) -> tuple:
     """Every registered controller's gains for every gain set it has, designed for ``bench``.
 
     ``specs`` maps a controller name to its design specification; the others
     get their specification's defaults with the fields in ``common`` (for
-    example ``settling_time=0.8``) replaced where they have them.
+    example ``settling_time=0.8``) replaced where they have them. With
+    ``skip_undesignable``, a design that raises ValueError (PVA's rule on a
+    valve with a dead zone, which has no Eq. 33) is kept as a design without
+    gains and a warning saying why, instead of raising.
     """
     from .controllers import CONTROLLERS
 
@@ -454,44 +458,72 @@ def controller_designs(bench: Bench, y: float | None = None, specs=None, **commo
             fields = {f.name for f in dataclasses.fields(ctrl.spec_type)}
             spec = ctrl.spec_type(**{k: v for k, v in common.items() if k in fields})
         for gain_set in ctrl.gain_sets:
-            gains = ctrl.design_gains(bench, spec, gain_set, y)
-            poles = (tuple(ctrl.linear_poles(bench, spec, gains, y))
-                     if ctrl.linear_poles is not None else ())
-            filtered = (tuple(ctrl.filtered_poles(bench, spec, gains, y))
-                        if ctrl.filtered_poles is not None else ())
+            try:
+                gains = ctrl.design_gains(bench, spec, gain_set, y)
+            except ValueError as exc:
+                if not skip_undesignable:
+                    raise
+                # a design that needs Eq. 33 where the bench has none: said, not fatal
+                out.append(ControllerDesign(
+                    name=name, gain_set=gain_set, gains={}, poles=(), spec=spec,
+                    warnings=(f"{ctrl.label} ({gain_set}): not designed: {exc}",)))
+                continue
+            try:
+                poles = (tuple(ctrl.linear_poles(bench, spec, gains, y))
+                         if ctrl.linear_poles is not None else ())
+                filtered = (tuple(ctrl.filtered_poles(bench, spec, gains, y))
+                            if ctrl.filtered_poles is not None else ())
+                no_poles = ()
+            except ValueError as exc:
+                if not skip_undesignable:
+                    raise
+                poles, filtered = (), ()
+                no_poles = (f"{ctrl.label} ({gain_set}): no poles: {exc}",)
             named = dict(zip(ctrl.gain_names, gains))
             out.append(ControllerDesign(
                 name=name, gain_set=gain_set, gains=named, poles=poles, spec=spec,
                 poles_with_filters=filtered,
-                warnings=_design_warnings(ctrl.label, gain_set, named, poles, filtered)))
+                warnings=_design_warnings(ctrl.label, gain_set, named, poles, filtered)
+                + no_poles))
     return tuple(out)
 
 
 @dataclass(frozen=True)
 class Design:
-    """Everything ``pneumatic-ctrl design`` reports."""
+    """Everything ``pneumatic-ctrl design`` reports.
+
+    ``model`` and ``pva_rule`` are None when the bench has no Eq. 33 (a valve
+    with a dead zone, or a leak whose pole no zero cancels); ``model_error``
+    then says why, and the designs that need no linear model are still made.
+    """
 
     operating_point: OperatingPoint
-    model: LinearModel
+    model: LinearModel | None
     fl: FLGains
-    pva_rule: PVAGains
+    pva_rule: PVAGains | None
     pva_paper: PVAGains
     lyapunov: LyapunovBound
     controllers: tuple = ()
+    model_error: str = ""
 
     def as_dict(self):
         op = self.operating_point
         controllers = {}
         for d in self.controllers:
             controllers.setdefault(d.name, {})[d.gain_set] = d.as_dict()
+        model, rule = self.model, self.pva_rule
         return {
-            "linear_model": self.model.as_dict(),
+            "linear_model": model.as_dict() if model is not None else None,
+            **({"linear_model_error": self.model_error} if model is None else {}),
             "fl_gains": self.fl.as_dict(),
-            "pva_gains": {"rule": self.pva_rule.as_dict(), "paper": self.pva_paper.as_dict()},
+            "pva_gains": {"rule": rule.as_dict() if rule is not None else None,
+                          "paper": self.pva_paper.as_dict()},
             "closed_loop_poles": {
                 "fl": _pole_pairs(np.linalg.eigvals(self.fl.Am)),
-                "pva_rule": _pole_pairs(pva_closed_loop_poles(self.model, self.pva_rule)),
-                "pva_paper": _pole_pairs(pva_closed_loop_poles(self.model, self.pva_paper)),
+                "pva_rule": (_pole_pairs(pva_closed_loop_poles(model, rule))
+                             if rule is not None else None),
+                "pva_paper": (_pole_pairs(pva_closed_loop_poles(model, self.pva_paper))
+                              if model is not None else None),
             },
             "controllers": controllers,
             "warnings": [w for d in self.controllers for w in d.warnings],
@@ -507,9 +539,15 @@ def design(bench: Bench, y: float | None = None, *, specs=None, **spec) -> Desig
     ``specs`` maps a controller name to its own design specification (see
     :func:`controller_designs`).
     """
-    model = linear_model(bench, y)
+    op = operating_point(bench, y)
     fl = fl_gains(**spec)
-    return Design(operating_point=operating_point(bench, y), model=model, fl=fl,
-                  pva_rule=pva_gains(model, fl), pva_paper=paper_pva_gains(),
-                  lyapunov=lyapunov_bound(fl),
-                  controllers=controller_designs(bench, y, specs, **spec))
+    try:
+        model, error = linear_model(bench, y), ""
+    except ValueError as exc:
+        model, error = None, str(exc)
+    return Design(operating_point=op, model=model, fl=fl,
+                  pva_rule=pva_gains(model, fl) if model is not None else None,
+                  pva_paper=paper_pva_gains(), lyapunov=lyapunov_bound(fl),
+                  controllers=controller_designs(bench, y, specs, skip_undesignable=True,
+                                                 **spec),
+                  model_error=error)

@@ -169,6 +169,7 @@ def paper_iso_valve(bench: Bench | None = None):
     from .valve_laws.iso6358 import ISO6358Valve
 
     bench = paper_bench() if bench is None else bench
-    proto = ISO6358Valve(u_max=bench.valve.u_max, C=1.0, b=PAPER_VALVE_B)
-    choked = proto.rho0 * math.sqrt(proto.T0 / bench.cylinder.T) * bench.supply.ps
-    return dataclasses.replace(proto, C=bench.valve.q_max / choked)
+    defaults = {f.name: f.default for f in dataclasses.fields(ISO6358Valve)}
+    choked = (defaults["rho0"] * math.sqrt(defaults["T0"] / bench.cylinder.T)
+              * bench.supply.ps)
+    return ISO6358Valve(u_max=bench.valve.u_max, C=bench.valve.q_max / choked, b=PAPER_VALVE_B)

@@ -197,9 +197,15 @@ class Bench:
         push, pull = cyl.A1 * (sup.ps - sup.patm), cyl.A2 * (sup.ps - sup.patm)
         if not -pull < need < push:
             largest = push if need > 0 else pull
-            field_name = "F_ext" if self.load.incline_deg == 0 else "incline_deg"
-            _fail(self.load, field_name, getattr(self.load, field_name),
-                  f"the cylinder cannot hold this load: it needs {abs(need):.6g} N "
+            load = self.load
+            field_name = "F_ext" if load.incline_deg == 0 else "incline_deg"
+            # every term of the load, so that the culprit among them is in the message
+            terms = ([f"F_ext = {load.F_ext!r} N"] if load.F_ext != 0 and field_name != "F_ext"
+                     else []) + ([f"Cylinder.M = {cyl.M!r} kg"] if load.incline_deg != 0
+                                 else [])
+            _fail(load, field_name, getattr(load, field_name),
+                  (f"with {', '.join(terms)}: " if terms else "")
+                  + f"the cylinder cannot hold this load: it needs {abs(need):.6g} N "
                   f"{'pushing' if need > 0 else 'pulling'} at rest, and at full supply "
                   f"pressure it {'pushes' if need > 0 else 'pulls'} at most {largest:.6g} N "
                   f"({'A1' if need > 0 else 'A2'} (ps - patm))")

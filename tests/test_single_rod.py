@@ -185,3 +185,31 @@ def test_a_leaking_valve_keeps_eq33_once_its_common_mode_pair_is_cancelled():
         eq33 = ct.tf([m.b0], [1.0, m.a2, m.a1, 0.0])
         for w in (1.0, 10.0, 26.0, 100.0):
             assert abs(eq33(1j * w)) == pytest.approx(abs(full(1j * w)), rel=1e-2)
+
+
+def test_design_of_a_valve_with_a_dead_zone_still_gives_what_needs_no_linear_model(capsys,
+                                                                                   tmp_path):
+    """A dead zone has no Eq. 33: the FL and SMC designs and the rest state are still made."""
+    import dataclasses as dc
+
+    from pneumatic_ctrl.cli import main
+    from pneumatic_ctrl.design import design
+    b = load_bench(EXAMPLE)
+    dz = b.replace(valve=dc.replace(b.valve, u_dead=0.1))
+    d = design(dz)
+    assert d.model is None and "u_dead = 0.1" in d.model_error and d.pva_rule is None
+    designed = {(c.name, c.gain_set): c for c in d.controllers}
+    assert designed[("fl-df", "rule")].gains["k1"] == pytest.approx(d.fl.k1)
+    assert designed[("smc", "rule")].gains
+    assert not designed[("pva", "rule")].gains
+    assert any(w.startswith("PVA (rule): not designed:") for w in d.as_dict()["warnings"])
+    # the rest voltage jumps the dead zone: the leak-balance needs a little opening
+    assert d.operating_point.u > 0.1
+    report = d.as_dict()
+    assert report["linear_model"] is None and report["pva_gains"]["rule"] is None
+    path = tmp_path / "dead_zone.toml"
+    path.write_text(EXAMPLE.read_text().replace("u_dead = 0.0", "u_dead = 0.1"))
+    capsys.readouterr()
+    assert main(["design", "--config", str(path), "--format", "json"]) == 0
+    out, err = capsys.readouterr()
+    assert '"linear_model": null' in out and "PVA (rule): not designed" in err

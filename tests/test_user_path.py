@@ -81,10 +81,15 @@ def test_pva_on_a_dead_zone_valve_is_refused_with_one_line(tmp_path, capsys, ben
     dead = {n: (-0.02, 1.02, 0.0, 0.0) for n in ("fu_fill1", "fu_exh1", "fu_fill2", "fu_exh2")}
     path = tmp_path / "dead.toml"
     path.write_text(bench_to_toml(bench.replace(valve=dataclasses.replace(bench.valve, **dead))))
-    for argv in (["design"], ["simulate", "--controller", "pva"]):
-        assert main([*argv, "--config", str(path)]) == 2
-        err = capsys.readouterr().err
-        assert "the opening cubic is negative near u = 0" in err and err.count("\n") == 1
+    assert main(["simulate", "--controller", "pva", "--config", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "the opening cubic is negative near u = 0" in err and err.count("\n") == 1
+    assert "--controller-config" in err          # what to do about it
+    # design reports what needs no linear model, and says what it could not design
+    assert main(["design", "--config", str(path)]) == 0
+    out, err = capsys.readouterr()
+    assert "PVA (rule): not designed: ServoValve.fu_fill1" in err
+    assert "FL-DF  rule   k1 = 3899.04" in out
     # the FL controllers invert the valve as it is: they need no linear model
     assert main(["simulate", "--controller", "fl-df", "--config", str(path), "--t-final",
                  "0.5"]) == 0

@@ -44,8 +44,10 @@ def design_pva(bench, spec: FLSpec, gain_set: str, y=None) -> tuple:
     try:
         return rule_gains(bench, spec, y)
     except ValueError as exc:
-        raise ValueError(f"{exc} (PVA's printed gains, pva_gains='paper' or --pva-gains "
-                         "paper, need no linear model)") from None
+        raise ValueError(f"{exc}; PVA's rule needs that model: design it on a copy of the "
+                         "bench without the dead zone and give that copy as the controller's "
+                         "bench (--controller-config), or use the printed gains "
+                         "(--pva-gains paper, designed for the paper's bench)") from None
 
 
 def pva_poles(bench, spec, gains, y=None):

@@ -58,7 +58,13 @@ def scheduled_gains(bench, spec: FLSpec, gain_set: str = "rule", y=None) -> tupl
     """The PVA rule at every grid position of ``bench``'s stroke, as the law's gains tuple."""
     from .pva import rule_gains
     grid = [f * bench.cylinder.L for f in GRID_FRACTIONS]
-    table = [rule_gains(bench, spec, yi) for yi in grid]
+    try:
+        table = [rule_gains(bench, spec, yi) for yi in grid]
+    except ValueError as exc:
+        raise ValueError(f"{exc}; the scheduled rule needs that model at every grid "
+                         "position: design it on a copy of the bench without the dead zone "
+                         "and give that copy as the controller's bench "
+                         "(--controller-config)") from None
     return tuple(grid) + tuple(g[k] for k in range(3) for g in table)
 
 

@@ -36,6 +36,10 @@ __all__ = ["VALVE_LAW", "ISO6358Valve", "equations", "X_LAMINAR"]
 #: the "ANR" of catalogues' normal litres.
 ANR_DENSITY = 1.185
 
+#: Sonic conductances [m^3/(s Pa)] outside which a value is more likely a unit slip than a
+#: valve: 0.01 to 1000 l/(s bar).
+_PLAUSIBLE_C = (1e-10, 1e-5)
+
 #: Pressure ratio above which the flow is taken laminar (linear in the pressure drop).
 #: Assumed: Simscape Fluids' default for its pneumatic orifices.
 X_LAMINAR = 0.999
@@ -72,6 +76,12 @@ class ISO6358Valve(ValveBase):
             fail(self, "b", self.b, f"must be below {X_LAMINAR} (where the flow turns laminar)")
         if not self.u_dead < self.u_max:
             fail(self, "u_dead", self.u_dead, f"must be below u_max = {self.u_max!r}")
+        if not _PLAUSIBLE_C[0] <= self.C <= _PLAUSIBLE_C[1]:
+            import warnings
+            warnings.warn(f"ISO6358Valve.C = {self.C!r} m^3/(s Pa) is {self.C / 1e-8:.4g} "
+                          "l/(s bar), outside what proportional valves have (0.01 to 1000 "
+                          "l/(s bar)): a catalogue's l/(s bar) times 1e-8 gives m^3/(s Pa)",
+                          RuntimeWarning, stacklevel=3)
 
     def leaks(self) -> bool:
         return self.C_leak > 0.0
