@@ -171,6 +171,10 @@ class Scenario:
             ref = self.reference
         ref.check_stroke(L, self.t_final)
         peak, limit = ref.peak_speed(self.t_final), valve_speed_limit(bench)
+        if peak > 0.0 and limit == 0.0:
+            raise ValueError(f"{type(ref).__name__}: the valve cannot move this piston: holding "
+                             "the load at rest puts a chamber at ps or patm, where it can "
+                             "neither fill nor exhaust (a lighter load, or a higher ps)")
         if peak > limit:
             raise ValueError(f"{type(ref).__name__}: peak speed {peak:.4g} m/s exceeds the "
                              f"{limit:.4g} m/s the valve can feed (full opening, chambers "

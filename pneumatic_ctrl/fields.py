@@ -12,7 +12,7 @@ import dataclasses
 import math
 from dataclasses import field
 
-__all__ = ["spec", "fail", "Validated", "is_real", "RULES"]
+__all__ = ["declare", "fail", "Validated", "is_real", "RULES"]
 
 #: Rule name -> what it demands, in the words of the error message.
 RULES = {
@@ -26,7 +26,7 @@ RULES = {
 }
 
 
-def spec(unit: str, doc: str, rule: str = "positive", *, provenance: str | None = None,
+def declare(unit: str, doc: str, rule: str = "positive", *, provenance: str | None = None,
          **default):
     """Field metadata: unit, one-line meaning, validation rule and, for a default, its provenance.
 

@@ -14,7 +14,7 @@ from dataclasses import InitVar, dataclass, field
 from types import MappingProxyType
 from typing import Mapping
 
-from .fields import Validated as _Validated, fail as _fail, spec as _spec
+from .fields import Validated as _Validated, declare as _declare, fail as _fail
 from .valve_laws import ValveBase, law_of
 from .valve_laws.polynomial import VALVE_POLYNOMIALS, ServoValve
 
@@ -43,18 +43,18 @@ class Cylinder(_Validated):
     rodless or double-rod cylinder, as the paper's).
     """
 
-    A1: float = _spec("m^2", "piston area on the cap side (chamber 1)", default=None)
-    A2: float = _spec("m^2", "piston area on the rod side (chamber 2): bore less rod",
+    A1: float = _declare("m^2", "piston area on the cap side (chamber 1)", default=None)
+    A2: float = _declare("m^2", "piston area on the rod side (chamber 2): bore less rod",
                       default=None)
-    L: float = _spec("m", "stroke")
-    V10: float = _spec("m^3", "dead volume of chamber 1 (lines and end cap)")
-    V20: float = _spec("m^3", "dead volume of chamber 2 (lines and end cap)")
-    M: float = _spec("kg", "moving mass: piston, rod and payload")
-    r: float = _spec("1", "ratio of specific heats of air", rule="gt1")
-    R: float = _spec("J/(kg K)", "gas constant of air")
-    T: float = _spec("K", "supply air temperature")
-    k_stop: float = _spec("N/m", "stiffness of the end stops at y = 0 and y = L")
-    c_stop: float = _spec("N s/m", "damping of the end stops", rule="nonnegative")
+    L: float = _declare("m", "stroke")
+    V10: float = _declare("m^3", "dead volume of chamber 1 (lines and end cap)")
+    V20: float = _declare("m^3", "dead volume of chamber 2 (lines and end cap)")
+    M: float = _declare("kg", "moving mass: piston, rod and payload")
+    r: float = _declare("1", "ratio of specific heats of air", rule="gt1")
+    R: float = _declare("J/(kg K)", "gas constant of air")
+    T: float = _declare("K", "supply air temperature")
+    k_stop: float = _declare("N/m", "stiffness of the end stops at y = 0 and y = L")
+    c_stop: float = _declare("N s/m", "damping of the end stops", rule="nonnegative")
     A: InitVar[float | None] = None
 
     def __post_init__(self, A=None):
@@ -92,9 +92,9 @@ class Supply(_Validated):
     ``p0`` must be left out (see :mod:`pneumatic_ctrl.equilibrium`).
     """
 
-    ps: float = _spec("Pa", "supply pressure")
-    patm: float = _spec("Pa", "atmospheric (exhaust) pressure")
-    p0: float | None = _spec("Pa", "rest chamber pressure (area-weighted mean of the two); "
+    ps: float = _declare("Pa", "supply pressure")
+    patm: float = _declare("Pa", "atmospheric (exhaust) pressure")
+    p0: float | None = _declare("Pa", "rest chamber pressure (area-weighted mean of the two); "
                              "only for a valve without leakage", default=None)
 
     def _check_relations(self):
@@ -109,13 +109,13 @@ class Supply(_Validated):
 class Friction(_Validated):
     """LuGre friction (Eqs. 9-13) and viscous friction of Eq. 4."""
 
-    sigma0: float = _spec("N/m", "bristle stiffness")
-    sigma1: float = _spec("N s/m", "bristle damping", rule="nonnegative")
-    sigma2: float = _spec("N s/m", "viscous friction coefficient", rule="nonnegative")
-    F_C: float = _spec("N", "Coulomb friction force")
-    F_S: float = _spec("N", "static (break-away) friction force")
-    v_S: float = _spec("m/s", "Stribeck velocity")
-    kv: float = _spec("s/m", "sharpness of the continuous LuGre version (Eq. 13)")
+    sigma0: float = _declare("N/m", "bristle stiffness")
+    sigma1: float = _declare("N s/m", "bristle damping", rule="nonnegative")
+    sigma2: float = _declare("N s/m", "viscous friction coefficient", rule="nonnegative")
+    F_C: float = _declare("N", "Coulomb friction force")
+    F_S: float = _declare("N", "static (break-away) friction force")
+    v_S: float = _declare("m/s", "Stribeck velocity")
+    kv: float = _declare("s/m", "sharpness of the continuous LuGre version (Eq. 13)")
 
     def _check_relations(self):
         if not self.F_S >= self.F_C:
@@ -126,9 +126,9 @@ class Friction(_Validated):
 class Filters(_Validated):
     """Cut-off frequencies of the 2nd-order Butterworth instrumentation filters."""
 
-    wc_position: float = _spec("rad/s", "position filter cut-off")
-    wc_velocity: float = _spec("rad/s", "velocity filter cut-off")
-    wc_acceleration: float = _spec("rad/s", "acceleration filter cut-off")
+    wc_position: float = _declare("rad/s", "position filter cut-off")
+    wc_velocity: float = _declare("rad/s", "velocity filter cut-off")
+    wc_acceleration: float = _declare("rad/s", "acceleration filter cut-off")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -140,9 +140,9 @@ class Load(_Validated):
     gravity pulls the moving mass with ``M g sin(incline)`` towards ``-y``.
     """
 
-    F_ext: float = _spec("N", "constant external force along +y", "real", default=0.0,
+    F_ext: float = _declare("N", "constant external force along +y", "real", default=0.0,
                          provenance="default: no external force")
-    incline_deg: float = _spec("deg", "angle of +y above the horizontal (90: extends upwards)",
+    incline_deg: float = _declare("deg", "angle of +y above the horizontal (90: extends upwards)",
                                "incline", default=0.0,
                                provenance="default: horizontal axis (no gravity along it)")
 

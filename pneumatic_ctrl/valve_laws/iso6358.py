@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..fields import fail, spec
+from ..fields import declare, fail
 from .spec import LawEquations, ValveBase, ValveLaw, u_hat as _u_hat
 
 __all__ = ["VALVE_LAW", "ISO6358Valve", "equations", "X_LAMINAR"]
@@ -54,20 +54,20 @@ class ISO6358Valve(ValveBase):
 
     law = "iso6358"
 
-    C: float = spec("m^3/(s Pa)", "sonic conductance of a port at full opening")
-    b: float = spec("1", "critical pressure ratio", "open_fraction")
-    m: float = spec("1", "subsonic index", default=0.5,
+    C: float = declare("m^3/(s Pa)", "sonic conductance of a port at full opening")
+    b: float = declare("1", "critical pressure ratio", "open_fraction")
+    m: float = declare("1", "subsonic index", default=0.5,
                     provenance="default: 0.5, ISO 6358's index when none is measured")
-    u_dead: float = spec("V", "dead zone (overlap) of the spool around u = 0",
+    u_dead: float = declare("V", "dead zone (overlap) of the spool around u = 0",
                          "nonnegative", default=0.0,
                          provenance="default: a critically centred spool (no overlap)")
-    C_leak: float = spec("m^3/(s Pa)", "null leakage conductance of each chamber to supply "
+    C_leak: float = declare("m^3/(s Pa)", "null leakage conductance of each chamber to supply "
                          "and to exhaust", "nonnegative", default=0.0,
                          provenance="default: no leakage")
-    rho0: float = spec("kg/m^3", "density of air at the ISO 8778 reference conditions",
+    rho0: float = declare("kg/m^3", "density of air at the ISO 8778 reference conditions",
                        default=ANR_DENSITY,
                        provenance="printed: ISO 8778 (20 C, 100 kPa, 65 % RH)")
-    T0: float = spec("K", "temperature of the ISO 8778 reference conditions", default=293.15,
+    T0: float = declare("K", "temperature of the ISO 8778 reference conditions", default=293.15,
                      provenance="printed: ISO 8778 (20 C)")
 
     def _check_relations(self):

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..fields import spec
+from ..fields import declare
 from .spec import LawEquations, ValveBase, ValveLaw
 
 __all__ = ["VALVE_LAW", "ServoValve", "VALVE_POLYNOMIALS", "equations"]
@@ -39,15 +39,15 @@ class ServoValve(ValveBase):
 
     law = "polynomial"
 
-    q_max: float = spec("kg/s", "largest mass flow through the valve")
-    fp_fill1: tuple = spec("1", "chamber 1 filling, pressure factor", "cubic")
-    fp_exh1: tuple = spec("1", "chamber 1 exhausting, pressure factor", "cubic")
-    fp_fill2: tuple = spec("1", "chamber 2 filling, pressure factor", "cubic")
-    fp_exh2: tuple = spec("1", "chamber 2 exhausting, pressure factor", "cubic")
-    fu_fill1: tuple = spec("1", "chamber 1 filling, opening factor", "cubic")
-    fu_exh1: tuple = spec("1", "chamber 1 exhausting, opening factor", "cubic")
-    fu_fill2: tuple = spec("1", "chamber 2 filling, opening factor", "cubic")
-    fu_exh2: tuple = spec("1", "chamber 2 exhausting, opening factor", "cubic")
+    q_max: float = declare("kg/s", "largest mass flow through the valve")
+    fp_fill1: tuple = declare("1", "chamber 1 filling, pressure factor", "cubic")
+    fp_exh1: tuple = declare("1", "chamber 1 exhausting, pressure factor", "cubic")
+    fp_fill2: tuple = declare("1", "chamber 2 filling, pressure factor", "cubic")
+    fp_exh2: tuple = declare("1", "chamber 2 exhausting, pressure factor", "cubic")
+    fu_fill1: tuple = declare("1", "chamber 1 filling, opening factor", "cubic")
+    fu_exh1: tuple = declare("1", "chamber 1 exhausting, opening factor", "cubic")
+    fu_fill2: tuple = declare("1", "chamber 2 filling, opening factor", "cubic")
+    fu_exh2: tuple = declare("1", "chamber 2 exhausting, opening factor", "cubic")
 
     def polynomials(self):
         """The eight coefficient tuples in :data:`VALVE_POLYNOMIALS` order."""

@@ -13,7 +13,7 @@ from collections import namedtuple
 from dataclasses import dataclass
 from typing import Callable
 
-from ..fields import Validated, fail, spec
+from ..fields import Validated, declare, fail
 
 __all__ = ["ValveLaw", "ValveBase", "LawEquations", "u_hat"]
 
@@ -46,11 +46,11 @@ class ValveBase(Validated):
     of natural frequency ``2 pi bandwidth_hz`` and that damping ratio.
     """
 
-    u_max: float = spec("V", "largest control voltage (|u| <= u_max)")
-    bandwidth_hz: float | None = spec(
+    u_max: float = declare("V", "largest control voltage (|u| <= u_max)")
+    bandwidth_hz: float | None = declare(
         "Hz", "spool bandwidth (optional; none: the spool follows u at once)", default=None,
         provenance="default: none, the spool follows u at once")
-    damping: float | None = spec(
+    damping: float | None = declare(
         "1", "spool damping ratio (optional; given: a second-order spool)", default=None,
         provenance="default: none (a first-order spool if bandwidth_hz is given)")
 
