@@ -14,6 +14,8 @@ import math
 
 import numpy as np
 
+from .samples import check_samples
+
 __all__ = ["LoadProfile", "LOAD_SIGNALS"]
 
 #: What a load profile gives at each time: the force [N] and its rate [N/s].
@@ -34,20 +36,7 @@ class LoadProfile:
     """
 
     def __init__(self, t, F, smoothing: float = 0.0):
-        t = np.asarray(t, dtype=float)
-        F = np.asarray(F, dtype=float)
-        if t.ndim != 1 or t.shape != F.shape:
-            raise ValueError(f"t and F must be 1-D of equal length, got {t.shape} and {F.shape}")
-        if t.size < 4:
-            raise ValueError(f"t has {t.size} samples: a cubic spline needs at least 4")
-        for name, values in (("t", t), ("F", F)):
-            if not np.all(np.isfinite(values)):
-                raise ValueError(f"{name} has missing or non-finite samples")
-        steps = np.diff(t)
-        if np.any(steps <= 0):
-            i = int(np.argmax(steps <= 0))
-            raise ValueError(f"t must be strictly increasing: t[{i}] = {float(t[i])!r}, "
-                             f"t[{i + 1}] = {float(t[i + 1])!r}")
+        t, F = check_samples(t, F, "F", 4, "a cubic spline")
         if not (isinstance(smoothing, (int, float)) and math.isfinite(smoothing)
                 and smoothing >= 0):
             raise ValueError(f"LoadProfile.smoothing = {smoothing!r}: must be finite and >= 0")

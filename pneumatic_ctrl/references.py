@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._jit import jit
+from .samples import check_samples
 
 __all__ = ["SineReference", "MoveReference", "SampledReference", "reference_block",
            "REFERENCE_SIGNALS", "paper_sine"]
@@ -166,20 +167,7 @@ class SampledReference:
     kind = TABLE
 
     def __init__(self, t, y, smoothing: float = 0.0):
-        t = np.asarray(t, dtype=float)
-        y = np.asarray(y, dtype=float)
-        if t.ndim != 1 or t.shape != y.shape:
-            raise ValueError(f"t and y must be 1-D of equal length, got {t.shape} and {y.shape}")
-        if t.size < 6:
-            raise ValueError(f"t has {t.size} samples: a quintic spline needs at least 6")
-        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(y))):
-            bad = "t" if not np.all(np.isfinite(t)) else "y"
-            raise ValueError(f"{bad} has missing or non-finite samples")
-        steps = np.diff(t)
-        if np.any(steps <= 0):
-            i = int(np.argmax(steps <= 0))
-            raise ValueError(f"t must be strictly increasing: t[{i}] = {float(t[i])!r}, "
-                             f"t[{i + 1}] = {float(t[i + 1])!r}")
+        t, y = check_samples(t, y, "y", 6, "a quintic spline")
         _check_finite("SampledReference.smoothing", float(smoothing))
         self.t = t
         self.y = y

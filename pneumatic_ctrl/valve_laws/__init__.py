@@ -10,45 +10,27 @@ engines and ``params`` read this mapping. How to add one: ``docs/contributing.rs
 
 from __future__ import annotations
 
-import importlib
-import pkgutil
-from types import MappingProxyType
-
+from ..registry import discover, lookup
 from .spec import LawEquations, ValveBase, ValveLaw
 
 __all__ = ["VALVE_LAWS", "get_valve_law", "law_of", "ValveLaw", "ValveBase", "LawEquations"]
 
 
-def _discover():
-    found = {}
-    for info in pkgutil.iter_modules(__path__):
-        module = importlib.import_module(f"{__name__}.{info.name}")
-        law = getattr(module, "VALVE_LAW", None)
-        if law is None:
-            continue
-        if not isinstance(law, ValveLaw):
-            raise TypeError(f"{module.__name__}.VALVE_LAW must be a ValveLaw")
-        for other in found.values():
-            if law.name == other.name or law.code == other.code:
-                raise RuntimeError(f"valve laws {law.name!r} and {other.name!r} share a name "
-                                   "or a code")
-        found[law.name] = law
-    # the default (code 0) first, then by code
-    return MappingProxyType({law.name: law for law in sorted(found.values(),
-                                                              key=lambda x: x.code)})
+def _check_codes(laws):
+    codes = [law.code for law in laws.values()]
+    if len(set(codes)) != len(codes):
+        raise RuntimeError(f"valve laws share a code: {codes}")
+    return laws
 
 
 #: Law name -> its declaration (read-only), the paper's ``polynomial`` first.
-VALVE_LAWS = _discover()
+VALVE_LAWS = _check_codes(discover(__name__, __path__, "VALVE_LAW", ValveLaw,
+                                   order=lambda law: law.code))
 
 
 def get_valve_law(name: str) -> ValveLaw:
     """The declaration of law ``name``, or ValueError listing the laws there are."""
-    try:
-        return VALVE_LAWS[name]
-    except (KeyError, TypeError):
-        raise ValueError(f"valve.law = {name!r}: must be one of "
-                         f"{', '.join(VALVE_LAWS)}") from None
+    return lookup(VALVE_LAWS, name, "valve.law")
 
 
 def law_of(valve) -> ValveLaw:
