@@ -135,8 +135,10 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Simulate one controller on a reference (the paper's sine "
                                    "by default, or --sine, --move, --reference), the filters "
                                    "on or off, optionally against a controller model other "
-                                   "than the plant (--controller-config); print the tracking "
-                                   "error, and the move metrics for a move.")
+                                   "than the plant (--controller-config), under a load "
+                                   "profile (--load); print the tracking error, the move "
+                                   "metrics for a move, the air consumption and the peak "
+                                   "pressures.")
     p.add_argument("--controller", choices=controller_names(), required=True,
                    help="a registered controller (see 'pneumatic-ctrl controllers')")
     p.add_argument("--filters", choices=("on", "off"), default="on",
@@ -172,7 +174,8 @@ def build_parser() -> argparse.ArgumentParser:
                            "starting at t = 0; the piston starts at Y0 unless --y0 says "
                            "otherwise; reports final error, overshoot and 2 %% settling time")
     p.add_argument("--y0", type=float, metavar="Y",
-                   help="initial piston position [m], at rest (default L/2)")
+                   help="initial piston position [m], at rest at the pressures that "
+                        "hold the load (default L/2)")
     p.add_argument("--load", metavar="FILE.csv",
                    help="a time-varying external force along +y: CSV with a header line and "
                         "columns t [s], F [N] (cubic spline through the samples), added to "
