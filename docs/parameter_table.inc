@@ -41,4 +41,10 @@ Parameter                    Value                                    Unit      
 ``filters.wc_acceleration``  40                                       rad/s     printed: Sec. 5
 ``load.F_ext``               0                                        N         assumed: none (the paper names no external force)
 ``load.incline_deg``         0                                        deg       assumed: horizontal (the paper's figures show a horizontal rodless cylinder; gravity plays no part in its model)
+``sensors.quantization``     0                                        m         assumed: ideal (the paper's controller reads the true signals)
+``sensors.noise_position``   0                                        m         assumed: ideal (the paper's controller reads the true signals)
+``sensors.noise_p1``         0                                        Pa        assumed: ideal (the paper's controller reads the true signals)
+``sensors.noise_p2``         0                                        Pa        assumed: ideal (the paper's controller reads the true signals)
+``sensors.bias_p1``          0                                        Pa        assumed: ideal (the paper's controller reads the true signals)
+``sensors.bias_p2``          0                                        Pa        assumed: ideal (the paper's controller reads the true signals)
 ===========================  =======================================  ========  ================================================================================================================================================================================

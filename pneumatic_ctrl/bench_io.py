@@ -1,7 +1,7 @@
 """Reading and writing a bench as TOML.
 
 The file has one table per section (``[cylinder]``, ``[supply]``, ``[valve]``,
-``[friction]``, ``[filters]``, and optionally ``[load]``) with the fields of
+``[friction]``, ``[filters]``, and optionally ``[load]`` and ``[sensors]``) with the fields of
 the matching dataclass, in SI units; ``[valve] law`` chooses the valve law
 (default ``"polynomial"``, the paper's Eq. 3) and so the table's fields. :func:`bench_to_toml` writes each value with its unit
 and provenance as a comment, so ``pneumatic-ctrl params > my_bench.toml`` is

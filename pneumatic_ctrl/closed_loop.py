@@ -101,6 +101,31 @@ class Scenario:
         Whether the controller is told the load profile: the FL laws then feed
         its rate forward (a constant load needs nothing, see ``docs/cylinders.rst``).
         Default False: the profile is a disturbance the controller does not know.
+    estimator : str, optional
+        Where the law's position, velocity and acceleration come from: a name
+        of :data:`~pneumatic_ctrl.estimators.ESTIMATORS` (``pneumatic-ctrl
+        estimators`` lists them). Default ``"filters"`` when ``filters`` is
+        true (the paper's loop), ``"ideal"`` when it is false; when given, it
+        sets ``filters`` (true for ``"filters"`` only: the analogue filters in the loop).
+    sample_time : float, optional
+        ``TS`` [s]: the controller runs at the samples ``k TS`` and its voltage
+        is held between them; a multiple of the engine's ``dt``. Default None:
+        the paper's continuous controller. Every estimator but ``ideal`` and
+        ``filters`` needs it, and so do sensors that are not ideal.
+    delay : float
+        Computation delay [s] from a sample to its voltage reaching the valve:
+        a multiple of ``dt``, at most one sample (``0 <= delay <= TS``). Default 0.
+    noise_seed : int
+        Seed of the sensor noise (:func:`~pneumatic_ctrl.sensors.noise_table`):
+        the same seed gives the same readings in both engines. Default 0.
+    estimator_settings : object, optional
+        The estimator's tuning (its ``settings`` dataclass, e.g.
+        :class:`~pneumatic_ctrl.estimators.kalman.KalmanSettings`); default its defaults.
+    mismatch : str, optional
+        How the plant differs from the bench the controller is given, for
+        studies: ``"mass=+0.2,friction=x1.5"``
+        (:func:`~pneumatic_ctrl.mismatch.parse_mismatch`). The controller keeps
+        the bench; the plant gets the changes.
     """
 
     controller: str = "fl-df"
@@ -113,12 +138,17 @@ class Scenario:
     y0: float | None = None
     load: object = field(default=None, compare=False)
     load_feedforward: bool = False
+    estimator: str | None = None
+    sample_time: float | None = None
+    delay: float = 0.0
+    noise_seed: int = 0
+    estimator_settings: object = None
+    mismatch: str | None = None
 
     def __post_init__(self):
         ctrl = get_controller(self.controller)
+        self._check_sampling()
         friction_model_code(self.friction)
-        if not isinstance(self.filters, bool):
-            raise TypeError(f"filters = {self.filters!r}: must be True or False")
         if not (isinstance(self.t_final, (int, float)) and math.isfinite(self.t_final)
                 and self.t_final > 0):
             raise ValueError(f"t_final = {self.t_final!r}: must be positive and finite")
@@ -137,6 +167,53 @@ class Scenario:
         if self.spec is not None and not isinstance(self.spec, ctrl.spec_type):
             raise ValueError(f"spec = {self.spec!r}: controller {self.controller!r} takes a "
                              f"{ctrl.spec_type.__name__}")
+
+    def _check_sampling(self):
+        from .estimators import get_estimator
+        if not isinstance(self.filters, bool):
+            raise TypeError(f"filters = {self.filters!r}: must be True or False")
+        est = get_estimator(self.estimator_name)
+        if self.estimator is not None:
+            object.__setattr__(self, "filters", est.analog_filters)
+        est.check_settings(self.estimator_settings)
+        if self.sample_time is not None and not (
+                isinstance(self.sample_time, (int, float)) and not isinstance(self.sample_time,
+                                                                              bool)
+                and math.isfinite(self.sample_time) and self.sample_time > 0):
+            raise ValueError(f"sample_time = {self.sample_time!r}: must be positive and finite "
+                             "[s]")
+        if not (isinstance(self.delay, (int, float)) and math.isfinite(self.delay)
+                and self.delay >= 0):
+            raise ValueError(f"delay = {self.delay!r}: must be >= 0 and finite [s]")
+        if self.sample_time is None:
+            if not est.continuous:
+                raise ValueError(f"estimator = {self.estimator_name!r}: it runs at the controller's "
+                                 "samples: give a sample time (sample_time, --sample-time)")
+            if self.delay > 0:
+                raise ValueError(f"delay = {self.delay!r}: a computation delay needs a sampled "
+                                 "controller (sample_time, --sample-time)")
+        elif self.delay > self.sample_time * (1 + 1e-12):
+            raise ValueError(f"delay = {self.delay!r}: must not exceed one sample, sample_time "
+                             f"= {self.sample_time!r} s (the voltage of a sample reaches the "
+                             "valve before the next is computed)")
+        if not (isinstance(self.noise_seed, int) and not isinstance(self.noise_seed, bool)
+                and self.noise_seed >= 0):
+            raise ValueError(f"noise_seed = {self.noise_seed!r}: must be an integer >= 0")
+        if self.mismatch is not None:
+            from .mismatch import parse_mismatch
+            parse_mismatch(self.mismatch)
+
+    @property
+    def estimator_name(self) -> str:
+        """The estimator: ``estimator``, or ``"filters"`` / ``"ideal"`` as ``filters`` says."""
+        if self.estimator is not None:
+            return self.estimator
+        return "filters" if self.filters else "ideal"
+
+    @property
+    def sampled(self) -> bool:
+        """True when the controller runs at samples (a ``sample_time`` is given)."""
+        return self.sample_time is not None
 
     @property
     def gain_set(self) -> str:

@@ -26,6 +26,7 @@ __all__ = [
     "pressure_rates",
     "h_term",
     "end_stop_force",
+    "static_force",
     "acceleration",
     "mechanics",
     "pneumatics",
@@ -122,6 +123,16 @@ def end_stop_force(y, v, c):
 
 
 @jit
+def static_force(p1, p2, c):
+    """The forces on the piston that do not move with it [N]: the air's, the load's.
+
+    ``A1 p1 - A2 p2 - patm (A1 - A2) + F_load``, the pneumatic force written
+    ``A1 (p1 - (A2/A1) p2)``: with equal areas the paper's ``A (p1 - p2)``, to the last bit.
+    """
+    return c.A1 * (p1 - c.area_ratio * p2) - c.F_atm + c.F_load
+
+
+@jit
 def acceleration(y, v, p1, p2, F, c):
     """Eq. 4 with the rod's area, the load and the end stops: piston acceleration [m/s^2].
 
@@ -132,7 +143,7 @@ def acceleration(y, v, p1, p2, F, c):
     # the static forces first: at rest they nearly cancel, and what moves with v and z is
     # then added to a small number, not absorbed in the roundoff of a large one (which lost
     # the velocity step of the linearization on a loaded bench)
-    static = c.A1 * (p1 - c.area_ratio * p2) - c.F_atm + c.F_load
+    static = static_force(p1, p2, c)
     return (static - c.sigma2 * v - F + end_stop_force(y, v, c)) / c.M
 
 

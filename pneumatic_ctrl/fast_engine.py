@@ -19,41 +19,23 @@ import numba
 import numpy as np
 
 from ._jit import jit, jit_inline
-from .closed_loop import plant_side_blocks, recorded_signals
+from .closed_loop import recorded_signals
 from .controllers.dispatch import controller_law, load_states, state_count, store_states
-from .cylinder import mechanics, pneumatics, with_varying_load
-from .spool import spool_output, spool_rates
-from .filters import FILTERED_SIGNALS
-from .layout import LoopLayout
 from .limits import state_violation
+from .plant_side import (AF, AIR, N_PLANT_SIDE, P1, P2, V, VF, Y, YF, Z, plant_mechanics,
+                         plant_side_rates)
 from .references import TABLE, reference_at
 
-__all__ = ["run_rk4", "n_columns"]
+__all__ = ["run_rk4", "n_columns", "reference_sample", "load_sample"]
 
-# The indices of the stacked state, from the blocks' declarations.
-_BASE = LoopLayout(plant_side_blocks(filters=True, spool=True))
-_Y, _V, _P1, _P2, _Z, _AIR = (_BASE.index("plant", s)
-                              for s in ("y", "v", "p1", "p2", "z", "m_air"))
-_YF, _VF, _AF = (_BASE.offset(f"filter_{name}") for name, _, _ in FILTERED_SIGNALS)
-_XS = _BASE.offset("spool")
-_FILTERS_END = max(_YF, _VF, _AF) + 2
-#: Index of the controller's first state: after the plant and the filters.
-_CONTROLLER = _BASE.n_states
+#: Index of the controller's first state: after the plant, the filters and the spool.
+_CONTROLLER = N_PLANT_SIDE
 
 
 def n_columns(controller: str) -> int:
     """Columns of the output array for ``controller``: ``t`` and its recorded signals."""
     return 1 + len(recorded_signals(controller))
 
-
-
-@jit
-def _filter_rate(s0, s1, m, signal):
-    """``d/dt (s0, s1) = A (s0, s1) + B signal`` with ``m = (A00, A01, A10, A11, B0, B1)``.
-
-    ``m`` comes from the filter's own matrices (``butterworth2_matrices``).
-    """
-    return m[0] * s0 + m[1] * s1 + m[4] * signal, m[2] * s0 + m[3] * s1 + m[5] * signal
 
 
 @jit_inline
@@ -67,44 +49,27 @@ def _loop_rhs(x, dx, ref, load, name, gains, filters_on, filt, c, cm, friction_m
     :data:`~pneumatic_ctrl.closed_loop.LOOP_SIGNALS`, then the controller's
     outputs and states, in :func:`~pneumatic_ctrl.closed_loop.recorded_signals` order.
     """
-    y, v, p1, p2, z = x[_Y], x[_V], x[_P1], x[_P2], x[_Z]
-    a, z_dot, F = mechanics(y, v, p1, p2, z, c, friction_model)
     F_var, load_rate = load
-    a = with_varying_load(a, F_var, c)
+    a, z_dot, F = plant_mechanics(x, F_var, c, friction_model)
     if filters_on:
-        ym, vm, am = x[_YF], x[_VF], x[_AF]
+        ym, vm, am = x[YF], x[VF], x[AF]
     else:
-        ym, vm, am = y, v, a
+        ym, vm, am = x[Y], x[V], a
     yd, vd, ad, jd = ref
     xc = load_states(x, _CONTROLLER, name)
-    u, saturated, dxc, outs = controller_law(name, xc, ym, vm, am, p1, p2, yd, vd, ad, jd,
+    u, saturated, dxc, outs = controller_law(name, xc, ym, vm, am, x[P1], x[P2], yd, vd, ad, jd,
                                              load_rate, gains, cm)
-    u_valve = spool_output(x[_XS], u, c)
-    p1_dot, p2_dot, q1, q2, q_supply = pneumatics(y, v, p1, p2, u_valve, c)
-    dx[_Y] = v
-    dx[_V] = a
-    dx[_P1] = p1_dot
-    dx[_P2] = p2_dot
-    dx[_Z] = z_dot
-    dx[_AIR] = q_supply
-    if filters_on:
-        dx[_YF], dx[_YF + 1] = _filter_rate(x[_YF], x[_YF + 1], filt[0], y)
-        dx[_VF], dx[_VF + 1] = _filter_rate(x[_VF], x[_VF + 1], filt[1], v)
-        dx[_AF], dx[_AF + 1] = _filter_rate(x[_AF], x[_AF + 1], filt[2], a)
-    else:
-        for i in range(_YF, _FILTERS_END):
-            dx[i] = 0.0
-    dx[_XS], dx[_XS + 1] = spool_rates(x[_XS], x[_XS + 1], u, c)
+    u_valve, q_supply = plant_side_rates(x, dx, a, z_dot, u, filters_on, filt, c)
     store_states(dx, _CONTROLLER, dxc)
     # in LOOP_SIGNALS order
-    recorded = (y, v, a, p1, p2, z, F, yd, vd, ym, vm, am, u,
-                1.0 if saturated else 0.0, u_valve, q_supply, x[_AIR], c.F_load + F_var) \
+    recorded = (x[Y], x[V], a, x[P1], x[P2], x[Z], F, yd, vd, ym, vm, am, u,
+                1.0 if saturated else 0.0, u_valve, q_supply, x[AIR], c.F_load + F_var) \
         + outs + xc
     return saturated, recorded
 
 
 @jit_inline
-def _reference(t, half_index, ref_kind, ref_prm, ref_table):
+def reference_sample(t, half_index, ref_kind, ref_prm, ref_table):
     """The reference at ``t = half_index * dt / 2``: compiled function or table row.
 
     A table ends just past its last sample; later times repeat its last row (at rest).
@@ -116,7 +81,7 @@ def _reference(t, half_index, ref_kind, ref_prm, ref_table):
 
 
 @jit_inline
-def _load(half_index, load_table, feedforward):
+def load_sample(half_index, load_table, feedforward):
     """``(F_var, load_rate)`` at half step ``half_index`` from the load table, or zeros.
 
     A table of one row means no load profile; the rate reaches the controller
@@ -190,15 +155,15 @@ def run_rk4(name, x0, dt, first_step, n_steps, total_steps, decimate, gains, fil
     # as the previous call computed it, (step - 1) dt + dt, which can differ from
     # step dt in the last bit
     t_start = 0.0 if first_step == 0 else (first_step - 1) * dt + dt
-    ref_start = _reference(t_start, 2 * first_step, ref_kind, ref_prm, ref_table)
-    load_start = _load(2 * first_step, load_table, feedforward)
+    ref_start = reference_sample(t_start, 2 * first_step, ref_kind, ref_prm, ref_table)
+    load_start = load_sample(2 * first_step, load_table, feedforward)
     for step in range(first_step, first_step + n_steps):
         t = step * dt
         # the reference at t + dt is the next step's start: each time is evaluated once
-        ref_mid = _reference(t + 0.5 * dt, 2 * step + 1, ref_kind, ref_prm, ref_table)
-        ref_end = _reference(t + dt, 2 * step + 2, ref_kind, ref_prm, ref_table)
-        load_mid = _load(2 * step + 1, load_table, feedforward)
-        load_end = _load(2 * step + 2, load_table, feedforward)
+        ref_mid = reference_sample(t + 0.5 * dt, 2 * step + 1, ref_kind, ref_prm, ref_table)
+        ref_end = reference_sample(t + dt, 2 * step + 2, ref_kind, ref_prm, ref_table)
+        load_mid = load_sample(2 * step + 1, load_table, feedforward)
+        load_end = load_sample(2 * step + 2, load_table, feedforward)
         sat1, recorded = _loop_rhs(x, rate1, ref_start, load_start, name, gains, filters_on,
                                    filt, c, cm, friction_model)
         if step % decimate == 0:
@@ -223,9 +188,9 @@ def run_rk4(name, x0, dt, first_step, n_steps, total_steps, decimate, gains, fil
                 finite = False
         if sat1 or sat2 or sat3 or sat4:
             saturated_steps += 1
-        if x[_Y] < 0.0 or x[_Y] > c.L:
+        if x[Y] < 0.0 or x[Y] > c.L:
             contact_steps += 1
-        code = state_violation(x[_Y], x[_V], x[_P1], x[_P2], x[_Z], c)
+        code = state_violation(x[Y], x[V], x[P1], x[P2], x[Z], c)
         if code == 0 and not finite:
             code = 1
         if code != 0:

@@ -21,7 +21,7 @@ import dataclasses
 import numpy as np
 
 from .geometry import chamber_volumes
-from .params import Bench, Cylinder, Filters, Friction, Load, Supply
+from .params import Bench, Cylinder, Filters, Friction, Load, Sensors, Supply
 from .valve_fit import fit_valve_polynomials, iso6358_curves
 
 __all__ = ["paper_bench", "paper_iso_valve", "PAPER_EQ33", "PAPER_FL_GAINS", "PAPER_PVA_GAINS",
@@ -143,6 +143,8 @@ def paper_bench() -> Bench:
     prov["load.F_ext"] = "assumed: none (the paper names no external force)"
     prov["load.incline_deg"] = ("assumed: horizontal (the paper's figures show a horizontal "
                                 "rodless cylinder; gravity plays no part in its model)")
+    prov.update({f"sensors.{f.name}": "assumed: ideal (the paper's controller reads the true "
+                 "signals)" for f in dataclasses.fields(Sensors)})
     return Bench(cylinder=cyl, supply=supply, valve=valve, friction=friction,
                  filters=filters, load=load, provenance=prov)
 

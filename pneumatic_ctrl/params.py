@@ -25,6 +25,7 @@ __all__ = [
     "Friction",
     "Filters",
     "Load",
+    "Sensors",
     "Bench",
     "VALVE_POLYNOMIALS",
     "STANDARD_GRAVITY",
@@ -151,9 +152,40 @@ class Load(_Validated):
         return self.F_ext - M * STANDARD_GRAVITY * math.sin(math.radians(self.incline_deg))
 
 
+@dataclass(frozen=True, kw_only=True)
+class Sensors(_Validated):
+    """What the controller's sensors add to the true signals, read at each sample.
+
+    The position encoder rounds to ``quantization``; Gaussian noise of the
+    given standard deviations is added to the position and to each pressure,
+    and each pressure sensor reads ``bias`` high. Every default is an ideal
+    sensor. A sampled controller (``--sample-time``) reads them; the
+    continuous one reads the true signals.
+    """
+
+    quantization: float = _declare("m", "encoder resolution (0: not quantised)", "nonnegative",
+                                   default=0.0, provenance="default: ideal encoder")
+    noise_position: float = _declare("m", "standard deviation of the position noise",
+                                     "nonnegative", default=0.0,
+                                     provenance="default: no position noise")
+    noise_p1: float = _declare("Pa", "standard deviation of the noise on p1", "nonnegative",
+                               default=0.0, provenance="default: no pressure noise")
+    noise_p2: float = _declare("Pa", "standard deviation of the noise on p2", "nonnegative",
+                               default=0.0, provenance="default: no pressure noise")
+    bias_p1: float = _declare("Pa", "offset of the p1 sensor (it reads p1 + bias_p1)", "real",
+                              default=0.0, provenance="default: no offset")
+    bias_p2: float = _declare("Pa", "offset of the p2 sensor", "real", default=0.0,
+                              provenance="default: no offset")
+
+    @property
+    def ideal(self) -> bool:
+        """True when every sensor reads the true value."""
+        return all(getattr(self, f.name) == 0.0 for f in dataclasses.fields(self))
+
+
 @dataclass(frozen=True)
 class Bench:
-    """A complete bench: cylinder, supply, valve, friction, filters and load.
+    """A complete bench: cylinder, supply, valve, friction, filters, load and sensors.
 
     ``valve`` is the table of any registered valve law
     (:data:`pneumatic_ctrl.valve_laws.VALVE_LAWS`): a :class:`ServoValve` for
@@ -169,6 +201,7 @@ class Bench:
     friction: Friction
     filters: Filters
     load: "Load" = field(default_factory=lambda: Load())
+    sensors: "Sensors" = field(default_factory=lambda: Sensors())
     provenance: Mapping[str, str] = field(default_factory=dict, compare=False, repr=False)
 
     def __post_init__(self):
@@ -234,10 +267,11 @@ SECTIONS = {
     "friction": Friction,
     "filters": Filters,
     "load": Load,
+    "sensors": Sensors,
 }
 
 #: Sections a bench file may leave out (their dataclass's defaults are taken).
-OPTIONAL_SECTIONS = ("load",)
+OPTIONAL_SECTIONS = ("load", "sensors")
 
 
 def section_class(section: str, law: str = "polynomial") -> type:

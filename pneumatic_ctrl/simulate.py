@@ -279,6 +279,13 @@ def simulate(bench, scenario: Scenario, controller_bench=None, *, engine: str = 
     for name, value in (("bench", bench), ("controller_bench", model)):
         if not isinstance(value, Bench):
             raise TypeError(f"{name} must be a Bench, got {type(value).__name__}")
+    if scenario.mismatch is not None:
+        from .mismatch import apply_mismatch
+        bench = apply_mismatch(bench, scenario.mismatch)
+    if not scenario.sampled and not bench.sensors.ideal:
+        raise ValueError("sensors: a sensor model (quantization, noise or bias) is read at "
+                         "the controller's samples: give a sample time (sample_time, "
+                         "--sample-time)")
     spec = get_controller(scenario.controller)
     _check_memory(engine, loop_layout(spec.name).n_states, 1 + len(recorded_signals(spec.name)),
                   step_count(scenario.t_final, dt, decimate), dt, decimate)
@@ -308,6 +315,11 @@ def simulate(bench, scenario: Scenario, controller_bench=None, *, engine: str = 
                       f"t_final = {scenario.t_final:g} s: it holds {float(reference.y[-1]):g} m "
                       "at rest from there on", RuntimeWarning, stacklevel=2)
     gains = controller_gains(model, scenario) if gains is None else spec.check_gains(gains)
+    if scenario.sampled:
+        from .sampled_loop import sample_steps, simulate_sampled
+        sample_steps(scenario.sample_time, dt)
+        return simulate_sampled(engine, bench, model, scenario, reference, gains, dt, n_steps,
+                                decimate, times, method, rtol, atol, max_step, progress)
     if engine == "fast":
         return _simulate_fast(bench, model, scenario, reference, gains, dt, n_steps, decimate,
                               times, progress)

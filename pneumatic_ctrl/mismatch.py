@@ -1,0 +1,125 @@
+"""Plant-model mismatch in one line: ``mass=+0.2,friction=x1.5,q_max=-0.1``.
+
+Each item names a numeric bench field (by its name in the bench file, or
+``section.field`` where two sections share a name) or one of the
+:data:`ALIASES`, and says how the *plant* differs from the bench the
+controller believes: ``+r`` or ``-r`` a relative change (``+0.2``: 20 %
+more), ``xk`` a factor. The controller keeps the nominal bench; its gains,
+law, observer and estimator are designed on it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+__all__ = ["ALIASES", "parse_mismatch", "apply_mismatch", "mismatch_fields"]
+
+#: Short names for the usual studies -> the fields they scale together.
+ALIASES = {
+    "mass": ("cylinder.M",),
+    # all five force parameters of LuGre: the friction force scales by the factor at any
+    # motion (the bristle dynamics, a ratio of them, is unchanged)
+    "friction": ("friction.sigma0", "friction.sigma1", "friction.sigma2", "friction.F_C",
+                 "friction.F_S"),
+}
+
+
+def mismatch_fields(bench) -> dict:
+    """``name -> "section.field"`` for every numeric field of ``bench``, aliases apart.
+
+    A field name used by one section only is its own name; all are also
+    reachable as ``section.field``.
+    """
+    from .params import SECTIONS
+    owners = {}
+    for section in SECTIONS:
+        for f in dataclasses.fields(getattr(bench, section)):
+            value = getattr(getattr(bench, section), f.name)
+            if isinstance(value, float):
+                owners.setdefault(f.name, []).append(f"{section}.{f.name}")
+    names = {}
+    for name, paths in owners.items():
+        if len(paths) == 1:
+            names[name] = paths[0]
+        for path in paths:
+            names[path] = path
+    return names
+
+
+def parse_mismatch(text: str) -> tuple:
+    """``((name, op, value), ...)`` with ``op`` ``"+"`` (relative) or ``"x"`` (factor).
+
+    Raises
+    ------
+    ValueError
+        Naming the item that is not ``NAME=+R``, ``NAME=-R`` or ``NAME=xK``.
+    """
+    if not isinstance(text, str) or not text.strip():
+        raise ValueError(f"mismatch = {text!r}: give NAME=+R, NAME=-R or NAME=xK items, "
+                         "comma-separated (mass=+0.2,friction=x1.5)")
+    items = []
+    for item in text.split(","):
+        name, sep, change = item.strip().partition("=")
+        name, change = name.strip(), change.strip()
+        try:
+            if not sep or not name:
+                raise ValueError
+            if change[:1] in ("x", "*"):
+                op, value = "x", float(change[1:])
+            elif change[:1] in ("+", "-"):
+                op, value = "+", float(change)
+            else:
+                raise ValueError
+        except ValueError:
+            raise ValueError(f"mismatch item {item.strip()!r}: must be NAME=+R, NAME=-R "
+                             "(a relative change: +0.2 is 20 % more) or NAME=xK (a factor)"
+                             ) from None
+        if not math.isfinite(value) or (op == "x" and value <= 0) or (op == "+"
+                                                                     and value <= -1):
+            raise ValueError(f"mismatch item {item.strip()!r}: the field would not stay "
+                             "positive (a factor must be > 0, a relative change > -1)")
+        items.append((name, op, value))
+    return tuple(items)
+
+
+def apply_mismatch(bench, changes):
+    """The plant: ``bench`` with each change of :func:`parse_mismatch` applied.
+
+    Raises
+    ------
+    ValueError
+        For a name that is no numeric field of ``bench`` (listing the
+        aliases and where the fields are), or a changed value its section refuses.
+    """
+    if isinstance(changes, str):
+        changes = parse_mismatch(changes)
+    fields = mismatch_fields(bench)
+    updates = {}
+    for name, op, value in changes:
+        if name in ALIASES:
+            paths = ALIASES[name]
+        elif name in fields:
+            paths = (fields[name],)
+        else:
+            raise ValueError(f"mismatch field {name!r}: not a numeric field of this bench; "
+                             f"use {', '.join(ALIASES)} or a field name "
+                             f"({', '.join(sorted(n for n in fields if '.' not in n))})")
+        for path in paths:
+            section, field = path.split(".")
+            old = updates.get(path, getattr(getattr(bench, section), field))
+            updates[path] = old * value if op == "x" else old * (1.0 + value)
+    sections = {}
+    for path, value in updates.items():
+        section, field = path.split(".")
+        sections.setdefault(section, {})[field] = value
+    replaced = {}
+    for section, values in sections.items():
+        try:
+            replaced[section] = dataclasses.replace(getattr(bench, section), **values)
+        except ValueError as exc:
+            raise ValueError(f"mismatch: {exc}") from None
+    try:
+        return bench.replace(**replaced)
+    except ValueError as exc:
+        raise ValueError(f"mismatch: {exc}") from None

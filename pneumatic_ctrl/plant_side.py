@@ -1,0 +1,71 @@
+"""The continuous side of the loop in the compiled engines: plant, filters and spool.
+
+Both compiled loops (the continuous one of :mod:`~pneumatic_ctrl.fast_engine`
+and the sampled one of :mod:`~pneumatic_ctrl.sampled_engine`) carry the same
+plant-side states, :func:`~pneumatic_ctrl.closed_loop.plant_side_blocks` with
+the filters and the spool (at rest when they are off), and compute their
+rates here: the indices below are read from the blocks' declarations.
+"""
+
+from __future__ import annotations
+
+from ._jit import jit, jit_inline
+from .closed_loop import plant_side_blocks
+from .cylinder import mechanics, pneumatics, with_varying_load
+from .filters import FILTERED_SIGNALS
+from .layout import LoopLayout
+from .spool import spool_output, spool_rates
+
+__all__ = ["plant_mechanics", "plant_side_rates", "N_PLANT_SIDE"]
+
+_BASE = LoopLayout(plant_side_blocks(filters=True, spool=True))
+Y, V, P1, P2, Z, AIR = (_BASE.index("plant", s) for s in ("y", "v", "p1", "p2", "z", "m_air"))
+YF, VF, AF = (_BASE.offset(f"filter_{name}") for name, _, _ in FILTERED_SIGNALS)
+XS = _BASE.offset("spool")
+_FILTERS_END = max(YF, VF, AF) + 2
+#: Plant-side states: the controller's (continuous engine) follow.
+N_PLANT_SIDE = _BASE.n_states
+
+
+@jit
+def _filter_rate(s0, s1, m, signal):
+    """``d/dt (s0, s1) = A (s0, s1) + B signal`` with ``m = (A00, A01, A10, A11, B0, B1)``.
+
+    ``m`` comes from the filter's own matrices (``butterworth2_matrices``).
+    """
+    return m[0] * s0 + m[1] * s1 + m[4] * signal, m[2] * s0 + m[3] * s1 + m[5] * signal
+
+
+@jit_inline
+def plant_mechanics(x, F_var, c, friction_model):
+    """``(a, z_dot, F)`` at the plant-side state ``x`` with the varying load ``F_var`` [N]."""
+    a, z_dot, F = mechanics(x[Y], x[V], x[P1], x[P2], x[Z], c, friction_model)
+    return with_varying_load(a, F_var, c), z_dot, F
+
+
+@jit_inline
+def plant_side_rates(x, dx, a, z_dot, u, filters_on, filt, c):
+    """The plant side's rates into ``dx`` for the voltage ``u`` [V] the controller sends.
+
+    ``a, z_dot`` are :func:`plant_mechanics`'s; ``filt`` the filters'
+    coefficients (their states stay at rest when ``filters_on`` is false).
+    Returns ``(u_valve, q_supply)``.
+    """
+    y, v, p1, p2 = x[Y], x[V], x[P1], x[P2]
+    u_valve = spool_output(x[XS], u, c)
+    p1_dot, p2_dot, q1, q2, q_supply = pneumatics(y, v, p1, p2, u_valve, c)
+    dx[Y] = v
+    dx[V] = a
+    dx[P1] = p1_dot
+    dx[P2] = p2_dot
+    dx[Z] = z_dot
+    dx[AIR] = q_supply
+    if filters_on:
+        dx[YF], dx[YF + 1] = _filter_rate(x[YF], x[YF + 1], filt[0], y)
+        dx[VF], dx[VF + 1] = _filter_rate(x[VF], x[VF + 1], filt[1], v)
+        dx[AF], dx[AF + 1] = _filter_rate(x[AF], x[AF + 1], filt[2], a)
+    else:
+        for i in range(YF, _FILTERS_END):
+            dx[i] = 0.0
+    dx[XS], dx[XS + 1] = spool_rates(x[XS], x[XS + 1], u, c)
+    return u_valve, q_supply
