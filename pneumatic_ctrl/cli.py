@@ -9,7 +9,7 @@ import math
 import sys
 
 from .bench_io import BenchFileError, bench_to_toml, load_bench
-from .controller_names import controller_names
+from .declared_names import controller_names, estimator_names
 from .paper import PAPER_EQ33, PAPER_FL_GAINS, paper_bench
 
 __all__ = ["main", "build_parser"]
@@ -52,6 +52,105 @@ def _add_spec(p):
                    help="design specification field, e.g. settling_time=0.8 or "
                         "mass_uncertainty=0.4 (repeatable; 'pneumatic-ctrl controllers' lists "
                         "each controller's fields and defaults)")
+
+
+def _add_sampling(p, default_ts=None, default_delay=0.0):
+    ts = "none: the paper's continuous controller" if default_ts is None else f"{default_ts:g}"
+    p.add_argument("--sample-time", type=float, default=default_ts, metavar="TS",
+                   help="run the controller (sensors, estimator, law, valve inversion) at the "
+                        "samples k TS and hold its voltage between them [s], a multiple of "
+                        f"--dt (default {ts})")
+    p.add_argument("--delay", type=float, default=default_delay, metavar="S",
+                   help="computation delay from a sample to its voltage reaching the valve "
+                        f"[s], a multiple of --dt, at most one sample (default {default_delay:g})")
+
+
+def _add_sensors(p, defaults=None):
+    d = defaults or {}
+
+    def shown(name):
+        return f"{d[name]:g}" if name in d else "the bench's [sensors], ideal by default"
+    p.add_argument("--quantization", type=float, default=d.get("quantization"), metavar="M",
+                   help=f"encoder resolution [m] (default {shown('quantization')})")
+    p.add_argument("--noise-position", type=float, default=d.get("noise_position"),
+                   metavar="SD", help="standard deviation of the position noise [m] "
+                                      f"(default {shown('noise_position')})")
+    p.add_argument("--noise-pressure", type=float, default=d.get("noise_pressure"),
+                   metavar="SD", help="standard deviation of the noise on each pressure [Pa] "
+                                      f"(default {shown('noise_pressure')})")
+    if defaults is not None:
+        return
+    p.add_argument("--pressure-bias", type=float, default=None, metavar="PA",
+                   help="offset of each pressure sensor [Pa] (default: the bench's, 0)")
+    p.add_argument("--noise-seed", type=int, default=0, metavar="N",
+                   help="seed of the sensor noise: the same seed gives the same readings in "
+                        "both engines (default 0)")
+
+
+def _add_realistic_loop(p):
+    _add_sampling(p)
+    p.add_argument("--estimator", choices=estimator_names(), default=None,
+                   help="where the law's y, v, a come from (see 'pneumatic-ctrl estimators'); "
+                        "default filters (ideal with --filters off); all but ideal and "
+                        "filters need --sample-time")
+    p.add_argument("--estimator-setting", action="append", default=[],
+                   metavar="FIELD=VALUE",
+                   help="an estimator's tuning value, e.g. bandwidth=200 for high-gain "
+                        "(repeatable; 'pneumatic-ctrl estimators' lists them)")
+    _add_sensors(p)
+    p.add_argument("--mismatch", metavar="CHANGES",
+                   help="how the plant differs from the bench the controller is given, e.g. "
+                        "mass=+0.2,friction=x1.5,q_max=-0.1 (+R/-R relative, xK a factor; "
+                        "mass, friction or any numeric bench field)")
+
+
+def _sensor_bench(args, bench):
+    """``bench`` with the sensor options applied to its ``[sensors]``."""
+    values = {}
+    for option, fields in (("quantization", ("quantization",)),
+                           ("noise_position", ("noise_position",)),
+                           ("noise_pressure", ("noise_p1", "noise_p2")),
+                           ("pressure_bias", ("bias_p1", "bias_p2"))):
+        value = getattr(args, option, None)
+        if value is not None:
+            values.update({f: value for f in fields})
+    if not values:
+        return bench
+    try:
+        return bench.replace(sensors=dataclasses.replace(bench.sensors, **values))
+    except ValueError as exc:
+        flag = next(f"--{o.replace('_', '-')}" for o, fs in (
+            ("quantization", ("quantization",)), ("noise_position", ("noise_position",)),
+            ("noise_pressure", ("noise_p1", "noise_p2")), ("pressure_bias", ("bias_p1",)))
+            if any(f in str(exc) for f in fs))
+        raise UsageError(f"{flag}: {exc}") from None
+
+
+def _estimator_settings(name, items):
+    """``--estimator-setting FIELD=VALUE`` items as the estimator's settings (None: defaults)."""
+    if not items:
+        return None
+    from .estimators import get_estimator
+    est = get_estimator(name)
+    fields = {f.name for f in est.setting_fields()}
+    values = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        try:
+            if not sep:
+                raise ValueError
+            values[key] = float(text)
+        except ValueError:
+            raise UsageError(f"--estimator-setting {item!r}: must be FIELD=NUMBER") from None
+        if key not in fields:
+            raise UsageError(f"--estimator-setting {key}: estimator {name!r} has "
+                             + (f"the settings {', '.join(sorted(fields))}" if fields
+                                else "nothing to set"))
+    try:
+        return est.settings(**values)
+    except ValueError as exc:
+        raise UsageError(f"--estimator-setting: {exc}") from None
 
 
 def _add_quiet(p):
@@ -141,12 +240,13 @@ def build_parser() -> argparse.ArgumentParser:
                                    "pressures.")
     p.add_argument("--controller", choices=controller_names(), required=True,
                    help="a registered controller (see 'pneumatic-ctrl controllers')")
-    p.add_argument("--filters", choices=("on", "off"), default="on",
+    p.add_argument("--filters", choices=("on", "off"), default=None,
                    help="instrumentation filters on the measured y, v, a (default on, as on "
-                        "the paper's bench)")
+                        "the paper's bench); the same as --estimator filters / ideal")
     p.add_argument("--engine", choices=("fast", "iosys"), default="fast",
                    help="compiled fixed-step RK4 (default) or python-control's "
                         "input_output_response")
+    _add_realistic_loop(p)
     p.add_argument("--t-final", type=float, default=10.0, metavar="S",
                    help="duration [s] (default 10, assumed: the paper does not state it)")
     p.add_argument("--dt", type=float, default=1e-4, metavar="S",
@@ -236,6 +336,44 @@ def build_parser() -> argparse.ArgumentParser:
                                    "with its defaults.")
     p.add_argument("--format", choices=("text", "json"), default="text")
     p.set_defaults(run=_cmd_controllers)
+
+    p = sub.add_parser("estimators", help="list the registered estimators",
+                       description="List every registered estimator: name, description, "
+                                   "states, tuning settings with their defaults, and whether "
+                                   "it needs a sampled controller (--sample-time).")
+    p.add_argument("--format", choices=("text", "json"), default="text")
+    p.set_defaults(run=_cmd_estimators)
+
+    p = sub.add_parser("study", help="studies over many runs (estimators)",
+                       description="Studies that run every controller under a realistic loop.")
+    studies = p.add_subparsers(dest="study", required=True, metavar="STUDY",
+                               parser_class=_Parser)
+    from .study import STUDY_DEFAULTS as d
+    q = studies.add_parser(
+        "estimators", help="every controller with every estimator, sampled, noisy, mismatched",
+        description="On the paper's sine, run every controller with every estimator at a "
+                    "sample time, with a quantised encoder, noisy pressure sensors and a plant "
+                    "that differs from the controller's model (the defaults below, each "
+                    "documented), and again without the mismatch; write estimators.csv, "
+                    "estimators.md, errors.png, estimates.png and report.md (which estimator "
+                    "wins, and by how much).")
+    q.add_argument("--out", default="study", metavar="DIR",
+                   help="output folder (default ./study)")
+    _add_sampling(q, d.sample_time, d.delay)
+    _add_sensors(q, {"quantization": d.quantization, "noise_position": d.noise_position,
+                     "noise_pressure": d.noise_pressure})
+    q.add_argument("--noise-seed", type=int, default=d.noise_seed, metavar="N",
+                   help=f"seed of the sensor noise (default {d.noise_seed})")
+    q.add_argument("--mismatch", default=d.mismatch, metavar="CHANGES",
+                   help=f"how the plant differs from the model (default {d.mismatch}; "
+                        "'none' for none)")
+    q.add_argument("--t-final", type=float, default=d.t_final, metavar="S",
+                   help=f"duration of each run [s] (default {d.t_final:g})")
+    q.add_argument("--controllers", metavar="NAMES",
+                   help="comma-separated controllers (default all)")
+    _add_config(q)
+    _add_quiet(q)
+    q.set_defaults(run=_cmd_study_estimators)
 
     p = sub.add_parser("params", help="print a bench as TOML, with each value's provenance",
                        description="Print a bench as TOML (the paper's by default), each value "
@@ -379,13 +517,38 @@ def _scenario(args):
         # scheduling changes the law (it interpolates): a controller of its own
         controller, gain_set = "pva-scheduled", "rule"
     spec = _spec_for(controller, _spec_values(args))
+    if args.estimator is not None and args.filters is not None:
+        raise UsageError(f"--filters {args.filters} and --estimator {args.estimator}: give one "
+                         "(--filters on is --estimator filters, --filters off is --estimator "
+                         "ideal)")
+    estimator = args.estimator or ("ideal" if args.filters == "off" else "filters")
+    settings = _estimator_settings(estimator, args.estimator_setting)
     try:
-        return Scenario(controller=controller, filters=args.filters == "on",
+        return Scenario(controller=controller, estimator=estimator,
                         t_final=args.t_final, pva_gains=gain_set, reference=reference,
                         spec=spec, y0=y0, load=_read_load(args.load) if args.load else None,
-                        load_feedforward=args.load_feedforward)
+                        load_feedforward=args.load_feedforward,
+                        sample_time=args.sample_time, delay=args.delay,
+                        noise_seed=args.noise_seed, estimator_settings=settings,
+                        mismatch=args.mismatch)
     except (ValueError, TypeError) as exc:
-        raise UsageError(str(exc)) from None
+        raise UsageError(_flag_message(str(exc))) from None
+
+
+#: Scenario field -> the option that sets it, so that an error names the flag.
+_SCENARIO_FLAGS = {"sample_time": "--sample-time", "delay": "--delay",
+                   "noise_seed": "--noise-seed", "mismatch": "--mismatch",
+                   "estimator": "--estimator", "t_final": "--t-final", "y0": "--y0"}
+
+
+def _flag_message(message: str) -> str:
+    """``message`` with a leading ``field = value`` of a Scenario field named as its flag."""
+    if message.startswith("mismatch item") or message.startswith("mismatch field"):
+        return "--" + message
+    for field_name, flag in _SCENARIO_FLAGS.items():
+        if message.startswith(f"{field_name} = "):
+            return flag + " " + message[len(field_name) + 3:]
+    return message
 
 
 def _progress_stream(args):
@@ -409,8 +572,9 @@ def _cmd_simulate(args):
     from .errors import SimulationError, SimulationInterrupted
     from .simulate import simulate
 
-    bench = _bench(args)
-    model = load_bench(args.controller_config) if args.controller_config else None
+    bench = _sensor_bench(args, _bench(args))
+    model = (_sensor_bench(args, load_bench(args.controller_config)) if args.controller_config
+             else None)
     if args.out:
         _check_out_file("--out", args.out, (".csv", ".npz"))
     if args.plot:
@@ -426,7 +590,7 @@ def _cmd_simulate(args):
             if stream is not None:
                 stream.write("\r" + " " * 60 + "\r")
     except ValueError as exc:
-        raise UsageError(str(exc)) from None
+        raise UsageError(_flag_message(str(exc))) from None
     except SimulationError as exc:
         if args.out:
             exc.result.save(args.out)
@@ -446,8 +610,13 @@ def _cmd_simulate(args):
     summary = result.summary()
     if args.format == "json":
         return _print_json(summary)
-    print(f"{summary['controller'].upper()}, filters {summary['filters']}, "
-          f"{summary['t_final']:g} s, {summary['engine']} engine")
+    if summary["sample_time"] is None:
+        loop = f"filters {summary['filters']}"
+    else:
+        loop = (f"estimator {summary['estimator']}, sampled every "
+                f"{1e3 * summary['sample_time']:g} ms (delay {1e3 * summary['delay']:g} ms)")
+    print(f"{summary['controller'].upper()}, {loop}, {summary['t_final']:g} s, "
+          f"{summary['engine']} engine")
     print(f"  RMS position error  {summary['rms_error_mm']:.3f} mm")
     print(f"  max position error  {summary['max_error_mm']:.3f} mm")
     move = summary.get("move")
@@ -461,7 +630,12 @@ def _cmd_simulate(args):
         print(f"  after the move      max |y - y1| {move['max_error_after_move_mm']:.3f} mm")
     elif args.move:
         print("  (no move metrics: the move has zero length or ends after the run)")
-    if summary["engine"] == "iosys":
+    if summary["engine"] == "iosys" and summary["sample_time"] is not None:
+        sv = summary["solver"]
+        print(f"  {sv['method']} (adaptive, rtol {sv['rtol']:g}) over {sv['intervals']} "
+              f"sample intervals, the controller a discrete block; took "
+              f"{summary['sim_wall_s']:.3f} s")
+    elif summary["engine"] == "iosys":
         sv = summary["solver"]
         print(f"  {sv['method']} (adaptive, rtol {sv['rtol']:g}): {sv['steps']} steps, "
               f"{sv['rhs_evaluations']} right-hand-side evaluations, integration took "
@@ -475,8 +649,16 @@ def _cmd_simulate(args):
           "(absolute)")
     print(f"  voltage saturated:  {'yes' if summary['saturated'] else 'no'}")
     print(f"  hit an end stop:    {'yes' if summary['hit_end_stop'] else 'no'}")
+    if summary["sample_time"] is not None:
+        sensors = summary["sensors"]
+        print(f"  sensors:            encoder {1e6 * sensors['quantization']:g} um, position "
+              f"noise {1e6 * sensors['noise_position']:g} um, pressure noise "
+              f"{sensors['noise_p1']:g} / {sensors['noise_p2']:g} Pa, bias "
+              f"{sensors['bias_p1']:g} / {sensors['bias_p2']:g} Pa (seed {summary['noise_seed']})")
     believed = (f"yes (the controller believes {args.controller_config})"
                 if summary["model_mismatch"] else "no")
+    if summary["mismatch"]:
+        believed = f"yes (the plant has {summary['mismatch']})"
     print(f"  model mismatch:     {believed}")
     if args.load:
         told = "told the controller" if args.load_feedforward else "not told the controller"
@@ -531,6 +713,78 @@ def _cmd_bench(args):
     print(f"  ratio iosys / fast  {report['ratio']:.0f}")
     print(f"  RMS error: fast {report['fast_rms_mm']:.4f} mm, "
           f"iosys {report['iosys_rms_mm']:.4f} mm")
+
+
+def _cmd_estimators(args):
+    from .estimators import ESTIMATORS
+    listing = []
+    for e in ESTIMATORS.values():
+        listing.append({
+            "name": e.name, "label": e.label, "description": e.description,
+            "needs_sample_time": not e.continuous, "analog_filters": e.analog_filters,
+            "states": [{"name": s.name, "unit": s.unit, "doc": s.doc} for s in e.states],
+            "settings": {f.name: {"default": f.default, "unit": f.metadata["unit"],
+                                  "doc": f.metadata["doc"],
+                                  "provenance": f.metadata["provenance"]}
+                         for f in e.setting_fields()},
+            "citation": e.citation})
+    if args.format == "json":
+        return _print_json(listing)
+    for e in listing:
+        need = "needs --sample-time" if e["needs_sample_time"] else "continuous or sampled"
+        print(f"{e['name']:11}  {e['description']} ({need})")
+        print("             states:   " + (", ".join(f"{s['name']} [{s['unit']}]"
+                                                     for s in e["states"]) or "none"))
+        print("             settings: " + (", ".join(
+            f"{k} = {v['default']:g} {v['unit']}" for k, v in e["settings"].items())
+            or "none"))
+
+
+def _cmd_study_estimators(args):
+    from .study import study_estimators, with_settings
+    _check_out_dir("--out", args.out)
+    for option in ("sample_time", "delay", "quantization", "noise_position", "noise_pressure",
+                   "t_final"):
+        value = getattr(args, option)
+        flag = "--" + option.replace("_", "-")
+        if not (math.isfinite(value) and value >= 0) or (option in ("sample_time", "t_final")
+                                                        and value <= 0):
+            raise UsageError(f"{flag} {value!r}: must be "
+                             + ("positive" if option in ("sample_time", "t_final") else ">= 0")
+                             + " and finite")
+    mismatch = "" if args.mismatch.strip().lower() == "none" else args.mismatch
+    controllers = None
+    if args.controllers:
+        from .controllers import CONTROLLERS
+        controllers = [c.strip() for c in args.controllers.split(",")]
+        unknown = [c for c in controllers if c not in CONTROLLERS]
+        if unknown:
+            raise UsageError(f"--controllers {unknown[0]!r}: must be among "
+                             f"{', '.join(CONTROLLERS)}")
+    try:
+        if mismatch:
+            from .mismatch import apply_mismatch
+            apply_mismatch(_bench(args), mismatch)
+        settings = with_settings(
+            sample_time=args.sample_time, delay=args.delay, quantization=args.quantization,
+            noise_position=args.noise_position, noise_pressure=args.noise_pressure,
+            mismatch=mismatch, t_final=args.t_final, noise_seed=args.noise_seed)
+        from .closed_loop import Scenario
+        Scenario("fl-df", estimator="ideal", sample_time=settings.sample_time,
+                 delay=settings.delay, noise_seed=settings.noise_seed)
+        from .sampled_loop import delay_steps, sample_steps
+        sample_steps(settings.sample_time, 1e-4)
+        delay_steps(settings.delay, 1e-4)
+    except ValueError as exc:
+        raise UsageError(_flag_message(str(exc))) from None
+    result = study_estimators(args.out, bench=_bench(args) if args.config else None,
+                              settings=settings, controllers=controllers,
+                              progress=_progress_stream(args))
+    fl = result["verdicts"].get("fl-df", {})
+    best = (f"; FL-DF's best realistic estimator: {fl['best']} ({fl['best_rms_mm']:.3f} mm)"
+            if fl.get("best") else "")
+    print(f"wrote {args.out}/report.md, estimators.csv, estimators.md and the figures "
+          f"({result['wall_s']:.1f} s){best}")
 
 
 def _cmd_params(args):

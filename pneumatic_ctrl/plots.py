@@ -14,7 +14,8 @@ from matplotlib.figure import Figure
 from .bench_io import write_bytes_atomic
 from .controllers import get_controller
 
-__all__ = ["plot_fig3", "plot_fig4", "plot_fig5", "plot_fig6", "plot_run"]
+__all__ = ["plot_fig3", "plot_fig4", "plot_fig5", "plot_fig6", "plot_run", "plot_estimator_errors",
+           "plot_estimates"]
 
 
 def _save(fig, path):
@@ -177,4 +178,95 @@ def plot_fig6(base, path, t_final):
             ax.grid(True, alpha=0.3)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
+    _save(fig, path)
+
+
+def _estimator_colors(names):
+    # one colour per estimator, in registry order, the same in every figure of the study
+    palette = ("black", "tab:gray", "tab:orange", "tab:blue", "tab:purple", "tab:red",
+               "tab:brown", "tab:olive")
+    return {name: palette[i % len(palette)] for i, name in enumerate(names)}
+
+
+def plot_estimator_errors(rows, runs, path, first_period):
+    """The estimator study's errors: RMS of each controller x estimator, FL-DF's error in time.
+
+    ``rows`` are :func:`~pneumatic_ctrl.study.study_estimators`'s, ``runs``
+    maps each estimator to FL-DF's run with it (None if it failed).
+    """
+    from .estimators import get_estimator
+    controllers = list(dict.fromkeys(r["controller"] for r in rows))
+    estimators = list(dict.fromkeys(r["estimator"] for r in rows))
+    colors = _estimator_colors(estimators)
+    fig = Figure(figsize=(9, 7.5), layout="constrained")
+    ax1, ax2 = fig.subplots(2, 1)
+    width = 0.8 / len(estimators)
+    for j, est in enumerate(estimators):
+        values = [next(r["rms_error_mm"] for r in rows
+                       if r["controller"] == c and r["estimator"] == est) for c in controllers]
+        x = np.arange(len(controllers)) + (j - (len(estimators) - 1) / 2) * width
+        ax1.bar(x, np.nan_to_num(values, nan=0.0), width, color=colors[est],
+                label=get_estimator(est).label)
+        for xi, v in zip(x, values):
+            if not np.isfinite(v):
+                ax1.text(xi, 0, "failed", rotation=90, ha="center", va="bottom", fontsize=7)
+    ideal = [next(r["idealised_rms_error_mm"] for r in rows if r["controller"] == c)
+             for c in controllers]
+    ax1.scatter(np.arange(len(controllers)), ideal, marker="_", s=900, color="tab:green",
+                zorder=3, label="idealised (paper's loop)")
+    ax1.set_xticks(np.arange(len(controllers)),
+                   [get_controller(c).label for c in controllers])
+    ax1.set_yscale("log")
+    ax1.set_ylabel("RMS position error [mm]")
+    ax1.set_title("Every controller with every estimator (sampled, noisy, mismatched)")
+    _legend_outside(ax1)
+    for est, run in runs.items():
+        if run is not None:
+            ax2.plot(run.t, run.error * 1e3, color=colors[est], lw=0.8,
+                     label=f"{get_estimator(est).label} ({run.rms_error_mm():.2f} mm)")
+    ax2.axvline(first_period, color="k", lw=0.5, ls=":")
+    ax2.set_xlabel("t [s]")
+    ax2.set_ylabel("FL-DF error y - yd [mm]")
+    ax2.set_ylim(-25, 25)
+    _legend_outside(ax2)
+    _save(fig, path)
+
+
+def plot_estimates(runs, path, window):
+    """FL-DF's estimated velocity against the true one, and each estimate's error, in ``window``.
+
+    The errors are each run's estimate less its own true value; the velocity
+    panel's truth is the ``ideal`` run's (the runs differ little).
+    """
+    from .estimators import get_estimator
+    colors = _estimator_colors(list(runs))
+    fig = Figure(figsize=(9, 8), layout="constrained")
+    ax_v, ax_ev, ax_ea = fig.subplots(3, 1, sharex=True)
+    truth = runs.get("ideal") or next((r for r in runs.values() if r is not None), None)
+    for est, run in runs.items():
+        if run is None:
+            continue
+        s = run.signals
+        m = (run.t >= window[0]) & (run.t <= window[1])
+        label = get_estimator(est).label
+        ax_v.plot(run.t[m], s["v_m"][m], color=colors[est], lw=0.8, label=label)
+        ev = s["v_m"][m] - s["v"][m]
+        ea = s["a_m"][m] - s["a"][m]
+        ax_ev.plot(run.t[m], ev * 1e3, color=colors[est], lw=0.8,
+                   label=f"{label} (RMS {np.sqrt(np.mean(ev ** 2)) * 1e3:.3g} mm/s)")
+        ax_ea.plot(run.t[m], ea, color=colors[est], lw=0.8,
+                   label=f"{label} (RMS {np.sqrt(np.mean(ea ** 2)):.3g} m/s^2)")
+    if truth is not None:
+        m = (truth.t >= window[0]) & (truth.t <= window[1])
+        ax_v.plot(truth.t[m], truth.signals["v"][m], "g--", lw=1.2, label="true")
+    ax_v.set_ylabel("v [m/s]")
+    ax_ev.set_ylabel("v estimate - true [mm/s]")
+    ax_ea.set_ylabel("a estimate - true [m/s^2]")
+    ax_ev.set_ylim(-60, 60)
+    ax_ea.set_ylim(-8, 8)
+    ax_ea.set_xlabel("t [s]")
+    ax_v.set_title("FL-DF: what each estimator gives the law, around a velocity reversal")
+    for ax in (ax_v, ax_ev, ax_ea):
+        ax.grid(True, alpha=0.3)
+        _legend_outside(ax)
     _save(fig, path)

@@ -16,6 +16,7 @@ the same noise.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -335,7 +336,7 @@ def simulate_sampled(engine, bench, model, scenario, reference, gains, dt, n_ste
                                 saturated_steps=int(saturated), sim_wall_s=wall,
                                 solver=solver or {}, end_stop_steps=int(contact),
                                 reference=reference, model_mismatch=model != bench,
-                                gains=gains)
+                                gains=gains, sensors=dataclasses.asdict(bench.sensors))
 
     if engine == "iosys":
         _check_solver(method, rtol, max_step)

@@ -9,6 +9,7 @@ time grid: every ``decimate``-th step of ``dt`` and the final time.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 import warnings
@@ -94,6 +95,7 @@ class SimulationResult:
     reference: object = field(default=None, repr=False)
     model_mismatch: bool = False
     gains: tuple = ()
+    sensors: dict = field(default_factory=dict)
 
     @property
     def saturated(self) -> bool:
@@ -186,7 +188,9 @@ class SimulationResult:
             "decimate": self.decimate, "saturated": self.saturated,
             "saturated_steps": self.saturated_steps, "hit_end_stop": self.hit_end_stop,
             "end_stop_steps": self.end_stop_steps, "sim_wall_s": self.sim_wall_s,
-            "model_mismatch": self.model_mismatch,
+            "model_mismatch": self.model_mismatch, "estimator": s.estimator_name,
+            "sample_time": s.sample_time, "delay": s.delay, "mismatch": s.mismatch,
+            **({"sensors": self.sensors, "noise_seed": s.noise_seed} if s.sampled else {}),
             "load_profile": s.load is not None, "load_feedforward": s.load_feedforward,
             "air_consumption_nl": self.air_consumption_nl(),
             "peak_pressure_pa": self.peak_pressures_pa(),
@@ -283,9 +287,12 @@ def simulate(bench, scenario: Scenario, controller_bench=None, *, engine: str = 
         from .mismatch import apply_mismatch
         bench = apply_mismatch(bench, scenario.mismatch)
     if not scenario.sampled and not bench.sensors.ideal:
-        raise ValueError("sensors: a sensor model (quantization, noise or bias) is read at "
-                         "the controller's samples: give a sample time (sample_time, "
-                         "--sample-time)")
+        name, value = next((f.name, getattr(bench.sensors, f.name))
+                           for f in dataclasses.fields(bench.sensors)
+                           if getattr(bench.sensors, f.name) != 0.0)
+        raise ValueError(f"sensors.{name} = {value!r}: the sensors are read at the "
+                         "controller's samples: give a sample time (sample_time, "
+                         "--sample-time), or leave the sensors ideal")
     spec = get_controller(scenario.controller)
     _check_memory(engine, loop_layout(spec.name).n_states, 1 + len(recorded_signals(spec.name)),
                   step_count(scenario.t_final, dt, decimate), dt, decimate)

@@ -162,6 +162,27 @@ def _leaking_with_p0():
 
 
 #: (what is wrong, Python call or CLI argv, expected exception or exit status, fragment)
+
+def _sampled_run(bench_change=None, **scenario):
+    """A sampled FL-DF run (0.01 s) with the given scenario fields and sensors."""
+    def run():
+        from pneumatic_ctrl.closed_loop import Scenario
+        from pneumatic_ctrl.params import Sensors
+        from pneumatic_ctrl.simulate import simulate
+        b = _bench()
+        if bench_change:
+            b = b.replace(sensors=Sensors(**bench_change))
+        simulate(b, Scenario(controller="fl-df", t_final=0.01, **scenario))
+    return run
+
+
+def _mismatch(text):
+    def run():
+        from pneumatic_ctrl.mismatch import apply_mismatch
+        apply_mismatch(_bench(), text)
+    return run
+
+
 PYTHON_CASES = [
     ("negative piston area", _replace("cylinder", A1=-4.19e-4), ValueError, "Cylinder.A1 = -0.000419: must be positive"),
     ("zero dead volume V10", _replace("cylinder", V10=0.0), ValueError, "Cylinder.V10 = 0.0: must be positive"),
@@ -226,6 +247,22 @@ PYTHON_CASES = [
     ("load a leaking valve cannot hold", _call(_leaky_overload), ValueError, "Load.incline_deg = 90.0: the leaking valve cannot hold this load: it needs A1 p1 - A2 p2 = "),
     ("load profile with repeated time", _call(_repeated_load), ValueError, "t must be strictly increasing: t[1] = 1.0, t[2] = 1.0"),
     ("p0 with a leaking valve", _call(_leaking_with_p0), ValueError, "Supply.p0 = 516090.1614549524: must be left out: the valve leaks"),
+    ("sample time not a multiple of dt", _sampled_run(sample_time=2.5e-4), ValueError, "sample_time = 0.00025: must be a multiple of dt = 0.0001 s (nearest: 0.0002 or 0.0003 s)"),
+    ("zero sample time", _scenario(sample_time=0.0), ValueError, "sample_time = 0.0: must be positive and finite [s]"),
+    ("delay longer than a sample", _scenario(sample_time=1e-3, delay=2e-3), ValueError, "delay = 0.002: must not exceed one sample, sample_time = 0.001 s"),
+    ("delay without a sample time", _scenario(delay=1e-3), ValueError, "delay = 0.001: a computation delay needs a sampled controller"),
+    ("delay not a multiple of dt", _sampled_run(sample_time=1e-3, delay=1.5e-4), ValueError, "delay = 0.00015: must be a multiple of dt = 0.0001 s"),
+    ("negative pressure noise", _replace("sensors", noise_p1=-1.0), ValueError, "Sensors.noise_p1 = -1.0: must be >= 0"),
+    ("negative encoder resolution", _replace("sensors", quantization=-1e-6), ValueError, "Sensors.quantization = -1e-06: must be >= 0"),
+    ("unknown estimator", _scenario(estimator="luenberger"), ValueError, "estimator = 'luenberger': must be one of ideal, filters, differences, kalman, high-gain, levant"),
+    ("sampled estimator without a sample time", _scenario(estimator="kalman"), ValueError, "estimator = 'kalman': it runs at the controller's samples: give a sample time"),
+    ("Kalman filter with a noiseless encoder", _sampled_run(sample_time=1e-3, estimator="kalman"), ValueError, "estimator = 'kalman': the position reading has no noise"),
+    ("sensor noise on a continuous controller", _sampled_run({"noise_p1": 100.0}), ValueError, "sensors.noise_p1 = 100.0: the sensors are read at the controller's samples"),
+    ("negative noise seed", _scenario(noise_seed=-1), ValueError, "noise_seed = -1: must be an integer >= 0"),
+    ("mismatch without a sign", _mismatch("mass=0.2"), ValueError, "mismatch item 'mass=0.2': must be NAME=+R, NAME=-R"),
+    ("mismatch of an unknown field", _mismatch("weight=+0.2"), ValueError, "mismatch field 'weight': not a numeric field of this bench; use mass, friction or a field name"),
+    ("mismatch that makes a field negative", _mismatch("mass=-1.5"), ValueError, "mismatch item 'mass=-1.5': the field would not stay positive"),
+    ("mismatch of a field the valve law lacks", _mismatch("C=x2"), ValueError, "mismatch field 'C': not a numeric field of this bench"),
 ]
 
 #: (what is wrong, argv after "pneumatic-ctrl", expected exit status, fragment of stderr)
@@ -245,7 +282,7 @@ CLI_CASES = [
     ("reproduction where no folder can be made", ["reproduce", "--out", "/proc/x"], 2, "--out '/proc/x': cannot create the folder"),
     ("a sine given with 2 numbers", ["simulate", "--controller", "pva", "--sine", "0.5,0.1"], 2, "--sine '0.5,0.1': must be 3 comma-separated numbers"),
     ("a move leaving the stroke", ["simulate", "--controller", "pva", "--move", "0.5,1.2,1"], 2, "MoveReference: the reference spans [0.5, 1.2] m, which leaves the stroke (0, 1) m"),
-    ("initial position outside the stroke", ["simulate", "--controller", "pva", "--y0", "1.5"], 2, "y0 = 1.5: must lie inside the stroke (0, 1) m"),
+    ("initial position outside the stroke", ["simulate", "--controller", "pva", "--y0", "1.5"], 2, "--y0 1.5: must lie inside the stroke (0, 1) m"),
     ("plot of unknown type", ["simulate", "--controller", "pva", "--plot", "run.jpg"], 2, "--plot 'run.jpg': must end in .png or .pdf or .svg"),
     ("output into a folder that cannot be written", ["simulate", "--controller", "pva", "--out", "/proc/x.csv"], 2, "--out '/proc/x.csv': cannot write in '/proc'"),
     ("overshoot given in per cent", ["design", "--overshoot", "2"], 2, "FLSpec.overshoot = 2.0: must lie in (0, 1) (a fraction: 0.02 for 2 %)"),
@@ -261,4 +298,16 @@ CLI_CASES = [
     ("scheduled gains for an FL controller", ["simulate", "--controller", "fl-df", "--pva-gains", "scheduled"], 2, "--pva-gains scheduled: only for --controller pva, not 'fl-df'"),
     ("SMC design field for PVA", ["simulate", "--controller", "pva", "--spec", "mass_uncertainty=0.2"], 2, "design field mass_uncertainty: pva has no such field"),
     ("unknown design field", ["design", "--spec", "foo=1"], 2, "design field foo: no controller has such a field"),
+    ("sample time not a multiple of dt", ["simulate", "--controller", "fl-df", "--sample-time", "1.5e-4", "--t-final", "0.01"], 2, "--sample-time 0.00015: must be a multiple of dt = 0.0001 s (nearest: 0.0001 or 0.0002 s)"),
+    ("negative sample time", ["simulate", "--controller", "fl-df", "--sample-time", "-1"], 2, "--sample-time -1.0: must be positive and finite [s]"),
+    ("delay longer than a sample", ["simulate", "--controller", "fl-df", "--sample-time", "1e-3", "--delay", "2e-3"], 2, "--delay 0.002: must not exceed one sample"),
+    ("negative pressure noise", ["simulate", "--controller", "fl-df", "--sample-time", "1e-3", "--noise-pressure", "-5"], 2, "--noise-pressure: Sensors.noise_p1 = -5.0: must be >= 0"),
+    ("unknown estimator", ["simulate", "--controller", "fl-df", "--estimator", "luenberger"], 2, "invalid choice: 'luenberger'"),
+    ("Kalman design without measurement noise", ["simulate", "--controller", "fl-df", "--sample-time", "1e-3", "--estimator", "kalman", "--t-final", "0.01"], 2, "--estimator 'kalman': the position reading has no noise"),
+    ("filters and an estimator", ["simulate", "--controller", "fl-df", "--filters", "off", "--estimator", "kalman"], 2, "--filters off and --estimator kalman: give one"),
+    ("unknown estimator setting", ["simulate", "--controller", "fl-df", "--sample-time", "1e-3", "--estimator", "levant", "--estimator-setting", "bandwidth=3"], 2, "--estimator-setting bandwidth: estimator 'levant' has the settings lipschitz"),
+    ("bad mismatch", ["simulate", "--controller", "fl-df", "--mismatch", "mass"], 2, "--mismatch item 'mass': must be NAME=+R"),
+    ("encoder without a sample time", ["simulate", "--controller", "fl-df", "--quantization", "5e-6"], 2, "sensors.quantization = 5e-06: the sensors are read at the controller's samples"),
+    ("study with a sample time not a multiple of dt", ["study", "estimators", "--out", "/tmp/pneumatic-ctrl-study-bad", "--sample-time", "1.05e-3"], 2, "--sample-time 0.00105: must be a multiple of dt = 0.0001 s"),
+    ("study of an unknown controller", ["study", "estimators", "--out", "/tmp/pneumatic-ctrl-study-bad", "--controllers", "fl-df,pid"], 2, "--controllers 'pid': must be among"),
 ]

@@ -141,10 +141,12 @@ def test_iosys_reports_its_own_steps(bench):
     assert solver["steps"] < run.n_steps          # adaptive: far fewer than the RK4 grid
 
 
-def test_cli_names_the_controllers_without_importing_them():
-    from pneumatic_ctrl.controller_names import controller_names
+def test_cli_names_the_controllers_and_estimators_without_importing_them():
+    from pneumatic_ctrl.declared_names import controller_names, estimator_names
     from pneumatic_ctrl.controllers import CONTROLLERS
+    from pneumatic_ctrl.estimators import ESTIMATORS
     assert controller_names() == tuple(CONTROLLERS)
+    assert estimator_names() == tuple(ESTIMATORS)
 
 
 def test_help_and_params_load_neither_numba_nor_control():

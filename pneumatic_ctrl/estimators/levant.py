@@ -46,9 +46,11 @@ class LevantSettings(Validated):
     """The bound on the third derivative of the position."""
 
     lipschitz: float = declare(
-        "m/s^3", "L: bound on |d^3 y / dt^3|", default=100.0,
-        provenance="assumed: about 30 times the jerk of the paper's sine (3.6 m/s^3), room "
-                   "for the start-up and the friction reversals")
+        "m/s^3", "L: bound on |d^3 y / dt^3|", default=1000.0,
+        provenance="derived: above the 700 m/s^3 that the piston's jerk reaches in the "
+                   "start-up of FL-DF on the paper's sine (an ideal run; the sine's own is "
+                   "3.6 m/s^3); with L = 100 that start-up loses the differentiator and "
+                   "the run fails")
 
 
 @jit
