@@ -8,7 +8,7 @@ from .closed_loop import Scenario
 from .paper import paper_bench
 from .simulate import simulate
 
-__all__ = ["run_benchmark", "run_startup"]
+__all__ = ["run_benchmark", "run_startup", "run_sampled_benchmark", "SAMPLED_GOAL"]
 
 
 def run_benchmark(*, t_final: float = 10.0, repeat: int = 5, progress=None,
@@ -42,6 +42,44 @@ def run_benchmark(*, t_final: float = 10.0, repeat: int = 5, progress=None,
                         f"max_step {solver['max_step']:g} s",
         "fast_rms_mm": rf.rms_error_mm(), "iosys_rms_mm": ri.rms_error_mm(),
     }
+
+
+#: Largest ratio of a sampled run's integration time to a continuous one's (the goal).
+SAMPLED_GOAL = 1.2
+
+
+def run_sampled_benchmark(*, t_final: float = 10.0, repeat: int = 5, sample_time: float = 1e-3,
+                          progress=None, bench=None) -> dict:
+    """FL-DF in the fast engine: continuous (filters) against sampled with each estimator.
+
+    One process, runs alternating (continuous, then each sampled one, round
+    after round), compilation excluded; the sampled runs read a 5 um encoder
+    and 1 kPa pressure noise (the study's sensors). Reports the medians and
+    each sampled one's ratio to the continuous median, against :data:`SAMPLED_GOAL`.
+    """
+    from .estimators import ESTIMATORS
+    from .params import Sensors
+    bench = paper_bench() if bench is None else bench
+    noisy = bench.replace(sensors=Sensors(quantization=5e-6, noise_p1=1e3, noise_p2=1e3))
+    cases = {"continuous": (bench, Scenario("fl-df", filters=True, t_final=t_final))}
+    for name in ESTIMATORS:
+        cases[name] = (noisy, Scenario("fl-df", estimator=name, t_final=t_final,
+                                       sample_time=sample_time))
+    times = {name: [] for name in cases}
+    for b, sc in cases.values():
+        simulate(b, sc)                     # compile or load the cache, untimed
+    for i in range(repeat):
+        for name, (b, sc) in cases.items():
+            times[name].append(simulate(b, sc).sim_wall_s)
+        if progress is not None:
+            print(f"[{i + 1}/{repeat}] " + ", ".join(f"{k} {v[-1]:.4f} s"
+                                                    for k, v in times.items()),
+                  file=progress, flush=True)
+    med = {name: statistics.median(v) for name, v in times.items()}
+    ratios = {name: med[name] / med["continuous"] for name in cases if name != "continuous"}
+    return {"case": "fl-df", "t_final": t_final, "repeat": repeat, "sample_time": sample_time,
+            "median_s": med, "ratios": ratios, "goal": SAMPLED_GOAL,
+            "met": {name: r <= SAMPLED_GOAL for name, r in ratios.items()}, "runs_s": times}
 
 
 def _wall(argv) -> tuple:

@@ -325,6 +325,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--startup", action="store_true",
                    help="instead, time the command line's start-up against 'import numpy' "
                         "(--help, params, a warm simulate) and check the goals")
+    p.add_argument("--sampled", action="store_true",
+                   help="instead, time FL-DF sampled at 1 ms with each estimator against the "
+                        "continuous FL-DF, and check the goal (at most 1.2x)")
     _add_config(p)
     p.add_argument("--format", choices=("text", "json"), default="text")
     _add_quiet(p)
@@ -700,6 +703,20 @@ def _cmd_bench(args):
               f"numba's own start, a fresh process calling one cached compiled function, "
               f"takes {med['numba floor']:.3f} s: simulate is "
               f"{ratios['simulate / numba floor']:.2f}x that)")
+        return None
+    if args.sampled:
+        from .benchmark import run_sampled_benchmark
+        report = run_sampled_benchmark(t_final=args.t_final, repeat=args.repeat,
+                                       progress=_progress_stream(args), bench=_bench(args))
+        if args.format == "json":
+            return _print_json(report)
+        med = report["median_s"]
+        print(f"FL-DF, {report['t_final']:g} s simulated, fast engine, median of "
+              f"{report['repeat']} alternating rounds (compilation excluded)")
+        print(f"  continuous (filters)      {med['continuous']:.4f} s")
+        for name, ratio in report["ratios"].items():
+            print(f"  sampled 1 ms, {name:11} {med[name]:.4f} s  {ratio:5.2f}x "
+                  f"(goal {report['goal']:g}x: {'met' if report['met'][name] else 'NOT met'})")
         return None
     report = run_benchmark(t_final=args.t_final, repeat=args.repeat,
                            progress=_progress_stream(args), bench=_bench(args))

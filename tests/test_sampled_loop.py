@@ -1,0 +1,165 @@
+"""The sampled controller in both engines: continuity with the continuous loop, ZOH, delay, engines."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from pneumatic_ctrl import paper_bench
+from pneumatic_ctrl.closed_loop import Scenario
+from pneumatic_ctrl.params import Sensors
+from pneumatic_ctrl.simulate import simulate
+
+REALISTIC = Sensors(quantization=5e-6, noise_p1=1e3, noise_p2=1e3)
+
+
+@pytest.fixture(scope="module")
+def bench():
+    return paper_bench()
+
+
+@pytest.fixture(scope="module")
+def noisy(bench):
+    return bench.replace(sensors=REALISTIC)
+
+
+def _rel(a, b):
+    return abs(a - b) / b
+
+
+@pytest.mark.parametrize("controller", ["fl-df", "pva"])
+def test_sampling_at_dt_with_the_filters_is_the_continuous_loop(bench, controller):
+    # the analogue filters between plant and controller: holding their output for one
+    # step changes the RMS by far less than 0.1 % (measured: 0.015 % FL-DF, 0.0005 % PVA)
+    cont = simulate(bench, Scenario(controller, filters=True, t_final=2.0))
+    samp = simulate(bench, Scenario(controller, filters=True, t_final=2.0, sample_time=1e-4))
+    assert _rel(samp.rms_error_mm(), cont.rms_error_mm()) < 1e-3
+
+
+def test_sampling_at_dt_without_filters_differs_by_the_hold_alone(bench):
+    # without filters FL-DF's loop has no lag, and the hold's half step is what moves its
+    # RMS: 0.19 % at dt = 1e-4 s over 4 s (the slow test shows it halves with dt)
+    cont = simulate(bench, Scenario("fl-df", filters=False, t_final=2.0))
+    samp = simulate(bench, Scenario("fl-df", filters=False, t_final=2.0, sample_time=1e-4))
+    assert _rel(samp.rms_error_mm(), cont.rms_error_mm()) < 4e-3
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", ["fl-df", "smc"])
+def test_the_hold_effect_is_first_order_in_dt(bench, controller):
+    diffs = []
+    for dt in (1e-4, 5e-5):
+        dec = int(round(1e-3 / dt))
+        cont = simulate(bench, Scenario(controller, filters=False, t_final=2.0), dt=dt,
+                        decimate=dec)
+        samp = simulate(bench, Scenario(controller, filters=False, t_final=2.0,
+                                        sample_time=dt), dt=dt, decimate=dec)
+        diffs.append(abs(samp.rms_error_mm() - cont.rms_error_mm()))
+    assert 1.7 < diffs[0] / diffs[1] < 2.3
+
+
+def test_voltage_is_held_between_samples_and_delayed(bench):
+    ts = 1e-3
+    run = simulate(bench, Scenario("fl-df", filters=True, t_final=0.05, sample_time=ts,
+                                   delay=ts), decimate=1)
+    u, t = run.signals["u"], run.t
+    k = np.round(t / ts, 9)
+    # within a sample the voltage does not change
+    for j in range(1, 40):
+        inside = (t >= j * ts - 1e-12) & (t < (j + 1) * ts - 1e-12)
+        assert np.ptp(u[inside]) == 0.0
+    # one sample of delay: the rest voltage (0 V on the paper's bench) until t = TS
+    assert np.all(u[t < ts - 1e-12] == 0.0)
+    assert u[np.argmax(k >= 1)] != 0.0
+    undelayed = simulate(bench, Scenario("fl-df", filters=True, t_final=0.05, sample_time=ts),
+                         decimate=1)
+    assert undelayed.signals["u"][0] != 0.0
+
+
+def test_same_seed_same_run_other_seed_other_run(noisy):
+    sc = Scenario("fl-df", estimator="kalman", t_final=0.5, sample_time=1e-3, noise_seed=3)
+    a, b = simulate(noisy, sc), simulate(noisy, sc)
+    assert np.array_equal(a.signals["y"], b.signals["y"])
+    c = simulate(noisy, dataclasses.replace(sc, noise_seed=4))
+    assert not np.array_equal(a.signals["y"], c.signals["y"])
+
+
+CASES = [
+    ("fl-df", "kalman", 0.0, None),
+    ("smc", "levant", 1e-3, None),
+]
+SLOW_CASES = [
+    ("pva", "differences", 1e-3, None),
+    ("fl-pd", "filters", 5e-4, None),
+    ("fl-df", "high-gain", 0.0, "mass=+0.2,friction=x1.5,q_max=-0.1"),
+    ("fl-df", "ideal", 0.0, None),
+]
+
+
+def _engines_agree(noisy, controller, estimator, delay, mismatch):
+    sc = Scenario(controller, estimator=estimator, t_final=0.3, sample_time=1e-3,
+                  delay=delay, mismatch=mismatch)
+    fast = simulate(noisy, sc)
+    io = simulate(noisy, sc, engine="iosys")
+    assert np.array_equal(fast.t, io.t)
+    assert _rel(io.rms_error_mm(), fast.rms_error_mm()) < 0.01
+    # the same readings reach both controllers: before the two trajectories drift apart
+    # (the adaptive and the RK4 integration differ by ~1e-9 m), the estimates agree
+    early = fast.t < 0.05
+    assert np.max(np.abs(io.signals["y_m"][early] - fast.signals["y_m"][early])) < 1e-6
+    return fast, io
+
+
+@pytest.mark.parametrize("controller, estimator, delay, mismatch", CASES)
+def test_both_engines_agree_on_a_sampled_run(noisy, controller, estimator, delay, mismatch):
+    _engines_agree(noisy, controller, estimator, delay, mismatch)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller, estimator, delay, mismatch", SLOW_CASES)
+def test_both_engines_agree_on_more_sampled_runs(noisy, controller, estimator, delay, mismatch):
+    _engines_agree(noisy, controller, estimator, delay, mismatch)
+
+
+@pytest.mark.slow
+def test_every_controller_runs_with_every_estimator(noisy):
+    from pneumatic_ctrl.controllers import CONTROLLERS
+    from pneumatic_ctrl.estimators import ESTIMATORS
+    for controller in CONTROLLERS:
+        for estimator in ESTIMATORS:
+            run = simulate(noisy, Scenario(controller, estimator=estimator, t_final=0.5,
+                                           sample_time=1e-3))
+            assert np.isfinite(run.rms_error_mm()), (controller, estimator)
+
+
+def test_a_spool_and_a_load_in_the_sampled_loop(bench):
+    from pneumatic_ctrl.loads import LoadProfile
+    valve = dataclasses.replace(bench.valve, bandwidth_hz=80.0, damping=0.7)
+    b = bench.replace(valve=valve)
+    load = LoadProfile([0.0, 0.1, 0.2, 0.3], [0.0, 30.0, 30.0, 0.0])
+    sc = Scenario("fl-df", filters=True, t_final=0.3, sample_time=1e-3, load=load)
+    fast = simulate(b, sc)
+    io = simulate(b, sc, engine="iosys")
+    assert _rel(io.rms_error_mm(), fast.rms_error_mm()) < 0.01
+    assert np.max(np.abs(fast.signals["u_valve"] - fast.signals["u"])) > 0.0
+
+
+def test_the_mismatch_is_the_plants(bench):
+    sc = Scenario("fl-df", filters=True, t_final=0.2, sample_time=1e-3,
+                  mismatch="mass=+0.2")
+    run = simulate(bench, sc)
+    assert run.model_mismatch
+    summary = run.summary()
+    assert summary["mismatch"] == "mass=+0.2" and summary["sample_time"] == 1e-3
+    assert summary["estimator"] == "filters"
+
+
+def test_a_failed_sampled_run_keeps_the_trajectory(bench):
+    from pneumatic_ctrl.errors import SimulationError
+    from pneumatic_ctrl.estimators.levant import LevantSettings
+    sc = Scenario("fl-df", estimator="levant", t_final=1.0, sample_time=1e-3,
+                  estimator_settings=LevantSettings(lipschitz=100.0))
+    with pytest.raises(SimulationError) as info:
+        simulate(bench.replace(sensors=REALISTIC), sc)
+    partial = info.value.result
+    assert 0.1 < partial.t[-1] < 1.0 and "z_hat" in info.value.state
