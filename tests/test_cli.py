@@ -101,7 +101,7 @@ def test_simulate_json(capsys, tmp_path):
 @pytest.mark.parametrize("argv, fragment", [
     (["--dt", "0"], "dt = 0.0: must be positive"),
     (["--dt", "2"], "must not exceed t_final"),
-    (["--t-final", "-1"], "t_final = -1.0"),
+    (["--t-final", "-1"], "--t-final -1.0: must be positive"),
     (["--decimate", "0"], "decimate = 0"),
     (["--out", "x.txt"], "must end in .csv or .npz"),
 ])

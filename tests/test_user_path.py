@@ -124,7 +124,7 @@ def test_sine_and_initial_position_from_the_cli(capsys):
                  "--t-final", "1", "--format", "json"]) == 0
     assert json.loads(capsys.readouterr().out)["rms_error_mm"] > 0
     assert main(["simulate", "--controller", "pva", "--y0", "1.5"]) == 2
-    assert "y0 = 1.5: must lie inside the stroke (0, 1) m" in capsys.readouterr().err
+    assert "--y0 1.5: must lie inside the stroke (0, 1) m" in capsys.readouterr().err
 
 
 def test_initial_position_is_where_the_piston_starts(bench):
