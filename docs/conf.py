@@ -7,6 +7,7 @@ reproduction from ``pneumatic-ctrl reproduce``, the performance figures from
 directives that run the package.
 """
 
+import math
 import sys
 from pathlib import Path
 
@@ -31,7 +32,7 @@ extensions = [
     "sphinx-mathjax-offline",
 ]
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
-exclude_patterns = ["_build", "generated/reproduction/table1.md"]
+exclude_patterns = ["_build", "generated/reproduction/table1.md", "generated/study/estimators.md"]
 autosummary_generate = True
 numpydoc_show_class_members = False
 numpydoc_class_members_toctree = False
@@ -633,6 +634,69 @@ def _own_cylinder_numbers():
     }
 
 
+def _sampling_numbers():
+    """How sampling at dt moves the RMS error against the continuous loop (realistic_loop.rst)."""
+    from pneumatic_ctrl import paper_bench
+    from pneumatic_ctrl.closed_loop import Scenario
+    from pneumatic_ctrl.controllers import get_controller
+    from pneumatic_ctrl.simulate import simulate
+
+    bench = paper_bench()
+    rows = []
+    for name in ("fl-df", "fl-pd", "pva", "smc"):
+        for filters in (True, False):
+            moved = []
+            for dt in (1e-4, 5e-5):
+                dec = int(round(1e-3 / dt))
+                cont = simulate(bench, Scenario(name, filters=filters, t_final=4.0), dt=dt,
+                                decimate=dec)
+                samp = simulate(bench, Scenario(name, filters=filters, t_final=4.0,
+                                                sample_time=dt), dt=dt, decimate=dec)
+                moved.append(100 * (samp.rms_error_mm() / cont.rms_error_mm() - 1))
+                if dt == 1e-4:
+                    base = cont.rms_error_mm()
+            rows.append([get_controller(name).label, "on" if filters else "off",
+                         f"{base:.4f}", f"{moved[0]:+.3f} %", f"{moved[1]:+.3f} %"])
+    return _list_table("RMS error over 4 s of the paper's sine, continuous against "
+                       "sampled at TS = dt", ["Controller", "Filters", "continuous [mm]",
+                                              "sampled, dt = 1e-4 s", "sampled, dt = 5e-5 s"],
+                       rows)
+
+
+def _study_summary(result):
+    """FL-DF's lines of the estimator study, from its numbers (realistic_loop.rst)."""
+    rows = [r for r in result["rows"] if r["controller"] == "fl-df"]
+    by = {r["estimator"]: r for r in rows}
+    v = result["verdicts"]["fl-df"]
+    realistic = [e for e in by if e not in ("ideal", "filters")]
+
+    def best(key):
+        ok = [e for e in realistic if math.isfinite(by[e][key])]
+        return min(ok, key=lambda e: by[e][key]) if ok else None
+
+    lines = []
+    if v.get("best"):
+        lines.append(
+            f"* With the mismatch, over the whole run: the best realistic estimator is "
+            f"``{v['best']}`` with {v['best_rms_mm']:.2f} mm, against "
+            f"{by['differences']['rms_error_mm']:.2f} mm for ``differences`` and "
+            f"{by['ideal']['rms_error_mm']:.2f} mm for ``ideal``, the true states at the "
+            f"samples.")
+    for key, what in (("rms_after_first_period_mm", "With the mismatch"),
+                      ("no_mismatch_rms_after_first_period_mm", "Without the mismatch")):
+        e = best(key)
+        if e is not None:
+            lines.append(
+                f"* {what}, after the first period: ``{e}`` with {by[e][key]:.2f} mm, "
+                f"against {by['differences'][key]:.2f} mm for ``differences`` "
+                f"({by[e][key] / by['differences'][key]:.2f}x) and {by['ideal'][key]:.2f} mm "
+                f"for ``ideal``.")
+    failed = [e for e in by if not by[e]["outcome"].startswith("ok")]
+    if failed:
+        lines.append("* Runs that failed: " + ", ".join(f"``{e}``" for e in failed) + ".")
+    return "\n".join(lines) + "\n"
+
+
 def _generate(app):
     sys.path.insert(0, str(HERE))
     from make_parameters import render
@@ -649,6 +713,10 @@ def _generate(app):
     from pneumatic_ctrl.bench_io import bench_to_toml
     _write(GENERATED / "paper_bench.toml", bench_to_toml(paper_bench()))
     reproduce(GENERATED / "reproduction", progress=None)
+    from pneumatic_ctrl.study import study_estimators
+    _write(GENERATED / "study_summary.rst",
+           _study_summary(study_estimators(GENERATED / "study", progress=None)))
+    _write(GENERATED / "sampling_numbers.rst", _sampling_numbers())
     _write(GENERATED / "performance_numbers.rst", _performance())
     if (HERE / "parameter_table.inc").read_text() != render():
         raise RuntimeError("docs/parameter_table.inc is stale: run python docs/make_parameters.py")
