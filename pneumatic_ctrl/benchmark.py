@@ -21,7 +21,9 @@ def run_benchmark(*, t_final: float = 10.0, repeat: int = 5, progress=None,
     shared machine hits both engines alike; compilation is excluded (the fast
     engine compiles, or loads its cache, before its clock starts).
     """
-    bench = paper_bench() if bench is None else bench
+    from .params import Sensors
+    # the continuous loop reads the true signals: a bench file's sensors play no part
+    bench = (paper_bench() if bench is None else bench).replace(sensors=Sensors())
     scenario = Scenario(controller="fl-df", filters=True, t_final=t_final)
     fast, iosys = [], []
     for i in range(repeat):
@@ -59,7 +61,7 @@ def run_sampled_benchmark(*, t_final: float = 10.0, repeat: int = 5, sample_time
     """
     from .estimators import ESTIMATORS
     from .params import Sensors
-    bench = paper_bench() if bench is None else bench
+    bench = (paper_bench() if bench is None else bench).replace(sensors=Sensors())
     noisy = bench.replace(sensors=Sensors(quantization=5e-6, noise_p1=1e3, noise_p2=1e3))
     cases = {"continuous": (bench, Scenario("fl-df", filters=True, t_final=t_final))}
     for name in ESTIMATORS:

@@ -56,13 +56,16 @@ def _add_spec(p):
 
 def _add_sampling(p, default_ts=None, default_delay=0.0):
     ts = "none: the paper's continuous controller" if default_ts is None else f"{default_ts:g}"
+    step = "--dt" if default_ts is None else "the engine's dt, 1e-4 s"
     p.add_argument("--sample-time", type=float, default=default_ts, metavar="TS",
                    help="run the controller (sensors, estimator, law, valve inversion) at the "
                         "samples k TS and hold its voltage between them [s], a multiple of "
-                        f"--dt (default {ts})")
+                        f"{step} (default {ts})")
     p.add_argument("--delay", type=float, default=default_delay, metavar="S",
                    help="computation delay from a sample to its voltage reaching the valve "
-                        f"[s], a multiple of --dt, at most one sample (default {default_delay:g})")
+                        f"[s], a multiple of {step}, at most one sample (default "
+                        f"{default_delay:g}; one sample is typical of a target that sends "
+                        "the voltage at the next sample)")
 
 
 def _add_sensors(p, defaults=None):
@@ -100,8 +103,8 @@ def _add_realistic_loop(p):
     _add_sensors(p)
     p.add_argument("--mismatch", metavar="CHANGES",
                    help="how the plant differs from the bench the controller is given, e.g. "
-                        "mass=+0.2,friction=x1.5,q_max=-0.1 (+R/-R relative, xK a factor; "
-                        "mass, friction or any numeric bench field)")
+                        "mass=+0.2,friction=x1.5,valve=-0.1 (+R/-R relative, xK a factor; "
+                        "mass, friction, valve (its flow rating) or any numeric bench field)")
 
 
 def _sensor_bench(args, bench):
@@ -191,7 +194,16 @@ def _spec_for(name, values):
 
 
 class _Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line, like every other error of the CLI."""
+    """An argument parser whose errors are one line, like every other error of the CLI.
+
+    It also reads ``-1e-4`` as a negative number (argparse's own pattern takes only
+    ``-1`` and ``-0.5``), so that such a value reaches the check that names it.
+    """
+
+    def __init__(self, *args, **kwargs):
+        import re
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
 
     def error(self, message):
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
@@ -234,8 +246,11 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Simulate one controller on a reference (the paper's sine "
                                    "by default, or --sine, --move, --reference), the filters "
                                    "on or off, optionally against a controller model other "
-                                   "than the plant (--controller-config), under a load "
-                                   "profile (--load); print the tracking error, the move "
+                                   "than the plant (--controller-config, --mismatch), under a "
+                                   "load profile (--load); or as it runs on a bench: sampled "
+                                   "(--sample-time, --delay), reading real sensors "
+                                   "(--quantization, --noise-*), with an estimator of v and a "
+                                   "(--estimator). Print the tracking error, the move "
                                    "metrics for a move, the air consumption and the peak "
                                    "pressures.")
     p.add_argument("--controller", choices=controller_names(), required=True,
@@ -322,12 +337,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="simulated time per run [s] (default 10)")
     p.add_argument("--repeat", type=int, default=5, metavar="N",
                    help="runs of each engine; the median is reported (default 5)")
-    p.add_argument("--startup", action="store_true",
-                   help="instead, time the command line's start-up against 'import numpy' "
-                        "(--help, params, a warm simulate) and check the goals")
-    p.add_argument("--sampled", action="store_true",
-                   help="instead, time FL-DF sampled at 1 ms with each estimator against the "
-                        "continuous FL-DF, and check the goal (at most 1.2x)")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--startup", action="store_true",
+                       help="instead, time the command line's start-up against 'import "
+                            "numpy' (--help, params, a warm simulate) and check the goals")
+    which.add_argument("--sampled", action="store_true",
+                       help="instead, time FL-DF sampled at 1 ms with each estimator against "
+                            "the continuous FL-DF, and check the goal (at most 1.2x)")
     _add_config(p)
     p.add_argument("--format", choices=("text", "json"), default="text")
     _add_quiet(p)
@@ -533,7 +549,9 @@ def _scenario(args):
                         load_feedforward=args.load_feedforward,
                         sample_time=args.sample_time, delay=args.delay,
                         noise_seed=args.noise_seed, estimator_settings=settings,
-                        mismatch=args.mismatch)
+                        mismatch=(None if args.mismatch is None
+                                  or args.mismatch.strip().lower() == "none"
+                                  else args.mismatch))
     except (ValueError, TypeError) as exc:
         raise UsageError(_flag_message(str(exc))) from None
 
@@ -546,7 +564,7 @@ _SCENARIO_FLAGS = {"sample_time": "--sample-time", "delay": "--delay",
 
 def _flag_message(message: str) -> str:
     """``message`` with a leading ``field = value`` of a Scenario field named as its flag."""
-    if message.startswith("mismatch item") or message.startswith("mismatch field"):
+    if message.startswith("mismatch"):
         return "--" + message
     for field_name, flag in _SCENARIO_FLAGS.items():
         if message.startswith(f"{field_name} = "):
@@ -652,16 +670,23 @@ def _cmd_simulate(args):
           "(absolute)")
     print(f"  voltage saturated:  {'yes' if summary['saturated'] else 'no'}")
     print(f"  hit an end stop:    {'yes' if summary['hit_end_stop'] else 'no'}")
+    if summary["estimator_settings"]:
+        from .estimators import get_estimator
+        units = {f.name: f.metadata["unit"]
+                 for f in get_estimator(summary["estimator"]).setting_fields()}
+        print("  estimator settings: " + ", ".join(
+            f"{k} = {v:g} {units[k]}" for k, v in summary["estimator_settings"].items()))
     if summary["sample_time"] is not None:
         sensors = summary["sensors"]
         print(f"  sensors:            encoder {1e6 * sensors['quantization']:g} um, position "
               f"noise {1e6 * sensors['noise_position']:g} um, pressure noise "
               f"{sensors['noise_p1']:g} / {sensors['noise_p2']:g} Pa, bias "
               f"{sensors['bias_p1']:g} / {sensors['bias_p2']:g} Pa (seed {summary['noise_seed']})")
-    believed = (f"yes (the controller believes {args.controller_config})"
-                if summary["model_mismatch"] else "no")
+    reasons = ([f"the controller believes {args.controller_config}"]
+               if args.controller_config else [])
     if summary["mismatch"]:
-        believed = f"yes (the plant has {summary['mismatch']})"
+        reasons.append(f"the plant has {summary['mismatch']}")
+    believed = f"yes ({'; '.join(reasons)})" if summary["model_mismatch"] else "no"
     print(f"  model mismatch:     {believed}")
     if args.load:
         told = "told the controller" if args.load_feedforward else "not told the controller"
@@ -755,6 +780,8 @@ def _cmd_estimators(args):
         print("             settings: " + (", ".join(
             f"{k} = {v['default']:g} {v['unit']}" for k, v in e["settings"].items())
             or "none"))
+        if e["citation"]:
+            print("             source:   " + e["citation"])
 
 
 def _cmd_study_estimators(args):
@@ -773,7 +800,7 @@ def _cmd_study_estimators(args):
     controllers = None
     if args.controllers:
         from .controllers import CONTROLLERS
-        controllers = [c.strip() for c in args.controllers.split(",")]
+        controllers = list(dict.fromkeys(c.strip() for c in args.controllers.split(",")))
         unknown = [c for c in controllers if c not in CONTROLLERS]
         if unknown:
             raise UsageError(f"--controllers {unknown[0]!r}: must be among "

@@ -50,10 +50,12 @@ LOOP_SIGNAL_SPECS = (
     Signal("F", "N", "dry-friction force of the plant (Eq. 9)"),
     Signal("yd", "m", "reference position"),
     Signal("vd", "m/s", "reference velocity"),
-    Signal("y_m", "m", "position the controller measured (after the filter, if on)"),
-    Signal("v_m", "m/s", "velocity the controller measured"),
-    Signal("a_m", "m/s^2", "acceleration the controller measured"),
-    Signal("u", "V", "valve voltage the controller sends"),
+    Signal("y_m", "m", "position the law used: the true one, filtered, or the estimator's "
+           "(sampled: its value at the last sample)"),
+    Signal("v_m", "m/s", "velocity the law used (filtered or estimated)"),
+    Signal("a_m", "m/s^2", "acceleration the law used (filtered or estimated)"),
+    Signal("u", "V", "valve voltage the controller sends (sampled: as it reaches the valve, "
+           "after the delay, held)"),
     Signal("saturated", "1", "1 when the controller had to clip u"),
     Signal("u_valve", "V", "voltage the spool's position corresponds to (u without a spool "
            "model)"),
@@ -73,9 +75,10 @@ class Scenario:
     controller : str
         A name of :data:`~pneumatic_ctrl.controllers.CONTROLLERS`
         (``pneumatic-ctrl controllers`` lists them).
-    filters : bool
+    filters : bool, optional
         Instrumentation filters on the measured position, velocity and
-        acceleration (350 / 60 / 40 rad/s by default).
+        acceleration (350 / 60 / 40 rad/s by default). Default: on, unless
+        ``estimator`` says otherwise (:attr:`analog_filters` is what is used).
     t_final : float
         Duration [s]. The paper does not state it; 10 s is assumed (see the
         reproduction report for how the results move with it).
@@ -104,9 +107,9 @@ class Scenario:
     estimator : str, optional
         Where the law's position, velocity and acceleration come from: a name
         of :data:`~pneumatic_ctrl.estimators.ESTIMATORS` (``pneumatic-ctrl
-        estimators`` lists them). Default ``"filters"`` when ``filters`` is
-        true (the paper's loop), ``"ideal"`` when it is false; when given, it
-        sets ``filters`` (true for ``"filters"`` only: the analogue filters in the loop).
+        estimators`` lists them). Default ``"filters"`` (the paper's loop), or
+        ``"ideal"`` with ``filters=False``. Given with ``filters``, the two must
+        agree: only ``"filters"`` has the analogue filters in the loop.
     sample_time : float, optional
         ``TS`` [s]: the controller runs at the samples ``k TS`` and its voltage
         is held between them; a multiple of the engine's ``dt``. Default None:
@@ -129,7 +132,7 @@ class Scenario:
     """
 
     controller: str = "fl-df"
-    filters: bool = True
+    filters: bool | None = None
     t_final: float = 10.0
     reference: object = field(default=None, compare=False)
     pva_gains: str = "rule"
@@ -170,11 +173,14 @@ class Scenario:
 
     def _check_sampling(self):
         from .estimators import get_estimator
-        if not isinstance(self.filters, bool):
-            raise TypeError(f"filters = {self.filters!r}: must be True or False")
+        if self.filters is not None and not isinstance(self.filters, bool):
+            raise TypeError(f"filters = {self.filters!r}: must be True, False or None")
         est = get_estimator(self.estimator_name)
-        if self.estimator is not None:
-            object.__setattr__(self, "filters", est.analog_filters)
+        if (self.estimator is not None and self.filters is not None
+                and self.filters != est.analog_filters):
+            raise ValueError(f"filters = {self.filters!r} and estimator = {self.estimator!r}: "
+                             "give one (filters=True is estimator='filters', filters=False is "
+                             "estimator='ideal')")
         est.check_settings(self.estimator_settings)
         if self.sample_time is not None and not (
                 isinstance(self.sample_time, (int, float)) and not isinstance(self.sample_time,
@@ -208,7 +214,13 @@ class Scenario:
         """The estimator: ``estimator``, or ``"filters"`` / ``"ideal"`` as ``filters`` says."""
         if self.estimator is not None:
             return self.estimator
-        return "filters" if self.filters else "ideal"
+        return "ideal" if self.filters is False else "filters"
+
+    @property
+    def analog_filters(self) -> bool:
+        """Whether the instrumentation filters are in the loop (the ``filters`` estimator's)."""
+        from .estimators import get_estimator
+        return get_estimator(self.estimator_name).analog_filters
 
     @property
     def sampled(self) -> bool:
@@ -384,7 +396,7 @@ def closed_loop_system(bench, scenario: Scenario, *, controller_bench=None, gain
         if scenario.load_feedforward:
             connections.append(["controller.load_rate", "load.F_var_dot"])
     connections += [[f"controller.{s}", f"reference.{s}"] for s in ("yd", "vd", "ad", "jd")]
-    if scenario.filters:
+    if scenario.analog_filters:
         blocks += list(instrument_filters(model.filters))
         for name, _, _ in FILTERED_SIGNALS:
             connections += [[f"filter_{name}.{name}", f"plant.{name}"],
@@ -395,7 +407,8 @@ def closed_loop_system(bench, scenario: Scenario, *, controller_bench=None, gain
     # every recorded signal but the states is some block's output
     source = {**{name: "plant" for name in PLANT_OUTPUTS},
               **{name: "reference" for name in REFERENCE_SIGNALS}}
-    measured = {f"{name}_m": (f"filter_{name}.{name}_f" if scenario.filters else f"plant.{name}")
+    measured = {f"{name}_m": (f"filter_{name}.{name}_f" if scenario.analog_filters
+                              else f"plant.{name}")
                 for name, _, _ in FILTERED_SIGNALS}
     measured["u_valve"] = "spool.u_valve" if spool else "controller.u"
     states = {s.name for s in PLANT_STATES if s.name not in PLANT_OUTPUTS} | \
@@ -407,9 +420,10 @@ def closed_loop_system(bench, scenario: Scenario, *, controller_bench=None, gain
     sys = ct.interconnect(blocks, connections=connections, inplist=[], inputs=[],
                           outlist=outlist, outputs=outputs, name="closed_loop",
                           check_unused=False)
-    layout = loop_layout(scenario.controller, scenario.filters, spool)
+    layout = loop_layout(scenario.controller, scenario.analog_filters, spool)
     start = bench_at_start(bench, scenario.load)
     x_layout = dict(zip(layout.labels, initial_state(start, scenario.controller,
-                                                     scenario.filters, scenario.y0, spool)))
+                                                     scenario.analog_filters, scenario.y0,
+                                                     spool)))
     x0 = np.array([x_layout[label.replace(".", "_")] for label in sys.state_labels])
     return sys, x0

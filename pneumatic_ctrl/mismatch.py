@@ -1,8 +1,9 @@
-"""Plant-model mismatch in one line: ``mass=+0.2,friction=x1.5,q_max=-0.1``.
+"""Plant-model mismatch in one line: ``mass=+0.2,friction=x1.5,valve=-0.1``.
 
 Each item names a numeric bench field (by its name in the bench file, or
-``section.field`` where two sections share a name) or one of the
-:data:`ALIASES`, and says how the *plant* differs from the bench the
+``section.field`` where two sections share a name; the filters are the
+controller's, not the plant's) or one of the :data:`ALIASES`, and says how
+the *plant* differs from the bench the
 controller believes: ``+r`` or ``-r`` a relative change (``+0.2``: 20 %
 more), ``xk`` a factor. The controller keeps the nominal bench; its gains,
 law, observer and estimator are designed on it.
@@ -15,14 +16,27 @@ import math
 
 __all__ = ["ALIASES", "parse_mismatch", "apply_mismatch", "mismatch_fields"]
 
-#: Short names for the usual studies -> the fields they scale together.
+#: Short names for the usual studies -> the fields they scale together (``valve``: the
+#: flow rating its law declares, ``q_max`` for the paper's, ``C`` for ISO 6358).
 ALIASES = {
     "mass": ("cylinder.M",),
     # all five force parameters of LuGre: the friction force scales by the factor at any
     # motion (the bristle dynamics, a ratio of them, is unchanged)
     "friction": ("friction.sigma0", "friction.sigma1", "friction.sigma2", "friction.F_C",
                  "friction.F_S"),
+    "valve": None,
 }
+
+#: Sections a mismatch cannot change: the instrumentation filters are the controller's
+#: (the plant has none), so a plant-side change of them would change nothing.
+_NOT_THE_PLANTS = ("filters",)
+
+
+def _alias(bench, name) -> tuple:
+    if name == "valve":
+        from .valve_laws import law_of
+        return tuple(f"valve.{f}" for f in law_of(bench.valve).rating)
+    return ALIASES[name]
 
 
 def mismatch_fields(bench) -> dict:
@@ -34,6 +48,8 @@ def mismatch_fields(bench) -> dict:
     from .params import SECTIONS
     owners = {}
     for section in SECTIONS:
+        if section in _NOT_THE_PLANTS:
+            continue
         for f in dataclasses.fields(getattr(bench, section)):
             value = getattr(getattr(bench, section), f.name)
             if isinstance(value, float):
@@ -98,7 +114,7 @@ def apply_mismatch(bench, changes):
     updates = {}
     for name, op, value in changes:
         if name in ALIASES:
-            paths = ALIASES[name]
+            paths = _alias(bench, name)
         elif name in fields:
             paths = (fields[name],)
         else:
@@ -108,18 +124,23 @@ def apply_mismatch(bench, changes):
         for path in paths:
             section, field = path.split(".")
             old = updates.get(path, getattr(getattr(bench, section), field))
+            if old == 0.0:
+                raise ValueError(f"mismatch field {name!r}: {path} is 0 on this bench, and a "
+                                 "relative change or a factor leaves it 0")
             updates[path] = old * value if op == "x" else old * (1.0 + value)
     sections = {}
     for path, value in updates.items():
         section, field = path.split(".")
         sections.setdefault(section, {})[field] = value
     replaced = {}
+    said = ",".join(f"{n}={'x' if op == 'x' else ('+' if v >= 0 else '')}{v:g}"
+                    for n, op, v in changes)
     for section, values in sections.items():
         try:
             replaced[section] = dataclasses.replace(getattr(bench, section), **values)
         except ValueError as exc:
-            raise ValueError(f"mismatch: {exc}") from None
+            raise ValueError(f"mismatch {said}: the plant would have {exc}") from None
     try:
         return bench.replace(**replaced)
     except ValueError as exc:
-        raise ValueError(f"mismatch: {exc}") from None
+        raise ValueError(f"mismatch {said}: the plant would have {exc}") from None

@@ -52,8 +52,10 @@ def plot_run(run, path, *, title=None):
     for ax in (ax_y, ax_e, ax_u, ax_p):
         ax.grid(True, alpha=0.3)
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0)
-    filters = "on" if run.scenario.filters else "off"
-    fig.suptitle(title or f"{spec.label}, filters {filters}, {run.engine} engine"
+    sc = run.scenario
+    loop = (f"estimator {sc.estimator_name}, sampled every {1e3 * sc.sample_time:g} ms"
+            if sc.sampled else f"filters {'on' if sc.analog_filters else 'off'}")
+    fig.suptitle(title or f"{spec.label}, {loop}, {run.engine} engine"
                  + (", controller model differs from the plant" if run.model_mismatch else ""))
     _save(fig, path)
 

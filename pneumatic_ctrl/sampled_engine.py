@@ -115,8 +115,12 @@ def run_sampled(name, x0, xc0, xe0, hold0, dt, ns, n_delay, first_sample, n_samp
         y_m, p1_m, p2_m = sense(x[Y], x[P1], x[P2], noise[k, 0], noise[k, 1], noise[k, 2],
                                 sensors)
         yd, vd, ad, jd = reference_sample(s0 * dt, 2 * s0, ref_kind, ref_prm, ref_table)
+        if filters_on:
+            y_f, v_f, a_f = x[YF], x[VF], x[AF]
+        else:
+            y_f, v_f, a_f = x[Y], x[V], a        # no filters: the true signals, as iosys
         u, saturated, est, outs, states = controller_sample(
-            name, xc, xe, est_code, est_prm, ns, h, x[Y], x[V], a, x[YF], x[VF], x[AF],
+            name, xc, xe, est_code, est_prm, ns, h, x[Y], x[V], a, y_f, v_f, a_f,
             y_m, p1_m, p2_m, yd, vd, ad, jd, load_rate, gains, cm)
         hold[_U_NEXT] = u
         hold[_SAT_NEXT] = 1.0 if saturated else 0.0

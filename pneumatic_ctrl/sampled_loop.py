@@ -227,9 +227,10 @@ def run_hybrid(bench, model, scenario, reference, gains, setup: SampledSetup, dt
     columns = recorded_signals(name)
     record = {n: np.empty(times.size) for n in columns}
     ns, n_delay = setup.ns, setup.n_delay
-    u_applied = u_next = float(setup.hold0[0])
+    from .sampled_engine import HOLD_FIELDS
+    u_applied = u_next = float(setup.hold0[HOLD_FIELDS.index("u")])
     sat_applied = sat_next = 0.0
-    held = {"y_m": setup.hold0[4], "v_m": 0.0, "a_m": 0.0,
+    held = {"y_m": setup.hold0[HOLD_FIELDS.index("y_hat")], "v_m": 0.0, "a_m": 0.0,
             **{s.name: 0.0 for s in spec.outputs},
             **{s.name: float(v) for s, v in zip(spec.states, setup.xc0)}}
     row = 0
@@ -257,18 +258,27 @@ def run_hybrid(bench, model, scenario, reference, gains, setup: SampledSetup, dt
             row += 1
 
     def advance(t0, t1, u_value, sat_value, x0):
-        """Integrate [t0, t1] with u held; record the grid times in [t0, t1)."""
+        """Integrate [t0, t1] with u held; record the grid times in [t0, t1).
+
+        Returns ``(x, ok, message, t_reached)``.
+        """
         grid = times[(times >= t0 - 1e-12) & (times < t1 - 1e-12)]
         T = np.unique(np.concatenate([[t0], grid, [t1]]))
-        resp = ct.input_output_response(
-            cont, T, u_value, x0, solve_ivp_method=method,
-            solve_ivp_kwargs=dict(rtol=rtol, atol=atol, max_step=max_step))
         counts["intervals"] += 1
+        try:
+            resp = ct.input_output_response(
+                cont, T, u_value, x0, solve_ivp_method=method,
+                solve_ivp_kwargs=dict(rtol=rtol, atol=atol, max_step=max_step))
+        except (RuntimeError, ValueError, FloatingPointError) as exc:
+            # python-control raises on a state it cannot evaluate (a NaN voltage reads to
+            # it as an algebraic loop): a numerical failure of the run, not of the caller
+            return x0, False, f"the solver failed ({exc})", t0
         states = np.asarray(resp.states).reshape(len(labels), -1)
         outputs = np.asarray(resp.outputs).reshape(len(PLANT_SIDE_OUTPUTS), -1)
-        keep = np.isin(T, grid)
+        reached = resp.time[-1] if len(resp.time) else t0
+        keep = np.isin(T, grid) & (T <= reached)
         store(T[keep], states[:, keep], outputs[:, keep], u_value, sat_value)
-        return states[:, -1].copy(), resp.success, resp.message
+        return states[:, -1].copy(), resp.success, resp.message, float(reached)
 
     t_end = n_steps * dt
     for k in range(setup.n_samples):
@@ -291,21 +301,26 @@ def run_hybrid(bench, model, scenario, reference, gains, setup: SampledSetup, dt
         u_next, sat_next = float(out[0]), float(out[1])
         steps_here = min(ns, n_steps - s0)
         t_next = (s0 + steps_here) * dt
-        if n_delay < steps_here:
-            if n_delay > 0:
-                x, ok, msg = advance(t_k, t_k + n_delay * dt, u_applied, sat_applied, x)
-            u_applied, sat_applied = u_next, sat_next
-            if n_delay == 0 or ok:
-                x, ok, msg = advance(t_k + n_delay * dt, t_next, u_applied, sat_applied, x)
+        ok, msg, reached = True, "", t_k
+        if not (np.all(np.isfinite(out)) and np.all(np.isfinite(xd))):
+            code = 1            # the controller's voltage or states are no longer finite
         else:
-            x, ok, msg = advance(t_k, t_next, u_applied, sat_applied, x)
-        code = state_violation(*(float(x[idx[s]]) for s in ("y", "v", "p1", "p2", "z")), c)
-        if code == 0 and not np.all(np.isfinite(xd)):
-            code = 1
+            if n_delay < steps_here:
+                if n_delay > 0:
+                    x, ok, msg, reached = advance(t_k, t_k + n_delay * dt, u_applied,
+                                                  sat_applied, x)
+                u_applied, sat_applied = u_next, sat_next
+                if ok:
+                    x, ok, msg, reached = advance(t_k + n_delay * dt, t_next, u_applied,
+                                                  sat_applied, x)
+            else:
+                x, ok, msg, reached = advance(t_k, t_next, u_applied, sat_applied, x)
+            code = state_violation(*(float(x[idx[s]]) for s in ("y", "v", "p1", "p2", "z")), c)
         if code or not ok:
             state = {n: float(x[idx[n]]) for n in idx}
             state.update({s.name: float(v) for s, v in zip(spec.states, xd[ne:])})
-            failure = (t_next, VIOLATIONS[code] if code else (msg or "the solver failed"), state)
+            failure = (reached if not ok else t_next,
+                       VIOLATIONS[code] if code else (msg or "the solver failed"), state)
             break
         if progress is not None and time.perf_counter() - last_report > 0.25:
             last_report = time.perf_counter()
@@ -350,8 +365,8 @@ def simulate_sampled(engine, bench, model, scenario, reference, gains, dt, n_ste
         if failure is not None:
             raise SimulationError(failure[1], failure[0], failure[2], res)
         return res
-    return _run_fast(bench, model, scenario, gains, setup, dt, n_steps, decimate, times,
-                     result, progress)
+    return _run_fast(bench, model, scenario, reference, gains, setup, dt, n_steps, decimate,
+                     times, result, progress)
 
 
 #: Samples the compiled engine integrates per call: about 20 s of the paper's run at 1 ms,
@@ -359,8 +374,8 @@ def simulate_sampled(engine, bench, model, scenario, reference, gains, dt, n_ste
 _CHUNK_SAMPLES = 20_000
 
 
-def _run_fast(bench, model, scenario, gains, setup, dt, n_steps, decimate, times, result,
-              progress):
+def _run_fast(bench, model, scenario, reference, gains, setup, dt, n_steps, decimate, times,
+              result, progress):
     from .cylinder import friction_model_code
     from .errors import SimulationInterrupted
     from .references import TABLE
@@ -368,7 +383,6 @@ def _run_fast(bench, model, scenario, gains, setup, dt, n_steps, decimate, times
     from .simulate import _filter_coefficients, _table_rows
 
     name = scenario.controller
-    reference = scenario.reference_for(bench)
     columns = 1 + len(recorded_signals(name))
     out = np.empty((times.size, columns))
     if reference.kind == TABLE:

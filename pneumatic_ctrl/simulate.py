@@ -181,7 +181,7 @@ class SimulationResult:
         s = self.scenario
         move = self.move_metrics()
         return {
-            "controller": s.controller, "filters": "on" if s.filters else "off",
+            "controller": s.controller, "filters": "on" if s.analog_filters else "off",
             "gain_set": s.gain_set, "engine": self.engine,
             "rms_error_mm": self.rms_error_mm(), "max_error_mm": self.max_error_mm(),
             "n_steps": self.n_steps, "t_final": float(self.t[-1]), "dt": self.dt,
@@ -190,6 +190,7 @@ class SimulationResult:
             "end_stop_steps": self.end_stop_steps, "sim_wall_s": self.sim_wall_s,
             "model_mismatch": self.model_mismatch, "estimator": s.estimator_name,
             "sample_time": s.sample_time, "delay": s.delay, "mismatch": s.mismatch,
+            "estimator_settings": _settings_dict(s),
             **({"sensors": self.sensors, "noise_seed": s.noise_seed} if s.sampled else {}),
             "load_profile": s.load is not None, "load_feedforward": s.load_feedforward,
             "air_consumption_nl": self.air_consumption_nl(),
@@ -222,6 +223,14 @@ class SimulationResult:
             write_text_atomic(path, buf.getvalue())
         else:
             raise ValueError(f"out = {str(path)!r}: must end in .csv or .npz")
+
+
+def _settings_dict(scenario) -> dict | None:
+    """The estimator's settings in effect (its defaults if none were given), or None."""
+    from .estimators import get_estimator
+    settings = get_estimator(scenario.estimator_name).check_settings(
+        scenario.estimator_settings)
+    return None if settings is None else dataclasses.asdict(settings)
 
 
 def simulate(bench, scenario: Scenario, controller_bench=None, *, engine: str = "fast",
@@ -313,6 +322,29 @@ def simulate(bench, scenario: Scenario, controller_bench=None, *, engine: str = 
                              f"response is too fast for the fixed step dt = {dt:g} s (RK4 "
                              f"is stable on it up to dt = {spool_dt:.3g} s); use a smaller dt "
                              "or leave the spool out if it is that fast")
+    if scenario.sampled:
+        from .estimators import get_estimator
+        est = get_estimator(scenario.estimator_name)
+        s = bench.sensors
+        if not est.reads_position and (s.quantization > 0 or s.noise_position > 0):
+            warnings.warn(f"estimator {est.name!r} takes the true position: the encoder's "
+                          "quantization and noise play no part (the law still reads the "
+                          "pressure sensors); an estimator that reads it: "
+                          "differences, kalman, high-gain, levant", RuntimeWarning,
+                          stacklevel=2)
+    if scenario.sampled and spec.states:
+        # the controller's own states are integrated between samples in substeps of dt
+        v_max = 1.5 * reference.peak_speed(scenario.t_final)
+        dt_limit = rk4_bristle_dt_limit(model.friction, v_max)
+        if dt > dt_limit:
+            warnings.warn(f"dt = {dt:g} s exceeds the RK4 stability bound {dt_limit:.3g} s of "
+                          f"the controller's observer state at speeds up to {v_max:.3g} m/s "
+                          "(it is integrated between samples in substeps of dt): expect a "
+                          "runaway of the observer; use a smaller dt", RuntimeWarning,
+                          stacklevel=2)
+        if scenario.sample_time > scenario.t_final:
+            raise ValueError(f"sample_time = {scenario.sample_time!r}: exceeds t_final = "
+                             f"{scenario.t_final!r} s (the run would see one sample)")
     if isinstance(reference, MoveReference) and reference.t0 + reference.T > scenario.t_final:
         warnings.warn(f"the move ends at t = {reference.t0 + reference.T:g} s, after t_final = "
                       f"{scenario.t_final:g} s: no settling to report", RuntimeWarning,
@@ -411,7 +443,7 @@ def _simulate_fast(bench, model, scenario, reference, gains, dt, n_steps, decima
         raise RuntimeError(f"initial state has {x0.size} values, the layout {layout.n_states}")
     x_end = np.empty(x0.size)
     key = engine_key(name)
-    fixed = (decimate, gains, scenario.filters, _filter_coefficients(model), reference.kind,
+    fixed = (decimate, gains, scenario.analog_filters, _filter_coefficients(model), reference.kind,
              ref_prm, ref_table, load_table, scenario.load_feedforward, pack(bench), pack(model),
              friction_model_code(scenario.friction))
     # One step first, so that compiling (or loading from the disk cache) is not timed.
@@ -461,7 +493,7 @@ def _simulate_iosys(bench, model, scenario, reference, gains, dt, n_steps, decim
 
     _check_solver(method, rtol, max_step)
     sys, x0 = closed_loop_system(bench, scenario, controller_bench=model, gains=gains)
-    layout = loop_layout(scenario.controller, scenario.filters, bench.valve.spool_order > 0)
+    layout = loop_layout(scenario.controller, scenario.analog_filters, bench.valve.spool_order > 0)
     labels = [label.replace(".", "_") for label in sys.state_labels]
     if atol is None:
         atol = np.array([layout.signals[layout.labels.index(label)].atol for label in labels])

@@ -42,7 +42,7 @@ class StudySettings:
     noise_position: float = _default(0.0, "assumed: none beyond the encoder's rounding")
     noise_pressure: float = _default(1e3, "assumed: 1 kPa standard deviation, about 0.1 % of "
                                           "the 10 bar span of an industrial pressure sensor")
-    mismatch: str = _default("mass=+0.2,friction=x1.5,q_max=-0.1",
+    mismatch: str = _default("mass=+0.2,friction=x1.5,valve=-0.1",
                              "assumed: a payload 20 % heavier than modelled, friction 1.5 times "
                              "the model's (seals vary that much with wear and temperature) "
                              "and a valve 10 % weaker than its rating")
@@ -60,33 +60,50 @@ STUDY_DEFAULTS = StudySettings()
 STUDY_COLUMNS = ("controller", "estimator", "rms_error_mm", "max_error_mm",
                  "rms_after_first_period_mm", "no_mismatch_rms_error_mm",
                  "no_mismatch_max_error_mm", "no_mismatch_rms_after_first_period_mm",
-                 "idealised_rms_error_mm", "outcome")
+                 "idealised_rms_error_mm", "outcome", "no_mismatch_outcome")
 
 #: The window [s] of the estimate figure: around the velocity reversal at 5 pi / 4.
 _WINDOW = (3.4, 4.6)
 
 
+def estimate_window(t_final: float) -> tuple:
+    """The estimate figure's window: :data:`_WINDOW`, or the run's last 1.2 s if shorter."""
+    if t_final >= _WINDOW[1]:
+        return _WINDOW
+    return (max(0.0, t_final - 1.2), t_final)
+
+
 def _with_sensors(bench, s: StudySettings):
-    import dataclasses
-    return bench.replace(sensors=dataclasses.replace(
-        bench.sensors, quantization=s.quantization, noise_position=s.noise_position,
+    """``bench`` with the study's sensors in place of its own (no pressure offsets)."""
+    from .params import Sensors
+    return bench.replace(sensors=Sensors(
+        quantization=s.quantization, noise_position=s.noise_position,
         noise_p1=s.noise_pressure, noise_p2=s.noise_pressure))
 
 
 def _run(bench, scenario):
-    """``(result or None, outcome)``: a failed run is an outcome, not an error."""
+    """``(result or None, outcome)``: a failed run, or an estimator that cannot be designed
+    for these sensors (the Kalman filter without position noise), is an outcome, not an error."""
+    import warnings
+
     from .errors import SimulationError
     from .simulate import simulate
     try:
-        return simulate(bench, scenario), "ok"
+        with warnings.catch_warnings():
+            # ideal and filters ignore the encoder on purpose here: they are the references
+            warnings.filterwarnings("ignore", message="estimator '.*' takes the true position")
+            return simulate(bench, scenario), "ok"
     except SimulationError as exc:
         return None, f"failed: {exc}"
+    except ValueError as exc:
+        return None, f"not run: {exc}"
 
 
 def _metrics(result, first_period):
     if result is None:
         return math.nan, math.nan, math.nan
-    late = result.rms_error_mm(first_period) if result.t[-1] > first_period else math.nan
+    late = (result.rms_error_mm(first_period) if result.t[-1] > first_period + 0.1
+            else math.nan)
     return result.rms_error_mm(), result.max_error_mm(), late
 
 
@@ -125,6 +142,9 @@ def study_estimators(out_dir, *, bench=None, settings: StudySettings = STUDY_DEF
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     base = _with_sensors(paper_bench() if bench is None else bench, settings)
+    if settings.mismatch:
+        from .mismatch import apply_mismatch
+        apply_mismatch(base, settings.mismatch)     # a bad one is refused before any run
     ideal_bench = base.replace(sensors=type(base.sensors)())
     controllers = tuple(CONTROLLERS) if controllers is None else tuple(controllers)
     estimators = tuple(ESTIMATORS) if estimators is None else tuple(estimators)
@@ -156,13 +176,12 @@ def study_estimators(out_dir, *, bench=None, settings: StudySettings = STUDY_DEF
             done += 2
             rms, peak, late = _metrics(real, first_period)
             rms0, peak0, late0 = _metrics(plain, first_period)
-            if plain_outcome != "ok" and outcome == "ok":
-                outcome = f"ok; without the mismatch {plain_outcome}"
             rows.append(dict(controller=name, estimator=est, rms_error_mm=rms,
                              max_error_mm=peak, rms_after_first_period_mm=late,
                              no_mismatch_rms_error_mm=rms0, no_mismatch_max_error_mm=peak0,
                              no_mismatch_rms_after_first_period_mm=late0,
-                             idealised_rms_error_mm=ideal_rms, outcome=outcome))
+                             idealised_rms_error_mm=ideal_rms, outcome=outcome,
+                             no_mismatch_outcome=plain_outcome))
             if name == "fl-df":
                 kept[est] = real
             log(f"[{done:2d}/{total}] {name} + {est}: RMS {rms:.3f} mm (without the mismatch "
@@ -171,14 +190,15 @@ def study_estimators(out_dir, *, bench=None, settings: StudySettings = STUDY_DEF
                 for name in controllers}
     _write_tables(out, rows)
     figures = []
+    window = estimate_window(settings.t_final)
     if kept:
         from .plots import plot_estimates, plot_estimator_errors
         plot_estimator_errors(rows, kept, out / "errors.png", first_period)
-        plot_estimates(kept, out / "estimates.png", _WINDOW)
+        plot_estimates(kept, out / "estimates.png", window)
         figures = ["errors.png", "estimates.png"]
     wall = time.perf_counter() - start
     write_text_atomic(out / "report.md", _report(rows, verdicts, settings, figures, wall,
-                                                 bench is None))
+                                                 bench is None, window, first_period))
     return {"rows": rows, "verdicts": verdicts, "wall_s": wall}
 
 
@@ -211,8 +231,10 @@ def _verdict(rows) -> dict:
     return out
 
 
-def _fmt(x, digits=3):
-    return "failed" if not math.isfinite(x) else f"{x:.{digits}f}"
+def _fmt(x, outcome="ok", digits=3):
+    if math.isfinite(x):
+        return f"{x:.{digits}f}"
+    return "n/a" if outcome.startswith("ok") else outcome.split(":")[0]
 
 
 def _write_tables(out, rows):
@@ -235,9 +257,10 @@ def _markdown_table(rows) -> str:
     for r in rows:
         lines.append("| " + " | ".join((
             get_controller(r["controller"]).label, get_estimator(r["estimator"]).label,
-            _fmt(r["rms_error_mm"]), _fmt(r["max_error_mm"]),
-            _fmt(r["rms_after_first_period_mm"]), _fmt(r["no_mismatch_rms_error_mm"]),
-            _fmt(r["no_mismatch_rms_after_first_period_mm"]),
+            _fmt(r["rms_error_mm"], r["outcome"]), _fmt(r["max_error_mm"], r["outcome"]),
+            _fmt(r["rms_after_first_period_mm"], r["outcome"]),
+            _fmt(r["no_mismatch_rms_error_mm"], r["no_mismatch_outcome"]),
+            _fmt(r["no_mismatch_rms_after_first_period_mm"], r["no_mismatch_outcome"]),
             _fmt(r["idealised_rms_error_mm"]))) + " |")
     return "\n".join(lines) + "\n"
 
@@ -267,11 +290,12 @@ def _why_lines(rows, v) -> list:
     if "ideal" in by and "differences" in by:
         ideal, diff = by["ideal"]["rms_error_mm"], by["differences"]["rms_error_mm"]
         if math.isfinite(ideal) and math.isfinite(diff) and ideal > 0.5 * diff:
+            than = ("no less than" if ideal >= diff else "more than half of")
             lines.append(
                 f"Even the `ideal` estimator, the true states at the samples, has "
-                f"{ideal:.3f} mm, more than half of `differences`' {diff:.3f} mm: no "
-                "estimator can halve the error of `differences` here, since most of it is "
-                "not the estimator's.")
+                f"{ideal:.3f} mm, {than} `differences`' {diff:.3f} mm: no estimator can "
+                "halve the error of `differences` here, since most of it is not the "
+                "estimator's.")
         ideal0 = by["ideal"]["no_mismatch_rms_error_mm"]
         diff0 = by["differences"]["no_mismatch_rms_error_mm"]
         if math.isfinite(ideal0) and math.isfinite(ideal) and ideal0 < ideal:
@@ -296,14 +320,16 @@ def _why_lines(rows, v) -> list:
     return lines
 
 
-def _report(rows, verdicts, settings, figures, wall, paper) -> str:
+def _report(rows, verdicts, settings, figures, wall, paper, window, first_period) -> str:
     from .controllers import get_controller
     prov = settings.provenance()
+    names = ", ".join(get_controller(c).label for c in dict.fromkeys(r["controller"]
+                                                                     for r in rows))
     lines = [
         "# Estimators in the loop as it runs on a bench",
         "",
         f"The paper's sine ({'paper bench' if paper else 'the given bench'}), "
-        f"{settings.t_final:g} s per run, every controller with every estimator "
+        f"{settings.t_final:g} s per run; {names}, each with every estimator "
         f"({wall:.0f} s for the whole study).",
         "",
         "| Setting | Value | Provenance |", "|---|---|---|",
@@ -315,12 +341,17 @@ def _report(rows, verdicts, settings, figures, wall, paper) -> str:
         f"| mismatch (plant vs model) | `{settings.mismatch or 'none'}` | {prov['mismatch']} |",
         f"| noise seed | {settings.noise_seed} | {prov['noise_seed']} |",
         "",
-        "RMS and max of the position error over the whole run; \"no mismatch\": the same "
-        "loop on a plant equal to the model; \"idealised\": the paper's loop (continuous, "
-        "true signals through its filters, exact model).",
+        "RMS and max of the position error over the whole run; \"after 1st period\": the "
+        f"RMS from t = {first_period:.3g} s on, the start-up transient left out (n/a for a "
+        "run not much longer); \"no mismatch\": the same loop on a plant equal to the "
+        "model; \"idealised\": the paper's loop (continuous, true signals through its "
+        "filters, exact model).",
         "",
         _markdown_table(rows),
         "## Which estimator wins",
+        "",
+        "By the RMS over the whole run, among the estimators a bench can have (all but "
+        "`ideal` and `filters`, which read the true signals):",
         "",
     ]
     for name, v in verdicts.items():
@@ -329,7 +360,9 @@ def _report(rows, verdicts, settings, figures, wall, paper) -> str:
             lines.append(f"- {label}: no realistic estimator completed the run.")
             continue
         text = (f"- {label}: `{v['best']}` with {v['best_rms_mm']:.3f} mm")
-        if "over_differences" in v:
+        if v["best"] == "differences":
+            text += " (every other realistic estimator does worse)"
+        elif "over_differences" in v:
             text += f", {v['over_differences']:.2f}x `differences`"
         if "over_ideal" in v:
             text += f", {v['over_ideal']:.2f}x `ideal`"
@@ -339,11 +372,13 @@ def _report(rows, verdicts, settings, figures, wall, paper) -> str:
             if "no_mismatch_over_differences" in v:
                 text += f" ({v['no_mismatch_over_differences']:.2f}x `differences`)"
         lines.append(text + ".")
-    failed = [r for r in rows if not r["outcome"].startswith("ok") or "failed" in r["outcome"]]
+    failed = [(r, key) for r in rows for key in ("outcome", "no_mismatch_outcome")
+              if r[key] != "ok"]
     if failed:
-        lines += ["", "Runs that failed:", ""]
-        lines += [f"- {get_controller(r['controller']).label} + {r['estimator']}: {r['outcome']}"
-                  for r in failed]
+        lines += ["", "Runs that did not complete:", ""]
+        lines += [f"- {get_controller(r['controller']).label} + {r['estimator']}"
+                  f"{'' if key == 'outcome' else ' (without the mismatch)'}: {r[key]}"
+                  for r, key in failed]
     if "fl-df" in verdicts:
         fl = [r for r in rows if r["controller"] == "fl-df"]
         lines += ["", "## FL-DF against the goals", ""] + _goal_lines(verdicts["fl-df"])
@@ -351,9 +386,10 @@ def _report(rows, verdicts, settings, figures, wall, paper) -> str:
         if why:
             lines += [""] + why
     for fig, caption in zip(figures, (
-            "RMS error of every controller with every estimator, and FL-DF's error over time.",
-            "FL-DF: each estimator's velocity and acceleration against the true ones, "
-            f"around the velocity reversal in {_WINDOW[0]:g}-{_WINDOW[1]:g} s.")):
+            "RMS error of each controller with every estimator, and FL-DF's error over time.",
+            "FL-DF: each estimator's velocity against the true one, and the errors of its "
+            f"velocity and acceleration, in {window[0]:g}-{window[1]:g} s"
+            + (" (around a velocity reversal)." if window == _WINDOW else "."))):
         lines += ["", f"![{caption}]({fig})", "", caption]
     return "\n".join(lines) + "\n"
 

@@ -166,3 +166,36 @@ def test_sensors_section_round_trips_a_bench_file():
     text = bench_to_toml(paper_bench())
     without = text[:text.index("[sensors]")]
     assert bench_from_toml(without).sensors.ideal
+
+
+def test_mismatch_valve_alias_follows_the_law():
+    from pneumatic_ctrl.mismatch import apply_mismatch
+    from pneumatic_ctrl.paper import paper_iso_valve
+    b = paper_bench()
+    assert apply_mismatch(b, "valve=-0.1").valve.q_max == pytest.approx(0.9 * b.valve.q_max)
+    iso = b.replace(valve=paper_iso_valve())
+    assert apply_mismatch(iso, "valve=x0.8").valve.C == pytest.approx(0.8 * iso.valve.C)
+    with pytest.raises(ValueError, match="not a numeric field"):
+        apply_mismatch(b, "wc_velocity=x0.5")      # the filters are the controller's
+
+
+def test_differences_starts_from_its_first_reading(bench):
+    est, prm, xe, op = _design(bench, "differences")
+    # a reading 2 um off the rest position (the encoder's rounding) is no velocity
+    _, vh, ah = est.step(xe, prm, 0, 0, 0, 0, 0, 0, op.y + 2e-6, 0, 0, pack(bench))
+    assert vh == 0.0 and ah == 0.0
+
+
+def test_study_records_what_could_not_run(tmp_path):
+    from pneumatic_ctrl.study import STUDY_COLUMNS, study_estimators, with_settings
+    settings = with_settings(quantization=0.0, t_final=1.0)
+    result = study_estimators(tmp_path, settings=settings, controllers=["fl-df"],
+                              estimators=["ideal", "kalman"])
+    rows = {r["estimator"]: r for r in result["rows"]}
+    assert rows["kalman"]["outcome"].startswith("not run: estimator = 'kalman'")
+    assert math.isnan(rows["ideal"]["rms_after_first_period_mm"])    # shorter than a period
+    header = (tmp_path / "estimators.csv").read_text().splitlines()[0].split(",")
+    assert tuple(header) == STUDY_COLUMNS
+    report = (tmp_path / "report.md").read_text()
+    assert "n/a" in report and "not run" in report
+    assert (tmp_path / "errors.png").stat().st_size > 0

@@ -155,6 +155,8 @@ def test_the_mismatch_is_the_plants(bench):
 
 
 def test_a_failed_sampled_run_keeps_the_trajectory(bench):
+    # a differentiator bound too low for FL-DF's start-up drives the piston to ~3 m/s, a
+    # speed the fast engine cannot integrate at dt = 1e-4 s: the run stops with the state
     from pneumatic_ctrl.errors import SimulationError
     from pneumatic_ctrl.estimators.levant import LevantSettings
     sc = Scenario("fl-df", estimator="levant", t_final=1.0, sample_time=1e-3,
@@ -163,3 +165,34 @@ def test_a_failed_sampled_run_keeps_the_trajectory(bench):
         simulate(bench.replace(sensors=REALISTIC), sc)
     partial = info.value.result
     assert 0.1 < partial.t[-1] < 1.0 and "z_hat" in info.value.state
+
+
+def test_a_nan_voltage_in_the_iosys_engine_is_a_simulation_error(bench):
+    # dt = 1e-3 s is past RK4's bound for the observer's bristle: it diverges, and so does
+    # the voltage; the hybrid stepper must stop with the run so far, as the fast engine does
+    from pneumatic_ctrl.errors import SimulationError
+    sc = Scenario("fl-df", filters=True, t_final=0.4, sample_time=1e-3)
+    with pytest.warns(RuntimeWarning, match="observer state"):
+        with pytest.raises(SimulationError) as info:
+            simulate(bench, sc, engine="iosys", dt=1e-3, decimate=1)
+    assert info.value.result.t[-1] < 0.4
+
+
+def test_estimator_and_filters_must_agree():
+    with pytest.raises(ValueError, match="give one"):
+        Scenario("fl-df", filters=True, estimator="kalman", sample_time=1e-3)
+    sc = dataclasses.replace(Scenario("fl-df", filters=False), estimator="kalman",
+                             sample_time=1e-3, filters=None)
+    assert sc.estimator_name == "kalman" and not sc.analog_filters
+    assert Scenario("fl-df").estimator_name == "filters"
+
+
+def test_summary_records_the_estimator_settings(noisy):
+    from pneumatic_ctrl.estimators.high_gain import HighGainSettings
+    run = simulate(noisy, Scenario("fl-df", estimator="high-gain", t_final=0.1,
+                                   sample_time=1e-3,
+                                   estimator_settings=HighGainSettings(bandwidth=200.0)))
+    assert run.summary()["estimator_settings"] == {"bandwidth": 200.0}
+    default = simulate(noisy, Scenario("fl-df", estimator="levant", t_final=0.1,
+                                       sample_time=1e-3))
+    assert default.summary()["estimator_settings"] == {"lipschitz": 1000.0}

@@ -33,4 +33,4 @@ ESTIMATOR = EstimatorSpec(
     name="filters", code=1, label="filters",
     description="the paper's Butterworth filters (350 / 60 / 40 rad/s) on the true y, v, a",
     states=(), step=step, design=_design, initial=_initial, continuous=True,
-    analog_filters=True)
+    reads_position=False, analog_filters=True)

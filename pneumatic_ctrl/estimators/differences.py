@@ -38,14 +38,23 @@ def discrete_filter(xe, i, prm, j, u):
 
 @jit
 def step(xe, prm, y, v, a, y_f, v_f, a_f, y_m, p1_m, p2_m, c):
-    """Differences of ``y_m`` over ``TS = 1 / prm[0]``, each through its filter."""
+    """Differences of ``y_m`` over ``TS = 1 / prm[0]``, each through its filter.
+
+    The first reading has nothing to be differenced with: it is taken as the
+    previous one (``xe[2]`` says whether one was read), so that the start does
+    not see the encoder's rounding of the rest position as a velocity.
+    """
+    if xe[2] == 0.0:
+        xe[0] = y_m
+        xe[1] = 0.0
+        xe[2] = 1.0
     v_d = (y_m - xe[0]) * prm[0]
     a_d = (v_d - xe[1]) * prm[0]
     xe[0] = y_m
     xe[1] = v_d
-    y_hat = discrete_filter(xe, 2, prm, 1, y_m)
-    v_hat = discrete_filter(xe, 4, prm, 1 + _PER_FILTER, v_d)
-    a_hat = discrete_filter(xe, 6, prm, 1 + 2 * _PER_FILTER, a_d)
+    y_hat = discrete_filter(xe, 3, prm, 1, y_m)
+    v_hat = discrete_filter(xe, 5, prm, 1 + _PER_FILTER, v_d)
+    a_hat = discrete_filter(xe, 7, prm, 1 + 2 * _PER_FILTER, a_d)
     return y_hat, v_hat, a_hat
 
 
@@ -67,7 +76,7 @@ def _design(bench, ts, settings):
 
 def _initial(bench, op, prm):
     # each filter at rest on its first input: x = (I - Ad)^-1 Bd u0
-    states = [op.y, 0.0]
+    states = [op.y, 0.0, 0.0]
     for k, u0 in enumerate((op.y, 0.0, 0.0)):
         block = prm[1 + k * _PER_FILTER: 1 + (k + 1) * _PER_FILTER]
         Ad, Bd = block[:4].reshape(2, 2), block[4:6]
@@ -81,6 +90,7 @@ ESTIMATOR = EstimatorSpec(
                 "(discretised, Tustin)",
     states=(Signal("y_prev", "m", "position read at the previous sample"),
             Signal("v_prev", "m/s", "velocity difference at the previous sample"),
+            Signal("primed", "1", "1 once a first reading was taken"),
             Signal("y_f0", "m", "position filter state 1"),
             Signal("y_f1", "m", "position filter state 2"),
             Signal("v_f0", "m/s", "velocity filter state 1"),

@@ -27,4 +27,5 @@ def _initial(bench, op, prm):
 ESTIMATOR = EstimatorSpec(
     name="ideal", code=0, label="ideal",
     description="the true y, v and a (no filters: the paper's idealisation)",
-    states=(), step=step, design=_design, initial=_initial, continuous=True)
+    states=(), step=step, design=_design, initial=_initial, continuous=True,
+    reads_position=False)

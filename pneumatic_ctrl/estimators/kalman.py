@@ -55,10 +55,12 @@ def _design(bench, ts, settings):
     s = bench.sensors
     R = s.noise_position ** 2 + s.quantization ** 2 / 12.0
     if R <= 0.0:
-        raise ValueError("estimator = 'kalman': the position reading has no noise "
-                         "(sensors.noise_position = 0 and sensors.quantization = 0), so the "
-                         "Kalman filter would trust it entirely: declare the encoder's "
-                         "resolution or noise (--quantization, --noise-position)")
+        raise ValueError("estimator = 'kalman': the position reading has no noise in the "
+                         "controller's bench (its sensors.noise_position = 0 and "
+                         "sensors.quantization = 0), so the Kalman filter would trust it "
+                         "entirely: declare the encoder's resolution or noise "
+                         "(--quantization, --noise-position, or [sensors] of the "
+                         "--controller-config file)")
     A, B, C = force_model(bench)
     Ad, Bd = zoh(A, B, ts)
     A1, A2 = bench.cylinder.A1, bench.cylinder.A2

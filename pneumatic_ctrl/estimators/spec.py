@@ -57,6 +57,9 @@ class EstimatorSpec:
         ``filters`` can; the others exist only at samples.
     analog_filters : bool
         Whether the instrumentation filters are in the loop (on the true signals).
+    reads_position : bool
+        Whether it reads the encoder (``ideal`` and ``filters`` take the true
+        position; the law still reads the pressure sensors).
     citation : str
         Where its equations come from (for the docs).
     """
@@ -72,6 +75,7 @@ class EstimatorSpec:
     settings: type | None = None
     continuous: bool = False
     analog_filters: bool = False
+    reads_position: bool = True
     citation: str = ""
 
     def default_settings(self):

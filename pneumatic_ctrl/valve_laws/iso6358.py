@@ -197,4 +197,5 @@ VALVE_LAW = ValveLaw(
     pack=lambda v: (v.C, v.b, v.m, v.u_dead, v.C_leak, v.rho0, v.T0),
     equations=equations,
     check_linear=check_linear,
+    rating=("C",),
 )

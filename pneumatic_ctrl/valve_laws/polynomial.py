@@ -246,4 +246,5 @@ VALVE_LAW = ValveLaw(
     pack=lambda valve: (valve.q_max,) + valve.polynomials(),
     equations=equations,
     check_linear=check_linear,
+    rating=("q_max",),
 )

@@ -94,6 +94,9 @@ class ValveLaw:
     check_linear : callable
         ``check_linear(valve)`` raises ValueError (naming the field) when the
         valve has no flow gain at ``u = 0``, where Eq. 33 is taken.
+    rating : tuple of str
+        The fields that scale every flow of the open valve together (its
+        flow rating): what ``--mismatch valve=-0.1`` changes.
     """
 
     name: str
@@ -104,6 +107,7 @@ class ValveLaw:
     pack: Callable
     equations: Callable
     check_linear: Callable
+    rating: tuple
 
     def __post_init__(self):
         if not (isinstance(self.params, type) and issubclass(self.params, ValveBase)):
