@@ -90,6 +90,21 @@ def _performance():
         f"{r['t_final']:g} s simulated, median of {r['repeat']} alternating runs).", ""])
 
 
+def _sampled_performance():
+    """A sampled run's cost against a continuous one (``pneumatic-ctrl bench --sampled``)."""
+    from pneumatic_ctrl.benchmark import run_sampled_benchmark
+
+    r = run_sampled_benchmark(t_final=10.0, repeat=5)
+    med = r["median_s"]
+    rows = [["continuous (filters)", f"{med['continuous']:.4f}", "1", ""]]
+    rows += [[f"sampled 1 ms, {name}", f"{med[name]:.4f}", f"{ratio:.2f}",
+              "met" if r["met"][name] else "NOT met"] for name, ratio in r["ratios"].items()]
+    return _list_table(f"FL-DF, {r['t_final']:g} s simulated, fast engine, median of "
+                       f"{r['repeat']} alternating rounds, measured while these pages were "
+                       "built", ["run", "median [s]", "ratio to continuous",
+                                 f"goal <= {r['goal']:g}x"], rows)
+
+
 def _design_numbers():
     from pneumatic_ctrl import paper_bench
     from pneumatic_ctrl.design import design, lyapunov_bound, fl_gains
@@ -718,6 +733,7 @@ def _generate(app):
            _study_summary(study_estimators(GENERATED / "study", progress=None)))
     _write(GENERATED / "sampling_numbers.rst", _sampling_numbers())
     _write(GENERATED / "performance_numbers.rst", _performance())
+    _write(GENERATED / "sampled_performance.rst", _sampled_performance())
     if (HERE / "parameter_table.inc").read_text() != render():
         raise RuntimeError("docs/parameter_table.inc is stale: run python docs/make_parameters.py")
 

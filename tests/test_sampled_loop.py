@@ -27,7 +27,8 @@ def _rel(a, b):
     return abs(a - b) / b
 
 
-@pytest.mark.parametrize("controller", ["fl-df", "pva"])
+# each controller's sampled loop compiles once (seconds): the default run keeps to FL-DF's
+@pytest.mark.parametrize("controller", ["fl-df", pytest.param("pva", marks=pytest.mark.slow)])
 def test_sampling_at_dt_with_the_filters_is_the_continuous_loop(bench, controller):
     # the analogue filters between plant and controller: holding their output for one
     # step changes the RMS by far less than 0.1 % (measured: 0.015 % FL-DF, 0.0005 % PVA)
@@ -86,9 +87,10 @@ def test_same_seed_same_run_other_seed_other_run(noisy):
 
 CASES = [
     ("fl-df", "kalman", 0.0, None),
-    ("smc", "levant", 1e-3, None),
+    ("fl-df", "levant", 1e-3, None),
 ]
 SLOW_CASES = [
+    ("smc", "levant", 1e-3, None),
     ("pva", "differences", 1e-3, None),
     ("fl-pd", "filters", 5e-4, None),
     ("fl-df", "high-gain", 0.0, "mass=+0.2,friction=x1.5,q_max=-0.1"),
