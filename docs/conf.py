@@ -712,6 +712,39 @@ def _study_summary(result):
     return "\n".join(lines) + "\n"
 
 
+def _identify_friction():
+    """The friction identification on the example rig (identify.rst), from the CLI."""
+    from pneumatic_ctrl.bench_io import load_bench
+
+    rig = HERE / "examples" / "rig_bench.toml"
+    data, out = GENERATED / "identify" / "steady.csv", GENERATED / "identify" / "rig.toml"
+    data.parent.mkdir(parents=True, exist_ok=True)
+    experiment = ["experiment", "steady-velocity", "--config", "docs/examples/rig_bench.toml",
+                  "--out", "steady.csv"]
+    identify = ["identify", "friction", "--data", "steady.csv", "--out", "rig.toml",
+                "--plot", "friction_fit.png"]
+    _run_cli(["experiment", "steady-velocity", "--config", str(rig), "--out", str(data)])
+    text = _run_cli(["identify", "friction", "--data", str(data), "--out", str(out),
+                     "--plot", str(GENERATED / "identify" / "friction_fit.png")])[0]
+    text = text.replace(str(data), "steady.csv").replace(str(out), "rig.toml").replace(
+        str(GENERATED / "identify" / "friction_fit.png"), "friction_fit.png")
+    true, found = load_bench(rig).friction, load_bench(out).friction
+    rows = []
+    for name, unit in (("F_C", "N"), ("F_S", "N"), ("v_S", "m/s"), ("sigma2", "N s/m")):
+        t, f = getattr(true, name), getattr(found, name)
+        rows.append([f"``{name}``", f"{t:.5g}", f"{f:.5g}", f"{100 * (f / t - 1):+.2f} %", unit])
+        if abs(f / t - 1) > 0.03:
+            raise RuntimeError(f"identify.rst: {name} is {f} against the true {t}")
+    return "\n".join([
+        _code_block("pneumatic-ctrl " + " ".join(experiment) + "\npneumatic-ctrl "
+                    + " ".join(identify), "sh"),
+        _code_block(text),
+        _list_table("The example rig's friction, true and identified", ["Parameter", "true",
+                    "identified", "error", "unit"], rows),
+        ".. image:: /generated/identify/friction_fit.png",
+        "   :alt: the tests, the fitted static map and the residuals", ""])
+
+
 def _generate(app):
     sys.path.insert(0, str(HERE))
     from make_parameters import render
@@ -732,6 +765,7 @@ def _generate(app):
     _write(GENERATED / "study_summary.rst",
            _study_summary(study_estimators(GENERATED / "study", progress=None)))
     _write(GENERATED / "sampling_numbers.rst", _sampling_numbers())
+    _write(GENERATED / "identify_friction.rst", _identify_friction())
     _write(GENERATED / "performance_numbers.rst", _performance())
     _write(GENERATED / "sampled_performance.rst", _sampled_performance())
     if (HERE / "parameter_table.inc").read_text() != render():

@@ -68,15 +68,19 @@ def run_sampled_benchmark(*, t_final: float = 10.0, repeat: int = 5, sample_time
         cases[name] = (noisy, Scenario("fl-df", estimator=name, t_final=t_final,
                                        sample_time=sample_time))
     times = {name: [] for name in cases}
-    for b, sc in cases.values():
-        simulate(b, sc)                     # compile or load the cache, untimed
-    for i in range(repeat):
-        for name, (b, sc) in cases.items():
-            times[name].append(simulate(b, sc).sim_wall_s)
-        if progress is not None:
-            print(f"[{i + 1}/{repeat}] " + ", ".join(f"{k} {v[-1]:.4f} s"
-                                                    for k, v in times.items()),
-                  file=progress, flush=True)
+    import warnings
+    with warnings.catch_warnings():
+        # ideal and filters ignore the encoder: here they time the loop, not measure it
+        warnings.filterwarnings("ignore", message="estimator '.*' takes the true position")
+        for b, sc in cases.values():
+            simulate(b, sc)                 # compile or load the cache, untimed
+        for i in range(repeat):
+            for name, (b, sc) in cases.items():
+                times[name].append(simulate(b, sc).sim_wall_s)
+            if progress is not None:
+                print(f"[{i + 1}/{repeat}] " + ", ".join(f"{k} {v[-1]:.4f} s"
+                                                        for k, v in times.items()),
+                      file=progress, flush=True)
     med = {name: statistics.median(v) for name, v in times.items()}
     ratios = {name: med[name] / med["continuous"] for name in cases if name != "continuous"}
     return {"case": "fl-df", "t_final": t_final, "repeat": repeat, "sample_time": sample_time,

@@ -394,6 +394,56 @@ def build_parser() -> argparse.ArgumentParser:
     _add_quiet(q)
     q.set_defaults(run=_cmd_study_estimators)
 
+    p = sub.add_parser("experiment", help="simulated bench tests, the data identify reads",
+                       description="Simulate a bench test on a bench whose values are known "
+                                   "(--config, default the paper's) and write the data a "
+                                   "user would log, with sensor noise: to try the "
+                                   "identification, test it, or plan the real test.")
+    kinds = p.add_subparsers(dest="kind", required=True, metavar="KIND", parser_class=_Parser)
+    from .experiments import EXPERIMENT_DEFAULTS as e
+    q = kinds.add_parser(
+        "steady-velocity", help="constant-velocity friction tests in both directions",
+        description="Move the piston at each of 12 constant speeds (2 mm/s to 0.5 m/s) in both "
+                    "directions, as a velocity-controlled drive would, log the encoder and "
+                    "the pressure sensors, and write one row per test: columns v [m/s] "
+                    "(the slope over the plateau) and F [N] (A1 p1 - A2 p2 - patm (A1 - A2) "
+                    "+ F_load - M a, averaged over the plateau).")
+    q.add_argument("--out", required=True, metavar="FILE.csv", help="the data file to write")
+    q.add_argument("--noise-pressure", type=float, default=e["noise_pressure"][0],
+                   metavar="SD", help="standard deviation of each pressure reading [Pa] "
+                                      f"(default {e['noise_pressure'][0]:g})")
+    q.add_argument("--quantization", type=float, default=e["quantization"][0], metavar="M",
+                   help=f"encoder resolution [m] (default {e['quantization'][0]:g})")
+    q.add_argument("--seed", type=int, default=0, metavar="N",
+                   help="seed of the sensor noise (default 0)")
+    _add_config(q)
+    q.set_defaults(run=_cmd_experiment_steady)
+
+    p = sub.add_parser("identify", help="fit bench parameters to measured data",
+                       description="Fit bench parameters to measured data (CSV, a header "
+                                   "row, SI units) and report them with standard errors; "
+                                   "write a bench file whose provenance names the data.")
+    targets = p.add_subparsers(dest="target", required=True, metavar="WHAT",
+                               parser_class=_Parser)
+    q = targets.add_parser(
+        "friction", help="the static friction map from constant-velocity tests",
+        description="Fit F_C, F_S, v_S and sigma2 of the static map (Eq. 11 with the viscous "
+                    "term) to constant-velocity tests in both directions: columns v,F (m/s, "
+                    "N), or v,p1,p2[,a] with --config for the areas and the mass.")
+    q.add_argument("--data", required=True, metavar="FILE.csv", help="the tests")
+    q.add_argument("--asymmetric", action="store_true",
+                   help="fit each direction on its own (both must be in the data; the bench "
+                        "file holds one map, so no --out then)")
+    q.add_argument("--out", metavar="BENCH.toml",
+                   help="write the starting bench (--config, default the paper's) with the "
+                        "fitted friction; each value's provenance names the data and its "
+                        "standard error")
+    q.add_argument("--plot", metavar="FILE.png",
+                   help="draw the tests, the fitted map and the residuals (.png, .pdf, .svg)")
+    q.add_argument("--format", choices=("text", "json"), default="text")
+    _add_config(q)
+    q.set_defaults(run=_cmd_identify_friction)
+
     p = sub.add_parser("params", help="print a bench as TOML, with each value's provenance",
                        description="Print a bench as TOML (the paper's by default), each value "
                                    "with its unit and provenance as a comment: the starting "
@@ -829,6 +879,69 @@ def _cmd_study_estimators(args):
             if fl.get("best") else "")
     print(f"wrote {args.out}/report.md, estimators.csv, estimators.md and the figures "
           f"({result['wall_s']:.1f} s){best}")
+
+
+def _cmd_experiment_steady(args):
+    import numpy as np
+
+    from .experiments import EXPERIMENT_DEFAULTS, steady_velocity, write_columns
+    _check_out_file("--out", args.out, (".csv",))
+    for option in ("noise_pressure", "quantization"):
+        value = getattr(args, option)
+        if not (math.isfinite(value) and value >= 0):
+            raise UsageError(f"--{option.replace('_', '-')} {value!r}: must be >= 0 and finite")
+    if args.seed < 0:
+        raise UsageError(f"--seed {args.seed}: must be >= 0")
+    bench = _bench(args)
+    v, F = steady_velocity(bench, noise_pressure=args.noise_pressure,
+                           quantization=args.quantization, seed=args.seed)
+    source = args.config or "the paper's bench"
+    d = EXPERIMENT_DEFAULTS
+    write_columns(args.out, {"v": v, "F": F}, comment=(
+        f"pneumatic-ctrl experiment steady-velocity on {source}, seed {args.seed}\n"
+        f"pressure noise {args.noise_pressure:g} Pa, encoder {args.quantization:g} m, "
+        f"{d['rate'][0]:g} Hz, {d['settle'][0]:g} s to settle, {d['plateau'][0]:g} s logged "
+        "per test\nv [m/s], F [N]"))
+    print(f"wrote {args.out}: {v.size} constant-velocity tests, |v| from {np.min(np.abs(v)):.3g} "
+          f"to {np.max(np.abs(v)):.3g} m/s")
+
+
+def _cmd_identify_friction(args):
+    from .identify import DataError, FitError
+    from .identify.friction import friction_table, identified_bench, identify_friction
+    if args.out:
+        _check_out_file("--out", args.out, (".toml",))
+        if args.asymmetric:
+            raise UsageError("--out with --asymmetric: the bench's friction is one map for "
+                             "both directions; write the symmetric fit (leave out "
+                             "--asymmetric)")
+    if args.plot:
+        _check_out_file("--plot", args.plot, (".png", ".pdf", ".svg"))
+    base = load_bench(args.config) if args.config else paper_bench()
+    try:
+        fit = identify_friction(args.data, bench=base if args.config else None,
+                                asymmetric=args.asymmetric)
+    except (DataError, FitError) as exc:
+        raise UsageError(f"--data {exc}") from None
+    bench = None
+    if args.out:
+        try:
+            bench = identified_bench(fit, base)
+        except ValueError as exc:
+            raise UsageError(f"the fitted friction cannot make a bench: {exc}") from None
+    if args.plot:
+        from .plots import plot_friction_fit
+        plot_friction_fit(fit, args.plot)
+    if bench is not None:
+        from .bench_io import write_text_atomic
+        write_text_atomic(args.out, bench_to_toml(bench))
+    if args.format == "json":
+        return _print_json({**fit.as_dict(), "bench": args.out, "plot": args.plot})
+    print(friction_table(fit))
+    if args.out:
+        print(f"  bench written to {args.out}")
+    if args.plot:
+        print(f"  figure written to {args.plot}")
 
 
 def _cmd_params(args):

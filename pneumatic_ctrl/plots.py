@@ -15,7 +15,7 @@ from .bench_io import write_bytes_atomic
 from .controllers import get_controller
 
 __all__ = ["plot_fig3", "plot_fig4", "plot_fig5", "plot_fig6", "plot_run", "plot_estimator_errors",
-           "plot_estimates"]
+           "plot_estimates", "plot_friction_fit"]
 
 
 def _save(fig, path):
@@ -271,4 +271,27 @@ def plot_estimates(runs, path, window):
     for ax in (ax_v, ax_ev, ax_ea):
         ax.grid(True, alpha=0.3)
         _legend_outside(ax)
+    _save(fig, path)
+
+
+def plot_friction_fit(fit, path):
+    """``identify friction``'s figure: the tests, the fitted static map, and the residuals."""
+    v, F = fit.v, fit.F
+    fig = Figure(figsize=(9, 7), layout="constrained")
+    ax, ax_r = fig.subplots(2, 1, sharex=True, height_ratios=(3, 1))
+    grid = np.concatenate([-np.geomspace(np.max(np.abs(v)), np.min(np.abs(v)) / 2, 200),
+                           np.geomspace(np.min(np.abs(v)) / 2, np.max(np.abs(v)), 200)])
+    ax.plot(v, F, "o", ms=4, color="tab:blue", label="tests")
+    ax.plot(grid, fit.predict(grid), "-", color="tab:red", lw=1.2,
+            label="fitted static map" + (" (each direction)" if fit.asymmetric else ""))
+    ax.set_ylabel("friction force F [N]")
+    ax.set_xscale("symlog", linthresh=float(np.min(np.abs(v))))
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(f"Static friction map from {len(v)} constant-velocity tests")
+    ax_r.plot(v, F - fit.predict(v), "o", ms=4, color="tab:blue")
+    ax_r.axhline(0.0, color="k", lw=0.6)
+    ax_r.set_ylabel("residual [N]")
+    ax_r.set_xlabel("v [m/s] (symmetric log scale)")
+    ax_r.grid(True, alpha=0.3)
     _save(fig, path)

@@ -1,0 +1,12 @@
+"""Identification from bench data: measured CSV files in, a bench file with standard errors out.
+
+Each identification is one module: :mod:`~pneumatic_ctrl.identify.friction`
+(the static friction map from constant-velocity tests). They share the
+reading of measured data (:mod:`~pneumatic_ctrl.identify.data`) and the fit
+with its uncertainty (:mod:`~pneumatic_ctrl.identify.fit`).
+"""
+
+from .data import DataError, read_columns
+from .fit import FitError, FitResult, fit_least_squares
+
+__all__ = ["DataError", "read_columns", "FitError", "FitResult", "fit_least_squares"]

@@ -1,0 +1,84 @@
+"""Reading measured data: a CSV file with a header row of column names, SI units.
+
+Lines that start with ``#`` are comments. A header may carry units in
+brackets (``v [m/s]``), which are dropped. Every error names the file and,
+for a bad value, the line.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["DataError", "read_columns"]
+
+
+class DataError(ValueError):
+    """Measured data that cannot be used: the message names the file and what is wrong."""
+
+
+def _name(cell: str) -> str:
+    return cell.split("[")[0].strip()
+
+
+def read_columns(path, *, required, optional=(), alternatives=None, min_rows: int = 1) -> dict:
+    """The named columns of a measured CSV file, as float arrays.
+
+    Parameters
+    ----------
+    path : path
+    required : tuple of str
+        Columns that must be there.
+    optional : tuple of str
+        Columns read when present.
+    alternatives : str, optional
+        How the expected columns are described in the error message
+        (default ``required`` joined by commas).
+    min_rows : int
+        Fewest data rows accepted.
+
+    Raises
+    ------
+    DataError
+        Missing file, missing columns (saying which were expected), a row with
+        a value that is not a finite number (saying which line), or too few rows.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError):
+        raise DataError(f"{path}: no such file, unreadable, or not a text file") from None
+    lines = [(i + 1, line.strip()) for i, line in enumerate(text.splitlines())]
+    lines = [(n, line) for n, line in lines if line and not line.startswith("#")]
+    expected = alternatives or ",".join(required)
+    if not lines:
+        raise DataError(f"{path}: empty; expected a header line {expected}, then rows")
+    header_line, header = lines[0]
+    names = [_name(c) for c in header.split(",")]
+    missing = [c for c in required if c not in names]
+    if missing:
+        raise DataError(f"{path}: missing column{'s' if len(missing) > 1 else ''} "
+                        f"{', '.join(missing)} (header line {header_line}: {header[:60]!r}); "
+                        f"expected {expected}")
+    wanted = [c for c in (*required, *optional) if c in names]
+    index = {c: names.index(c) for c in wanted}
+    rows = []
+    for n, line in lines[1:]:
+        cells = line.split(",")
+        if len(cells) != len(names):
+            raise DataError(f"{path} line {n}: {len(cells)} values, the header has "
+                            f"{len(names)}")
+        try:
+            values = [float(cells[index[c]]) for c in wanted]
+        except ValueError:
+            raise DataError(f"{path} line {n}: not a number in {line[:60]!r}") from None
+        bad = [c for c, x in zip(wanted, values) if not math.isfinite(x)]
+        if bad:
+            raise DataError(f"{path} line {n}: {bad[0]} is not a finite number ({line[:60]!r})")
+        rows.append(values)
+    if len(rows) < min_rows:
+        raise DataError(f"{path}: {len(rows)} data rows, at least {min_rows} needed")
+    data = np.array(rows, dtype=float).reshape(len(rows), len(wanted))
+    return {c: data[:, i] for i, c in enumerate(wanted)}
