@@ -745,6 +745,30 @@ def _identify_friction():
         "   :alt: the tests, the fitted static map and the residuals", ""])
 
 
+def _identify_valve():
+    """The valve identification on the example rig (identify.rst), from the CLI."""
+    from pneumatic_ctrl.bench_io import load_bench
+
+    rig = HERE / "examples" / "rig_bench.toml"
+    data, out = GENERATED / "identify" / "flow.csv", GENERATED / "identify" / "rig_valve.toml"
+    data.parent.mkdir(parents=True, exist_ok=True)
+    shown = ["experiment valve --config docs/examples/rig_bench.toml --out flow.csv",
+             "identify valve --config docs/examples/rig_bench.toml --data flow.csv "
+             "--out rig_valve.toml"]
+    _run_cli(["experiment", "valve", "--config", str(rig), "--out", str(data)])
+    text = _run_cli(["identify", "valve", "--config", str(rig), "--data", str(data),
+                     "--out", str(out)])[0]
+    text = text.replace(str(data), "flow.csv").replace(str(out), "rig_valve.toml")
+    true, found = load_bench(rig).valve.q_max, load_bench(out).valve.q_max
+    if abs(found / true - 1) > 0.02:
+        raise RuntimeError(f"identify.rst: q_max is {found} against the true {true}")
+    return "\n".join([
+        _code_block("\n".join("pneumatic-ctrl " + line for line in shown), "sh"),
+        _code_block(text),
+        f"The true ``q_max`` is {true:.6g} kg/s: the identified one is "
+        f"{100 * (found / true - 1):+.2f} % off.", ""])
+
+
 def _generate(app):
     sys.path.insert(0, str(HERE))
     from make_parameters import render
@@ -766,6 +790,7 @@ def _generate(app):
            _study_summary(study_estimators(GENERATED / "study", progress=None)))
     _write(GENERATED / "sampling_numbers.rst", _sampling_numbers())
     _write(GENERATED / "identify_friction.rst", _identify_friction())
+    _write(GENERATED / "identify_valve.rst", _identify_valve())
     _write(GENERATED / "performance_numbers.rst", _performance())
     _write(GENERATED / "sampled_performance.rst", _sampled_performance())
     if (HERE / "parameter_table.inc").read_text() != render():

@@ -419,6 +419,23 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config(q)
     q.set_defaults(run=_cmd_experiment_steady)
 
+    q = kinds.add_parser(
+        "valve", help="steady flow tests of the valve, the four processes",
+        description="For each process (fill1, exh1, fill2, exh2), hold the chamber at a "
+                    "pressure and measure the mass flow into it: a pressure sweep at full "
+                    "opening and an opening sweep at the mid pressure, from the bench's valve "
+                    "law; write columns process, u [V], p [Pa], q [kg/s].")
+    q.add_argument("--out", required=True, metavar="FILE.csv", help="the data file to write")
+    q.add_argument("--noise-flow", type=float, default=e["noise_flow"][0], metavar="FRACTION",
+                   help="flow meter error, a fraction of the reading (default "
+                        f"{e['noise_flow'][0]:g})")
+    q.add_argument("--points", type=int, default=15, metavar="N",
+                   help="points of each sweep (default 15)")
+    q.add_argument("--seed", type=int, default=0, metavar="N",
+                   help="seed of the meter's noise (default 0)")
+    _add_config(q)
+    q.set_defaults(run=_cmd_experiment_valve)
+
     p = sub.add_parser("identify", help="fit bench parameters to measured data",
                        description="Fit bench parameters to measured data (CSV, a header "
                                    "row, SI units) and report them with standard errors; "
@@ -443,6 +460,19 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--format", choices=("text", "json"), default="text")
     _add_config(q)
     q.set_defaults(run=_cmd_identify_friction)
+    q = targets.add_parser(
+        "valve", help="the eight cubics and q_max of Eq. 3 from steady flow tests",
+        description="Fit the valve of Eq. 3 to steady flow tests: columns process (fill1, "
+                    "exh1, fill2, exh2), u [V], p [Pa], q [kg/s]; for each process a pressure "
+                    "sweep at full opening and an opening sweep. ps, patm and u_max are the "
+                    "starting bench's (--config, default the paper's).")
+    q.add_argument("--data", required=True, metavar="FILE.csv", help="the flow tests")
+    q.add_argument("--out", metavar="BENCH.toml",
+                   help="write the starting bench with the fitted valve (provenance names the "
+                        "data and q_max's standard error)")
+    q.add_argument("--format", choices=("text", "json"), default="text")
+    _add_config(q)
+    q.set_defaults(run=_cmd_identify_valve)
 
     p = sub.add_parser("params", help="print a bench as TOML, with each value's provenance",
                        description="Print a bench as TOML (the paper's by default), each value "
@@ -904,6 +934,48 @@ def _cmd_experiment_steady(args):
         "per test\nv [m/s], F [N]"))
     print(f"wrote {args.out}: {v.size} constant-velocity tests, |v| from {np.min(np.abs(v)):.3g} "
           f"to {np.max(np.abs(v)):.3g} m/s")
+
+
+def _cmd_experiment_valve(args):
+    from .experiments import valve_flow_tests, write_table
+    _check_out_file("--out", args.out, (".csv",))
+    if not (math.isfinite(args.noise_flow) and 0 <= args.noise_flow < 1):
+        raise UsageError(f"--noise-flow {args.noise_flow!r}: must lie in [0, 1) (a fraction "
+                         "of the reading)")
+    if args.points < 4:
+        raise UsageError(f"--points {args.points}: at least 4 (a cubic per sweep)")
+    if args.seed < 0:
+        raise UsageError(f"--seed {args.seed}: must be >= 0")
+    data = valve_flow_tests(_bench(args), points=args.points, noise_flow=args.noise_flow,
+                            seed=args.seed)
+    write_table(args.out, data, comment=(
+        f"pneumatic-ctrl experiment valve on {args.config or 'the paper' + chr(39) + 's bench'}, "
+        f"seed {args.seed}, flow meter error {args.noise_flow:g} of the reading\n"
+        "process, u [V], p [Pa] (the chamber's, held), q [kg/s] (into the chamber)"))
+    print(f"wrote {args.out}: {len(data['q'])} flow tests, {args.points} per sweep")
+
+
+def _cmd_identify_valve(args):
+    from .identify import DataError, FitError
+    from .identify.valve import identified_valve_bench, identify_valve, valve_table
+    if args.out:
+        _check_out_file("--out", args.out, (".toml",))
+    base = _bench(args)
+    try:
+        fit = identify_valve(args.data, base)
+        bench = identified_valve_bench(fit, base) if args.out else None
+    except (DataError, FitError) as exc:
+        raise UsageError(f"--data {exc}") from None
+    except ValueError as exc:
+        raise UsageError(f"the fitted valve cannot make a bench: {exc}") from None
+    if bench is not None:
+        from .bench_io import write_text_atomic
+        write_text_atomic(args.out, bench_to_toml(bench))
+    if args.format == "json":
+        return _print_json({**fit.as_dict(), "bench": args.out})
+    print(valve_table(fit))
+    if args.out:
+        print(f"  bench written to {args.out}")
 
 
 def _cmd_identify_friction(args):

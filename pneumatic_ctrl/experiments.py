@@ -33,7 +33,8 @@ import numpy as np
 
 from .bench_io import write_text_atomic
 
-__all__ = ["STEADY_SPEEDS", "EXPERIMENT_DEFAULTS", "steady_velocity", "write_columns"]
+__all__ = ["STEADY_SPEEDS", "EXPERIMENT_DEFAULTS", "steady_velocity", "valve_flow_tests",
+           "write_columns"]
 
 #: Speeds [m/s] of the steady-velocity tests, each in both directions: log-spaced from
 #: below the Stribeck velocity of common seals (a few mm/s) to the paper's peak speed.
@@ -49,6 +50,7 @@ EXPERIMENT_DEFAULTS = {
                          "bristle time constants (F_S / (sigma0 |v|), 8 ms at 10 mm/s on "
                          "the paper's bench)"),
     "plateau": (1.0, "s", "assumed: the logged time at each speed"),
+    "noise_flow": (0.01, "1", "assumed: 1 % of reading, a good thermal mass-flow meter"),
 }
 
 
@@ -128,4 +130,59 @@ def write_columns(path, columns: dict, comment: str = "") -> None:
     buf.write(",".join(names) + "\n")
     data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
     np.savetxt(buf, data, delimiter=",", fmt="%.10g")
+    write_text_atomic(path, buf.getvalue())
+
+
+#: The valve tests' four processes, and which chamber and sign of ``u`` each is.
+VALVE_PROCESSES = (("fill1", 1, 1.0), ("exh1", 1, -1.0), ("fill2", 2, -1.0), ("exh2", 2, 1.0))
+
+
+def valve_flow_tests(bench, *, points: int = 15, noise_flow=None, seed: int = 0) -> dict:
+    """Steady flow tests of the bench's valve: columns ``process, u, p, q``.
+
+    For each process (chamber 1 or 2, filling or exhausting) the chamber is
+    held at a pressure ``p`` and the mass flow ``q`` into it [kg/s] measured:
+
+    * a pressure sweep at full opening, ``p`` from ``patm`` to ``ps``
+      (``points`` values, the ends left out: no flow there);
+    * an opening sweep at the mid pressure ``(patm + ps) / 2``, ``|u|`` from
+      ``u_max / points`` to ``u_max``.
+
+    The flows are the bench's valve law (:func:`~pneumatic_ctrl.valve.valve_flows`)
+    times ``1 + noise_flow n`` (a flow meter's error is a fraction of its reading).
+    """
+    from .packed import pack
+    from .valve import valve_flows
+
+    e = EXPERIMENT_DEFAULTS["noise_flow"][0] if noise_flow is None else noise_flow
+    if not (math.isfinite(e) and e >= 0):
+        raise ValueError(f"noise_flow = {e!r}: must be >= 0 and finite")
+    c, sup, u_max = pack(bench), bench.supply, bench.valve.u_max
+    rng = np.random.default_rng(seed)
+    p_sweep = np.linspace(sup.patm, sup.ps, points + 2)[1:-1]
+    u_sweep = np.linspace(u_max / points, u_max, points)
+    p_mid = 0.5 * (sup.patm + sup.ps)
+    out = {"process": [], "u": [], "p": [], "q": []}
+    for name, chamber, sign in VALVE_PROCESSES:
+        for u, p in [(sign * u_max, p) for p in p_sweep] + [(sign * s, p_mid) for s in u_sweep]:
+            other = p_mid
+            p1, p2 = (p, other) if chamber == 1 else (other, p)
+            q1, q2 = valve_flows(u, p1, p2, c)
+            q = q1 if chamber == 1 else q2
+            out["process"].append(name)
+            out["u"].append(u)
+            out["p"].append(p)
+            out["q"].append(q * (1.0 + e * rng.standard_normal()))
+    return {k: (v if k == "process" else np.array(v)) for k, v in out.items()}
+
+
+def write_table(path, columns: dict, comment: str = "") -> None:
+    """Like :func:`write_columns`, with columns of words (``process``) kept as they are."""
+    buf = io.StringIO()
+    for line in comment.splitlines():
+        buf.write(f"# {line}\n")
+    names = list(columns)
+    buf.write(",".join(names) + "\n")
+    for row in zip(*(columns[n] for n in names)):
+        buf.write(",".join(v if isinstance(v, str) else f"{v:.10g}" for v in row) + "\n")
     write_text_atomic(path, buf.getvalue())

@@ -184,9 +184,9 @@ def _mismatch(text):
 
 
 
-def _friction_files():
-    """Small bad friction data files, written once under tests/data/friction/."""
-    folder = Path(__file__).parent / "data" / "friction"
+def _identify_files():
+    """Small bad data files for identify, written once under tests/data/identify/."""
+    folder = Path(__file__).parent / "data" / "identify"
     texts = {
         "no_F": "v,G\n0.1,2\n",
         "nan": "v,F\n0.1,20\n0.2,nan\n",
@@ -197,6 +197,7 @@ def _friction_files():
         "flat": "v,F\n" + "".join(f"{v},{20 * (1 - 0.5 * 2.718 ** -(v / 0.01) ** 2) + 40 * v}\n"
                                    for v in (0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.3)),
         "rest": "v,F\n0.1,25\n0.0,0\n0.2,30\n0.3,33\n0.4,36\n0.5,40\n",
+        "process": "process,u,p,q\nfill3,10,2e5,0.01\n",
     }
     paths = {}
     for name, text in texts.items():
@@ -208,7 +209,7 @@ def _friction_files():
     return paths
 
 
-BAD_FRICTION = _friction_files()
+BAD_DATA = _identify_files()
 
 PYTHON_CASES = [
     ("negative piston area", _replace("cylinder", A1=-4.19e-4), ValueError, "Cylinder.A1 = -0.000419: must be positive"),
@@ -340,15 +341,18 @@ CLI_CASES = [
     ("negative delay in exponent form", ["simulate", "--controller", "fl-df", "--sample-time", "1e-3", "--delay", "-1e-4"], 2, "--delay -0.0001: must be >= 0 and finite [s]"),
     ("encoder without a sample time", ["simulate", "--controller", "fl-df", "--quantization", "5e-6"], 2, "sensors.quantization = 5e-06: the sensors are read at the controller's samples"),
     ("study with a sample time not a multiple of dt", ["study", "estimators", "--out", "/tmp/pneumatic-ctrl-study-bad", "--sample-time", "1.05e-3"], 2, "--sample-time 0.00105: must be a multiple of dt = 0.0001 s"),
-    ("friction data without an F column", ["identify", "friction", "--data", BAD_FRICTION["no_F"]], 2, "missing column F (header line 1: 'v,G'); expected v,F (or v,p1,p2[,a]"),
-    ("friction data with a NaN row", ["identify", "friction", "--data", BAD_FRICTION["nan"]], 2, "line 3: F is not a finite number"),
-    ("friction data in mm/s", ["identify", "friction", "--data", BAD_FRICTION["mm_per_s"]], 2, "speeds up to 500 m/s, above 10 m/s: are they in mm/s?"),
-    ("fewer tests than parameters", ["identify", "friction", "--data", BAD_FRICTION["few"]], 2, "3 data points for 4 parameters (F_C, F_S, v_S, sigma2): at least 5 are needed"),
-    ("one direction only for an asymmetric fit", ["identify", "friction", "--asymmetric", "--data", BAD_FRICTION["one_way"]], 2, "data from one direction only (positive speeds): --asymmetric needs tests in both"),
-    ("pressure columns without a bench", ["identify", "friction", "--data", BAD_FRICTION["pressures"]], 2, "columns v,p1,p2 need the bench's areas and mass: give --config"),
-    ("friction data with no Stribeck rise", ["identify", "friction", "--data", BAD_FRICTION["flat"]], 2, "the data show no Stribeck rise"),
-    ("a test at rest", ["identify", "friction", "--data", BAD_FRICTION["rest"]], 2, "data row 2 has v = 0: a constant-velocity test moves"),
-    ("an asymmetric fit written as a bench", ["identify", "friction", "--asymmetric", "--data", BAD_FRICTION["few"], "--out", "/tmp/pneumatic-ctrl-x.toml"], 2, "--out with --asymmetric: the bench's friction is one map"),
+    ("friction data without an F column", ["identify", "friction", "--data", BAD_DATA["no_F"]], 2, "missing column F (header line 1: 'v,G'); expected v,F (or v,p1,p2[,a]"),
+    ("friction data with a NaN row", ["identify", "friction", "--data", BAD_DATA["nan"]], 2, "line 3: F is not a finite number"),
+    ("friction data in mm/s", ["identify", "friction", "--data", BAD_DATA["mm_per_s"]], 2, "speeds up to 500 m/s, above 10 m/s: are they in mm/s?"),
+    ("fewer tests than parameters", ["identify", "friction", "--data", BAD_DATA["few"]], 2, "3 data points for 4 parameters (F_C, F_S, v_S, sigma2): at least 5 are needed"),
+    ("one direction only for an asymmetric fit", ["identify", "friction", "--asymmetric", "--data", BAD_DATA["one_way"]], 2, "data from one direction only (positive speeds): --asymmetric needs tests in both"),
+    ("pressure columns without a bench", ["identify", "friction", "--data", BAD_DATA["pressures"]], 2, "columns v,p1,p2 need the bench's areas and mass: give --config"),
+    ("friction data with no Stribeck rise", ["identify", "friction", "--data", BAD_DATA["flat"]], 2, "the data show no Stribeck rise"),
+    ("a test at rest", ["identify", "friction", "--data", BAD_DATA["rest"]], 2, "data row 2 has v = 0: a constant-velocity test moves"),
+    ("an asymmetric fit written as a bench", ["identify", "friction", "--asymmetric", "--data", BAD_DATA["few"], "--out", "/tmp/pneumatic-ctrl-x.toml"], 2, "--out with --asymmetric: the bench's friction is one map"),
+    ("flow data of an unknown process", ["identify", "valve", "--data", BAD_DATA["process"]], 2, "unknown process 'fill3'; expected one of fill1, exh1, fill2, exh2"),
+    ("flow data without a q column", ["identify", "valve", "--data", BAD_DATA["no_F"]], 2, "missing columns process, u, p, q"),
+    ("flow meter error of 100 %", ["experiment", "valve", "--out", "/tmp/pneumatic-ctrl-x.csv", "--noise-flow", "1"], 2, "--noise-flow 1.0: must lie in [0, 1)"),
     ("experiment with negative noise", ["experiment", "steady-velocity", "--out", "/tmp/pneumatic-ctrl-x.csv", "--noise-pressure", "-1"], 2, "--noise-pressure -1.0: must be >= 0 and finite"),
     ("study of an unknown controller", ["study", "estimators", "--out", "/tmp/pneumatic-ctrl-study-bad", "--controllers", "fl-df,pid"], 2, "--controllers 'pid': must be among"),
 ]

@@ -23,7 +23,8 @@ def _name(cell: str) -> str:
     return cell.split("[")[0].strip()
 
 
-def read_columns(path, *, required, optional=(), alternatives=None, min_rows: int = 1) -> dict:
+def read_columns(path, *, required, optional=(), alternatives=None, min_rows: int = 1,
+                 words=()) -> dict:
     """The named columns of a measured CSV file, as float arrays.
 
     Parameters
@@ -38,6 +39,8 @@ def read_columns(path, *, required, optional=(), alternatives=None, min_rows: in
         (default ``required`` joined by commas).
     min_rows : int
         Fewest data rows accepted.
+    words : tuple of str
+        Required columns that hold words, not numbers (returned as lists of str).
 
     Raises
     ------
@@ -57,19 +60,21 @@ def read_columns(path, *, required, optional=(), alternatives=None, min_rows: in
         raise DataError(f"{path}: empty; expected a header line {expected}, then rows")
     header_line, header = lines[0]
     names = [_name(c) for c in header.split(",")]
-    missing = [c for c in required if c not in names]
+    missing = [c for c in (*words, *required) if c not in names]
     if missing:
         raise DataError(f"{path}: missing column{'s' if len(missing) > 1 else ''} "
                         f"{', '.join(missing)} (header line {header_line}: {header[:60]!r}); "
                         f"expected {expected}")
     wanted = [c for c in (*required, *optional) if c in names]
     index = {c: names.index(c) for c in wanted}
-    rows = []
+    rows, said = [], {c: [] for c in words}
     for n, line in lines[1:]:
         cells = line.split(",")
         if len(cells) != len(names):
             raise DataError(f"{path} line {n}: {len(cells)} values, the header has "
                             f"{len(names)}")
+        for c in words:
+            said[c].append(cells[names.index(c)].strip())
         try:
             values = [float(cells[index[c]]) for c in wanted]
         except ValueError:
@@ -81,4 +86,4 @@ def read_columns(path, *, required, optional=(), alternatives=None, min_rows: in
     if len(rows) < min_rows:
         raise DataError(f"{path}: {len(rows)} data rows, at least {min_rows} needed")
     data = np.array(rows, dtype=float).reshape(len(rows), len(wanted))
-    return {c: data[:, i] for i, c in enumerate(wanted)}
+    return {**said, **{c: data[:, i] for i, c in enumerate(wanted)}}

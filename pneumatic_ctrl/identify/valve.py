@@ -1,0 +1,191 @@
+"""``identify valve``: the eight cubics and ``q_max`` of Eq. 3 from steady flow tests.
+
+The data are rows ``process, u, p, q``: a process (``fill1``, ``exh1``,
+``fill2``, ``exh2``), the voltage [V], the chamber's pressure [Pa], held, and
+the mass flow into the chamber [kg/s]. For each process two sweeps:
+
+* at full opening (``|u| = u_max``), over the chamber pressure: the pressure cubic;
+* at one pressure, over the opening: the opening cubic.
+
+The cubics are fitted by :func:`~pneumatic_ctrl.valve_fit.fit_valve_polynomials`
+(the same fit the paper's bench is made with).
+
+Eq. 3 fixes only the product ``q_max f_p``: any ``q_max`` with cubics scaled
+by its inverse gives the same flows. So ``q_max`` is defined by a
+normalisation, and the identification keeps the starting bench's: the
+``fill1`` pressure cubic takes at ``p = patm`` the value the starting bench's
+does (1.066 for the paper's cubics; 1 when the starting valve is not of
+Eq. 3). ``q_max`` is then the flow of ``fill1`` at full opening into a
+chamber at ``patm``, read from its pressure cubic fitted to the raw flows,
+divided by that value; its standard error is that of the fitted curve at
+that point, ``s sqrt(x0^T (A^T A)^-1 x0)``, divided alike; the cubic is
+weighted by the inverse flow, as a flow meter's error is a fraction of its
+reading. The supply and
+exhaust pressures and ``u_max`` are the starting bench's (the rig the tests
+were made on).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .data import DataError, read_columns
+from .fit import FitError
+
+__all__ = ["ValveFit", "identify_valve", "identified_valve_bench", "valve_table",
+           "fill1_normalisation"]
+
+_PROCESSES = ("fill1", "exh1", "fill2", "exh2")
+
+
+@dataclass(frozen=True)
+class ValveFit:
+    """The fitted valve, its ``q_max`` with a standard error, and the residuals per process."""
+
+    source: str
+    valve: object
+    q_max: float
+    q_max_stderr: float
+    rms_relative: dict
+    data: dict = field(repr=False)
+
+    def as_dict(self) -> dict:
+        import dataclasses
+        return {"data": self.source, "q_max": {"value": self.q_max, "stderr": self.q_max_stderr,
+                                               "unit": "kg/s"},
+                "rms_relative_residual": self.rms_relative,
+                "polynomials": {f.name: list(getattr(self.valve, f.name))
+                                for f in dataclasses.fields(self.valve)
+                                if f.name.startswith(("fp_", "fu_"))}}
+
+
+def _q_max(p, q, ps, patm):
+    """``fill1``'s flow at ``p = patm`` from its raw cubic (vanishing at ``ps``), and its error.
+
+    Weighted by ``1 / |q|``: a flow meter's error is a fraction of its reading,
+    so the small flows near ``ps`` are the better known in absolute terms.
+    """
+    x = np.asarray(p) / ps
+    q = np.abs(np.asarray(q, dtype=float))
+    n = x.size
+    if n <= 3:
+        raise FitError(f"fill1 has {n} points at full opening: at least 4 are needed")
+    if np.any(q <= 0):
+        raise FitError("fill1 has a zero flow at full opening: no flow to fit")
+    basis = (x - 1.0)[:, None] * np.vander(x, 3, increasing=True) / q[:, None]
+    d, *_ = np.linalg.lstsq(basis, np.ones(n), rcond=None)
+    x0 = patm / ps
+    row = (x0 - 1.0) * np.array([1.0, x0, x0 * x0])
+    resid = 1.0 - basis @ d
+    s2 = float(resid @ resid) / (n - 3)
+    cov = s2 * np.linalg.inv(basis.T @ basis)
+    return float(row @ d), float(np.sqrt(row @ cov @ row))
+
+
+def fill1_normalisation(bench) -> float:
+    """``f_p,fill1(patm / ps)`` of the bench's valve of Eq. 3 (1 for another law)."""
+    from ..valve_laws.polynomial import ServoValve
+    if not isinstance(bench.valve, ServoValve):
+        return 1.0
+    x0 = bench.supply.patm / bench.supply.ps
+    return float(np.polyval(bench.valve.fp_fill1[::-1], x0))
+
+
+def identify_valve(path, bench) -> ValveFit:
+    """Fit Eq. 3 to the flow tests in ``path`` on the rig ``bench`` (its ``ps``, ``patm``, ``u_max``).
+
+    Raises
+    ------
+    DataError
+        Missing columns, an unknown process, a process without both sweeps.
+    FitError
+        Too few points, or a fit that gives no flow at full opening.
+    """
+    from ..valve_fit import fit_valve_polynomials
+
+    cols = read_columns(path, required=("u", "p", "q"), words=("process",),
+                        alternatives="process,u,p,q (process one of fill1, exh1, fill2, exh2)")
+    process = np.array(cols["process"])
+    unknown = sorted(set(process) - set(_PROCESSES))
+    if unknown:
+        raise DataError(f"{path}: unknown process {str(unknown[0])!r}; expected one of "
+                        f"{', '.join(_PROCESSES)}")
+    sup, u_max = bench.supply, bench.valve.u_max
+    u, p, q = cols["u"], cols["p"], cols["q"]
+    if np.max(np.abs(u)) > u_max * (1 + 1e-9):
+        raise DataError(f"{path}: |u| up to {np.max(np.abs(u)):g} V, above the bench's "
+                        f"u_max = {u_max:g} V (give the rig's bench with --config)")
+    if np.max(p) > 10 * sup.ps or np.max(p) < sup.patm / 10:
+        raise DataError(f"{path}: pressures up to {np.max(p):g} Pa against ps = {sup.ps:g} Pa: "
+                        "are they in bar or kPa? The columns are in SI units (Pa, kg/s)")
+    full = np.abs(u) >= u_max * (1 - 1e-9)
+    pressure_curves, opening_curves = {}, {}
+    for name in _PROCESSES:
+        mine = process == name
+        sweep_p, sweep_u = mine & full, mine & ~full
+        n_p, n_u = np.count_nonzero(sweep_p), np.count_nonzero(sweep_u)
+        if n_p < 4 or n_u < 3:
+            raise DataError(f"{path}: process {name} has {n_p} point{'' if n_p == 1 else 's'} at "
+                            f"full opening and {n_u} below it: each "
+                            "process needs a pressure sweep at full opening (4 or more) and an "
+                            "opening sweep (3 or more)")
+        pressure_curves[name] = (p[sweep_p], q[sweep_p])
+        # the opening sweep, with the full-opening point at its pressure if logged
+        opening_curves[name] = (u[sweep_u], q[sweep_u])
+    q_max, q_max_err = _q_max(*pressure_curves["fill1"], sup.ps, sup.patm)
+    scale = fill1_normalisation(bench)
+    q_max, q_max_err = q_max / scale, q_max_err / scale
+    if not q_max > 0:
+        raise FitError(f"{path}: the fitted fill1 flow at full opening and p = patm is "
+                       f"{q_max:g} kg/s: no flow")
+    try:
+        valve = fit_valve_polynomials(pressure_curves, opening_curves, ps=sup.ps,
+                                      patm=sup.patm, u_max=u_max, q_max=q_max)
+    except ValueError as exc:
+        raise FitError(f"{path}: {exc}") from None
+    import dataclasses
+    from ..valve_laws.polynomial import ServoValve
+    if isinstance(bench.valve, ServoValve):
+        valve = dataclasses.replace(valve, bandwidth_hz=bench.valve.bandwidth_hz,
+                                    damping=bench.valve.damping)
+    rms = {}
+    rig = bench.replace(valve=valve)
+    from ..packed import pack
+    from ..valve import valve_flows
+    c = pack(rig)
+    mid = 0.5 * (sup.patm + sup.ps)
+    for name, chamber in (("fill1", 1), ("exh1", 1), ("fill2", 2), ("exh2", 2)):
+        mine = process == name
+        model = np.array([valve_flows(ui, pi if chamber == 1 else mid,
+                                      mid if chamber == 1 else pi, c)[chamber - 1]
+                          for ui, pi in zip(u[mine], p[mine])])
+        rms[name] = float(np.sqrt(np.mean(((model - q[mine]) / np.max(np.abs(q[mine]))) ** 2)))
+    return ValveFit(str(path), valve, q_max, q_max_err, rms,
+                    {"process": process, "u": u, "p": p, "q": q})
+
+
+def identified_valve_bench(fit: ValveFit, bench):
+    """``bench`` with the fitted valve; the provenance names the data and ``q_max``'s error."""
+    import dataclasses
+    new = bench.replace(valve=fit.valve)
+    prov = dict(new.provenance)
+    for f in dataclasses.fields(fit.valve):
+        if f.name.startswith(("fp_", "fu_")):
+            prov[f"valve.{f.name}"] = f"identified from {fit.source} by identify valve (cubic fit)"
+    prov["valve.q_max"] = (f"identified from {fit.source} by identify valve (standard error "
+                           f"{fit.q_max_stderr:.3g} kg/s)")
+    prov["valve.u_max"] = "the rig's (the starting bench's)"
+    return dataclasses.replace(new, provenance=prov)
+
+
+def valve_table(fit: ValveFit) -> str:
+    """The fit as text: ``q_max`` with its error and interval, the residual of each process."""
+    lo, hi = fit.q_max - 1.96 * fit.q_max_stderr, fit.q_max + 1.96 * fit.q_max_stderr
+    lines = [f"Valve of Eq. 3 fitted to the flow tests of {fit.source}",
+             f"  q_max  {fit.q_max:.6g} kg/s, standard error {fit.q_max_stderr:.3g} kg/s, "
+             f"95 % interval [{lo:.6g}, {hi:.6g}]",
+             "  RMS residual of the fitted law, relative to each process's largest flow:"]
+    lines += [f"    {name:6} {100 * r:.2f} %" for name, r in fit.rms_relative.items()]
+    return "\n".join(lines)
