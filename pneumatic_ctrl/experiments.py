@@ -34,7 +34,7 @@ import numpy as np
 from .bench_io import write_text_atomic
 
 __all__ = ["STEADY_SPEEDS", "EXPERIMENT_DEFAULTS", "steady_velocity", "valve_flow_tests",
-           "write_columns"]
+           "write_columns", "write_table"]
 
 #: Speeds [m/s] of the steady-velocity tests, each in both directions: log-spaced from
 #: below the Stribeck velocity of common seals (a few mm/s) to the paper's peak speed.

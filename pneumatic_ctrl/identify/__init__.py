@@ -1,7 +1,8 @@
 """Identification from bench data: measured CSV files in, a bench file with standard errors out.
 
 Each identification is one module: :mod:`~pneumatic_ctrl.identify.friction`
-(the static friction map from constant-velocity tests). They share the
+(the static friction map from constant-velocity tests) and
+:mod:`~pneumatic_ctrl.identify.valve` (Eq. 3 from steady flow tests). They share the
 reading of measured data (:mod:`~pneumatic_ctrl.identify.data`) and the fit
 with its uncertainty (:mod:`~pneumatic_ctrl.identify.fit`).
 """
