@@ -721,11 +721,12 @@ def _identify_friction():
     data.parent.mkdir(parents=True, exist_ok=True)
     experiment = ["experiment", "steady-velocity", "--config", "docs/examples/rig_bench.toml",
                   "--out", "steady.csv"]
-    identify = ["identify", "friction", "--data", "steady.csv", "--out", "rig.toml",
-                "--plot", "friction_fit.png"]
+    identify = ["identify", "friction", "--config", "docs/examples/rig_bench.toml", "--data",
+                "steady.csv", "--out", "rig.toml", "--plot", "friction_fit.png"]
     _run_cli(["experiment", "steady-velocity", "--config", str(rig), "--out", str(data)])
-    text = _run_cli(["identify", "friction", "--data", str(data), "--out", str(out),
-                     "--plot", str(GENERATED / "identify" / "friction_fit.png")])[0]
+    text = _run_cli(["identify", "friction", "--config", str(rig), "--data", str(data),
+                     "--out", str(out), "--plot",
+                     str(GENERATED / "identify" / "friction_fit.png")])[0]
     text = text.replace(str(data), "steady.csv").replace(str(out), "rig.toml").replace(
         str(GENERATED / "identify" / "friction_fit.png"), "friction_fit.png")
     true, found = load_bench(rig).friction, load_bench(out).friction

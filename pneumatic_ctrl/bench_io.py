@@ -97,10 +97,32 @@ def bench_from_toml(text: str, *, source: str = "<string>") -> Bench:
                              for f in dataclasses.fields(SECTIONS[name])
                              if "provenance" in f.metadata})
     prov = {**defaults, **{key: f"read from {source}" for key in read}}
+    # a value an identification wrote says so in its comment: keep where it came from
+    for key, note in _identified_notes(text).items():
+        if key in prov:
+            prov[key] = f"read from {source}; {note}"
     try:
         return Bench(**sections, provenance=prov)
     except ValueError as exc:
         raise BenchFileError(f"{source}: {exc}") from None
+
+
+def _identified_notes(text: str) -> dict:
+    """``"section.key" -> "identified from ..."`` for each value whose comment says so."""
+    notes, section = {}, None
+    for line in text.splitlines():
+        stripped = line.strip()
+        if stripped.startswith("[") and stripped.endswith("]"):
+            section = stripped[1:-1].strip()
+            continue
+        if section is None or "=" not in stripped or stripped.startswith("#"):
+            continue
+        key = stripped.split("=", 1)[0].strip()
+        _, hash_, comment = stripped.partition("#")
+        where = comment.find("identified from ")
+        if hash_ and where >= 0:
+            notes[f"{section}.{key}"] = comment[where:].strip()
+    return notes
 
 
 def _section_kind(source, name, table):

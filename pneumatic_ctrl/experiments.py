@@ -106,11 +106,11 @@ def steady_velocity(bench, *, speeds=STEADY_SPEEDS, noise_pressure=None, quantiz
         t, force = t[logged] - settle, force[logged]
         y0 = cyl.L / 2 - v * plateau / 2          # the plateau centred on mid-stroke
         y = np.array([quantize(y0 + v * ti, q) for ti in t]) if q > 0 else y0 + v * t
-        # the pressures that carry the friction: the force balance at a = 0, split so that
-        # the area-weighted mean pressure stays at its rest value
+        # the pressures that carry the friction: the force balance at a = 0,
+        # A1 p1 - A2 p2 = friction + patm (A1 - A2) - F_load, with p2 around ps / 2
         static = force + c.F_atm - c.F_load
-        p1 = bench.supply.ps / 2 + static / (2 * cyl.A1)
         p2 = bench.supply.ps / 2 - static / (2 * cyl.A2)
+        p1 = (static + cyl.A2 * p2) / cyl.A1
         p1 = p1 + sp * rng.standard_normal(t.size)
         p2 = p2 + sp * rng.standard_normal(t.size)
         tc = t - t.mean()

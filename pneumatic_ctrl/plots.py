@@ -279,11 +279,13 @@ def plot_friction_fit(fit, path):
     v, F = fit.v, fit.F
     fig = Figure(figsize=(9, 7), layout="constrained")
     ax, ax_r = fig.subplots(2, 1, sharex=True, height_ratios=(3, 1))
-    grid = np.concatenate([-np.geomspace(np.max(np.abs(v)), np.min(np.abs(v)) / 2, 200),
-                           np.geomspace(np.min(np.abs(v)) / 2, np.max(np.abs(v)), 200)])
+    branch = np.geomspace(np.min(np.abs(v)) / 2, np.max(np.abs(v)), 200)
     ax.plot(v, F, "o", ms=4, color="tab:blue", label="tests")
-    ax.plot(grid, fit.predict(grid), "-", color="tab:red", lw=1.2,
-            label="fitted static map" + (" (each direction)" if fit.asymmetric else ""))
+    # each direction drawn on its own: the map jumps at v = 0 (kv makes the sign sharp)
+    for sign, label in ((1.0, "fitted static map" + (" (each direction)" if fit.asymmetric
+                                                      else "")), (-1.0, None)):
+        ax.plot(sign * branch, fit.predict(sign * branch), "-", color="tab:red", lw=1.2,
+                label=label)
     ax.set_ylabel("friction force F [N]")
     ax.set_xscale("symlog", linthresh=float(np.min(np.abs(v))))
     ax.grid(True, alpha=0.3)

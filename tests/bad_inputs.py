@@ -195,9 +195,17 @@ def _identify_files():
         "one_way": "v,F\n" + "".join(f"{v},{20 + 40 * v}\n" for v in (0.01, 0.1, 0.2, 0.3, 0.5)),
         "pressures": "v,p1,p2\n0.1,3e5,2e5\n",
         "flat": "v,F\n" + "".join(f"{v},{20 * (1 - 0.5 * 2.718 ** -(v / 0.01) ** 2) + 40 * v}\n"
-                                   for v in (0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.3)),
+                                   for v in (0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.3))
+        + "".join(f"{-v},{-20 * (1 - 0.5 * 2.718 ** -(v / 0.01) ** 2) - 40 * v}\n"
+                  for v in (0.002, 0.01, 0.1)),
         "rest": "v,F\n0.1,25\n0.0,0\n0.2,30\n0.3,33\n0.4,36\n0.5,40\n",
         "process": "process,u,p,q\nfill3,10,2e5,0.01\n",
+        "mm_unit": "v [mm/s],F [N]\n1,20\n2,21\n",
+        "opposite": "v,F\n" + "".join(f"{v},{-20 - 40 * v}\n" for v in (0.01, 0.1, 0.2, 0.3, 0.5)),
+        "bar": "v,p1,p2\n" + "".join(f"{v},3.5,3.0\n" for v in (0.01, 0.1, 0.2, 0.3, 0.5)),
+        "twice": "v,F,v\n0.1,20,0.1\n",
+        "gauge": "process,u,p,q\n" + "".join(f"fill1,10,{p},0.01\n" for p in (-5e4, 1e5, 2e5, 3e5)),
+        "grams": "process,u,p,q\n" + "".join(f"fill1,10,{p},60\n" for p in (2e5, 3e5, 4e5, 5e5)),
     }
     paths = {}
     for name, text in texts.items():
@@ -352,6 +360,12 @@ CLI_CASES = [
     ("an asymmetric fit written as a bench", ["identify", "friction", "--asymmetric", "--data", BAD_DATA["few"], "--out", "/tmp/pneumatic-ctrl-x.toml"], 2, "--out with --asymmetric: the bench's friction is one map"),
     ("flow data of an unknown process", ["identify", "valve", "--data", BAD_DATA["process"]], 2, "unknown process 'fill3'; expected one of fill1, exh1, fill2, exh2"),
     ("flow data without a q column", ["identify", "valve", "--data", BAD_DATA["no_F"]], 2, "missing columns process, u, p, q"),
+    ("friction data with a unit not SI", ["identify", "friction", "--data", BAD_DATA["mm_unit"]], 2, "column v is in [mm/s]: give it in m/s"),
+    ("friction force of the opposite sign", ["identify", "friction", "--data", BAD_DATA["opposite"]], 2, "in 5 of 5 tests F has the opposite sign of v"),
+    ("friction pressures in bar", ["identify", "friction", "--config", "docs/examples/rig_bench.toml", "--data", BAD_DATA["bar"]], 2, "p1 up to 3.5 Pa: are the pressures in bar or kPa?"),
+    ("a column named twice", ["identify", "friction", "--data", BAD_DATA["twice"]], 2, "column v appears twice in the header"),
+    ("gauge pressures in flow data", ["identify", "valve", "--data", BAD_DATA["gauge"]], 2, "below patm = 101325 Pa: gauge pressures?"),
+    ("flows in g/s", ["identify", "valve", "--data", BAD_DATA["grams"]], 2, "flows up to 60 kg/s: are they in g/s or l/min?"),
     ("flow meter error of 100 %", ["experiment", "valve", "--out", "/tmp/pneumatic-ctrl-x.csv", "--noise-flow", "1"], 2, "--noise-flow 1.0: must lie in [0, 1)"),
     ("experiment with negative noise", ["experiment", "steady-velocity", "--out", "/tmp/pneumatic-ctrl-x.csv", "--noise-pressure", "-1"], 2, "--noise-pressure -1.0: must be >= 0 and finite"),
     ("study of an unknown controller", ["study", "estimators", "--out", "/tmp/pneumatic-ctrl-study-bad", "--controllers", "fl-df,pid"], 2, "--controllers 'pid': must be among"),

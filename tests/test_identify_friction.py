@@ -97,3 +97,32 @@ def test_standard_errors_cover_the_truth(tmp_path, rig):
             lo, hi = fit.interval(name)
             hits[name] += lo <= true <= hi
     assert all(h >= 43 for h in hits.values()), hits
+
+
+def test_a_single_rod_vertical_axis_is_identified_too(tmp_path):
+    # A1 != A2 and gravity: the simulated pressures must carry the friction alone
+    axis = Path(__file__).resolve().parents[1] / "docs" / "examples" / "vertical_axis.toml"
+    bench = load_bench(axis)
+    v, F = steady_velocity(bench, seed=0)
+    write_columns(tmp_path / "s.csv", {"v": v, "F": F})
+    fit = identify_friction(tmp_path / "s.csv", bench=bench).fits["both"]
+    for name in TRUE:
+        assert fit.value(name) == pytest.approx(getattr(bench.friction, name), rel=0.03)
+
+
+def test_chained_identifications_keep_where_each_value_came_from(tmp_path, rig):
+    from pneumatic_ctrl.experiments import valve_flow_tests, write_table
+    steady, flow = tmp_path / "steady.csv", tmp_path / "flow.csv"
+    write_columns(steady, dict(zip(("v", "F"), steady_velocity(rig, seed=0))))
+    write_table(flow, valve_flow_tests(rig, seed=0))
+    first, second = tmp_path / "a.toml", tmp_path / "b.toml"
+    assert main(["identify", "friction", "--config", str(RIG), "--data", str(steady),
+                 "--out", str(first)]) == 0
+    assert main(["identify", "valve", "--config", str(first), "--data", str(flow),
+                 "--out", str(second)]) == 0
+    prov = load_bench(second).provenance
+    assert "identified from" in prov["friction.F_C"] and str(steady) in prov["friction.F_C"]
+    assert "identify valve" in prov["valve.q_max"]
+    # the values the fits did not touch keep the rig's provenance in the first file
+    assert "example rig" in load_bench(first).provenance["friction.sigma0"] or \
+        "read from" in load_bench(first).provenance["friction.sigma0"]

@@ -143,7 +143,9 @@ def test_inversion_round_trip(const, u, p1, p2, y):
     q1, q2 = valve_flows(u, p1, p2, const)
     V1, V2 = chamber_volumes(y, const)
     u_back, saturated = invert_valve(u_hat(q1, q2, V1, V2, const), p1, p2, V1, V2, const)
-    assert not saturated or abs(u) == const.u_max
+    # saturated only at full opening, to the roundoff of the flows' round trip (hypothesis
+    # found u = 9.999999999999998 V reported saturated)
+    assert not saturated or abs(u) >= const.u_max * (1 - 1e-12)
     assert u_back == pytest.approx(u, rel=1e-9, abs=1e-9 * const.u_max)
 
 

@@ -20,7 +20,18 @@ class DataError(ValueError):
 
 
 def _name(cell: str) -> str:
-    return cell.split("[")[0].strip()
+    return cell.split("[")[0].strip().strip('"').strip("'").strip()
+
+
+def _unit(cell: str) -> str | None:
+    if "[" not in cell:
+        return None
+    return cell.split("[", 1)[1].split("]")[0].replace(" ", "")
+
+
+#: The SI unit each known column must be in, where a header gives one in brackets.
+SI_UNITS = {"t": "s", "v": "m/s", "F": "N", "y": "m", "p": "Pa", "p1": "Pa", "p2": "Pa",
+            "a": "m/s^2", "u": "V", "q": "kg/s"}
 
 
 def read_columns(path, *, required, optional=(), alternatives=None, min_rows: int = 1,
@@ -50,8 +61,9 @@ def read_columns(path, *, required, optional=(), alternatives=None, min_rows: in
     """
     path = Path(path)
     try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError):
+        # utf-8-sig drops the byte-order mark a spreadsheet writes
+        text = path.read_text(encoding="utf-8-sig", errors="replace")
+    except OSError:
         raise DataError(f"{path}: no such file, unreadable, or not a text file") from None
     lines = [(i + 1, line.strip()) for i, line in enumerate(text.splitlines())]
     lines = [(n, line) for n, line in lines if line and not line.startswith("#")]
@@ -59,7 +71,17 @@ def read_columns(path, *, required, optional=(), alternatives=None, min_rows: in
     if not lines:
         raise DataError(f"{path}: empty; expected a header line {expected}, then rows")
     header_line, header = lines[0]
-    names = [_name(c) for c in header.split(",")]
+    cells = header.split(",")
+    names = [_name(c) for c in cells]
+    for cell, name in zip(cells, names):
+        unit = _unit(cell)
+        want = SI_UNITS.get(name)
+        if unit is not None and want is not None and unit != want.replace(" ", ""):
+            raise DataError(f"{path}: column {name} is in [{unit}]: give it in {want} (the "
+                            "columns are in SI units)")
+    repeated = sorted({n for n in names if names.count(n) > 1 and n})
+    if repeated:
+        raise DataError(f"{path}: column {repeated[0]} appears twice in the header")
     missing = [c for c in (*words, *required) if c not in names]
     if missing:
         raise DataError(f"{path}: missing column{'s' if len(missing) > 1 else ''} "

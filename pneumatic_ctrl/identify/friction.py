@@ -145,6 +145,10 @@ def read_friction_data(path, bench=None) -> tuple:
         cols["F"] = np.array([static_force(p1, p2, c) for p1, p2 in
                               zip(cols["p1"], cols["p2"])]) - bench.cylinder.M * a
     v, F = cols["v"], cols["F"]
+    for name in ("p1", "p2"):
+        if name in cols and np.max(cols[name]) < 1e4:
+            raise DataError(f"{path}: {name} up to {np.max(cols[name]):g} Pa: are the "
+                            "pressures in bar or kPa? The columns are absolute, in Pa")
     peak = float(np.max(np.abs(v)))
     if peak > _SPEED_LIMIT:
         raise DataError(f"{path}: speeds up to {peak:g} m/s, above {_SPEED_LIMIT:g} m/s: are "
@@ -153,6 +157,11 @@ def read_friction_data(path, bench=None) -> tuple:
         line = int(np.flatnonzero(v == 0.0)[0])
         raise DataError(f"{path}: data row {line + 1} has v = 0: a constant-velocity test "
                         "moves (the static map is not defined at rest)")
+    against = np.count_nonzero(np.sign(F) != np.sign(v))
+    if against > v.size / 2:
+        raise DataError(f"{path}: in {against} of {v.size} tests F has the opposite sign of v: "
+                        "F is the friction force, positive when v is (the force the pressures "
+                        "give to keep the speed)")
     return v, F
 
 
@@ -199,6 +208,10 @@ def identify_friction(path, *, bench=None, asymmetric: bool = False) -> Friction
             except FitError as exc:
                 raise FitError(f"{path}, {key} speeds: {exc}") from None
     else:
+        if not (pos.any() and neg.any()):
+            import warnings
+            warnings.warn(f"{path}: tests in one direction only: the map is taken as the "
+                          "same in the other", RuntimeWarning, stacklevel=2)
         # one map for both directions: fit |F| against |v|, the map is odd
         try:
             fits = {"both": _fit_direction(np.abs(v), np.sign(v) * F, kv)}
@@ -227,7 +240,7 @@ def identified_bench(fit: FrictionFit, bench):
     values = {n: result.value(n) for n in result.names}
     friction = dataclasses.replace(bench.friction, **values)
     new = bench.replace(friction=friction)
-    prov = dict(new.provenance)
+    prov = dict(bench.provenance)          # the starting bench's, but for the fitted fields
     for n in result.names:
         prov[f"friction.{n}"] = (f"identified from {fit.source} by identify friction "
                                  f"(standard error {result.error(n):.3g} {units[n]})")

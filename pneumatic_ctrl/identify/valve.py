@@ -53,7 +53,10 @@ class ValveFit:
 
     def as_dict(self) -> dict:
         import dataclasses
+        z = 1.959963984540054
         return {"data": self.source, "q_max": {"value": self.q_max, "stderr": self.q_max_stderr,
+                                               "interval_95": [self.q_max - z * self.q_max_stderr,
+                                                               self.q_max + z * self.q_max_stderr],
                                                "unit": "kg/s"},
                 "rms_relative_residual": self.rms_relative,
                 "polynomials": {f.name: list(getattr(self.valve, f.name))
@@ -120,6 +123,12 @@ def identify_valve(path, bench) -> ValveFit:
     if np.max(p) > 10 * sup.ps or np.max(p) < sup.patm / 10:
         raise DataError(f"{path}: pressures up to {np.max(p):g} Pa against ps = {sup.ps:g} Pa: "
                         "are they in bar or kPa? The columns are in SI units (Pa, kg/s)")
+    if np.min(p) < 0.9 * sup.patm:
+        raise DataError(f"{path}: pressures down to {np.min(p):g} Pa, below patm = "
+                        f"{sup.patm:g} Pa: gauge pressures? The columns are absolute")
+    if np.max(np.abs(q)) > 1.0:
+        raise DataError(f"{path}: flows up to {np.max(np.abs(q)):g} kg/s: are they in g/s or "
+                        "l/min? The column q is a mass flow in kg/s")
     full = np.abs(u) >= u_max * (1 - 1e-9)
     pressure_curves, opening_curves = {}, {}
     for name in _PROCESSES:
@@ -170,7 +179,18 @@ def identified_valve_bench(fit: ValveFit, bench):
     """``bench`` with the fitted valve; the provenance names the data and ``q_max``'s error."""
     import dataclasses
     new = bench.replace(valve=fit.valve)
-    prov = dict(new.provenance)
+    prov = {k: v for k, v in bench.provenance.items() if not k.startswith("valve.")}
+    if bench.supply.p0 is None:
+        # a leaking starting valve held the rest pressure; Eq. 3's valve holds any, so the
+        # rest pressure must be given: the one the starting bench's valve held
+        from ..equilibrium import operating_point
+        op = operating_point(bench, bench.cylinder.L / 2, inside=False)
+        A1, A2 = bench.cylinder.A1, bench.cylinder.A2
+        p0 = (A1 * op.p1 + A2 * op.p2) / (A1 + A2)
+        new = bench.replace(valve=fit.valve,
+                            supply=dataclasses.replace(bench.supply, p0=float(p0)))
+        prov["supply.p0"] = ("derived: the area-weighted rest pressure the starting bench's "
+                             "leaking valve held at mid-stroke")
     for f in dataclasses.fields(fit.valve):
         if f.name.startswith(("fp_", "fu_")):
             prov[f"valve.{f.name}"] = f"identified from {fit.source} by identify valve (cubic fit)"
