@@ -122,15 +122,8 @@ def steady_velocity(bench, *, speeds=STEADY_SPEEDS, noise_pressure=None, quantiz
 
 
 def write_columns(path, columns: dict, comment: str = "") -> None:
-    """Write named columns as CSV with a header line (atomically); ``comment`` lines first."""
-    buf = io.StringIO()
-    for line in comment.splitlines():
-        buf.write(f"# {line}\n")
-    names = list(columns)
-    buf.write(",".join(names) + "\n")
-    data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
-    np.savetxt(buf, data, delimiter=",", fmt="%.10g")
-    write_text_atomic(path, buf.getvalue())
+    """Write named columns of numbers as CSV with a header line (atomically); ``comment`` first."""
+    write_table(path, {n: np.asarray(v, dtype=float) for n, v in columns.items()}, comment)
 
 
 #: The valve tests' four processes, and which chamber and sign of ``u`` each is.
@@ -177,12 +170,15 @@ def valve_flow_tests(bench, *, points: int = 15, noise_flow=None, seed: int = 0)
 
 
 def write_table(path, columns: dict, comment: str = "") -> None:
-    """Like :func:`write_columns`, with columns of words (``process``) kept as they are."""
+    """Write named columns as CSV with a header line (atomically), ``comment`` lines first.
+
+    A column may hold words (``process``); numbers are written with 10 digits.
+    """
     buf = io.StringIO()
     for line in comment.splitlines():
         buf.write(f"# {line}\n")
     names = list(columns)
     buf.write(",".join(names) + "\n")
     for row in zip(*(columns[n] for n in names)):
-        buf.write(",".join(v if isinstance(v, str) else f"{v:.10g}" for v in row) + "\n")
+        buf.write(",".join(v if isinstance(v, str) else f"{float(v):.10g}" for v in row) + "\n")
     write_text_atomic(path, buf.getvalue())

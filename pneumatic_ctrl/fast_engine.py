@@ -13,17 +13,14 @@ The loop is compiled once per controller (its name is a literal argument, see
 
 from __future__ import annotations
 
-import math
-
 import numba
 import numpy as np
 
 from ._jit import jit, jit_inline
 from .closed_loop import recorded_signals
 from .controllers.dispatch import controller_law, load_states, state_count, store_states
-from .limits import state_violation
 from .plant_side import (AF, AIR, N_PLANT_SIDE, P1, P2, V, VF, Y, YF, Z, plant_mechanics,
-                         plant_side_rates)
+                         plant_side_rates, rk4_stage, rk4_update, step_outcome)
 from .references import TABLE, reference_at
 
 __all__ = ["run_rk4", "n_columns", "reference_sample", "load_sample"]
@@ -134,7 +131,7 @@ def run_rk4(name, x0, dt, first_step, n_steps, total_steps, decimate, gains, fil
     contact_steps : int
         Steps that ended with the piston against an end stop.
     failed_step : int
-        -1, or the step after which the state failed :func:`state_violation`
+        -1, or the step after which the state failed :func:`~pneumatic_ctrl.limits.state_violation`
         (the run stops there: ``out`` holds the trajectory up to it and
         ``x_end`` the failed state).
     violation : int
@@ -169,30 +166,21 @@ def run_rk4(name, x0, dt, first_step, n_steps, total_steps, decimate, gains, fil
         if step % decimate == 0:
             _record(out, rows, t, recorded)
             rows += 1
-        for i in range(n):
-            xt[i] = x[i] + 0.5 * dt * rate1[i]
+        rk4_stage(xt, x, 0.5 * dt, rate1, n)
         sat2 = _loop_rhs(xt, rate2, ref_mid, load_mid, name, gains, filters_on, filt, c, cm,
                          friction_model)[0]
-        for i in range(n):
-            xt[i] = x[i] + 0.5 * dt * rate2[i]
+        rk4_stage(xt, x, 0.5 * dt, rate2, n)
         sat3 = _loop_rhs(xt, rate3, ref_mid, load_mid, name, gains, filters_on, filt, c, cm,
                          friction_model)[0]
-        for i in range(n):
-            xt[i] = x[i] + dt * rate3[i]
+        rk4_stage(xt, x, dt, rate3, n)
         sat4 = _loop_rhs(xt, rate4, ref_end, load_end, name, gains, filters_on, filt, c, cm,
                          friction_model)[0]
-        finite = True
-        for i in range(n):
-            x[i] += dt / 6.0 * (rate1[i] + 2.0 * rate2[i] + 2.0 * rate3[i] + rate4[i])
-            if not math.isfinite(x[i]):
-                finite = False
+        finite = rk4_update(x, dt, rate1, rate2, rate3, rate4, n)
         if sat1 or sat2 or sat3 or sat4:
             saturated_steps += 1
-        if x[Y] < 0.0 or x[Y] > c.L:
+        contact, code = step_outcome(x, finite, c)
+        if contact:
             contact_steps += 1
-        code = state_violation(x[Y], x[V], x[P1], x[P2], x[Z], c)
-        if code == 0 and not finite:
-            code = 1
         if code != 0:
             for i in range(n):
                 x_end[i] = x[i]

@@ -9,14 +9,18 @@ rates here: the indices below are read from the blocks' declarations.
 
 from __future__ import annotations
 
+import math
+
 from ._jit import jit, jit_inline
 from .closed_loop import plant_side_blocks
 from .cylinder import mechanics, pneumatics, with_varying_load
 from .filters import FILTERED_SIGNALS
 from .layout import LoopLayout
+from .limits import state_violation
 from .spool import spool_output, spool_rates
 
-__all__ = ["plant_mechanics", "plant_side_rates", "N_PLANT_SIDE"]
+__all__ = ["plant_mechanics", "plant_side_rates", "N_PLANT_SIDE", "rk4_stage", "rk4_update",
+           "step_outcome"]
 
 _BASE = LoopLayout(plant_side_blocks(filters=True, spool=True))
 Y, V, P1, P2, Z, AIR = (_BASE.index("plant", s) for s in ("y", "v", "p1", "p2", "z", "m_air"))
@@ -69,3 +73,32 @@ def plant_side_rates(x, dx, a, z_dot, u, filters_on, filt, c):
             dx[i] = 0.0
     dx[XS], dx[XS + 1] = spool_rates(x[XS], x[XS + 1], u, c)
     return u_valve, q_supply
+
+
+# The pieces of one RK4 step that both compiled loops share (their right-hand sides differ).
+
+@jit_inline
+def rk4_stage(xt, x, h, rate, n):
+    """``xt = x + h rate`` over the first ``n`` states: the state an RK4 stage is taken at."""
+    for i in range(n):
+        xt[i] = x[i] + h * rate[i]
+
+
+@jit_inline
+def rk4_update(x, dt, rate1, rate2, rate3, rate4, n):
+    """``x += dt/6 (k1 + 2 k2 + 2 k3 + k4)``; False if a state stopped being finite."""
+    finite = True
+    for i in range(n):
+        x[i] += dt / 6.0 * (rate1[i] + 2.0 * rate2[i] + 2.0 * rate3[i] + rate4[i])
+        if not math.isfinite(x[i]):
+            finite = False
+    return finite
+
+
+@jit_inline
+def step_outcome(x, finite, c):
+    """``(against_an_end_stop, violation_code)`` of the plant side after a step."""
+    code = state_violation(x[Y], x[V], x[P1], x[P2], x[Z], c)
+    if code == 0 and not finite:
+        code = 1
+    return x[Y] < 0.0 or x[Y] > c.L, code

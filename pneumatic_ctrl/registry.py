@@ -14,11 +14,14 @@ from types import MappingProxyType
 __all__ = ["discover", "lookup"]
 
 
-def discover(package: str, path, attribute: str, kind: type, *, order=None):
+def discover(package: str, path, attribute: str, kind: type, *, order=None,
+             unique_code: bool = False):
     """Name -> declaration of every module of ``package`` that defines ``attribute``.
 
-    Each declaration must be a ``kind`` with a unique ``name``. Read-only, in
-    name order unless ``order`` (a sort key on the declarations) says otherwise.
+    Each declaration must be a ``kind`` with a unique ``name`` (and, with
+    ``unique_code``, a unique ``code``: the number compiled dispatch tests).
+    Read-only, in name order unless ``order`` (a sort key on the
+    declarations) says otherwise.
     """
     found = {}
     for info in pkgutil.iter_modules(path):
@@ -34,6 +37,9 @@ def discover(package: str, path, attribute: str, kind: type, *, order=None):
         found[declared.name] = (declared, module.__name__)
     items = sorted((d for d, _ in found.values()),
                    key=order if order is not None else (lambda d: d.name))
+    codes = [d.code for d in items] if unique_code else []
+    if len(set(codes)) != len(codes):
+        raise RuntimeError(f"{attribute} declarations share a code: {codes}")
     return MappingProxyType({d.name: d for d in items})
 
 

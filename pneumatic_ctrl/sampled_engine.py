@@ -25,9 +25,8 @@ import numpy as np
 from ._jit import jit, jit_inline
 from .controllers.dispatch import state_count, store_states
 from .fast_engine import load_sample, reference_sample
-from .limits import state_violation
 from .plant_side import (AF, AIR, N_PLANT_SIDE, P1, P2, V, VF, Y, YF, Z, plant_mechanics,
-                         plant_side_rates)
+                         plant_side_rates, rk4_stage, rk4_update, step_outcome)
 from .sampled import controller_sample
 from .sensors import sense
 
@@ -102,7 +101,6 @@ def run_sampled(name, x0, xc0, xe0, hold0, dt, ns, n_delay, first_sample, n_samp
     rows = first_row
     saturated_steps = 0
     contact_steps = 0
-    h = dt
     for k in range(first_sample, first_sample + n_samples):
         s0 = k * ns
         if s0 >= total_steps:
@@ -120,7 +118,7 @@ def run_sampled(name, x0, xc0, xe0, hold0, dt, ns, n_delay, first_sample, n_samp
         else:
             y_f, v_f, a_f = x[Y], x[V], a        # no filters: the true signals, as iosys
         u, saturated, est, outs, states = controller_sample(
-            name, xc, xe, est_code, est_prm, ns, h, x[Y], x[V], a, y_f, v_f, a_f,
+            name, xc, xe, est_code, est_prm, ns, dt, x[Y], x[V], a, y_f, v_f, a_f,
             y_m, p1_m, p2_m, yd, vd, ad, jd, load_rate, gains, cm)
         hold[_U_NEXT] = u
         hold[_SAT_NEXT] = 1.0 if saturated else 0.0
@@ -145,27 +143,18 @@ def run_sampled(name, x0, xc0, xe0, hold0, dt, ns, n_delay, first_sample, n_samp
                 _record_row(out, rows, t, x, a1, F1, yd_t, vd_t, u_valve, q_supply,
                             c.F_load + F_var, hold)
                 rows += 1
-            for i in range(n):
-                xt[i] = x[i] + 0.5 * dt * rate1[i]
+            rk4_stage(xt, x, 0.5 * dt, rate1, n)
             _plant_rhs(xt, rate2, u_held, F_mid, filters_on, filt, c, friction_model)
-            for i in range(n):
-                xt[i] = x[i] + 0.5 * dt * rate2[i]
+            rk4_stage(xt, x, 0.5 * dt, rate2, n)
             _plant_rhs(xt, rate3, u_held, F_mid, filters_on, filt, c, friction_model)
-            for i in range(n):
-                xt[i] = x[i] + dt * rate3[i]
+            rk4_stage(xt, x, dt, rate3, n)
             _plant_rhs(xt, rate4, u_held, F_end, filters_on, filt, c, friction_model)
-            finite = True
-            for i in range(n):
-                x[i] += dt / 6.0 * (rate1[i] + 2.0 * rate2[i] + 2.0 * rate3[i] + rate4[i])
-                if not math.isfinite(x[i]):
-                    finite = False
+            finite = rk4_update(x, dt, rate1, rate2, rate3, rate4, n)
             if hold[_SAT] > 0.5:
                 saturated_steps += 1
-            if x[Y] < 0.0 or x[Y] > c.L:
+            contact, code = step_outcome(x, finite, c)
+            if contact:
                 contact_steps += 1
-            code = state_violation(x[Y], x[V], x[P1], x[P2], x[Z], c)
-            if code == 0 and not finite:
-                code = 1
             if code == 0 and j == 0:
                 for i in range(xc.size):
                     if not math.isfinite(xc[i]):

@@ -378,23 +378,14 @@ def _run_fast(bench, model, scenario, reference, gains, setup, dt, n_steps, deci
               result, progress):
     from .cylinder import friction_model_code
     from .errors import SimulationInterrupted
-    from .references import TABLE
     from .sampled_engine import run_sampled
-    from .simulate import _filter_coefficients, _table_rows
+    from .simulate import _filter_coefficients, _input_tables
 
+    from .fast_engine import n_columns
     name = scenario.controller
-    columns = 1 + len(recorded_signals(name))
+    columns = n_columns(name)
     out = np.empty((times.size, columns))
-    if reference.kind == TABLE:
-        ref_table = reference.table(np.arange(_table_rows(reference, dt, n_steps)) * (dt / 2))
-        ref_prm = (0.0, 0.0, 0.0, 0.0)
-    else:
-        ref_table, ref_prm = np.zeros((1, 4)), reference.params
-    if scenario.load is None:
-        load_table = np.zeros((1, 2))
-    else:
-        load_table = scenario.load.table(
-            np.arange(_table_rows(scenario.load, dt, n_steps)) * (dt / 2))
+    ref_prm, ref_table, load_table = _input_tables(reference, scenario.load, dt, n_steps)
     x0 = initial_state(bench_at_start(bench, scenario.load), name, y0=scenario.y0)
     n_plant = x0.size - len(get_controller(name).states)
     x = x0[:n_plant].copy()

@@ -375,6 +375,24 @@ def _table_rows(reference, dt, n_steps):
     return min(2 * n_steps + 1, int(math.ceil(2 * float(reference.t[-1]) / dt)) + 2)
 
 
+def _input_tables(reference, load, dt, n_steps):
+    """``(ref_prm, ref_table, load_table)`` the compiled engines read the inputs from.
+
+    A sampled reference or a load profile is tabulated at every half step (to
+    just past its last sample); otherwise its table is one row, unused.
+    """
+    if reference.kind == TABLE:
+        ref_table = reference.table(np.arange(_table_rows(reference, dt, n_steps)) * (dt / 2))
+        ref_prm = (0.0, 0.0, 0.0, 0.0)
+    else:
+        ref_table, ref_prm = np.zeros((1, 4)), reference.params
+    if load is None:
+        load_table = np.zeros((1, 2))
+    else:
+        load_table = load.table(np.arange(_table_rows(load, dt, n_steps)) * (dt / 2))
+    return ref_prm, ref_table, load_table
+
+
 def _check_memory(engine, n_states, columns, n_steps, dt, decimate):
     """Refuse a recording larger than :data:`MAX_RECORD_BYTES`, saying what would fit.
 
@@ -423,22 +441,12 @@ def _simulate_fast(bench, model, scenario, reference, gains, dt, n_steps, decima
                                 end_stop_steps=int(contact_steps), reference=reference,
                                 model_mismatch=model != bench, gains=gains)
 
-    if reference.kind == TABLE:
-        ref_table = reference.table(np.arange(_table_rows(reference, dt, n_steps)) * (dt / 2))
-        ref_prm = (0.0, 0.0, 0.0, 0.0)
-    else:
-        ref_table = np.zeros((1, 4))
-        ref_prm = reference.params
+    ref_prm, ref_table, load_table = _input_tables(reference, scenario.load, dt, n_steps)
     name = scenario.controller
     layout = loop_layout(name)     # the filters' and the spool's states are kept when off
     columns = n_columns(name)
     out = np.empty((times.size, columns))
     x0 = initial_state(bench_at_start(bench, scenario.load), name, y0=scenario.y0)
-    if scenario.load is None:
-        load_table = np.zeros((1, 2))
-    else:
-        load_table = scenario.load.table(
-            np.arange(_table_rows(scenario.load, dt, n_steps)) * (dt / 2))
     if x0.size != layout.n_states:      # the compiled loop sizes its arrays from the layout
         raise RuntimeError(f"initial state has {x0.size} values, the layout {layout.n_states}")
     x_end = np.empty(x0.size)

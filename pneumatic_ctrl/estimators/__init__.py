@@ -14,16 +14,9 @@ from .spec import EstimatorSpec
 __all__ = ["ESTIMATORS", "get_estimator", "EstimatorSpec", "MAX_STATES"]
 
 
-def _check_codes(found):
-    codes = [e.code for e in found.values()]
-    if len(set(codes)) != len(codes):
-        raise RuntimeError(f"estimators share a code: {codes}")
-    return found
-
-
 #: Estimator name -> its declaration (read-only), in code order.
-ESTIMATORS = _check_codes(discover(__name__, __path__, "ESTIMATOR", EstimatorSpec,
-                                   order=lambda e: e.code))
+ESTIMATORS = discover(__name__, __path__, "ESTIMATOR", EstimatorSpec, order=lambda e: e.code,
+                      unique_code=True)
 
 #: Most states any estimator declares: the engines carry this many for every one.
 MAX_STATES = max(len(e.states) for e in ESTIMATORS.values())

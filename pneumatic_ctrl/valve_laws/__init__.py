@@ -16,16 +16,9 @@ from .spec import LawEquations, ValveBase, ValveLaw
 __all__ = ["VALVE_LAWS", "get_valve_law", "law_of", "ValveLaw", "ValveBase", "LawEquations"]
 
 
-def _check_codes(laws):
-    codes = [law.code for law in laws.values()]
-    if len(set(codes)) != len(codes):
-        raise RuntimeError(f"valve laws share a code: {codes}")
-    return laws
-
-
 #: Law name -> its declaration (read-only), the paper's ``polynomial`` first.
-VALVE_LAWS = _check_codes(discover(__name__, __path__, "VALVE_LAW", ValveLaw,
-                                   order=lambda law: law.code))
+VALVE_LAWS = discover(__name__, __path__, "VALVE_LAW", ValveLaw, order=lambda law: law.code,
+                      unique_code=True)
 
 
 def get_valve_law(name: str) -> ValveLaw:
