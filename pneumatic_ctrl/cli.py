@@ -252,9 +252,17 @@ def build_parser() -> argparse.ArgumentParser:
                                    "(--quantization, --noise-*), with an estimator of v and a "
                                    "(--estimator). Print the tracking error, the move "
                                    "metrics for a move, the air consumption and the peak "
-                                   "pressures.")
-    p.add_argument("--controller", choices=controller_names(), required=True,
-                   help="a registered controller (see 'pneumatic-ctrl controllers')")
+                                   "pressures. Or, with --voltage instead of --controller, "
+                                   "run the plant open loop under a logged voltage.")
+    p.add_argument("--controller", choices=controller_names(), default=None,
+                   help="a registered controller (see 'pneumatic-ctrl controllers'); "
+                        "required unless --voltage")
+    p.add_argument("--voltage", metavar="FILE.csv",
+                   help="instead of a controller, drive the plant open loop with the voltage "
+                        "in FILE.csv (columns t [s] from 0, u [V]; held between samples) up "
+                        "to its last time or --t-final; fast engine, the plant at rest at "
+                        "--y0 to start; takes --config, --dt, --decimate, --out, --plot, "
+                        "--format")
     p.add_argument("--filters", choices=("on", "off"), default=None,
                    help="instrumentation filters on the measured y, v, a (default on, as on "
                         "the paper's bench); the same as --estimator filters / ideal")
@@ -262,8 +270,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="compiled fixed-step RK4 (default) or python-control's "
                         "input_output_response")
     _add_realistic_loop(p)
-    p.add_argument("--t-final", type=float, default=10.0, metavar="S",
-                   help="duration [s] (default 10, assumed: the paper does not state it)")
+    p.add_argument("--t-final", type=float, default=None, metavar="S",
+                   help="duration [s] (default 10, assumed: the paper does not state it; "
+                        "with --voltage, the file's last time)")
     p.add_argument("--dt", type=float, default=1e-4, metavar="S",
                    help="RK4 step of the fast engine and, with --decimate, the recorded "
                         "sample spacing [s] (default 1e-4)")
@@ -436,6 +445,46 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config(q)
     q.set_defaults(run=_cmd_experiment_valve)
 
+    from .logged_runs import PRESLIDING_DEFAULTS as pre
+    from .logged_runs import RUN_DEFAULTS as run
+    q = kinds.add_parser(
+        "open-loop", help="a logged run under the rig's position loop, for identify model",
+        description="Run the rig's own position loop (FL-PD sampled at 1 ms, designed on "
+                    "--config) through random smooth moves after a 0.5 s rest, and log the "
+                    "voltage it sends and the sensors: columns t [s], u [V], y [m], p1, p2 "
+                    "[Pa]. 'open-loop' says how the data are used: identify model replays "
+                    "the voltage open loop (a constant voltage alone drives this piston into "
+                    "an end stop within half a second).")
+    q.add_argument("--out", required=True, metavar="FILE.csv", help="the data file to write")
+    q.add_argument("--duration", type=float, default=run["duration"][0], metavar="S",
+                   help=f"logged time [s] (default {run['duration'][0]:g})")
+    q.add_argument("--noise-pressure", type=float, default=run["noise_pressure"][0],
+                   metavar="SD", help="standard deviation of each pressure reading [Pa] "
+                                      f"(default {run['noise_pressure'][0]:g})")
+    q.add_argument("--quantization", type=float, default=run["quantization"][0], metavar="M",
+                   help=f"encoder resolution [m] (default {run['quantization'][0]:g})")
+    q.add_argument("--seed", type=int, default=0, metavar="N",
+                   help="seed of the moves and of the sensor noise (default 0)")
+    _add_config(q)
+    q.set_defaults(run=_cmd_experiment_run)
+
+    q = kinds.add_parser(
+        "presliding", help="force stairs below break-away, for identify presliding",
+        description="From rest, step the chamber pressures by one-sample voltage pulses so "
+                    "that the force climbs in 4 stairs to 0.7 F_S, down to -0.7 F_S and back, "
+                    "each held 0.25 s, with the plant open loop; log columns t [s], u [V], "
+                    "y [m], p1, p2 [Pa] from a 0.1 um position sensor.")
+    q.add_argument("--out", required=True, metavar="FILE.csv", help="the data file to write")
+    q.add_argument("--noise-pressure", type=float, default=pre["noise_pressure"][0],
+                   metavar="SD", help="standard deviation of each pressure reading [Pa] "
+                                      f"(default {pre['noise_pressure'][0]:g})")
+    q.add_argument("--quantization", type=float, default=pre["quantization"][0], metavar="M",
+                   help=f"position sensor resolution [m] (default {pre['quantization'][0]:g})")
+    q.add_argument("--seed", type=int, default=0, metavar="N",
+                   help="seed of the sensor noise (default 0)")
+    _add_config(q)
+    q.set_defaults(run=_cmd_experiment_presliding)
+
     p = sub.add_parser("identify", help="fit bench parameters to measured data",
                        description="Fit bench parameters to measured data (CSV, a header "
                                    "row, SI units) and report them with standard errors; "
@@ -473,6 +522,52 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--format", choices=("text", "json"), default="text")
     _add_config(q)
     q.set_defaults(run=_cmd_identify_valve)
+
+    q = targets.add_parser(
+        "model", help="refine named bench values by an output-error fit of a logged run",
+        description="Simulate the plant of the starting bench (--config) open loop under the "
+                    "voltage of a logged run (columns t, u, y, p1, p2; SI units; starting "
+                    "at rest) and fit the values named by --free so that the simulated "
+                    "position and pressures come closest to the measured ones. Report each "
+                    "value with its standard error, the correlations and the NRMSE of each "
+                    "signal.")
+    q.add_argument("--data", required=True, metavar="FILE.csv", help="the logged run")
+    q.add_argument("--free", required=True, metavar="NAMES",
+                   help="comma-separated bench values to fit: field names of the bench file "
+                        "(M, q_max, sigma2, V10, ...) or mass, friction, valve (as in "
+                        "--mismatch)")
+    q.add_argument("--dt", type=float, default=1e-4, metavar="S",
+                   help="RK4 step of the simulations [s] (default 1e-4)")
+    q.add_argument("--out", metavar="BENCH.toml",
+                   help="write the starting bench with the fitted values (provenance names "
+                        "the data and each standard error)")
+    q.add_argument("--plot", metavar="FILE.png",
+                   help="draw measured against simulated position and pressures, and the "
+                        "residuals (.png, .pdf, .svg)")
+    q.add_argument("--format", choices=("text", "json"), default="text")
+    _add_config(q)
+    _add_quiet(q)
+    q.set_defaults(run=_cmd_identify_model)
+
+    q = targets.add_parser(
+        "presliding", help="sigma0 and sigma1 from force stairs below break-away",
+        description="Fit the bristle stiffness sigma0 and damping sigma1 to a pre-sliding "
+                    "test (columns t, u, y, p1, p2, as 'experiment presliding' writes): "
+                    "identify model with --free sigma0,sigma1, the static friction and the "
+                    "valve taken from --config (identify them first). The pressures are "
+                    "outputs of the fit, not its input: a force computed from noisy "
+                    "pressures and fed to the bristle model biases sigma0 and sigma1.")
+    q.add_argument("--data", required=True, metavar="FILE.csv", help="the pre-sliding test")
+    q.add_argument("--dt", type=float, default=1e-4, metavar="S",
+                   help="RK4 step of the simulations [s] (default 1e-4)")
+    q.add_argument("--out", metavar="BENCH.toml",
+                   help="write the starting bench with the fitted sigma0, sigma1")
+    q.add_argument("--plot", metavar="FILE.png",
+                   help="draw measured against simulated position and pressures")
+    q.add_argument("--format", choices=("text", "json"), default="text")
+    _add_config(q)
+    _add_quiet(q)
+    q.set_defaults(run=_cmd_identify_presliding)
 
     p = sub.add_parser("params", help="print a bench as TOML, with each value's provenance",
                        description="Print a bench as TOML (the paper's by default), each value "
@@ -624,7 +719,8 @@ def _scenario(args):
     settings = _estimator_settings(estimator, args.estimator_setting)
     try:
         return Scenario(controller=controller, estimator=estimator,
-                        t_final=args.t_final, pva_gains=gain_set, reference=reference,
+                        t_final=10.0 if args.t_final is None else args.t_final,
+                        pva_gains=gain_set, reference=reference,
                         spec=spec, y0=y0, load=_read_load(args.load) if args.load else None,
                         load_feedforward=args.load_feedforward,
                         sample_time=args.sample_time, delay=args.delay,
@@ -669,9 +765,85 @@ def _progress_bar(stream, label):
     return draw
 
 
+#: The simulate options an open-loop run (--voltage) takes; any other one given is refused.
+_OPEN_LOOP_OPTIONS = ("voltage", "config", "t_final", "dt", "decimate", "y0", "out", "plot",
+                      "format", "quiet", "command", "run")
+
+
+def _cmd_simulate_voltage(args):
+    from .errors import SimulationError
+    from .identify import DataError, read_columns
+    from .open_loop import simulate_open_loop
+
+    defaults = vars(build_parser().parse_args(["simulate", "--voltage", "x"]))
+    given = [k for k, v in vars(args).items()
+             if k not in _OPEN_LOOP_OPTIONS and v != defaults.get(k)]
+    if given:
+        flag = "--" + given[0].replace("_", "-")
+        raise UsageError(f"{flag} with --voltage: an open-loop run has no controller, "
+                         "reference, estimator, sensors or mismatch (it takes --config, "
+                         "--t-final, --dt, --decimate, --y0, --out, --plot, --format)")
+    if args.out:
+        _check_out_file("--out", args.out, (".csv", ".npz"))
+    if args.plot:
+        _check_out_file("--plot", args.plot, (".png", ".pdf", ".svg"))
+    try:
+        data = read_columns(args.voltage, required=("t", "u"), min_rows=2, increasing="t",
+                            alternatives="t [s], u [V]")
+    except DataError as exc:
+        raise UsageError(f"--voltage {exc}") from None
+    bench = _bench(args)
+    try:
+        run = simulate_open_loop(bench, data["t"], data["u"], dt=args.dt,
+                                 decimate=args.decimate, y0=args.y0,
+                                 t_final=args.t_final)
+    except SimulationError as exc:
+        if args.out:
+            exc.result.save(args.out)
+            exc.args = (f"{exc.args[0]}; trajectory up to then saved to {args.out}",)
+        raise
+    except ValueError as exc:
+        raise UsageError(f"--voltage {args.voltage}: {exc}") from None
+    if args.out:
+        run.save(args.out)
+    if args.plot:
+        from .plots import plot_open_loop
+        plot_open_loop(run, args.plot, title=f"open loop under {args.voltage}")
+    summary = {**run.summary(), "voltage": args.voltage, "engine": "fast", "out": args.out,
+               "plot": args.plot}
+    if args.format == "json":
+        return _print_json(summary)
+    lo, hi = summary["y_range_mm"]
+    peak = summary["peak_pressure_pa"]
+    print(f"Open loop under {args.voltage} ({data['t'].size} samples, held), "
+          f"{summary['t_final']:g} s, fast engine")
+    print(f"  position            {lo:.3f} to {hi:.3f} mm, final {summary['y_final_mm']:.3f} mm")
+    print(f"  peak speed          {summary['peak_speed_m_s']:.4g} m/s")
+    print(f"  peak pressures      p1 {peak['p1'] / 1e5:.3f} bar, p2 {peak['p2'] / 1e5:.3f} bar "
+          "(absolute)")
+    print(f"  air consumption     {1e3 * summary['air_consumption_kg']:.4g} g")
+    print(f"  hit an end stop:    {'yes' if summary['hit_end_stop'] else 'no'}")
+    print(f"  RK4: {summary['n_steps']} steps of {args.dt:g} s, integration took "
+          f"{summary['sim_wall_s']:.3f} s")
+    if args.out:
+        print(f"  signals written to {args.out}")
+    if args.plot:
+        print(f"  figure written to {args.plot}")
+
+
 def _cmd_simulate(args):
     from .errors import SimulationError, SimulationInterrupted
     from .simulate import simulate
+
+    if args.voltage:
+        if args.controller:
+            raise UsageError(f"--controller {args.controller} and --voltage {args.voltage}: "
+                             "give one (a closed loop, or the plant open loop under the "
+                             "logged voltage)")
+        return _cmd_simulate_voltage(args)
+    if not args.controller:
+        raise UsageError("--controller is required (or --voltage FILE.csv for an open-loop "
+                         f"run); choose from {', '.join(controller_names())}")
 
     bench = _sensor_bench(args, _bench(args))
     model = (_sensor_bench(args, load_bench(args.controller_config)) if args.controller_config
@@ -1014,6 +1186,110 @@ def _cmd_identify_friction(args):
         print(f"  bench written to {args.out}")
     if args.plot:
         print(f"  figure written to {args.plot}")
+
+
+def _check_experiment_noise(args):
+    for option in ("noise_pressure", "quantization"):
+        value = getattr(args, option)
+        if not (math.isfinite(value) and value >= 0):
+            raise UsageError(f"--{option.replace('_', '-')} {value!r}: must be >= 0 and finite")
+    if args.seed < 0:
+        raise UsageError(f"--seed {args.seed}: must be >= 0")
+
+
+def _write_logged_run(args, data, what):
+    from .experiments import write_columns
+    write_columns(args.out, data, comment=(
+        f"pneumatic-ctrl experiment {what} on {args.config or 'the paper' + chr(39) + 's bench'}"
+        f", seed {args.seed}\npressure noise {args.noise_pressure:g} Pa, position sensor "
+        f"{args.quantization:g} m\nt [s], u [V] (sent to the valve), y [m], p1, p2 [Pa] "
+        "(absolute)"))
+    print(f"wrote {args.out}: {data['t'].size} samples over {data['t'][-1]:g} s")
+
+
+def _cmd_experiment_run(args):
+    from .logged_runs import excitation_run
+    _check_out_file("--out", args.out, (".csv",))
+    _check_experiment_noise(args)
+    if not (math.isfinite(args.duration) and args.duration > 0):
+        raise UsageError(f"--duration {args.duration!r}: must be positive and finite")
+    data = excitation_run(_bench(args), duration=args.duration, seed=args.seed,
+                          noise_pressure=args.noise_pressure, quantization=args.quantization)
+    _write_logged_run(args, data, "open-loop")
+
+
+def _cmd_experiment_presliding(args):
+    from .logged_runs import presliding_run
+    _check_out_file("--out", args.out, (".csv",))
+    _check_experiment_noise(args)
+    try:
+        data = presliding_run(_bench(args), seed=args.seed, noise_pressure=args.noise_pressure,
+                              quantization=args.quantization)
+    except ValueError as exc:
+        raise UsageError(f"--config: {exc}") from None
+    _write_logged_run(args, data, "presliding")
+
+
+def _fit_progress(args):
+    stream = _progress_stream(args)
+    if stream is None:
+        return None
+
+    def show(count, cost):
+        stream.write(f"\r  simulation {count}, cost {cost:.6g}   ")
+        stream.flush()
+    return show
+
+
+def _run_model_fit(args, free):
+    from .identify import DataError, FitError
+    from .identify.model import identified_model_bench, identify_model, model_table
+    if args.out:
+        _check_out_file("--out", args.out, (".toml",))
+    if args.plot:
+        _check_out_file("--plot", args.plot, (".png", ".pdf", ".svg"))
+    if not (math.isfinite(args.dt) and args.dt > 0):
+        raise UsageError(f"--dt {args.dt!r}: must be positive and finite")
+    base = _bench(args)
+    progress = _fit_progress(args)
+    try:
+        fit = identify_model(args.data, base, free, dt=args.dt, progress=progress)
+    except (DataError, FitError) as exc:
+        raise UsageError(f"--data {exc}") from None
+    except ValueError as exc:
+        message = str(exc)
+        raise UsageError(("--" + message) if message.startswith("free:") else
+                         f"--data {args.data}: {message}") from None
+    finally:
+        if progress is not None:
+            sys.stderr.write("\r" + " " * 60 + "\r")
+    bench = None
+    if args.out:
+        try:
+            bench = identified_model_bench(fit, base)
+        except ValueError as exc:
+            raise UsageError(f"the fitted values cannot make a bench: {exc}") from None
+    if args.plot:
+        from .plots import plot_model_fit
+        plot_model_fit(fit, args.plot)
+    if bench is not None:
+        from .bench_io import write_text_atomic
+        write_text_atomic(args.out, bench_to_toml(bench))
+    if args.format == "json":
+        return _print_json({**fit.as_dict(), "bench": args.out, "plot": args.plot})
+    print(model_table(fit))
+    if args.out:
+        print(f"  bench written to {args.out}")
+    if args.plot:
+        print(f"  figure written to {args.plot}")
+
+
+def _cmd_identify_model(args):
+    return _run_model_fit(args, args.free)
+
+
+def _cmd_identify_presliding(args):
+    return _run_model_fit(args, ("sigma0", "sigma1"))
 
 
 def _cmd_params(args):

@@ -15,7 +15,7 @@ from .bench_io import write_bytes_atomic
 from .controllers import get_controller
 
 __all__ = ["plot_fig3", "plot_fig4", "plot_fig5", "plot_fig6", "plot_run", "plot_estimator_errors",
-           "plot_estimates", "plot_friction_fit"]
+           "plot_estimates", "plot_friction_fit", "plot_open_loop", "plot_model_fit"]
 
 
 def _save(fig, path):
@@ -296,4 +296,58 @@ def plot_friction_fit(fit, path):
     ax_r.set_ylabel("residual [N]")
     ax_r.set_xlabel("v [m/s] (symmetric log scale)")
     ax_r.grid(True, alpha=0.3)
+    _save(fig, path)
+
+
+def plot_open_loop(run, path, *, title=None):
+    """An open-loop run (:class:`~pneumatic_ctrl.open_loop.OpenLoopRun`): voltage, position,
+    speed, pressures."""
+    s, t = run.signals, run.t
+    fig = Figure(figsize=(9, 8), layout="constrained")
+    ax_u, ax_y, ax_v, ax_p = fig.subplots(4, 1, sharex=True)
+    ax_u.plot(t, s["u"], lw=1.0, color="tab:gray", label="$u$ (sent)")
+    if np.any(s["u_valve"] != s["u"]):
+        ax_u.plot(t, s["u_valve"], lw=1.0, color="tab:purple", label="spool")
+    ax_u.set_ylabel("voltage [V]")
+    ax_y.plot(t, s["y"] * 1e3, lw=1.0, label="$y$")
+    ax_y.set_ylabel("position [mm]")
+    ax_v.plot(t, s["v"], lw=1.0, label="$v$")
+    ax_v.set_ylabel("speed [m/s]")
+    ax_p.plot(t, s["p1"] * 1e-5, lw=1.0, label="$p_1$")
+    ax_p.plot(t, s["p2"] * 1e-5, lw=1.0, label="$p_2$")
+    ax_p.set_ylabel("pressure [bar abs.]")
+    ax_p.set_xlabel("time [s]")
+    for ax in (ax_u, ax_y, ax_v, ax_p):
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0)
+    stop = ", hit an end stop" if run.end_stop_steps else ""
+    fig.suptitle((title or "open loop") + stop)
+    _save(fig, path)
+
+
+def plot_model_fit(fit, path):
+    """``identify model``'s figure: measured and simulated position and pressures, residuals."""
+    from .identify.model import MODEL_SIGNALS
+    t = fit.t
+    fig = Figure(figsize=(9, 9), layout="constrained")
+    axes = fig.subplots(len(MODEL_SIGNALS), 2, sharex=True, width_ratios=(3, 2))
+    scale = {"m": (1e3, "mm"), "Pa": (1e-5, "bar")}
+    for (name, unit), (ax, ax_r) in zip(MODEL_SIGNALS, axes):
+        k, shown = scale[unit]
+        ax.plot(t, fit.measured[name] * k, lw=0.8, color="tab:gray", label="measured")
+        ax.plot(t, fit.simulated[name] * k, lw=1.0, color="tab:red", ls="--",
+                label="simulated (fitted)")
+        ax.set_ylabel(f"{name} [{shown}]")
+        ax.set_title(f"{name}: NRMSE {100 * fit.nrmse[name]:.3g} %", fontsize=9)
+        r = (fit.simulated[name] - fit.measured[name]) * (1e6 if unit == "m" else 1e-3)
+        ax_r.plot(t, r, lw=0.6, color="tab:blue")
+        ax_r.axhline(0.0, color="k", lw=0.6)
+        ax_r.set_ylabel(f"simulated - measured [{'um' if unit == 'm' else 'kPa'}]")
+        for a in (ax, ax_r):
+            a.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc="upper right")
+    axes[-1][0].set_xlabel("time [s]")
+    axes[-1][1].set_xlabel("time [s]")
+    fitted = ", ".join(p.name for p in fit.free)
+    fig.suptitle(f"Output-error fit of {fitted} to {len(t)} samples")
     _save(fig, path)

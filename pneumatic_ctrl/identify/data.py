@@ -35,7 +35,7 @@ SI_UNITS = {"t": "s", "v": "m/s", "F": "N", "y": "m", "p": "Pa", "p1": "Pa", "p2
 
 
 def read_columns(path, *, required, optional=(), alternatives=None, min_rows: int = 1,
-                 words=()) -> dict:
+                 words=(), increasing=None) -> dict:
     """The named columns of a measured CSV file, as float arrays.
 
     Parameters
@@ -52,12 +52,15 @@ def read_columns(path, *, required, optional=(), alternatives=None, min_rows: in
         Fewest data rows accepted.
     words : tuple of str
         Required columns that hold words, not numbers (returned as lists of str).
+    increasing : str, optional
+        A column (time) that must increase from row to row.
 
     Raises
     ------
     DataError
         Missing file, missing columns (saying which were expected), a row with
-        a value that is not a finite number (saying which line), or too few rows.
+        a value that is not a finite number (saying which line), a column
+        ``increasing`` that does not (saying which line), or too few rows.
     """
     path = Path(path)
     try:
@@ -90,6 +93,7 @@ def read_columns(path, *, required, optional=(), alternatives=None, min_rows: in
     wanted = [c for c in (*required, *optional) if c in names]
     index = {c: names.index(c) for c in wanted}
     rows, said = [], {c: [] for c in words}
+    previous = None
     for n, line in lines[1:]:
         cells = line.split(",")
         if len(cells) != len(names):
@@ -104,6 +108,12 @@ def read_columns(path, *, required, optional=(), alternatives=None, min_rows: in
         bad = [c for c, x in zip(wanted, values) if not math.isfinite(x)]
         if bad:
             raise DataError(f"{path} line {n}: {bad[0]} is not a finite number ({line[:60]!r})")
+        if increasing is not None:
+            now = values[wanted.index(increasing)]
+            if previous is not None and not now > previous:
+                raise DataError(f"{path} line {n}: {increasing} = {now!r} does not increase "
+                                f"(the row before has {previous!r})")
+            previous = now
         rows.append(values)
     if len(rows) < min_rows:
         raise DataError(f"{path}: {len(rows)} data rows, at least {min_rows} needed")

@@ -1,0 +1,350 @@
+"""``identify model``: refine named bench values by an output-error fit of the whole plant.
+
+The data are a logged run, columns ``t, u, y, p1, p2``: the voltage sent to
+the valve [V] and the measured position [m] and pressures [Pa], open loop or
+with the rig's own position loop closed (the voltage logged). The plant of
+the bench, with the named values free, is simulated open loop under the
+logged voltage (:func:`~pneumatic_ctrl.open_loop.simulate_open_loop`, the
+compiled engine), and the values are those for which the simulated position
+and pressures come closest to the measured ones, by least squares.
+
+* **Starting state.** The log must start at rest: the piston's position at
+  ``t = 0`` is the mean over the first :data:`REST_WINDOW`, its speed and
+  bristle deflection zero. The two pressures at ``t = 0`` are fitted with the
+  free values (from their means over that window): a small error in them
+  drifts the simulated piston as much as a wrong mass does.
+* **Weights.** Each signal's residual is divided by a scale: first its
+  standard deviation over the run (so that metres and pascals weigh alike),
+  then, for a second fit from the first one's result, the RMS residual the
+  first fit left on it (an estimate of that sensor's noise, so that the fit is
+  the maximum-likelihood one for white noise of one variance per signal). The
+  standard errors are the second fit's.
+* **Free values.** Any numeric field of the bench the plant uses (by its name
+  in the bench file, as in ``--mismatch``), or one of the aliases ``mass``,
+  ``friction`` (the five LuGre forces scaled together) and ``valve`` (the
+  law's flow rating). Each is fitted as a factor on its starting value, so
+  that the fit sees numbers of one size.
+
+The standard errors hold when the model is right and the noise white; output
+error on an integrating plant is sensitive to whatever the model lacks (a
+small unmodelled leak drifts the simulated position away), so read them with
+the NRMSE of each signal, which shows how well the model explains the run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .data import DataError, read_columns
+from .fit import FitError, fit_least_squares
+
+__all__ = ["REST_WINDOW", "MODEL_SIGNALS", "FreeParameter", "ModelFit", "free_parameters",
+           "read_run", "identify_model", "identified_model_bench", "model_table"]
+
+#: The measured signals the fit compares, with their units.
+MODEL_SIGNALS = (("y", "m"), ("p1", "Pa"), ("p2", "Pa"))
+
+#: Time [s] at the start of the log over which the rest state is averaged (assumed: 50
+#: samples at 1 kHz, so that 1 kPa of sensor noise leaves 0.14 kPa on the starting
+#: pressures, while a test is seldom still for much longer before it moves).
+REST_WINDOW = 0.05
+
+#: Sections whose values do not enter the open-loop plant (the filters and the sensors are
+#: the controller's): naming one of their fields is refused.
+_NOT_IN_THE_PLANT = ("filters", "sensors")
+
+#: Bounds of each factor on its starting value: a fit that runs to one of them says so.
+_FACTOR_BOUNDS = (0.02, 50.0)
+
+#: The two nuisance values fitted with the free ones: the chamber pressures at t = 0, as
+#: offsets [kPa] on their means over the rest window. Without them, the 0.14 kPa the
+#: sensor noise leaves on those means biased the mass by 0.17 % in a test whose standard
+#: error was 0.005 %.
+_STARTING = ("p1(0)", "p2(0)")
+_PA = 1e3
+_START_RANGE = 50.0
+
+
+@dataclass(frozen=True)
+class FreeParameter:
+    """One value the fit frees: the fields it scales, their starting values and unit."""
+
+    name: str
+    paths: tuple
+    start: tuple
+    unit: str
+
+    @property
+    def is_group(self) -> bool:
+        """An alias (``friction``): a factor over several fields, reported as the factor."""
+        return len(self.paths) > 1
+
+
+def free_parameters(bench, names) -> tuple:
+    """The :class:`FreeParameter` of each name in ``names`` (a list or ``"M,q_max"``).
+
+    Raises
+    ------
+    ValueError
+        For an empty list, a name given twice, a name that is no numeric field
+        of the plant (listing them), or a field that is 0 on ``bench`` (a
+        factor cannot move it).
+    """
+    from ..mismatch import ALIASES, _alias, mismatch_fields
+    if isinstance(names, str):
+        names = [n.strip() for n in names.split(",")]
+    names = [n for n in names if n]
+    if not names:
+        raise ValueError("free: name at least one bench value to fit (--free M,q_max)")
+    fields = {n: p for n, p in mismatch_fields(bench).items()
+              if p.split(".")[0] not in _NOT_IN_THE_PLANT}
+    out, seen = [], set()
+    for name in names:
+        if name in seen:
+            raise ValueError(f"free: {name!r} is named twice")
+        seen.add(name)
+        if name in ALIASES:
+            paths = _alias(bench, name)
+        elif name in fields:
+            paths = (fields[name],)
+        else:
+            raise ValueError(f"free: {name!r} is not a numeric field of the plant; use "
+                             f"{', '.join(ALIASES)} or one of "
+                             f"{', '.join(sorted(n for n in fields if '.' not in n))}")
+        start = tuple(getattr(getattr(bench, p.split(".")[0]), p.split(".")[1]) for p in paths)
+        zero = [p for p, v in zip(paths, start) if v == 0.0]
+        if zero:
+            raise ValueError(f"free: {name!r} is 0 on the starting bench ({zero[0]}); the fit "
+                             "scales a starting value, so give it a non-zero one")
+        if len(paths) > 1:
+            unit = "1"
+        else:
+            section, fname = paths[0].split(".")
+            meta = next(f for f in dataclasses.fields(getattr(bench, section))
+                        if f.name == fname).metadata
+            unit = meta.get("unit", "")
+        out.append(FreeParameter(name, paths, start, unit))
+    return tuple(out)
+
+
+def bench_with(bench, free, factors):
+    """``bench`` with each free value at its starting value times its factor."""
+    sections = {}
+    for p, k in zip(free, factors):
+        for path, start in zip(p.paths, p.start):
+            section, fname = path.split(".")
+            sections.setdefault(section, {})[fname] = start * float(k)
+    return bench.replace(**{s: dataclasses.replace(getattr(bench, s), **values)
+                            for s, values in sections.items()})
+
+
+def read_run(path) -> dict:
+    """The logged run: ``t`` (from 0), ``u``, ``y``, ``p1``, ``p2`` as arrays.
+
+    Raises
+    ------
+    DataError
+        As :func:`~pneumatic_ctrl.identify.data.read_columns`, and for values
+        whose size says another unit: positions above 10 m (mm given?),
+        pressures below 10 kPa (bar or gauge given?), voltages above 100 V.
+    """
+    data = read_columns(path, required=("t", "u", "y", "p1", "p2"), min_rows=20,
+                        increasing="t")
+    if np.max(np.abs(data["y"])) > 10.0:
+        raise DataError(f"{path}: y reaches {np.max(np.abs(data['y'])):.4g}: positions in m "
+                        "are expected (mm given?)")
+    for name in ("p1", "p2"):
+        low = float(np.min(data[name]))
+        if low < 1e4:
+            raise DataError(f"{path}: {name} falls to {low:.4g}: absolute pressures in Pa are "
+                            "expected (bar, kPa or gauge given?)")
+    if np.max(np.abs(data["u"])) > 100.0:
+        raise DataError(f"{path}: u reaches {np.max(np.abs(data['u'])):.4g}: volts are "
+                        "expected (mV given?)")
+    data["t"] = data["t"] - data["t"][0]
+    return data
+
+
+@dataclass(frozen=True)
+class ModelFit:
+    """The fitted values with their standard errors, and how well the plant explains the run."""
+
+    source: str
+    free: tuple
+    factors: np.ndarray
+    result: object                 # the FitResult of the factors (second pass)
+    nrmse: dict                    # per signal: RMS residual / standard deviation of the data
+    nrmse_start: dict              # the same for the starting bench
+    t: np.ndarray = field(repr=False)
+    measured: dict = field(repr=False)
+    simulated: dict = field(repr=False)
+    simulations: int = 0
+    wall_s: float = 0.0
+    dt: float = 1e-4
+    starting_pressures: tuple = ()   # the fitted p1, p2 at t = 0 [Pa]
+
+    def value(self, p: FreeParameter) -> tuple:
+        """``(values, stderrs)`` of ``p``'s fields (a group: its factor and the factor's error)."""
+        i = self.free.index(p)
+        k, e = float(self.factors[i]), float(self.result.stderr[i])
+        if p.is_group:
+            return (k,), (e,)
+        return (p.start[0] * k,), (abs(p.start[0]) * e,)
+
+    def as_dict(self) -> dict:
+        z = 1.959963984540054
+        values = {}
+        for p in self.free:
+            (v,), (e,) = self.value(p)
+            values[p.name] = {"value": v, "stderr": e, "interval_95": [v - z * e, v + z * e],
+                              "unit": p.unit, "start": 1.0 if p.is_group else p.start[0],
+                              "fields": list(p.paths)}
+        names = [p.name for p in self.free]
+        return {"data": self.source, "free": values,
+                "correlation": {a: {b: float(self.result.correlation[i, j])
+                                    for j, b in enumerate(names)} for i, a in enumerate(names)},
+                "nrmse": self.nrmse, "nrmse_start": self.nrmse_start,
+                "cost": self.result.cost, "simulations": self.simulations,
+                "wall_s": self.wall_s, "dt": self.dt, "points": self.result.n}
+
+
+def _rest_state(run):
+    n0 = max(int(np.searchsorted(run["t"], REST_WINDOW, side="right")), 1)
+    return (float(np.mean(run["y"][:n0])), float(np.mean(run["p1"][:n0])),
+            float(np.mean(run["p2"][:n0])))
+
+
+def identify_model(path, bench, free, *, dt: float = 1e-4, progress=None) -> ModelFit:
+    """Fit the ``free`` values of ``bench`` to the logged run in ``path``.
+
+    Parameters
+    ----------
+    path : path
+        CSV with columns ``t, u, y, p1, p2`` (SI units), starting at rest.
+    bench : Bench
+        The starting bench: the rig as catalogue values and earlier
+        identifications give it.
+    free : sequence of str or str
+        The values to fit (:func:`free_parameters`).
+    dt : float
+        Step [s] of the simulations (default 1e-4).
+    progress : callable, optional
+        Called after each simulation with ``(count, cost)``.
+
+    Raises
+    ------
+    DataError, FitError, ValueError
+        Bad data, a fit that does not converge (with its cost and count), bad names.
+    """
+    from ..open_loop import simulate_open_loop
+
+    run = read_run(path)
+    free = free_parameters(bench, free)
+    t, u = run["t"], run["u"]
+    y0, p10, p20 = _rest_state(run)
+    names = [n for n, _ in MODEL_SIGNALS]
+    measured = {n: run[n] for n in names}
+    count = [0]
+
+    def simulate(x):
+        try:
+            b = bench_with(bench, free, x[:len(free)])
+        except ValueError:
+            return None                      # a factor the bench refuses: no simulation
+        r = simulate_open_loop(b, t, u, dt=dt, y0=y0, p1=p10 + _PA * x[-2],
+                               p2=p20 + _PA * x[-1], raise_on_failure=False)
+        out = {}
+        for n in names:
+            s = r.signals[n]
+            # a run that failed holds its last value: the residual stays finite and large
+            out[n] = np.interp(t, r.t, s) if r.failure is None else np.interp(
+                t, r.t, s, right=s[-1])
+        return out
+
+    def residual_for(scales):
+        def residual(factors):
+            sim = simulate(factors)
+            count[0] += 1
+            if sim is None:
+                r = np.concatenate([np.full(t.size, 1e3) for _ in names])
+            else:
+                r = np.concatenate([(sim[n] - measured[n]) / scales[n] for n in names])
+            if progress is not None:
+                progress(count[0], 0.5 * float(r @ r))
+            return r
+        return residual
+
+    start = time.perf_counter()
+    spread = {n: float(np.std(measured[n])) or 1.0 for n in names}
+    k = len(free)
+    lo = np.concatenate([np.full(k, _FACTOR_BOUNDS[0]), np.full(2, -_START_RANGE)])
+    hi = np.concatenate([np.full(k, _FACTOR_BOUNDS[1]), np.full(2, _START_RANGE)])
+    label = [p.name for p in free] + list(_STARTING)
+    x0 = np.concatenate([np.ones(k), np.zeros(2)])
+    first = fit_least_squares(residual_for(spread), x0, label, lower=lo, upper=hi)
+    sim = simulate(first.values)
+    noise = {n: float(np.sqrt(np.mean((sim[n] - measured[n]) ** 2))) or spread[n]
+             for n in names}
+    second = fit_least_squares(residual_for(noise), first.values, label, lower=lo, upper=hi)
+    wall = time.perf_counter() - start
+    at_bound = [p.name for p, f in zip(free, second.values)
+                if not (lo[0] * 1.0001 < f < hi[0] * 0.9999)]
+    if at_bound:
+        raise FitError(f"the fit ran to a bound: {', '.join(at_bound)} at "
+                       f"{_FACTOR_BOUNDS[0]:g} or {_FACTOR_BOUNDS[1]:g} times its starting "
+                       f"value (cost {second.cost:.6g} after {count[0]} simulations); the run "
+                       "does not determine it, or the starting bench is far from the rig")
+    best = simulate(second.values)
+    at_start = simulate(x0)
+
+    def nrmse(s):
+        return {n: float(np.sqrt(np.mean((s[n] - measured[n]) ** 2)) / spread[n])
+                for n in names}
+    return ModelFit(str(path), free, second.values[:k].copy(), second, nrmse(best),
+                    nrmse(at_start) if at_start is not None else {}, t, measured, best,
+                    count[0], wall, float(dt),
+                    tuple(float(v) for v in (p10 + _PA * second.values[-2],
+                                             p20 + _PA * second.values[-1])))
+
+
+def identified_model_bench(fit: ModelFit, bench):
+    """``bench`` with the fitted values; each one's provenance names the data and its error."""
+    new = bench_with(bench, fit.free, fit.factors)
+    prov = dict(bench.provenance)
+    for p in fit.free:
+        i = fit.free.index(p)
+        k, e = float(fit.factors[i]), float(fit.result.stderr[i])
+        for path, s in zip(p.paths, p.start):
+            section, fname = path.split(".")
+            if p.is_group:
+                said = f"{p.name} factor {k:.4g}, standard error {e:.3g}"
+            else:
+                said = f"standard error {abs(s) * e:.3g} {p.unit}"
+            prov[path] = f"identified from {fit.source} by identify model ({said})"
+    return dataclasses.replace(new, provenance=prov)
+
+
+def model_table(fit: ModelFit) -> str:
+    """The fit as text: each value with its error and interval, the correlations, the NRMSE."""
+    lines = [f"Model fitted to {fit.source} ({fit.t[-1]:g} s, {fit.t.size} samples): "
+             f"{fit.simulations} simulations in {fit.wall_s:.1f} s",
+             f"  {'value':10} {'start':>12} {'fitted':>12} {'std error':>11}  95 % interval"]
+    for p in fit.free:
+        (v,), (e,) = fit.value(p)
+        s = 1.0 if p.is_group else p.start[0]
+        unit = "(factor)" if p.is_group else p.unit
+        lines.append(f"  {p.name:10} {s:12.6g} {v:12.6g} {e:11.3g}  [{v - 1.96 * e:.6g}, "
+                     f"{v + 1.96 * e:.6g}] {unit}")
+    if len(fit.free) > 1:
+        lines.append("  correlations: " + ", ".join(
+            f"{a.name}/{b.name} {fit.result.correlation[i, j]:+.2f}"
+            for i, a in enumerate(fit.free) for j, b in enumerate(fit.free) if j > i))
+    lines.append("  NRMSE (RMS residual / standard deviation of the signal): " + ", ".join(
+        f"{n} {100 * fit.nrmse[n]:.3g} %" + (f" (start {100 * fit.nrmse_start[n]:.3g} %)"
+                                             if fit.nrmse_start else "")
+        for n, _ in MODEL_SIGNALS))
+    return "\n".join(lines)

@@ -1,0 +1,242 @@
+"""The plant alone under a given voltage: open-loop runs of the compiled engine.
+
+``simulate --voltage FILE.csv`` and the model identification
+(:mod:`pneumatic_ctrl.identify.model`) drive the plant side of the compiled
+engines (:mod:`~pneumatic_ctrl.plant_side`: plant, spool; no filters, no
+controller) with a logged voltage instead of a controller. The voltage is held
+between its logged samples (zero-order hold), as the logger's DAC or the
+controller's output stage holds it; a sample at ``t_k`` acts from the step that
+starts at or after ``t_k``. The same RK4 step as the closed loops, in steps of
+``dt``.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ._jit import jit
+from .plant_side import (AIR, N_PLANT_SIDE, P1, P2, V, XS, Y, Z, plant_mechanics,
+                         plant_side_rates, rk4_stage, rk4_update, step_outcome)
+
+__all__ = ["OPEN_LOOP_SIGNALS", "OpenLoopRun", "run_open_loop", "simulate_open_loop",
+           "voltage_steps"]
+
+#: What an open-loop run records, with units: the plant's state and force, the voltage
+#: sent and the one the valve law sees (the spool's), the supply flow and the air used.
+OPEN_LOOP_SIGNALS = (("y", "m"), ("v", "m/s"), ("a", "m/s^2"), ("p1", "Pa"), ("p2", "Pa"),
+                     ("z", "m"), ("F", "N"), ("u", "V"), ("u_valve", "V"),
+                     ("q_supply", "kg/s"), ("m_air", "kg"))
+_NO_FILTERS = ((0.0,) * 6,) * 3
+
+
+@jit
+def _record(out, row, t, x, a, F, u, u_valve, q_supply):
+    values = (t, x[Y], x[V], a, x[P1], x[P2], x[Z], F, u, u_valve, q_supply, x[AIR])
+    for i in range(len(values)):
+        out[row, i] = values[i]
+
+
+@jit
+def _rhs(x, dx, u, c, friction_model):
+    a, z_dot, F = plant_mechanics(x, 0.0, c, friction_model)
+    u_valve, q_supply = plant_side_rates(x, dx, a, z_dot, u, False, _NO_FILTERS, c)
+    return a, F, u_valve, q_supply
+
+
+@jit
+def run_open_loop(x0, u_steps, dt, decimate, c, friction_model, out):
+    """Integrate the plant side from ``x0`` with voltage ``u_steps[i]`` [V] over step ``i``.
+
+    Every ``decimate``-th step's start and the final state are written to
+    ``out`` (columns ``t`` and :data:`OPEN_LOOP_SIGNALS`).
+
+    Returns
+    -------
+    rows, contact_steps, failed_step, violation
+        As :func:`~pneumatic_ctrl.fast_engine.run_rk4`'s.
+    """
+    n = N_PLANT_SIDE
+    x = x0.copy()
+    rate1 = np.empty(n)
+    rate2 = np.empty(n)
+    rate3 = np.empty(n)
+    rate4 = np.empty(n)
+    xt = np.empty(n)
+    rows = 0
+    contact_steps = 0
+    n_steps = u_steps.size
+    for step in range(n_steps):
+        u = u_steps[step]
+        a, F, u_valve, q_supply = _rhs(x, rate1, u, c, friction_model)
+        if step % decimate == 0:
+            _record(out, rows, step * dt, x, a, F, u, u_valve, q_supply)
+            rows += 1
+        rk4_stage(xt, x, 0.5 * dt, rate1, n)
+        _rhs(xt, rate2, u, c, friction_model)
+        rk4_stage(xt, x, 0.5 * dt, rate2, n)
+        _rhs(xt, rate3, u, c, friction_model)
+        rk4_stage(xt, x, dt, rate3, n)
+        _rhs(xt, rate4, u, c, friction_model)
+        finite = rk4_update(x, dt, rate1, rate2, rate3, rate4, n)
+        contact, code = step_outcome(x, finite, c)
+        if contact:
+            contact_steps += 1
+        if code != 0:
+            return rows, contact_steps, step, code
+    u = u_steps[n_steps - 1]
+    a, F, u_valve, q_supply = _rhs(x, rate1, u, c, friction_model)
+    _record(out, rows, n_steps * dt, x, a, F, u, u_valve, q_supply)
+    return rows + 1, contact_steps, -1, 0
+
+
+def voltage_steps(t, u, dt: float, t_final: float | None = None) -> np.ndarray:
+    """The voltage over each step of ``dt`` from logged samples ``(t, u)``, held between them.
+
+    The run covers ``t[0]`` (which must be 0) to ``t_final`` (default the last
+    sample's time); step ``i`` takes the last sample at or before ``i dt``.
+
+    Raises
+    ------
+    ValueError
+        For times that do not start at 0 or do not increase, voltages that are
+        not finite, or a ``dt`` longer than the run.
+    """
+    t, u = np.asarray(t, dtype=float), np.asarray(u, dtype=float)
+    if t.ndim != 1 or t.shape != u.shape or t.size < 2:
+        raise ValueError(f"voltage: t and u must be two columns of the same length, at least "
+                         f"2 samples (got {t.size} and {u.size})")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(u))):
+        raise ValueError("voltage: t and u must be finite")
+    if abs(t[0]) > 1e-12:
+        raise ValueError(f"voltage: t must start at 0 (got t = {t[0]!r} s first)")
+    bad = np.flatnonzero(np.diff(t) <= 0)
+    if bad.size:
+        raise ValueError(f"voltage: t must increase; sample {bad[0] + 2} (t = {t[bad[0] + 1]!r} "
+                         f"s) does not")
+    end = float(t[-1]) if t_final is None else float(t_final)
+    if not (math.isfinite(end) and end > 0):
+        raise ValueError(f"t_final = {t_final!r}: must be positive and finite")
+    if not (math.isfinite(dt) and 0 < dt <= end):
+        raise ValueError(f"dt = {dt!r}: must be positive and at most the run's "
+                         f"{end:g} s")
+    n_steps = int(math.ceil(end / dt - 1e-9))
+    # a sample logged at t_k acts from the first step that starts at or after it
+    # (1e-9 of a step: a logged time that is a multiple of dt in decimal counts as on it)
+    index = np.searchsorted(t, (np.arange(n_steps) + 1e-9) * dt, side="right") - 1
+    return u[index]
+
+
+@dataclass(frozen=True)
+class OpenLoopRun:
+    """An open-loop run: the recorded signals over ``t``, how it ended."""
+
+    t: np.ndarray
+    signals: dict
+    dt: float
+    end_stop_steps: int
+    sim_wall_s: float
+    failure: str | None = None
+    notes: dict = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        """What a script reads: the span of the motion, the pressures, how the run ended."""
+        s = self.signals
+        return {"t_final": float(self.t[-1]), "dt": self.dt, "n_steps": int(round(self.t[-1]
+                                                                                / self.dt)),
+                "y_range_mm": [1e3 * float(np.min(s["y"])), 1e3 * float(np.max(s["y"]))],
+                "y_final_mm": 1e3 * float(s["y"][-1]),
+                "peak_speed_m_s": float(np.max(np.abs(s["v"]))),
+                "peak_pressure_pa": {"p1": float(np.max(s["p1"])), "p2": float(np.max(s["p2"]))},
+                "air_consumption_kg": float(s["m_air"][-1] - s["m_air"][0]),
+                "hit_end_stop": self.end_stop_steps > 0, "failure": self.failure,
+                "sim_wall_s": self.sim_wall_s, **self.notes}
+
+    def save(self, path) -> None:
+        """Write ``t`` and the signals to ``.csv`` (units in the header) or ``.npz``."""
+        from .bench_io import write_bytes_atomic, write_text_atomic
+        path = Path(path)
+        columns = {"t": self.t, **self.signals}
+        units = {"t": "s", **dict(OPEN_LOOP_SIGNALS)}
+        if path.suffix == ".npz":
+            buf = io.BytesIO()
+            np.savez(buf, **columns)
+            write_bytes_atomic(path, buf.getvalue())
+        elif path.suffix == ".csv":
+            buf = io.StringIO()
+            np.savetxt(buf, np.column_stack(list(columns.values())), delimiter=",", comments="",
+                       fmt="%.10g", header=",".join(f"{n} [{units[n]}]" for n in columns))
+            write_text_atomic(path, buf.getvalue())
+        else:
+            raise ValueError(f"out = {str(path)!r}: must end in .csv or .npz")
+
+
+def initial_plant_side(bench, y0=None, p1=None, p2=None, u0=0.0) -> np.ndarray:
+    """The plant side at rest at ``y0`` [m]: the pressures that hold it, unless given [Pa].
+
+    The spool (when the bench has one) starts at the first voltage ``u0``
+    [V], as after a long hold of it; the filters' states stay at rest.
+    """
+    from .closed_loop import initial_state
+    x0 = initial_state(bench, "fl-df", y0=y0)[:N_PLANT_SIDE].copy()
+    if p1 is not None:
+        x0[P1] = p1
+    if p2 is not None:
+        x0[P2] = p2
+    x0[XS] = u0
+    return x0
+
+
+def simulate_open_loop(bench, t, u, *, dt: float = 1e-4, decimate: int = 1, y0=None, p1=None,
+                       p2=None, t_final=None, friction: str = "continuous",
+                       raise_on_failure: bool = True) -> OpenLoopRun:
+    """Run ``bench``'s plant open loop under the voltage samples ``(t [s], u [V])``.
+
+    Parameters
+    ----------
+    bench : Bench
+    t, u : array_like
+        The voltage's samples, held between them; ``t`` from 0, increasing.
+    dt : float
+        RK4 step [s] (default 1e-4, the closed loops').
+    decimate : int
+        Record every ``decimate``-th step (and the final state).
+    y0, p1, p2 : float, optional
+        Initial position [m] (default mid-stroke) and pressures [Pa] (default
+        those that hold the piston there); the piston starts at rest.
+    t_final : float, optional
+        End of the run [s], default ``t[-1]``.
+    friction : str
+        ``"continuous"`` or ``"original"`` LuGre (:mod:`~pneumatic_ctrl.friction`).
+    raise_on_failure : bool
+        Raise :class:`~pneumatic_ctrl.errors.SimulationError` when the state
+        leaves the plant's limits (else the run so far, with ``failure`` set).
+    """
+    from .cylinder import friction_model_code
+    from .errors import SimulationError
+    from .limits import VIOLATIONS
+    from .packed import pack
+
+    if not (isinstance(decimate, int) and not isinstance(decimate, bool) and decimate >= 1):
+        raise ValueError(f"decimate = {decimate!r}: must be an integer >= 1")
+    steps = voltage_steps(t, u, dt, t_final)
+    x0 = initial_plant_side(bench, y0, p1, p2, float(steps[0]))
+    out = np.empty(((steps.size - 1) // decimate + 2, 1 + len(OPEN_LOOP_SIGNALS)))
+    start = time.perf_counter()
+    rows, contact, failed, code = run_open_loop(x0, steps, float(dt), decimate, pack(bench),
+                                                friction_model_code(friction), out)
+    wall = time.perf_counter() - start
+    out = out[:rows]
+    run = OpenLoopRun(out[:, 0].copy(), {n: out[:, i + 1].copy()
+                                         for i, (n, _) in enumerate(OPEN_LOOP_SIGNALS)},
+                      float(dt), int(contact), wall,
+                      None if failed < 0 else VIOLATIONS[code])
+    if failed >= 0 and raise_on_failure:
+        last = {n: float(run.signals[n][-1]) for n in ("y", "v", "p1", "p2", "z")}
+        raise SimulationError(VIOLATIONS[code], (failed + 1) * dt, last, run)
+    return run
