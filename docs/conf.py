@@ -770,6 +770,91 @@ def _identify_valve():
         f"{100 * (found / true - 1):+.2f} % off.", ""])
 
 
+def _identify_iso():
+    """The ISO 6358 ratings identified on an ISO rig (identify.rst), from the CLI."""
+    import dataclasses
+
+    from pneumatic_ctrl.bench_io import bench_to_toml, load_bench
+
+    catalogue = HERE / "examples" / "vertical_axis.toml"
+    start = load_bench(catalogue)
+    # the rig's valve rates otherwise than its catalogue says
+    truth = start.replace(valve=dataclasses.replace(start.valve, C=3.2e-8, b=0.38, m=0.6))
+    folder = GENERATED / "identify"
+    folder.mkdir(parents=True, exist_ok=True)
+    true_file, data, out = folder / "iso_rig.toml", folder / "iso_flow.csv", folder / "iso.toml"
+    _write(true_file, bench_to_toml(truth))
+    _run_cli(["experiment", "valve", "--config", str(true_file), "--out", str(data)])
+    text = _run_cli(["identify", "valve", "--law", "iso6358", "--config", str(catalogue),
+                     "--data", str(data), "--out", str(out)])[0]
+    text = text.replace(str(data), "iso_flow.csv").replace(str(out), "iso.toml")
+    found = load_bench(out).valve
+    rows = []
+    for name, unit in (("C", "m^3/(s Pa)"), ("b", "1"), ("m", "1")):
+        t, c, f = (getattr(v, name) for v in (truth.valve, start.valve, found))
+        rows.append([f"``{name}``", f"{c:.4g}", f"{t:.4g}", f"{f:.4g}",
+                     f"{100 * (f / t - 1):+.2f} %", unit])
+        if abs(f / t - 1) > 0.05:
+            raise RuntimeError(f"identify.rst: ISO {name} is {f} against the true {t}")
+    return "\n".join([
+        _code_block("pneumatic-ctrl experiment valve --config iso_rig.toml --out iso_flow.csv\n"
+                    "pneumatic-ctrl identify valve --law iso6358 --config "
+                    "docs/examples/vertical_axis.toml \\\n    --data iso_flow.csv --out iso.toml",
+                    "sh"),
+        _code_block(text),
+        _list_table("The ISO ratings: the catalogue's (the starting bench), the rig's, and "
+                    "identified", ["Rating", "catalogue", "rig", "identified", "error",
+                                   "unit"], rows), ""])
+
+
+def _identify_dynamic(kind):
+    """``identify model`` or ``identify presliding`` on the example rig, from the CLI."""
+    from pneumatic_ctrl.bench_io import bench_to_toml, load_bench
+    from pneumatic_ctrl.mismatch import apply_mismatch
+
+    rig_file = HERE / "examples" / "rig_bench.toml"
+    rig = load_bench(rig_file)
+    folder = GENERATED / "identify"
+    folder.mkdir(parents=True, exist_ok=True)
+    if kind == "model":
+        change, experiment, free = "M=x0.8,q_max=x1.15,sigma2=x1.5", "open-loop", "M,q_max,sigma2"
+        names = (("M", "cylinder", "kg"), ("q_max", "valve", "kg/s"),
+                 ("sigma2", "friction", "N s/m"))
+        goal = 0.01
+    else:
+        change, experiment, free = "sigma0=x0.5,sigma1=x2", "presliding", None
+        names = (("sigma0", "friction", "N/m"), ("sigma1", "friction", "N s/m"))
+        goal = 0.10
+    start = apply_mismatch(rig, change)
+    start_file, data = folder / f"start_{kind}.toml", folder / f"{kind}.csv"
+    out, fig = folder / f"rig_{kind}.toml", folder / f"{kind}_fit.png"
+    _write(start_file, bench_to_toml(start))
+    _run_cli(["experiment", experiment, "--config", str(rig_file), "--out", str(data)])
+    argv = ["identify", kind, "--config", str(start_file), "--data", str(data), "--out",
+            str(out), "--plot", str(fig)] + (["--free", free] if free else [])
+    text = _run_cli(argv)[0]
+    for path in (data, out, fig, start_file):
+        text = text.replace(str(path), path.name)
+    found = load_bench(out)
+    rows = []
+    for name, section, unit in names:
+        t, s0, f = (getattr(getattr(b, section), name) for b in (rig, start, found))
+        rows.append([f"``{name}``", f"{s0:.5g}", f"{t:.5g}", f"{f:.5g}",
+                     f"{100 * (f / t - 1):+.3f} %", unit])
+        if abs(f / t - 1) > goal:
+            raise RuntimeError(f"identify.rst: {name} is {f} against the true {t}")
+    shown = (f"pneumatic-ctrl experiment {experiment} --config docs/examples/rig_bench.toml "
+             f"--out {data.name}\npneumatic-ctrl identify {kind} --config {start_file.name} "
+             f"--data {data.name}" + (f" --free {free}" if free else "")
+             + f" \\\n    --out {out.name} --plot {fig.name}")
+    return "\n".join([
+        _code_block(shown, "sh"), _code_block(text),
+        _list_table(f"Starting bench ({change} of the rig), the rig, and identified",
+                    ["Value", "start", "rig", "identified", "error", "unit"], rows),
+        f".. image:: /generated/identify/{fig.name}",
+        "   :alt: measured and simulated position and pressures, and the residuals", ""])
+
+
 def _generate(app):
     sys.path.insert(0, str(HERE))
     from make_parameters import render
@@ -792,6 +877,9 @@ def _generate(app):
     _write(GENERATED / "sampling_numbers.rst", _sampling_numbers())
     _write(GENERATED / "identify_friction.rst", _identify_friction())
     _write(GENERATED / "identify_valve.rst", _identify_valve())
+    _write(GENERATED / "identify_iso.rst", _identify_iso())
+    _write(GENERATED / "identify_model.rst", _identify_dynamic("model"))
+    _write(GENERATED / "identify_presliding.rst", _identify_dynamic("presliding"))
     _write(GENERATED / "performance_numbers.rst", _performance())
     _write(GENERATED / "sampled_performance.rst", _sampled_performance())
     if (HERE / "parameter_table.inc").read_text() != render():

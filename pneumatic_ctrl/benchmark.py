@@ -8,7 +8,8 @@ from .closed_loop import Scenario
 from .paper import paper_bench
 from .simulate import simulate
 
-__all__ = ["run_benchmark", "run_startup", "run_sampled_benchmark", "SAMPLED_GOAL"]
+__all__ = ["run_benchmark", "run_startup", "run_sampled_benchmark", "SAMPLED_GOAL",
+           "run_identify_benchmark", "IDENTIFY_GOAL_S", "IDENTIFY_START"]
 
 
 def run_benchmark(*, t_final: float = 10.0, repeat: int = 5, progress=None,
@@ -86,6 +87,59 @@ def run_sampled_benchmark(*, t_final: float = 10.0, repeat: int = 5, sample_time
     return {"case": "fl-df", "t_final": t_final, "repeat": repeat, "sample_time": sample_time,
             "median_s": med, "ratios": ratios, "goal": SAMPLED_GOAL,
             "met": {name: r <= SAMPLED_GOAL for name, r in ratios.items()}, "runs_s": times}
+
+
+#: Longest wall time [s] of ``identify model`` with 3 free values on a 10 s run (the goal).
+IDENTIFY_GOAL_S = 60.0
+
+#: How the benchmark's starting bench differs from the rig (assumed: a payload guessed
+#: 20 % light, a valve rating 15 % high, the viscous friction 50 % high, as catalogue
+#: values can be).
+IDENTIFY_START = "M=x0.8,q_max=x1.15,sigma2=x1.5"
+
+
+def run_identify_benchmark(*, duration: float = 10.0, repeat: int = 3, progress=None,
+                           bench=None) -> dict:
+    """Wall time of ``identify model --free M,q_max,sigma2`` on a ``duration`` s logged run.
+
+    The run is ``experiment open-loop`` on ``bench`` (the true rig, default
+    the paper's); the fit starts from ``bench`` changed by
+    :data:`IDENTIFY_START`. One untimed fit first (it compiles, or loads the
+    cache), then ``repeat`` timed ones; the median is reported against
+    :data:`IDENTIFY_GOAL_S`, with each value's error against the truth.
+    """
+    import tempfile
+    import time
+    from pathlib import Path
+
+    from .experiments import write_columns
+    from .identify.model import identify_model
+    from .logged_runs import excitation_run
+    from .mismatch import apply_mismatch
+    from .params import Sensors
+    truth = (paper_bench() if bench is None else bench).replace(sensors=Sensors())
+    start = apply_mismatch(truth, IDENTIFY_START)
+    free = ("M", "q_max", "sigma2")
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "run.csv"
+        write_columns(path, excitation_run(truth, duration=duration, seed=0))
+        identify_model(path, start, free)             # compile or load the cache, untimed
+        walls = []
+        for i in range(repeat):
+            t0 = time.perf_counter()
+            fit = identify_model(path, start, free)
+            walls.append(time.perf_counter() - t0)
+            if progress is not None:
+                print(f"[{i + 1}/{repeat}] {walls[-1]:.2f} s, {fit.simulations} simulations",
+                      file=progress, flush=True)
+    true = {"M": truth.cylinder.M, "q_max": truth.valve.q_max, "sigma2": truth.friction.sigma2}
+    errors = {p.name: fit.value(p)[0][0] / true[p.name] - 1.0 for p in fit.free}
+    median = statistics.median(walls)
+    return {"duration": duration, "repeat": repeat, "free": list(free), "start": IDENTIFY_START,
+            "median_s": median, "walls_s": walls, "simulations": fit.simulations,
+            "per_simulation_s": median / fit.simulations, "goal_s": IDENTIFY_GOAL_S,
+            "met": median <= IDENTIFY_GOAL_S, "relative_errors": errors,
+            "nrmse": fit.nrmse}
 
 
 def _wall(argv) -> tuple:

@@ -344,7 +344,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "engine's real-time factor.")
     p.add_argument("--t-final", type=float, default=10.0, metavar="S",
                    help="simulated time per run [s] (default 10)")
-    p.add_argument("--repeat", type=int, default=5, metavar="N",
+    p.add_argument("--repeat", type=int, default=None, metavar="N",
                    help="runs of each engine; the median is reported (default 5)")
     which = p.add_mutually_exclusive_group()
     which.add_argument("--startup", action="store_true",
@@ -353,6 +353,10 @@ def build_parser() -> argparse.ArgumentParser:
     which.add_argument("--sampled", action="store_true",
                        help="instead, time FL-DF sampled at 1 ms with each estimator against "
                             "the continuous FL-DF, and check the goal (at most 1.2x)")
+    which.add_argument("--identify", action="store_true",
+                       help="instead, time identify model with 3 free values (M, q_max, "
+                            "sigma2) on a --t-final s logged run of --config, and check the "
+                            "goal (under 60 s); --repeat defaults to 3 here")
     _add_config(p)
     p.add_argument("--format", choices=("text", "json"), default="text")
     _add_quiet(p)
@@ -510,15 +514,21 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config(q)
     q.set_defaults(run=_cmd_identify_friction)
     q = targets.add_parser(
-        "valve", help="the eight cubics and q_max of Eq. 3 from steady flow tests",
-        description="Fit the valve of Eq. 3 to steady flow tests: columns process (fill1, "
-                    "exh1, fill2, exh2), u [V], p [Pa], q [kg/s]; for each process a pressure "
-                    "sweep at full opening and an opening sweep. ps, patm and u_max are the "
-                    "starting bench's (--config, default the paper's).")
+        "valve", help="the eight cubics and q_max of Eq. 3, or ISO 6358's C, b, m, from "
+                      "steady flow tests",
+        description="Fit the valve of Eq. 3 (or, with --law iso6358, the ISO 6358 ratings) "
+                    "to steady flow tests: columns process (fill1, exh1, fill2, exh2), u [V], "
+                    "p [Pa], q [kg/s]; for each process a pressure sweep at full opening and "
+                    "an opening sweep. ps, patm and u_max are the starting bench's (--config, "
+                    "default the paper's).")
     q.add_argument("--data", required=True, metavar="FILE.csv", help="the flow tests")
+    q.add_argument("--law", choices=("polynomial", "iso6358"), default="polynomial",
+                   help="the valve law to fit: Eq. 3's eight cubics and q_max (default), or "
+                        "ISO 6358's C, b and m (the dead zone and the leakage held at "
+                        "--config's)")
     q.add_argument("--out", metavar="BENCH.toml",
                    help="write the starting bench with the fitted valve (provenance names the "
-                        "data and q_max's standard error)")
+                        "data and each fitted value's standard error)")
     q.add_argument("--format", choices=("text", "json"), default="text")
     _add_config(q)
     q.set_defaults(run=_cmd_identify_valve)
@@ -538,6 +548,11 @@ def build_parser() -> argparse.ArgumentParser:
                         "--mismatch)")
     q.add_argument("--dt", type=float, default=1e-4, metavar="S",
                    help="RK4 step of the simulations [s] (default 1e-4)")
+    q.add_argument("--segment", type=float, default=1.0, metavar="S",
+                   help="simulate the run in pieces of S seconds, each from the state the "
+                        "data give at its start, so that a small model error drifts the "
+                        "position for one piece only (default 1); 0: in one piece from the "
+                        "rest at t = 0 (pure output error)")
     q.add_argument("--out", metavar="BENCH.toml",
                    help="write the starting bench with the fitted values (provenance names "
                         "the data and each standard error)")
@@ -960,6 +975,8 @@ def _cmd_reproduce(args):
 
 def _cmd_bench(args):
     from .benchmark import run_benchmark
+    if args.repeat is None:
+        args.repeat = 3 if args.identify else 5
     if args.repeat < 1:
         raise UsageError(f"--repeat {args.repeat}: must be at least 1")
     if not args.t_final > 0:
@@ -980,6 +997,21 @@ def _cmd_bench(args):
               f"numba's own start, a fresh process calling one cached compiled function, "
               f"takes {med['numba floor']:.3f} s: simulate is "
               f"{ratios['simulate / numba floor']:.2f}x that)")
+        return None
+    if args.identify:
+        from .benchmark import run_identify_benchmark
+        report = run_identify_benchmark(duration=args.t_final, repeat=args.repeat,
+                                        progress=_progress_stream(args), bench=_bench(args))
+        if args.format == "json":
+            return _print_json(report)
+        print(f"identify model --free {','.join(report['free'])} on a {report['duration']:g} s "
+              f"logged run, starting from the rig changed by {report['start']}; median of "
+              f"{report['repeat']} fits (compilation excluded)")
+        print(f"  wall time   {report['median_s']:.2f} s ({report['simulations']} simulations, "
+              f"{1e3 * report['per_simulation_s']:.1f} ms each; goal under "
+              f"{report['goal_s']:g} s: {'met' if report['met'] else 'NOT met'})")
+        print("  error against the rig: " + ", ".join(
+            f"{k} {100 * v:+.4f} %" for k, v in report["relative_errors"].items()))
         return None
     if args.sampled:
         from .benchmark import run_sampled_benchmark
@@ -1133,9 +1165,14 @@ def _cmd_identify_valve(args):
     if args.out:
         _check_out_file("--out", args.out, (".toml",))
     base = _bench(args)
+    if args.law == "iso6358":
+        from .identify.iso_valve import identified_iso_bench, identify_iso_valve, iso_valve_table
+        fitter, writer, table = identify_iso_valve, identified_iso_bench, iso_valve_table
+    else:
+        fitter, writer, table = identify_valve, identified_valve_bench, valve_table
     try:
-        fit = identify_valve(args.data, base)
-        bench = identified_valve_bench(fit, base) if args.out else None
+        fit = fitter(args.data, base)
+        bench = writer(fit, base) if args.out else None
     except (DataError, FitError) as exc:
         raise UsageError(f"--data {exc}") from None
     except ValueError as exc:
@@ -1145,7 +1182,7 @@ def _cmd_identify_valve(args):
         write_text_atomic(args.out, bench_to_toml(bench))
     if args.format == "json":
         return _print_json({**fit.as_dict(), "bench": args.out})
-    print(valve_table(fit))
+    print(table(fit))
     if args.out:
         print(f"  bench written to {args.out}")
 
@@ -1241,7 +1278,7 @@ def _fit_progress(args):
     return show
 
 
-def _run_model_fit(args, free):
+def _run_model_fit(args, free, segment=None):
     from .identify import DataError, FitError
     from .identify.model import identified_model_bench, identify_model, model_table
     if args.out:
@@ -1250,16 +1287,20 @@ def _run_model_fit(args, free):
         _check_out_file("--plot", args.plot, (".png", ".pdf", ".svg"))
     if not (math.isfinite(args.dt) and args.dt > 0):
         raise UsageError(f"--dt {args.dt!r}: must be positive and finite")
+    if segment is not None and not (math.isfinite(segment) and segment >= 0):
+        raise UsageError(f"--segment {segment!r}: must be >= 0 seconds (0: in one piece)")
     base = _bench(args)
     progress = _fit_progress(args)
     try:
-        fit = identify_model(args.data, base, free, dt=args.dt, progress=progress)
+        fit = identify_model(args.data, base, free, dt=args.dt, segment=segment,
+                             progress=progress)
     except (DataError, FitError) as exc:
         raise UsageError(f"--data {exc}") from None
     except ValueError as exc:
         message = str(exc)
-        raise UsageError(("--" + message) if message.startswith("free:") else
-                         f"--data {args.data}: {message}") from None
+        if message.startswith(("free:", "segment")):
+            raise UsageError("--" + message) from None
+        raise UsageError(f"--data {args.data}: {message}") from None
     finally:
         if progress is not None:
             sys.stderr.write("\r" + " " * 60 + "\r")
@@ -1285,10 +1326,12 @@ def _run_model_fit(args, free):
 
 
 def _cmd_identify_model(args):
-    return _run_model_fit(args, args.free)
+    return _run_model_fit(args, args.free, args.segment or None)
 
 
 def _cmd_identify_presliding(args):
+    # in one piece: below break-away the bristle deflection holds the force, and no
+    # reading gives it at a piece's start
     return _run_model_fit(args, ("sigma0", "sigma1"))
 
 

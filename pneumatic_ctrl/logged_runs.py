@@ -38,8 +38,12 @@ RUN_DEFAULTS = {
     "quantization": (5e-6, "m", "assumed: a 5 um encoder, as the other experiments'"),
     "hold": (0.5, "s", "assumed: the rig rests this long before the first move (the fit "
                        "reads its rest state there)"),
-    "move_time": ((0.4, 1.2), "s", "assumed: each move takes a time drawn in this range: "
-                                   "peak speeds of 0.1 to 1 m/s on a 1 m stroke"),
+    "peak_speed": ((0.05, 0.6), "m/s", "assumed: each move's peak speed is drawn in this "
+                                       "range, from near the Stribeck velocity of the seals "
+                                       "to well inside what the valve gives"),
+    "dwell": ((0.0, 0.3), "s", "assumed: after each move the reference rests for a time "
+                               "drawn in this range, so that the run holds stick-slip and "
+                               "break-away"),
     "span": ((0.25, 0.75), "1", "assumed: the moves' ends are drawn in this fraction of the "
                                 "stroke, clear of the end stops"),
 }
@@ -67,21 +71,31 @@ def _default(table, name, value):
     return table[name][0] if value is None else value
 
 
-def excitation_reference(L: float, duration: float, seed: int, *, hold=None, move_time=None,
-                         span=None):
+def excitation_reference(L: float, duration: float, seed: int, *, hold=None, peak_speed=None,
+                         dwell=None, span=None):
     """A random sequence of smooth moves (quintic, rest to rest) after a hold at mid-stroke.
 
-    Returns a :class:`~pneumatic_ctrl.references.SampledReference`.
+    Each move goes to a position drawn in ``span`` (a fraction of the stroke
+    ``L``) with a peak speed drawn in ``peak_speed`` (a quintic's is 1.875
+    times its mean), then rests for a time drawn in ``dwell``. Returns a
+    :class:`~pneumatic_ctrl.references.SampledReference`.
     """
     from .references import SampledReference
     hold = _default(RUN_DEFAULTS, "hold", hold)
-    lo_t, hi_t = _default(RUN_DEFAULTS, "move_time", move_time)
+    lo_v, hi_v = _default(RUN_DEFAULTS, "peak_speed", peak_speed)
+    lo_d, hi_d = _default(RUN_DEFAULTS, "dwell", dwell)
     lo_y, hi_y = _default(RUN_DEFAULTS, "span", span)
     rng = np.random.default_rng(seed)
     knots_t, knots_y = [0.0, hold], [L / 2, L / 2]
     while knots_t[-1] < duration:
-        knots_t.append(knots_t[-1] + rng.uniform(lo_t, hi_t))
-        knots_y.append(L * rng.uniform(lo_y, hi_y))
+        target = L * rng.uniform(lo_y, hi_y)
+        move = max(1.875 * abs(target - knots_y[-1]) / rng.uniform(lo_v, hi_v), 0.05)
+        knots_t.append(knots_t[-1] + move)
+        knots_y.append(target)
+        rest = rng.uniform(lo_d, hi_d)
+        if rest > 0.0:
+            knots_t.append(knots_t[-1] + rest)
+            knots_y.append(target)
     t = np.arange(0.0, knots_t[-1] + 1e-9, 0.01)
     y = np.empty_like(t)
     for i in range(len(knots_t) - 1):

@@ -114,11 +114,12 @@ def voltage_steps(t, u, dt: float, t_final: float | None = None) -> np.ndarray:
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(u))):
         raise ValueError("voltage: t and u must be finite")
     if abs(t[0]) > 1e-12:
-        raise ValueError(f"voltage: t must start at 0 (got t = {t[0]!r} s first)")
+        raise ValueError(f"voltage: t must start at 0 (got t = {float(t[0])!r} s first)")
     bad = np.flatnonzero(np.diff(t) <= 0)
     if bad.size:
-        raise ValueError(f"voltage: t must increase; sample {bad[0] + 2} (t = {t[bad[0] + 1]!r} "
-                         f"s) does not")
+        at = float(t[bad[0] + 1])
+        raise ValueError(f"voltage: t must increase; sample {bad[0] + 2} (t = {at!r} s) does "
+                         "not")
     end = float(t[-1]) if t_final is None else float(t_final)
     if not (math.isfinite(end) and end > 0):
         raise ValueError(f"t_final = {t_final!r}: must be positive and finite")
@@ -176,11 +177,13 @@ class OpenLoopRun:
             raise ValueError(f"out = {str(path)!r}: must end in .csv or .npz")
 
 
-def initial_plant_side(bench, y0=None, p1=None, p2=None, u0=0.0) -> np.ndarray:
-    """The plant side at rest at ``y0`` [m]: the pressures that hold it, unless given [Pa].
+def initial_plant_side(bench, y0=None, p1=None, p2=None, u0=0.0, v0=0.0,
+                       z0=0.0) -> np.ndarray:
+    """The plant side at ``y0`` [m] moving at ``v0`` [m/s], bristles at ``z0`` [m].
 
-    The spool (when the bench has one) starts at the first voltage ``u0``
-    [V], as after a long hold of it; the filters' states stay at rest.
+    The pressures [Pa] are the ones that hold the piston at rest there unless
+    given. The spool (when the bench has one) starts at the first voltage
+    ``u0`` [V], as after a long hold of it; the filters' states stay at rest.
     """
     from .closed_loop import initial_state
     x0 = initial_state(bench, "fl-df", y0=y0)[:N_PLANT_SIDE].copy()
@@ -188,12 +191,15 @@ def initial_plant_side(bench, y0=None, p1=None, p2=None, u0=0.0) -> np.ndarray:
         x0[P1] = p1
     if p2 is not None:
         x0[P2] = p2
+    x0[V] = v0
+    x0[Z] = z0
     x0[XS] = u0
     return x0
 
 
 def simulate_open_loop(bench, t, u, *, dt: float = 1e-4, decimate: int = 1, y0=None, p1=None,
-                       p2=None, t_final=None, friction: str = "continuous",
+                       p2=None, v0: float = 0.0, z0: float = 0.0, t_final=None,
+                       friction: str = "continuous",
                        raise_on_failure: bool = True) -> OpenLoopRun:
     """Run ``bench``'s plant open loop under the voltage samples ``(t [s], u [V])``.
 
@@ -208,7 +214,9 @@ def simulate_open_loop(bench, t, u, *, dt: float = 1e-4, decimate: int = 1, y0=N
         Record every ``decimate``-th step (and the final state).
     y0, p1, p2 : float, optional
         Initial position [m] (default mid-stroke) and pressures [Pa] (default
-        those that hold the piston there); the piston starts at rest.
+        those that hold the piston there).
+    v0, z0 : float
+        Initial speed [m/s] and bristle deflection [m] (default 0: at rest).
     t_final : float, optional
         End of the run [s], default ``t[-1]``.
     friction : str
@@ -225,7 +233,7 @@ def simulate_open_loop(bench, t, u, *, dt: float = 1e-4, decimate: int = 1, y0=N
     if not (isinstance(decimate, int) and not isinstance(decimate, bool) and decimate >= 1):
         raise ValueError(f"decimate = {decimate!r}: must be an integer >= 1")
     steps = voltage_steps(t, u, dt, t_final)
-    x0 = initial_plant_side(bench, y0, p1, p2, float(steps[0]))
+    x0 = initial_plant_side(bench, y0, p1, p2, float(steps[0]), v0, z0)
     out = np.empty(((steps.size - 1) // decimate + 2, 1 + len(OPEN_LOOP_SIGNALS)))
     start = time.perf_counter()
     rows, contact, failed, code = run_open_loop(x0, steps, float(dt), decimate, pack(bench),

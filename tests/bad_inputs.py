@@ -206,6 +206,11 @@ def _identify_files():
         "twice": "v,F,v\n0.1,20,0.1\n",
         "gauge": "process,u,p,q\n" + "".join(f"fill1,10,{p},0.01\n" for p in (-5e4, 1e5, 2e5, 3e5)),
         "grams": "process,u,p,q\n" + "".join(f"fill1,10,{p},60\n" for p in (2e5, 3e5, 4e5, 5e5)),
+        "run_back": "t,u,y,p1,p2\n" + "".join(f"{t},0,0.5,5e5,5e5\n" for t in (0, 0.001, 0.002,
+                                                                              0.002, 0.003)),
+        "run_mm": "t,u,y,p1,p2\n" + "".join(f"{i / 1000},0,500,5e5,5e5\n" for i in range(25)),
+        "run_bar": "t,u,y,p1,p2\n" + "".join(f"{i / 1000},0,0.5,5.1,5.1\n" for i in range(25)),
+        "voltage_late": "t,u\n0.5,0\n1.0,1\n",
     }
     paths = {}
     for name, text in texts.items():
@@ -368,5 +373,14 @@ CLI_CASES = [
     ("flows in g/s", ["identify", "valve", "--data", BAD_DATA["grams"]], 2, "flows up to 60 kg/s: are they in g/s or l/min?"),
     ("flow meter error of 100 %", ["experiment", "valve", "--out", "/tmp/pneumatic-ctrl-x.csv", "--noise-flow", "1"], 2, "--noise-flow 1.0: must lie in [0, 1)"),
     ("experiment with negative noise", ["experiment", "steady-velocity", "--out", "/tmp/pneumatic-ctrl-x.csv", "--noise-pressure", "-1"], 2, "--noise-pressure -1.0: must be >= 0 and finite"),
+    ("a logged run whose time goes back", ["identify", "model", "--free", "M", "--data", BAD_DATA["run_back"]], 2, "line 5: t = 0.002 does not increase (the row before has 0.002)"),
+    ("a logged run in mm", ["identify", "model", "--free", "M", "--data", BAD_DATA["run_mm"]], 2, "y reaches 500: positions in m are expected (mm given?)"),
+    ("a logged run in bar", ["identify", "model", "--free", "M", "--data", BAD_DATA["run_bar"]], 2, "p1 falls to 5.1: absolute pressures in Pa are expected"),
+    ("a free value that is not the plant's", ["identify", "model", "--free", "wc_position", "--data", BAD_DATA["run_mm"]], 2, "--free: 'wc_position' is not a numeric field of the plant"),
+    ("a negative segment", ["identify", "model", "--free", "M", "--segment", "-1", "--data", BAD_DATA["run_mm"]], 2, "--segment -1.0: must be >= 0 seconds"),
+    ("a logged voltage that starts late", ["simulate", "--voltage", BAD_DATA["voltage_late"]], 2, "t must start at 0 (got t = 0.5 s first)"),
+    ("an open-loop run with a reference", ["simulate", "--voltage", BAD_DATA["voltage_late"], "--move", "0.2,0.4,1"], 2, "--move with --voltage: an open-loop run has no controller"),
+    ("simulate with neither a controller nor a voltage", ["simulate"], 2, "--controller is required (or --voltage FILE.csv for an open-loop run)"),
+    ("a logged run of no length", ["experiment", "open-loop", "--out", "/tmp/pneumatic-ctrl-x.csv", "--duration", "0"], 2, "--duration 0.0: must be positive and finite"),
     ("study of an unknown controller", ["study", "estimators", "--out", "/tmp/pneumatic-ctrl-study-bad", "--controllers", "fl-df,pid"], 2, "--controllers 'pid': must be among"),
 ]

@@ -73,3 +73,55 @@ def test_bad_flow_data(tmp_path, rig):
         write_table(tmp_path / "b.csv", cols)
         with pytest.raises(DataError, match=fragment.replace("?", r"\?").replace("(", r"\(")):
             identify_valve(tmp_path / "b.csv", rig)
+
+
+# --- ISO 6358 ratings (identify valve --law iso6358) ---
+
+AXIS = RIG.parent / "vertical_axis.toml"
+
+
+@pytest.fixture(scope="module")
+def iso_rig():
+    """An ISO 6358 rig whose ratings differ from the bench file it is identified from."""
+    axis = load_bench(AXIS)
+    return axis, axis.replace(valve=dataclasses.replace(axis.valve, C=3.2e-8, b=0.38, m=0.6))
+
+
+def test_iso_ratings_are_found_from_a_bench_that_differs(tmp_path, iso_rig):
+    from pneumatic_ctrl.identify.iso_valve import identify_iso_valve
+    start, truth = iso_rig
+    write_table(tmp_path / "iso.csv", valve_flow_tests(truth, seed=0))
+    fit = identify_iso_valve(tmp_path / "iso.csv", start)
+    assert fit.valve.C == pytest.approx(3.2e-8, rel=0.01)
+    assert fit.valve.b == pytest.approx(0.38, abs=0.015)
+    assert fit.valve.m == pytest.approx(0.6, abs=0.015)
+    # the starting bench's dead zone and leakage are kept
+    assert fit.valve.C_leak == start.valve.C_leak and fit.valve.u_dead == start.valve.u_dead
+
+
+def test_iso_fit_from_the_command_line_writes_its_provenance(tmp_path, capsys, iso_rig):
+    start, truth = iso_rig
+    data, out = tmp_path / "iso.csv", tmp_path / "iso.toml"
+    write_table(data, valve_flow_tests(truth, seed=2))
+    assert main(["identify", "valve", "--law", "iso6358", "--config", str(AXIS), "--data",
+                 str(data), "--out", str(out)]) == 0
+    assert "l/(s bar)" in capsys.readouterr().out
+    found = load_bench(out)
+    assert found.valve.law == "iso6358"
+    assert found.valve.C == pytest.approx(3.2e-8, rel=0.01)
+    text = out.read_text()
+    assert text.count("by identify valve --law iso6358 (standard error") == 3
+
+
+@pytest.mark.slow
+def test_iso_standard_errors_cover_the_truth(tmp_path, iso_rig):
+    from pneumatic_ctrl.identify.iso_valve import identify_iso_valve
+    start, truth = iso_rig
+    hits = {"C": 0, "b": 0, "m": 0}
+    for seed in range(50):
+        write_table(tmp_path / "v.csv", valve_flow_tests(truth, seed=seed))
+        fit = identify_iso_valve(tmp_path / "v.csv", start)
+        for name in hits:
+            lo, hi = fit.result.interval(name)
+            hits[name] += lo <= getattr(truth.valve, name) <= hi
+    assert min(hits.values()) >= 43, hits

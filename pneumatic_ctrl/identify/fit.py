@@ -57,11 +57,14 @@ class FitResult:
 
 
 def fit_least_squares(residual, x0, names, *, lower=None, upper=None,
-                      max_nfev: int = 2000) -> FitResult:
+                      max_nfev: int = 2000, jac="2-point", tol: float = 1e-12) -> FitResult:
     """Fit ``residual(x) -> array`` from ``x0``; raise :class:`FitError` unless it converged.
 
     Parameters are scaled by the Jacobian (``x_scale="jac"``) so that forces
     of tens of newtons and velocities of millimetres per second are fitted alike.
+    ``jac`` is :func:`~scipy.optimize.least_squares`'s: a callable
+    ``jac(x) -> array`` when the caller knows a cheaper way to the Jacobian.
+    ``tol`` is its ``xtol``, ``ftol`` and ``gtol``.
     """
     from scipy.optimize import least_squares
 
@@ -74,7 +77,7 @@ def fit_least_squares(residual, x0, names, *, lower=None, upper=None,
     lo = np.full(p, -np.inf) if lower is None else np.asarray(lower, dtype=float)
     hi = np.full(p, np.inf) if upper is None else np.asarray(upper, dtype=float)
     sol = least_squares(residual, x0, bounds=(lo, hi), x_scale="jac", max_nfev=max_nfev,
-                        xtol=1e-12, ftol=1e-12, gtol=1e-12)
+                        xtol=tol, ftol=tol, gtol=tol, jac=jac)
     if not sol.success or not np.all(np.isfinite(sol.x)):
         raise FitError(f"the fit did not converge: cost {sol.cost:.6g} after {sol.nfev} "
                        f"evaluations ({sol.message})")

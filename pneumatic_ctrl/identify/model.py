@@ -13,6 +13,10 @@ and pressures come closest to the measured ones, by least squares.
   bristle deflection zero. The two pressures at ``t = 0`` are fitted with the
   free values (from their means over that window): a small error in them
   drifts the simulated piston as much as a wrong mass does.
+* **Segments.** By default the run is simulated in 1 s pieces, each from the
+  state the data give at its start (multiple shooting), so that a small error
+  of the model (a valve identified from noisy flow tests) drifts the simulated
+  position for one piece only; ``segment=None`` simulates it in one piece.
 * **Weights.** Each signal's residual is divided by a scale: first its
   standard deviation over the run (so that metres and pascals weigh alike),
   then, for a second fit from the first one's result, the RMS residual the
@@ -42,7 +46,7 @@ import numpy as np
 from .data import DataError, read_columns
 from .fit import FitError, fit_least_squares
 
-__all__ = ["REST_WINDOW", "MODEL_SIGNALS", "FreeParameter", "ModelFit", "free_parameters",
+__all__ = ["REST_WINDOW", "DEFAULT_SEGMENT", "MODEL_SIGNALS", "FreeParameter", "ModelFit", "free_parameters",
            "read_run", "identify_model", "identified_model_bench", "model_table"]
 
 #: The measured signals the fit compares, with their units.
@@ -60,13 +64,13 @@ _NOT_IN_THE_PLANT = ("filters", "sensors")
 #: Bounds of each factor on its starting value: a fit that runs to one of them says so.
 _FACTOR_BOUNDS = (0.02, 50.0)
 
-#: The two nuisance values fitted with the free ones: the chamber pressures at t = 0, as
-#: offsets [kPa] on their means over the rest window. Without them, the 0.14 kPa the
-#: sensor noise leaves on those means biased the mass by 0.17 % in a test whose standard
-#: error was 0.005 %.
-_STARTING = ("p1(0)", "p2(0)")
-_PA = 1e3
-_START_RANGE = 50.0
+#: The nuisance values fitted with the free ones: the state at the start of the run (the
+#: pressures) and of each later segment (position, speed and pressures), as offsets on what
+#: the data say there, each in a unit of its size and within a range. Without the
+#: pressures, the 0.14 kPa the sensor noise leaves on their means over the rest window
+#: biased the mass by 0.17 % in a one-piece fit whose standard error was 0.005 %; without
+#: the position and speed, a segmented fit's errors were up to 10 standard errors.
+_NUISANCE = {"y": (1e-6, 50.0), "v": (1e-3, 50.0), "p1": (1e3, 50.0), "p2": (1e3, 50.0)}
 
 
 @dataclass(frozen=True)
@@ -186,6 +190,7 @@ class ModelFit:
     wall_s: float = 0.0
     dt: float = 1e-4
     starting_pressures: tuple = ()   # the fitted p1, p2 at t = 0 [Pa]
+    segments: int = 1                # pieces the run was simulated in
 
     def value(self, p: FreeParameter) -> tuple:
         """``(values, stderrs)`` of ``p``'s fields (a group: its factor and the factor's error)."""
@@ -209,7 +214,8 @@ class ModelFit:
                                     for j, b in enumerate(names)} for i, a in enumerate(names)},
                 "nrmse": self.nrmse, "nrmse_start": self.nrmse_start,
                 "cost": self.result.cost, "simulations": self.simulations,
-                "wall_s": self.wall_s, "dt": self.dt, "points": self.result.n}
+                "wall_s": self.wall_s, "dt": self.dt, "points": self.result.n,
+                "segments": self.segments}
 
 
 def _rest_state(run):
@@ -218,7 +224,72 @@ def _rest_state(run):
             float(np.mean(run["p2"][:n0])))
 
 
-def identify_model(path, bench, free, *, dt: float = 1e-4, progress=None) -> ModelFit:
+#: Length [s] of the pieces ``identify model`` simulates the run in, each from the state the
+#: data give at its start. Measured, on the README's chained example (a valve and a
+#: friction identified before, 10 s at 1 kHz, M, q_max and sigma2 free): in one piece the
+#: fit left M 4.4 % off with an NRMSE of 14 % on y; in 2 s pieces 3.2 % and 1.6 %; in 1 s
+#: pieces 1.0 % and 0.8 %. On a run the model explains exactly, 1 s pieces left M 0.001 %
+#: off, one piece 0.0005 %: the states read off the data are noisier than the model's own.
+DEFAULT_SEGMENT = 1.0
+
+#: Most residual evaluations (each a simulation of the run) a fit may take before it is
+#: said not to converge (assumed: the fits of the docs and tests take 20 to 60; a fit
+#: that needs more is stuck, and at 50 ms a simulation this stops it within a minute or so).
+_MAX_EVALUATIONS = 200
+
+#: Relative tolerances of the fit (least_squares' xtol, ftol, gtol). Assumed: 1e-8; the
+#: simulations' finite-difference Jacobian is not good to the 1e-12 the static fits use,
+#: and a fit that asked for it wandered 200 iterations on a plateau of cost.
+_TOLERANCE = 1e-8
+
+#: Samples each side of a segment's start over which its state is read off the data
+#: (assumed: +/-10 ms at 1 kHz; a local quadratic for the position, lines for the pressures).
+_LOCAL = 10
+
+
+def segment_bounds(t, segment, y=None, v_moving: float = 0.0) -> list:
+    """``[(i0, i1), ...]``: the runs of samples the pieces of about ``segment`` [s] cover.
+
+    A piece after the first starts at the first sample from ``k segment`` on at
+    which the piston moves faster than ``v_moving`` [m/s] (its speed from the
+    positions ``y`` 10 samples each side): there the bristles are at their
+    steady deflection, which the data then give. At rest, stuck, they hold any
+    force below break-away, which no reading gives. A boundary with no such
+    sample before the next one is dropped (the pieces join).
+    """
+    n = t.size
+    if segment is None:
+        return [(0, n)]
+    if not (np.isfinite(segment) and segment > 0):
+        raise ValueError(f"segment = {segment!r}: must be positive and finite [s]")
+    wanted = np.searchsorted(t, np.arange(segment, t[-1], segment), side="left")
+    speed = np.zeros(n)
+    if y is not None and n > 2 * _LOCAL:
+        i = np.arange(_LOCAL, n - _LOCAL)
+        speed[i] = np.abs((y[i + _LOCAL] - y[i - _LOCAL]) / (t[i + _LOCAL] - t[i - _LOCAL]))
+    starts = [0]
+    for k, a in enumerate(wanted):
+        limit = wanted[k + 1] if k + 1 < len(wanted) else n
+        moving = np.flatnonzero(speed[a:limit] > v_moving)
+        if moving.size:
+            i0 = int(a + moving[0])
+            if i0 - starts[-1] >= 2 * _LOCAL + 1 and n - i0 >= 2 * _LOCAL + 1:
+                starts.append(i0)
+    return [(a, b) for a, b in zip(starts, starts[1:] + [n])]
+
+
+def _local_state(run, i0):
+    """``(y, v, p1, p2)`` at sample ``i0`` from fits over the samples around it."""
+    lo, hi = max(i0 - _LOCAL, 0), min(i0 + _LOCAL + 1, run["t"].size)
+    tc = run["t"][lo:hi] - run["t"][i0]
+    c2, c1, c0 = np.polyfit(tc, run["y"][lo:hi], 2)
+    p1 = np.polyval(np.polyfit(tc, run["p1"][lo:hi], 1), 0.0)
+    p2 = np.polyval(np.polyfit(tc, run["p2"][lo:hi], 1), 0.0)
+    return float(c0), float(c1), float(p1), float(p2)
+
+
+def identify_model(path, bench, free, *, dt: float = 1e-4, segment=DEFAULT_SEGMENT,
+                   progress=None) -> ModelFit:
     """Fit the ``free`` values of ``bench`` to the logged run in ``path``.
 
     Parameters
@@ -232,6 +303,17 @@ def identify_model(path, bench, free, *, dt: float = 1e-4, progress=None) -> Mod
         The values to fit (:func:`free_parameters`).
     dt : float
         Step [s] of the simulations (default 1e-4).
+    segment : float or None
+        Simulate the run in pieces of this length [s] (default
+        :data:`DEFAULT_SEGMENT`), each from the state read off the data at its
+        start (multiple shooting): a small error of the model then drifts the
+        simulated position for one piece, not for the whole run. ``None``: in
+        one piece from the rest state (pure output error). A piece starts
+        where the piston moves faster than twice the Stribeck velocity
+        (:func:`segment_bounds`); its position and speed come from a quadratic
+        fit of the position over +/-10 samples, its pressures from lines (all
+        four are fitted too), its bristles from the steady deflection at that
+        speed.
     progress : callable, optional
         Called after each simulation with ``(count, cost)``.
 
@@ -240,29 +322,45 @@ def identify_model(path, bench, free, *, dt: float = 1e-4, progress=None) -> Mod
     DataError, FitError, ValueError
         Bad data, a fit that does not converge (with its cost and count), bad names.
     """
+    from ..friction import steady_friction_continuous
     from ..open_loop import simulate_open_loop
+    from ..packed import pack
 
-    run = read_run(path)
     free = free_parameters(bench, free)
+    run = read_run(path)
     t, u = run["t"], run["u"]
-    y0, p10, p20 = _rest_state(run)
+    bounds = segment_bounds(t, segment, run["y"], 2.0 * bench.friction.v_S)
+    y_rest, p1_rest, p2_rest = _rest_state(run)
+    starts = [(y_rest, 0.0, p1_rest, p2_rest)] + [_local_state(run, a) for a, _ in bounds[1:]]
     names = [n for n, _ in MODEL_SIGNALS]
     measured = {n: run[n] for n in names}
+    k, n_seg = len(free), len(bounds)
+    # (segment, state) of each nuisance value, after the k free ones: the run starts at rest
+    nuisance = [(0, "p1"), (0, "p2")] + [(j, s) for j in range(1, n_seg) for s in _NUISANCE]
     count = [0]
 
     def simulate(x):
         try:
-            b = bench_with(bench, free, x[:len(free)])
+            b = bench_with(bench, free, x[:k])
         except ValueError:
             return None                      # a factor the bench refuses: no simulation
-        r = simulate_open_loop(b, t, u, dt=dt, y0=y0, p1=p10 + _PA * x[-2],
-                               p2=p20 + _PA * x[-1], raise_on_failure=False)
-        out = {}
-        for n in names:
-            s = r.signals[n]
-            # a run that failed holds its last value: the residual stays finite and large
-            out[n] = np.interp(t, r.t, s) if r.failure is None else np.interp(
-                t, r.t, s, right=s[-1])
+        c = pack(b)
+        offsets = [dict.fromkeys(_NUISANCE, 0.0) for _ in bounds]
+        for (j, state), value in zip(nuisance, x[k:]):
+            offsets[j][state] = _NUISANCE[state][0] * value
+        out = {n: np.empty(t.size) for n in names}
+        for (a, e), (y0, v0, p10, p20), d in zip(bounds, starts, offsets):
+            v0 = v0 + d["v"]
+            # a piece starts moving (segment_bounds) or at the rest of t = 0: the bristles
+            # are at their steady deflection, 0 at rest
+            z0 = steady_friction_continuous(v0, c) / b.friction.sigma0 if v0 != 0.0 else 0.0
+            ts = t[a:e] - t[a]
+            r = simulate_open_loop(b, ts, u[a:e], dt=dt, y0=y0 + d["y"], v0=v0, z0=z0,
+                                   p1=p10 + d["p1"], p2=p20 + d["p2"], raise_on_failure=False)
+            for n in names:
+                s = r.signals[n]
+                # a run that failed holds its last value: the residual stays finite and large
+                out[n][a:e] = np.interp(ts, r.t, s, right=s[-1])
         return out
 
     def residual_for(scales):
@@ -278,18 +376,68 @@ def identify_model(path, bench, free, *, dt: float = 1e-4, progress=None) -> Mod
             return r
         return residual
 
+    # The Jacobian by forward differences, as least_squares' own, but a segment's state
+    # moves only its own residuals: one simulation perturbs a state in every segment at
+    # once, so a Jacobian costs k + 5 simulations however many segments there are.
+    m = len(nuisance)
+    groups = [[i] for i in range(k)] + [
+        [k + col for col, (_, s) in enumerate(nuisance) if s == state]
+        for state in ("p1", "p2", "y", "v")]
+    groups = [g for g in groups if g]
+    rows = {}
+    for col, (j, _) in enumerate(nuisance):
+        a, e = bounds[j]
+        rows[k + col] = np.concatenate([i * t.size + np.arange(a, e) for i in range(len(names))])
+
+    def jacobian_for(residual):
+        def jac(x):
+            r0 = residual(x)
+            J = np.zeros((r0.size, x.size))
+            for group in groups:
+                xp = x.copy()
+                h = {i: 1.4901161193847656e-08 * max(1.0, abs(x[i])) for i in group}
+                for i in group:
+                    xp[i] = x[i] + h[i]
+                dr = residual(xp) - r0
+                for i in group:
+                    if i < k:
+                        J[:, i] = dr / h[i]
+                    else:
+                        J[rows[i], i] = dr[rows[i]] / h[i]
+            return J
+        return jac
+
     start = time.perf_counter()
     spread = {n: float(np.std(measured[n])) or 1.0 for n in names}
-    k = len(free)
-    lo = np.concatenate([np.full(k, _FACTOR_BOUNDS[0]), np.full(2, -_START_RANGE)])
-    hi = np.concatenate([np.full(k, _FACTOR_BOUNDS[1]), np.full(2, _START_RANGE)])
-    label = [p.name for p in free] + list(_STARTING)
-    x0 = np.concatenate([np.ones(k), np.zeros(2)])
-    first = fit_least_squares(residual_for(spread), x0, label, lower=lo, upper=hi)
+    lo = np.concatenate([np.full(k, _FACTOR_BOUNDS[0]),
+                         [-_NUISANCE[state][1] for _, state in nuisance]])
+    hi = np.concatenate([np.full(k, _FACTOR_BOUNDS[1]),
+                         [_NUISANCE[state][1] for _, state in nuisance]])
+    label = [p.name for p in free] + [f"{state}@{j}" for j, state in nuisance]
+    x0 = np.concatenate([np.ones(k), np.zeros(m)])
+    guess = x0.copy()
+    if n_seg > 1:
+        # From the starting bench, the pieces' states soak up what the values should
+        # explain, and the fit can stop in a minimum of them (one 4 s run stopped with M
+        # 3.2 % off and three starting positions at their bounds): start from the fit in
+        # one piece instead, which is close when the model is and a few % off when not.
+        try:
+            whole = identify_model(path, bench, [p.name for p in free], dt=dt, segment=None,
+                                   progress=progress)
+            guess[:k] = whole.factors
+            count[0] += whole.simulations
+        except FitError:
+            pass
+    r1 = residual_for(spread)
+    first = fit_least_squares(r1, guess, label, lower=lo, upper=hi, jac=jacobian_for(r1),
+                              max_nfev=_MAX_EVALUATIONS, tol=_TOLERANCE)
     sim = simulate(first.values)
     noise = {n: float(np.sqrt(np.mean((sim[n] - measured[n]) ** 2))) or spread[n]
              for n in names}
-    second = fit_least_squares(residual_for(noise), first.values, label, lower=lo, upper=hi)
+    r2 = residual_for(noise)
+    second = fit_least_squares(r2, first.values, label, lower=lo, upper=hi,
+                               jac=jacobian_for(r2), max_nfev=_MAX_EVALUATIONS,
+                               tol=_TOLERANCE)
     wall = time.perf_counter() - start
     at_bound = [p.name for p, f in zip(free, second.values)
                 if not (lo[0] * 1.0001 < f < hi[0] * 0.9999)]
@@ -307,8 +455,9 @@ def identify_model(path, bench, free, *, dt: float = 1e-4, progress=None) -> Mod
     return ModelFit(str(path), free, second.values[:k].copy(), second, nrmse(best),
                     nrmse(at_start) if at_start is not None else {}, t, measured, best,
                     count[0], wall, float(dt),
-                    tuple(float(v) for v in (p10 + _PA * second.values[-2],
-                                             p20 + _PA * second.values[-1])))
+                    tuple(float(v) for v in (p1_rest + _NUISANCE["p1"][0] * second.values[k],
+                                             p2_rest + _NUISANCE["p2"][0] * second.values[k + 1])),
+                    segments=n_seg)
 
 
 def identified_model_bench(fit: ModelFit, bench):
@@ -330,7 +479,9 @@ def identified_model_bench(fit: ModelFit, bench):
 
 def model_table(fit: ModelFit) -> str:
     """The fit as text: each value with its error and interval, the correlations, the NRMSE."""
-    lines = [f"Model fitted to {fit.source} ({fit.t[-1]:g} s, {fit.t.size} samples): "
+    pieces = (f", simulated in {fit.segments} pieces" if fit.segments > 1 else
+              ", simulated in one piece")
+    lines = [f"Model fitted to {fit.source} ({fit.t[-1]:g} s, {fit.t.size} samples{pieces}): "
              f"{fit.simulations} simulations in {fit.wall_s:.1f} s",
              f"  {'value':10} {'start':>12} {'fitted':>12} {'std error':>11}  95 % interval"]
     for p in fit.free:

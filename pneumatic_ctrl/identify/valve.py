@@ -35,7 +35,7 @@ from .data import DataError, read_columns
 from .fit import FitError
 
 __all__ = ["ValveFit", "identify_valve", "identified_valve_bench", "valve_table",
-           "fill1_normalisation"]
+           "fill1_normalisation", "read_flow_tests", "law_residuals"]
 
 _PROCESSES = ("fill1", "exh1", "fill2", "exh2")
 
@@ -96,18 +96,20 @@ def fill1_normalisation(bench) -> float:
     return float(np.polyval(bench.valve.fp_fill1[::-1], x0))
 
 
-def identify_valve(path, bench) -> ValveFit:
-    """Fit Eq. 3 to the flow tests in ``path`` on the rig ``bench`` (its ``ps``, ``patm``, ``u_max``).
+def read_flow_tests(path, bench) -> dict:
+    """The flow tests in ``path``: ``process`` (array of str), ``u``, ``p``, ``q``, and ``full``.
+
+    ``full`` marks the points at full opening. Each process must have a
+    pressure sweep at full opening (4 points or more) and an opening sweep (3
+    or more); the values are checked against the rig ``bench``'s ``u_max``,
+    ``ps`` and ``patm`` for a unit slip.
 
     Raises
     ------
     DataError
-        Missing columns, an unknown process, a process without both sweeps.
-    FitError
-        Too few points, or a fit that gives no flow at full opening.
+        Missing columns, an unknown process, a process without both sweeps,
+        values in another unit.
     """
-    from ..valve_fit import fit_valve_polynomials
-
     cols = read_columns(path, required=("u", "p", "q"), words=("process",),
                         alternatives="process,u,p,q (process one of fill1, exh1, fill2, exh2)")
     process = np.array(cols["process"])
@@ -130,19 +132,58 @@ def identify_valve(path, bench) -> ValveFit:
         raise DataError(f"{path}: flows up to {np.max(np.abs(q)):g} kg/s: are they in g/s or "
                         "l/min? The column q is a mass flow in kg/s")
     full = np.abs(u) >= u_max * (1 - 1e-9)
-    pressure_curves, opening_curves = {}, {}
     for name in _PROCESSES:
         mine = process == name
-        sweep_p, sweep_u = mine & full, mine & ~full
-        n_p, n_u = np.count_nonzero(sweep_p), np.count_nonzero(sweep_u)
+        n_p, n_u = np.count_nonzero(mine & full), np.count_nonzero(mine & ~full)
         if n_p < 4 or n_u < 3:
             raise DataError(f"{path}: process {name} has {n_p} point{'' if n_p == 1 else 's'} at "
                             f"full opening and {n_u} below it: each "
                             "process needs a pressure sweep at full opening (4 or more) and an "
                             "opening sweep (3 or more)")
-        pressure_curves[name] = (p[sweep_p], q[sweep_p])
-        # the opening sweep, with the full-opening point at its pressure if logged
-        opening_curves[name] = (u[sweep_u], q[sweep_u])
+    return {"process": process, "u": u, "p": p, "q": q, "full": full}
+
+
+def law_residuals(rig, data) -> dict:
+    """RMS residual of ``rig``'s valve law on each process, relative to its largest flow.
+
+    The other chamber is held at the mid pressure, as in the tests.
+    """
+    from ..packed import pack
+    from ..valve import valve_flows
+    c = pack(rig)
+    sup = rig.supply
+    mid = 0.5 * (sup.patm + sup.ps)
+    rms = {}
+    for name, chamber in (("fill1", 1), ("exh1", 1), ("fill2", 2), ("exh2", 2)):
+        mine = data["process"] == name
+        q = data["q"][mine]
+        model = np.array([valve_flows(ui, pi if chamber == 1 else mid,
+                                      mid if chamber == 1 else pi, c)[chamber - 1]
+                          for ui, pi in zip(data["u"][mine], data["p"][mine])])
+        rms[name] = float(np.sqrt(np.mean(((model - q) / np.max(np.abs(q))) ** 2)))
+    return rms
+
+
+def identify_valve(path, bench) -> ValveFit:
+    """Fit Eq. 3 to the flow tests in ``path`` on the rig ``bench`` (its ``ps``, ``patm``, ``u_max``).
+
+    Raises
+    ------
+    DataError
+        As :func:`read_flow_tests`.
+    FitError
+        Too few points, or a fit that gives no flow at full opening.
+    """
+    from ..valve_fit import fit_valve_polynomials
+
+    data = read_flow_tests(path, bench)
+    process, u, p, q, full = (data[k] for k in ("process", "u", "p", "q", "full"))
+    sup, u_max = bench.supply, bench.valve.u_max
+    pressure_curves, opening_curves = {}, {}
+    for name in _PROCESSES:
+        mine = process == name
+        pressure_curves[name] = (p[mine & full], q[mine & full])
+        opening_curves[name] = (u[mine & ~full], q[mine & ~full])
     q_max, q_max_err = _q_max(*pressure_curves["fill1"], sup.ps, sup.patm)
     scale = fill1_normalisation(bench)
     q_max, q_max_err = q_max / scale, q_max_err / scale
@@ -159,18 +200,7 @@ def identify_valve(path, bench) -> ValveFit:
     if isinstance(bench.valve, ServoValve):
         valve = dataclasses.replace(valve, bandwidth_hz=bench.valve.bandwidth_hz,
                                     damping=bench.valve.damping)
-    rms = {}
-    rig = bench.replace(valve=valve)
-    from ..packed import pack
-    from ..valve import valve_flows
-    c = pack(rig)
-    mid = 0.5 * (sup.patm + sup.ps)
-    for name, chamber in (("fill1", 1), ("exh1", 1), ("fill2", 2), ("exh2", 2)):
-        mine = process == name
-        model = np.array([valve_flows(ui, pi if chamber == 1 else mid,
-                                      mid if chamber == 1 else pi, c)[chamber - 1]
-                          for ui, pi in zip(u[mine], p[mine])])
-        rms[name] = float(np.sqrt(np.mean(((model - q[mine]) / np.max(np.abs(q[mine]))) ** 2)))
+    rms = law_residuals(bench.replace(valve=valve), data)
     return ValveFit(str(path), valve, q_max, q_max_err, rms,
                     {"process": process, "u": u, "p": p, "q": q})
 
