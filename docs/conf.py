@@ -9,6 +9,8 @@ directives that run the package.
 
 import math
 import sys
+
+import numpy as np
 from pathlib import Path
 
 import matplotlib
@@ -855,6 +857,87 @@ def _identify_dynamic(kind):
         "   :alt: measured and simulated position and pressures, and the residuals", ""])
 
 
+#: The robustness page's uncertainty: the same for every controller.
+ROBUSTNESS_SPEC = """[scenario]
+controller = "fl-df"
+t_final = 10.0
+
+[plant.M]                    # the payload: 3.66 kg +/- 10 %
+distribution = "normal"
+mean = 3.66
+std = 0.366
+bounds = [2.0, 6.0]
+
+[plant.friction_scale]       # all five LuGre forces together, a factor of about 1.5 either way
+distribution = "lognormal"
+median = 1.0
+sigma = 0.2
+
+[plant.valve_scale]          # the valve's flow rating, +/- 10 %
+distribution = "uniform"
+low = 0.9
+high = 1.1
+"""
+
+#: Runs per controller on the robustness page (small, to build in seconds).
+ROBUSTNESS_RUNS = 40
+
+
+def _robustness():
+    """The robustness page's numbers and figures: a Monte Carlo per controller, a sweep."""
+    import tomllib
+
+    from pneumatic_ctrl.montecarlo import run_montecarlo, run_sweep, spec_from_dict
+    from pneumatic_ctrl.montecarlo.study import read_runs
+    from pneumatic_ctrl.plots import plot_histograms
+
+    folder = GENERATED / "robustness"
+    folder.mkdir(parents=True, exist_ok=True)
+    _write(folder / "spec.toml", ROBUSTNESS_SPEC)
+    data = tomllib.loads(ROBUSTNESS_SPEC)
+    rows, results = [], {}
+    for name in ("fl-df", "fl-pd", "pva", "smc"):
+        data["scenario"]["controller"] = name
+        spec = spec_from_dict(data, source="spec.toml")
+        s = run_montecarlo(spec, ROBUSTNESS_RUNS, folder / name, seed=0)
+        rms = read_runs(folder / name / "runs.csv")["rms_error_mm"]
+        results[name] = rms
+        r = s["rms_error_mm"]
+        rows.append([name.upper(), f"{r['median']:.2f}", f"{r['mean']:.2f}", f"{r['p95']:.2f}",
+                     f"{r['worst']:.2f}", f"{s['failed']} of {s['runs']}"])
+    plot_histograms(results, folder / "histograms.png",
+                    title=f"RMS error of {ROBUSTNESS_RUNS} runs each, the same draws")
+    data["scenario"]["controller"] = "fl-df"
+    data["scenario"]["t_final"] = 4.0
+    spec = spec_from_dict(data, source="spec.toml")
+    sweep = run_sweep(spec, "friction_scale=0.5:2:7,M=2.5:8:7", folder / "sweep")
+    failed = sweep["failed"]
+    grid = read_runs(folder / "sweep" / "runs.csv")
+    bad = [o != "ok" for o in grid["outcome"]]
+    if any(bad):
+        k = np.asarray(grid["friction_scale"])[bad]
+        m = np.asarray(grid["M"])[bad]
+        where = (f" All of them have a friction factor of {k.max():.3g} or less (FL-DF "
+                 "compensates more friction than the plant has) and a mass from "
+                 f"{m.min():.3g} to {m.max():.3g} kg; the first reads "
+                 f"``{grid['outcome'][bad.index(True)]}``.")
+    else:
+        where = ""
+    ok = np.isfinite(grid["rms_error_mm"])
+    return "\n".join([
+        _list_table(f"RMS position error [mm] over {ROBUSTNESS_RUNS} runs of 10 s, the same "
+                    "draws for every controller", ["Controller", "median", "mean", "p95",
+                                                   "worst", "failed"], rows),
+        ".. image:: /generated/robustness/histograms.png",
+        "   :alt: histograms of the RMS error, one per controller", "",
+        f"The sweep below ran {sweep['runs']} points (4 s each); {failed} failed "
+        f"(marked with a cross).{where} Over the points that finished, the RMS error went "
+        f"from {np.min(grid['rms_error_mm'][ok]):.3g} to "
+        f"{np.max(grid['rms_error_mm'][ok]):.3g} mm.", "",
+        ".. image:: /generated/robustness/sweep/heatmap.png",
+        "   :alt: FL-DF's RMS error over the friction factor and the mass", ""])
+
+
 def _generate(app):
     sys.path.insert(0, str(HERE))
     from make_parameters import render
@@ -880,6 +963,7 @@ def _generate(app):
     _write(GENERATED / "identify_iso.rst", _identify_iso())
     _write(GENERATED / "identify_model.rst", _identify_dynamic("model"))
     _write(GENERATED / "identify_presliding.rst", _identify_dynamic("presliding"))
+    _write(GENERATED / "robustness_numbers.rst", _robustness())
     _write(GENERATED / "performance_numbers.rst", _performance())
     _write(GENERATED / "sampled_performance.rst", _sampled_performance())
     if (HERE / "parameter_table.inc").read_text() != render():

@@ -9,7 +9,8 @@ from .paper import paper_bench
 from .simulate import simulate
 
 __all__ = ["run_benchmark", "run_startup", "run_sampled_benchmark", "SAMPLED_GOAL",
-           "run_identify_benchmark", "IDENTIFY_GOAL_S", "IDENTIFY_START"]
+           "run_identify_benchmark", "IDENTIFY_GOAL_S", "IDENTIFY_START",
+           "run_montecarlo_benchmark", "MONTECARLO_GOAL"]
 
 
 def run_benchmark(*, t_final: float = 10.0, repeat: int = 5, progress=None,
@@ -140,6 +141,61 @@ def run_identify_benchmark(*, duration: float = 10.0, repeat: int = 3, progress=
             "per_simulation_s": median / fit.simulations, "goal_s": IDENTIFY_GOAL_S,
             "met": median <= IDENTIFY_GOAL_S, "relative_errors": errors,
             "nrmse": fit.nrmse}
+
+
+#: Largest ratio of a Monte Carlo's wall time on W workers to ``runs x single run / W``.
+MONTECARLO_GOAL = 1.25
+
+#: The benchmark's uncertainty (assumed: the mass and the Coulomb friction, as the spec
+#: example of the docs).
+_MONTECARLO_SPEC = {
+    "scenario": {"controller": "fl-df", "t_final": 10.0},
+    "plant": {"M": {"distribution": "normal", "mean": 3.66, "std": 0.3},
+              "F_C": {"distribution": "uniform", "low": 20.0, "high": 40.0}},
+}
+
+
+def run_montecarlo_benchmark(*, runs: int = 1000, workers: int = 2, repeat: int = 5,
+                             progress=None) -> dict:
+    """Wall time of ``runs`` Monte Carlo runs of the paper's 10 s FL-DF on ``workers`` workers.
+
+    In one process: first ``repeat`` single runs, serially, each timed whole
+    (drawing its bench, simulating, summarising: what a worker does per run);
+    then the Monte Carlo on a ``LocalCluster``, its start-up (the cluster and
+    each worker loading the compiled engine) timed apart. Reports the ratio of
+    the Monte Carlo's wall time to ``runs x median single run / workers``
+    against :data:`MONTECARLO_GOAL`.
+    """
+    import tempfile
+    import time
+
+    from .montecarlo.runs import draw_values, run_values
+    from .montecarlo.spec import build_scenario, spec_from_dict
+    from .montecarlo.study import _warm, run_montecarlo
+    spec = spec_from_dict(_MONTECARLO_SPEC, source="benchmark")
+    scenario = build_scenario(spec.scenario)
+    _warm(spec, scenario)
+    axes = [(d.paths, d.is_scale) for d in spec.plant]
+    single = []
+    for i in range(repeat):
+        values, _ = draw_values(spec, 0, i)
+        t0 = time.perf_counter()
+        run_values(spec.bench, scenario, [(p, s, v) for (p, s), v in zip(axes, values)], [],
+                   spec.dt, spec.decimate)
+        single.append(time.perf_counter() - t0)
+        if progress is not None:
+            print(f"[single {i + 1}/{repeat}] {single[-1]:.4f} s", file=progress, flush=True)
+    one = statistics.median(single)
+    with tempfile.TemporaryDirectory() as out:
+        summary = run_montecarlo(spec, runs, out, seed=0, workers=workers, progress=progress)
+    ideal = runs * one / workers
+    ratio = summary["wall_s"] / ideal
+    return {"runs": runs, "workers": workers, "single_run_s": one, "single_runs_s": single,
+            "ideal_s": ideal, "wall_s": summary["wall_s"], "startup_s": summary["startup_s"],
+            "ratio": ratio, "efficiency": 1.0 / ratio, "goal": MONTECARLO_GOAL,
+            "met": ratio <= MONTECARLO_GOAL, "batch_size": summary["batch_size"],
+            "engine": summary["engine"], "runs_per_s": summary["runs_per_s"],
+            "failed": summary["failed"]}
 
 
 def _wall(argv) -> tuple:

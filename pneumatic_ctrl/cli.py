@@ -7,6 +7,7 @@ import dataclasses
 import json
 import math
 import sys
+from pathlib import Path
 
 from .bench_io import BenchFileError, bench_to_toml, load_bench
 from .declared_names import controller_names, estimator_names
@@ -357,6 +358,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="instead, time identify model with 3 free values (M, q_max, "
                             "sigma2) on a --t-final s logged run of --config, and check the "
                             "goal (under 60 s); --repeat defaults to 3 here")
+    which.add_argument("--montecarlo", action="store_true",
+                       help="instead, time 1000 Monte Carlo runs of the paper's 10 s FL-DF "
+                            "on 2 Dask workers against 1000 single runs / 2, and check the "
+                            "goal (at most 1.25x); the dask extra")
     _add_config(p)
     p.add_argument("--format", choices=("text", "json"), default="text")
     _add_quiet(p)
@@ -583,6 +588,47 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config(q)
     _add_quiet(q)
     q.set_defaults(run=_cmd_identify_presliding)
+
+    for name in ("montecarlo", "sweep"):
+        if name == "montecarlo":
+            p = sub.add_parser(
+                "montecarlo", help="many closed-loop runs with bench values drawn at random",
+                description="Run the spec's scenario --runs times, each on a plant whose "
+                            "values are drawn from the spec's distributions (the controller "
+                            "keeps the nominal bench unless the spec draws its values too). "
+                            "Write runs.csv (a row per run, streamed in run order), "
+                            "summary.json, histogram.png and worst_run.png into --out.")
+            p.add_argument("--runs", type=int, required=True, metavar="N",
+                           help="number of runs")
+            p.add_argument("--seed", type=int, default=0, metavar="S",
+                           help="seed: run i draws from its own stream of it, so the same "
+                                "seed gives the same runs.csv whatever the workers (default 0)")
+        else:
+            p = sub.add_parser(
+                "sweep", help="the closed loop over a grid of one or two bench values",
+                description="Run the spec's scenario at every point of a grid of one or two "
+                            "bench values (the spec's distributions are not drawn). Write "
+                            "runs.csv, summary.json, heatmap.png (a curve for one axis) and "
+                            "worst_run.png into --out.")
+            p.add_argument("--grid", required=True, metavar="NAME=LO:HI:N[,NAME=LO:HI:N]",
+                           help="the axes: a field by its bench-file name, or mass_scale, "
+                                "friction_scale, valve_scale (a factor), from LO to HI in N "
+                                "steps, e.g. friction_scale=0.5:2:16,M=3:10:16")
+        p.add_argument("--spec", required=True, metavar="SPEC.toml",
+                       help="the scenario and the distributions ([scenario], [plant.FIELD], "
+                            "[controller.FIELD]; docs: robustness)")
+        p.add_argument("--workers", type=int, default=1, metavar="W",
+                       help="1: serially in this process, without Dask (default); W > 1: a "
+                            "Dask LocalCluster of W worker processes (the dask extra)")
+        p.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run on an existing Dask cluster (tcp://host:8786) instead")
+        p.add_argument("--batch", type=int, default=None, metavar="N",
+                       help="runs per task (default: 4 tasks per worker at least, at most 25 "
+                            "runs each)")
+        p.add_argument("--out", required=True, metavar="DIR", help="folder for the results")
+        p.add_argument("--format", choices=("text", "json"), default="text")
+        _add_quiet(p)
+        p.set_defaults(run=_cmd_montecarlo if name == "montecarlo" else _cmd_sweep)
 
     p = sub.add_parser("params", help="print a bench as TOML, with each value's provenance",
                        description="Print a bench as TOML (the paper's by default), each value "
@@ -998,6 +1044,28 @@ def _cmd_bench(args):
               f"takes {med['numba floor']:.3f} s: simulate is "
               f"{ratios['simulate / numba floor']:.2f}x that)")
         return None
+    if args.montecarlo:
+        from .benchmark import run_montecarlo_benchmark
+        try:
+            import dask.distributed  # noqa: F401
+        except ImportError:
+            raise UsageError("--montecarlo needs Dask: pip install 'pneumatic-ctrl[dask]' "
+                             "(or '.[dask]' in a checkout)") from None
+        report = run_montecarlo_benchmark(repeat=args.repeat, progress=_progress_stream(args))
+        if args.format == "json":
+            return _print_json(report)
+        print(f"Monte Carlo of FL-DF, 10 s each: {report['runs']} runs on "
+              f"{report['workers']} workers ({report['engine']}, {report['batch_size']} runs "
+              "per task)")
+        print(f"  single run    {report['single_run_s']:.4f} s (median of {args.repeat}, "
+              "serial, in this process)")
+        print(f"  ideal         {report['ideal_s']:.2f} s  (runs x single run / workers)")
+        print(f"  measured      {report['wall_s']:.2f} s  ({report['ratio']:.3f}x the ideal, "
+              f"parallel efficiency {100 * report['efficiency']:.0f} %; goal at most "
+              f"{report['goal']:g}x: {'met' if report['met'] else 'NOT met'})")
+        print(f"  start-up      {report['startup_s']:.2f} s apart (the cluster, and each "
+              "worker loading the compiled engine)")
+        return None
     if args.identify:
         from .benchmark import run_identify_benchmark
         report = run_identify_benchmark(duration=args.t_final, repeat=args.repeat,
@@ -1298,7 +1366,7 @@ def _run_model_fit(args, free, segment=None):
         raise UsageError(f"--data {exc}") from None
     except ValueError as exc:
         message = str(exc)
-        if message.startswith(("free:", "segment")):
+        if message.startswith(("free", "segment")):
             raise UsageError("--" + message) from None
         raise UsageError(f"--data {args.data}: {message}") from None
     finally:
@@ -1333,6 +1401,88 @@ def _cmd_identify_presliding(args):
     # in one piece: below break-away the bristle deflection holds the force, and no
     # reading gives it at a piece's start
     return _run_model_fit(args, ("sigma0", "sigma1"))
+
+
+def _study_inputs(args):
+    from .montecarlo import SpecError, load_spec
+    if args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: at least 1")
+    if args.batch is not None and args.batch < 1:
+        raise UsageError(f"--batch {args.batch}: at least 1")
+    if args.scheduler and args.workers != 1:
+        raise UsageError("--scheduler and --workers: the cluster at the address has its own "
+                         "workers; give one of them")
+    try:
+        spec = load_spec(args.spec)
+    except (SpecError, BenchFileError) as exc:
+        raise UsageError(f"--spec {exc}") from None
+    _check_out_dir("--out", args.out)
+    return spec
+
+
+def _run_study(args, call):
+    from .montecarlo.executors import DaskMissing, SchedulerUnreachable
+    if args.workers > 1 or args.scheduler:
+        try:
+            import dask.distributed  # noqa: F401
+        except ImportError:
+            raise UsageError(f"--workers {args.workers}: more than one worker needs Dask: "
+                             "pip install 'pneumatic-ctrl[dask]' (or '.[dask]' in a checkout), "
+                             "or run with --workers 1") from None
+    try:
+        return call()
+    except (DaskMissing, SchedulerUnreachable) as exc:
+        flag = f"--scheduler {args.scheduler}" if args.scheduler else f"--workers {args.workers}"
+        raise UsageError(f"{flag}: {exc}") from None
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _print_study(summary, args, what):
+    if args.format == "json":
+        return _print_json(summary)
+    r = summary["rms_error_mm"]
+    print(f"{what}: {summary['runs']} runs, {summary['engine']}")
+    if r:
+        print(f"  RMS error  mean {r['mean']:.3f} mm, median {r['median']:.3f} mm, "
+              f"p95 {r['p95']:.3f} mm, worst {r['worst']:.3f} mm")
+    print(f"  failed     {summary['failed']} of {summary['runs']} "
+          f"({100 * summary['fraction_failed']:.1f} %)")
+    print(f"  wall time  {summary['wall_s']:.2f} s for the runs ({summary['runs_per_s']:.1f} "
+          f"runs/s), start-up {summary['startup_s']:.2f} s apart")
+    worst = summary.get("worst_run")
+    if worst:
+        print(f"  worst run  {worst['run']}: " + ", ".join(
+            f"{k} = {v:.4g}" for k, v in worst["values"].items()))
+    figure = summary.get("histogram") or summary.get("heatmap")
+    print(f"  wrote {args.out}/runs.csv, summary.json, {Path(figure).name}"
+          + (", worst_run.png" if summary.get("worst_run_figure") else ""))
+
+
+def _cmd_montecarlo(args):
+    from .montecarlo import run_montecarlo
+    if args.runs < 1:
+        raise UsageError(f"--runs {args.runs}: at least 1")
+    if args.seed < 0:
+        raise UsageError(f"--seed {args.seed}: must be >= 0")
+    spec = _study_inputs(args)
+    summary = _run_study(args, lambda: run_montecarlo(
+        spec, args.runs, args.out, seed=args.seed, workers=args.workers,
+        scheduler=args.scheduler, batch=args.batch, progress=_progress_stream(args)))
+    return _print_study(summary, args, "Monte Carlo")
+
+
+def _cmd_sweep(args):
+    from .montecarlo import SpecError, parse_grid, run_sweep
+    spec = _study_inputs(args)
+    try:
+        grid = parse_grid(args.grid, spec.bench)
+    except SpecError as exc:
+        raise UsageError(f"--grid {exc}") from None
+    summary = _run_study(args, lambda: run_sweep(
+        spec, grid, args.out, workers=args.workers, scheduler=args.scheduler,
+        batch=args.batch, progress=_progress_stream(args)))
+    return _print_study(summary, args, "Sweep")
 
 
 def _cmd_params(args):

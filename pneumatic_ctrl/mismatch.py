@@ -14,7 +14,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
-__all__ = ["ALIASES", "parse_mismatch", "apply_mismatch", "mismatch_fields"]
+__all__ = ["ALIASES", "parse_mismatch", "apply_mismatch", "mismatch_fields", "field_paths",
+           "with_fields"]
 
 #: Short names for the usual studies -> the fields they scale together (``valve``: the
 #: flow rating its law declares, ``q_max`` for the paper's, ``C`` for ISO 6358).
@@ -61,6 +62,38 @@ def mismatch_fields(bench) -> dict:
         for path in paths:
             names[path] = path
     return names
+
+
+def field_paths(bench, name: str, *, what: str = "mismatch field",
+                exclude: tuple = ()) -> tuple:
+    """The ``"section.field"`` paths ``name`` stands for: a field's own, or an alias's.
+
+    Raises
+    ------
+    ValueError
+        Naming ``name`` as ``what``, for a name that is no numeric field of
+        ``bench`` (listing the aliases and the field names); the fields of
+        the sections in ``exclude`` are left out.
+    """
+    fields = {n: p for n, p in mismatch_fields(bench).items()
+              if p.split(".")[0] not in exclude}
+    if name in ALIASES:
+        return _alias(bench, name)
+    if name in fields:
+        return (fields[name],)
+    raise ValueError(f"{what} {name!r}: not a numeric field of this bench; use "
+                     f"{', '.join(ALIASES)} or a field name "
+                     f"({', '.join(sorted(n for n in fields if '.' not in n))})")
+
+
+def with_fields(bench, updates: dict):
+    """``bench`` with each ``"section.field": value`` of ``updates`` (the sections validate)."""
+    sections = {}
+    for path, value in updates.items():
+        section, field = path.split(".")
+        sections.setdefault(section, {})[field] = value
+    return bench.replace(**{s: dataclasses.replace(getattr(bench, s), **values)
+                            for s, values in sections.items()})
 
 
 def parse_mismatch(text: str) -> tuple:
@@ -110,17 +143,9 @@ def apply_mismatch(bench, changes):
     """
     if isinstance(changes, str):
         changes = parse_mismatch(changes)
-    fields = mismatch_fields(bench)
     updates = {}
     for name, op, value in changes:
-        if name in ALIASES:
-            paths = _alias(bench, name)
-        elif name in fields:
-            paths = (fields[name],)
-        else:
-            raise ValueError(f"mismatch field {name!r}: not a numeric field of this bench; "
-                             f"use {', '.join(ALIASES)} or a field name "
-                             f"({', '.join(sorted(n for n in fields if '.' not in n))})")
+        paths = field_paths(bench, name)
         for path in paths:
             section, field = path.split(".")
             old = updates.get(path, getattr(getattr(bench, section), field))
@@ -128,19 +153,9 @@ def apply_mismatch(bench, changes):
                 raise ValueError(f"mismatch field {name!r}: {path} is 0 on this bench, and a "
                                  "relative change or a factor leaves it 0")
             updates[path] = old * value if op == "x" else old * (1.0 + value)
-    sections = {}
-    for path, value in updates.items():
-        section, field = path.split(".")
-        sections.setdefault(section, {})[field] = value
-    replaced = {}
     said = ",".join(f"{n}={'x' if op == 'x' else ('+' if v >= 0 else '')}{v:g}"
                     for n, op, v in changes)
-    for section, values in sections.items():
-        try:
-            replaced[section] = dataclasses.replace(getattr(bench, section), **values)
-        except ValueError as exc:
-            raise ValueError(f"mismatch {said}: the plant would have {exc}") from None
     try:
-        return bench.replace(**replaced)
+        return with_fields(bench, updates)
     except ValueError as exc:
         raise ValueError(f"mismatch {said}: the plant would have {exc}") from None

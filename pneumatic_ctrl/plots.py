@@ -15,7 +15,8 @@ from .bench_io import write_bytes_atomic
 from .controllers import get_controller
 
 __all__ = ["plot_fig3", "plot_fig4", "plot_fig5", "plot_fig6", "plot_run", "plot_estimator_errors",
-           "plot_estimates", "plot_friction_fit", "plot_open_loop", "plot_model_fit"]
+           "plot_estimates", "plot_friction_fit", "plot_open_loop", "plot_model_fit",
+           "plot_rms_histogram", "plot_sweep", "plot_histograms"]
 
 
 def _save(fig, path):
@@ -350,4 +351,73 @@ def plot_model_fit(fit, path):
     axes[-1][1].set_xlabel("time [s]")
     fitted = ", ".join(p.name for p in fit.free)
     fig.suptitle(f"Output-error fit of {fitted} to {len(t)} samples")
+    _save(fig, path)
+
+
+def plot_rms_histogram(rms, path, *, title="RMS error"):
+    """A Monte Carlo's histogram of the runs' RMS error [mm] (the runs that finished)."""
+    ok = np.asarray(rms)[np.isfinite(rms)]
+    fig = Figure(figsize=(8, 5), layout="constrained")
+    ax = fig.subplots()
+    if ok.size:
+        ax.hist(ok, bins=min(max(ok.size // 5, 5), 50), color="tab:blue", alpha=0.8)
+        for q, style, label in ((50, "-", "median"), (95, "--", "95th percentile")):
+            v = float(np.percentile(ok, q))
+            ax.axvline(v, color="k", ls=style, lw=1.0, label=f"{label} {v:.3g} mm")
+        ax.legend(fontsize=8)
+    failed = np.size(rms) - ok.size
+    ax.set_xlabel("RMS position error [mm]")
+    ax.set_ylabel("runs")
+    ax.set_title(title + (f" ({failed} failed, not shown)" if failed else ""))
+    ax.grid(True, alpha=0.3)
+    _save(fig, path)
+
+
+def plot_histograms(results, path, *, title="RMS error"):
+    """Histograms side by side, one per controller: ``results`` maps a label to RMS arrays."""
+    names = list(results)
+    fig = Figure(figsize=(3.2 * len(names), 4), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(names), sharey=True))
+    for ax, name in zip(axes, names):
+        rms = np.asarray(results[name])
+        ok = rms[np.isfinite(rms)]
+        color = get_controller(name).color if name in _controller_names() else None
+        if ok.size:
+            ax.hist(ok, bins=min(max(ok.size // 4, 5), 30), color=color, alpha=0.85)
+            ax.axvline(float(np.median(ok)), color="k", lw=1.0)
+        ax.set_title(f"{name}: median {np.median(ok):.3g} mm" if ok.size else name, fontsize=9)
+        ax.set_xlabel("RMS error [mm]")
+        ax.grid(True, alpha=0.3)
+    axes[0].set_ylabel("runs")
+    fig.suptitle(title)
+    _save(fig, path)
+
+
+def _controller_names():
+    from .controllers import CONTROLLERS
+    return CONTROLLERS
+
+
+def plot_sweep(axes_def, rms, path, *, title="RMS error over the grid"):
+    """A sweep's figure: RMS [mm] along one axis, or a heat map over two."""
+    fig = Figure(figsize=(8, 6), layout="constrained")
+    ax = fig.subplots()
+    if len(axes_def) == 1:
+        (name, _, values, _), = axes_def
+        ax.plot(values, rms, "o-", color="tab:blue")
+        ax.set_xlabel(name)
+        ax.set_ylabel("RMS position error [mm]")
+        ax.grid(True, alpha=0.3)
+    else:
+        (nx, _, vx, _), (ny, _, vy, _) = axes_def
+        mesh = ax.pcolormesh(vx, vy, np.asarray(rms).T, shading="nearest", cmap="viridis")
+        fig.colorbar(mesh, ax=ax, label="RMS position error [mm]")
+        bad = ~np.isfinite(np.asarray(rms).T)
+        if bad.any():
+            yy, xx = np.nonzero(bad)
+            ax.plot(vx[xx], vy[yy], "rx", ms=8, label="failed")
+            ax.legend(fontsize=8)
+        ax.set_xlabel(nx)
+        ax.set_ylabel(ny)
+    ax.set_title(title)
     _save(fig, path)

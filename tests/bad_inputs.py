@@ -224,6 +224,29 @@ def _identify_files():
 
 BAD_DATA = _identify_files()
 
+
+def _spec_files():
+    """Small Monte Carlo specs, good and bad, written once under tests/data/montecarlo/."""
+    folder = Path(__file__).parent / "data" / "montecarlo"
+    head = '[scenario]\ncontroller = "fl-df"\nt_final = 0.2\n'
+    texts = {
+        "good": head + '[plant.M]\ndistribution = "normal"\nmean = 3.66\nstd = 0.3\n',
+        "unknown": head + '[plant.weight]\ndistribution = "normal"\nmean = 3.66\nstd = 0.3\n',
+        "negative": head + '[plant.M]\ndistribution = "normal"\nmean = 3.66\nstd = 2.0\n',
+        "no_controller": '[scenario]\nt_final = 1.0\n',
+    }
+    paths = {}
+    for name, text in texts.items():
+        path = folder / f"{name}.toml"
+        if not path.exists() or path.read_text() != text:
+            folder.mkdir(parents=True, exist_ok=True)
+            path.write_text(text)
+        paths[name] = str(path)
+    return paths
+
+
+SPECS = _spec_files()
+
 PYTHON_CASES = [
     ("negative piston area", _replace("cylinder", A1=-4.19e-4), ValueError, "Cylinder.A1 = -0.000419: must be positive"),
     ("zero dead volume V10", _replace("cylinder", V10=0.0), ValueError, "Cylinder.V10 = 0.0: must be positive"),
@@ -376,11 +399,17 @@ CLI_CASES = [
     ("a logged run whose time goes back", ["identify", "model", "--free", "M", "--data", BAD_DATA["run_back"]], 2, "line 5: t = 0.002 does not increase (the row before has 0.002)"),
     ("a logged run in mm", ["identify", "model", "--free", "M", "--data", BAD_DATA["run_mm"]], 2, "y reaches 500: positions in m are expected (mm given?)"),
     ("a logged run in bar", ["identify", "model", "--free", "M", "--data", BAD_DATA["run_bar"]], 2, "p1 falls to 5.1: absolute pressures in Pa are expected"),
-    ("a free value that is not the plant's", ["identify", "model", "--free", "wc_position", "--data", BAD_DATA["run_mm"]], 2, "--free: 'wc_position' is not a numeric field of the plant"),
+    ("a free value that is not the plant's", ["identify", "model", "--free", "wc_position", "--data", BAD_DATA["run_mm"]], 2, "--free 'wc_position': not a numeric field of this bench"),
     ("a negative segment", ["identify", "model", "--free", "M", "--segment", "-1", "--data", BAD_DATA["run_mm"]], 2, "--segment -1.0: must be >= 0 seconds"),
     ("a logged voltage that starts late", ["simulate", "--voltage", BAD_DATA["voltage_late"]], 2, "t must start at 0 (got t = 0.5 s first)"),
     ("an open-loop run with a reference", ["simulate", "--voltage", BAD_DATA["voltage_late"], "--move", "0.2,0.4,1"], 2, "--move with --voltage: an open-loop run has no controller"),
     ("simulate with neither a controller nor a voltage", ["simulate"], 2, "--controller is required (or --voltage FILE.csv for an open-loop run)"),
+    ("a Monte Carlo of no runs", ["montecarlo", "--spec", SPECS["good"], "--runs", "0", "--out", "/tmp/pneumatic-ctrl-mc"], 2, "--runs 0: at least 1"),
+    ("a spec that names no field of the bench", ["montecarlo", "--spec", SPECS["unknown"], "--runs", "2", "--out", "/tmp/pneumatic-ctrl-mc"], 2, "plant.weight: 'weight': not a numeric field of this bench"),
+    ("a spec that can draw a negative mass", ["montecarlo", "--spec", SPECS["negative"], "--runs", "2", "--out", "/tmp/pneumatic-ctrl-mc"], 2, "can draw cylinder.M = -8.34 (at its 6-sigma or range end), which the bench refuses"),
+    ("a spec without a controller", ["montecarlo", "--spec", SPECS["no_controller"], "--runs", "2", "--out", "/tmp/pneumatic-ctrl-mc"], 2, "[scenario] must name a controller"),
+    ("a sweep with three axes", ["sweep", "--spec", SPECS["good"], "--grid", "M=3:4:2,F_C=20:30:2,F_S=40:50:2", "--out", "/tmp/pneumatic-ctrl-mc"], 2, "one or two axes"),
+    ("no workers", ["montecarlo", "--spec", SPECS["good"], "--runs", "2", "--workers", "0", "--out", "/tmp/pneumatic-ctrl-mc"], 2, "--workers 0: at least 1"),
     ("a logged run of no length", ["experiment", "open-loop", "--out", "/tmp/pneumatic-ctrl-x.csv", "--duration", "0"], 2, "--duration 0.0: must be positive and finite"),
     ("study of an unknown controller", ["study", "estimators", "--out", "/tmp/pneumatic-ctrl-study-bad", "--controllers", "fl-df,pid"], 2, "--controllers 'pid': must be among"),
 ]

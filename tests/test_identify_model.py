@@ -85,7 +85,7 @@ def test_an_alias_is_fitted_as_one_factor(logged, rig):
 
 
 def test_free_names_are_checked(rig):
-    with pytest.raises(ValueError, match="'bogus' is not a numeric field of the plant"):
+    with pytest.raises(ValueError, match="free 'bogus': not a numeric field of this bench"):
         free_parameters(rig, "M,bogus")
     with pytest.raises(ValueError, match="named twice"):
         free_parameters(rig, "M,M")

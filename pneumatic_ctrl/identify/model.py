@@ -98,27 +98,18 @@ def free_parameters(bench, names) -> tuple:
         of the plant (listing them), or a field that is 0 on ``bench`` (a
         factor cannot move it).
     """
-    from ..mismatch import ALIASES, _alias, mismatch_fields
+    from ..mismatch import field_paths
     if isinstance(names, str):
         names = [n.strip() for n in names.split(",")]
     names = [n for n in names if n]
     if not names:
         raise ValueError("free: name at least one bench value to fit (--free M,q_max)")
-    fields = {n: p for n, p in mismatch_fields(bench).items()
-              if p.split(".")[0] not in _NOT_IN_THE_PLANT}
     out, seen = [], set()
     for name in names:
         if name in seen:
             raise ValueError(f"free: {name!r} is named twice")
         seen.add(name)
-        if name in ALIASES:
-            paths = _alias(bench, name)
-        elif name in fields:
-            paths = (fields[name],)
-        else:
-            raise ValueError(f"free: {name!r} is not a numeric field of the plant; use "
-                             f"{', '.join(ALIASES)} or one of "
-                             f"{', '.join(sorted(n for n in fields if '.' not in n))}")
+        paths = field_paths(bench, name, what="free", exclude=_NOT_IN_THE_PLANT)
         start = tuple(getattr(getattr(bench, p.split(".")[0]), p.split(".")[1]) for p in paths)
         zero = [p for p, v in zip(paths, start) if v == 0.0]
         if zero:
@@ -137,13 +128,9 @@ def free_parameters(bench, names) -> tuple:
 
 def bench_with(bench, free, factors):
     """``bench`` with each free value at its starting value times its factor."""
-    sections = {}
-    for p, k in zip(free, factors):
-        for path, start in zip(p.paths, p.start):
-            section, fname = path.split(".")
-            sections.setdefault(section, {})[fname] = start * float(k)
-    return bench.replace(**{s: dataclasses.replace(getattr(bench, s), **values)
-                            for s, values in sections.items()})
+    from ..mismatch import with_fields
+    return with_fields(bench, {path: start * float(k) for p, k in zip(free, factors)
+                               for path, start in zip(p.paths, p.start)})
 
 
 def read_run(path) -> dict:

@@ -1,0 +1,198 @@
+"""Monte Carlo and sweeps: the spec, reproducibility, outcomes, and a real Dask LocalCluster."""
+
+import json
+import os
+import time
+
+import numpy as np
+import pytest
+
+from pneumatic_ctrl.cli import main
+from pneumatic_ctrl.montecarlo import SpecError, load_spec, run_montecarlo, run_sweep, spec_from_dict
+from pneumatic_ctrl.montecarlo.study import read_runs
+
+SPEC = """
+[scenario]
+controller = "fl-df"
+t_final = 0.5
+
+[plant.M]
+distribution = "normal"
+mean = 3.66
+std = 0.3
+
+[plant.F_C]
+distribution = "uniform"
+low = 20.0
+high = 40.0
+"""
+
+
+@pytest.fixture
+def spec_file(tmp_path):
+    path = tmp_path / "spec.toml"
+    path.write_text(SPEC)
+    return path
+
+
+def _spec(**tables):
+    data = {"scenario": {"controller": "fl-df", "t_final": 0.5}, **tables}
+    return spec_from_dict(data)
+
+
+def test_the_same_seed_gives_the_same_runs_and_a_run_its_own_values(spec_file, tmp_path):
+    spec = load_spec(spec_file)
+    a = run_montecarlo(spec, 6, tmp_path / "a", seed=3)
+    run_montecarlo(spec, 6, tmp_path / "b", seed=3)
+    run_montecarlo(spec, 3, tmp_path / "c", seed=3)
+    run_montecarlo(spec, 3, tmp_path / "d", seed=4)
+    text = (tmp_path / "a" / "runs.csv").read_text()
+    assert text == (tmp_path / "b" / "runs.csv").read_text()
+    # run i draws from its own stream: the first 3 of 6 runs are the 3 runs of a shorter study
+    assert text.splitlines()[:4] == (tmp_path / "c" / "runs.csv").read_text().splitlines()
+    assert text.splitlines()[1] != (tmp_path / "d" / "runs.csv").read_text().splitlines()[1]
+    runs = read_runs(tmp_path / "a" / "runs.csv")
+    assert list(runs) == ["run", "M", "F_C", "rms_error_mm", "max_error_mm", "saturated",
+                          "end_stop", "outcome"]
+    assert np.all((runs["F_C"] >= 20) & (runs["F_C"] <= 40))
+    assert a["rms_error_mm"]["worst"] == pytest.approx(np.max(runs["rms_error_mm"]))
+    assert a["worst_run"]["run"] == int(runs["run"][np.argmax(runs["rms_error_mm"])])
+    for name in ("summary.json", "histogram.png", "worst_run.png"):
+        assert (tmp_path / "a" / name).stat().st_size > 0
+
+
+def test_a_numerical_failure_is_an_outcome_not_a_crash(tmp_path):
+    """Half the friction the FL-DF believes, a heavier piston: the bristles run away."""
+    spec = _spec()
+    summary = run_sweep(spec, "friction_scale=0.5:0.5:1,M=4.75:4.75:1", tmp_path)
+    runs = read_runs(tmp_path / "runs.csv")
+    assert runs["outcome"][0].startswith("failed at t = ")
+    assert np.isnan(runs["rms_error_mm"][0])
+    assert summary["failed"] == 1 and summary["fraction_failed"] == 1.0
+    assert summary["rms_error_mm"] is None and summary["worst_run"] is None
+
+
+def test_a_sweep_covers_its_grid_in_order(tmp_path):
+    summary = run_sweep(_spec(), "M=3:5:3,F_C=20:30:2", tmp_path)
+    runs = read_runs(tmp_path / "runs.csv")
+    assert runs["M"].tolist() == [3, 3, 4, 4, 5, 5]
+    assert runs["F_C"].tolist() == [20, 30, 20, 30, 20, 30]
+    assert summary["runs"] == 6 and (tmp_path / "heatmap.png").exists()
+
+
+def test_the_controller_keeps_the_nominal_bench_unless_drawn(tmp_path):
+    """A drawn controller model changes the runs; the plant's draws stay the same."""
+    plant = {"M": {"distribution": "normal", "mean": 3.66, "std": 0.3}}
+    a = run_montecarlo(_spec(plant=plant), 3, tmp_path / "a", seed=1)
+    b = run_montecarlo(_spec(plant=plant, controller={"M": {
+        "distribution": "uniform", "low": 3.0, "high": 3.1}}), 3, tmp_path / "b", seed=1)
+    ra, rb = read_runs(tmp_path / "a" / "runs.csv"), read_runs(tmp_path / "b" / "runs.csv")
+    assert "controller.M" in rb and np.all(rb["controller.M"] <= 3.1)
+    assert a["rms_error_mm"]["mean"] != b["rms_error_mm"]["mean"]
+    assert ra["M"].tolist() == rb["M"].tolist()
+
+
+@pytest.mark.parametrize("tables, message", [
+    ({"plant": {"weight": {"distribution": "normal", "mean": 1, "std": 1}}},
+     "plant.weight: 'weight': not a numeric field of this bench"),
+    ({"plant": {"M": {"distribution": "normal", "mean": 3.66, "std": 1.0}}},
+     "can draw cylinder.M = -2.34"),
+    ({"plant": {"M": {"distribution": "gamma", "mean": 3.66, "std": 1.0}}},
+     "plant.M.distribution = 'gamma': must be one of normal, uniform, lognormal"),
+    ({"plant": {"F_C": {"distribution": "uniform", "low": 40, "high": 20}}},
+     "plant.F_C.high = 20.0: must be above low = 40.0"),
+    ({"plant": {"M": {"distribution": "normal", "mean": 3.66, "sd": 0.3}}},
+     "plant.M.sd: not a key of a normal distribution"),
+    ({"plant": {"friction": {"distribution": "normal", "mean": 1, "std": 0.1}}},
+     "draw its factor as friction_scale"),
+    ({"plant": {"wc_position": {"distribution": "normal", "mean": 300, "std": 10}}},
+     "not a numeric field of this bench"),
+    ({"noise": {}}, "[noise]: not a table of a spec"),
+])
+def test_bad_specs_are_refused_with_the_entry_named(tables, message):
+    with pytest.raises(SpecError) as info:
+        _spec(**tables)
+    assert message in str(info.value)
+
+
+def test_bounds_clip_a_distribution_that_would_draw_a_negative_mass(tmp_path):
+    spec = _spec(plant={"M": {"distribution": "normal", "mean": 3.66, "std": 2.0,
+                              "bounds": [1.0, 6.0]}})
+    run_montecarlo(spec, 8, tmp_path, seed=0)
+    m = read_runs(tmp_path / "runs.csv")["M"]
+    assert np.all((m >= 1.0) & (m <= 6.0))
+
+
+def test_relative_and_scale_draws(tmp_path):
+    spec = _spec(plant={"M": {"distribution": "uniform", "low": 0.9, "high": 1.1,
+                              "relative": True},
+                        "friction_scale": {"distribution": "lognormal", "median": 1.0,
+                                           "sigma": 0.2}})
+    run_montecarlo(spec, 4, tmp_path, seed=0)
+    runs = read_runs(tmp_path / "runs.csv")
+    assert np.all((runs["M"] > 0.9 * 3.66) & (runs["M"] < 1.1 * 3.66))
+    assert np.all(runs["friction_scale"] > 0)
+
+
+def test_the_command_line_and_its_bad_input(spec_file, tmp_path, capsys):
+    out = tmp_path / "mc"
+    assert main(["montecarlo", "--spec", str(spec_file), "--runs", "4", "--out", str(out),
+                 "--format", "json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["runs"] == 4 and summary["workers"] == 1
+    assert json.loads((out / "summary.json").read_text())["runs"] == 4
+    assert main(["montecarlo", "--spec", str(spec_file), "--runs", "0", "--out", str(out)]) == 2
+    assert "--runs 0: at least 1" in capsys.readouterr().err
+    assert main(["sweep", "--spec", str(spec_file), "--grid", "M=3:4", "--out", str(out)]) == 2
+    assert "must be NAME=LOW:HIGH:N" in capsys.readouterr().err
+
+
+def test_an_unreachable_scheduler_fails_in_seconds(spec_file, tmp_path, capsys):
+    pytest.importorskip("dask.distributed")
+    start = time.perf_counter()
+    assert main(["montecarlo", "--spec", str(spec_file), "--runs", "2", "--out",
+                 str(tmp_path), "--scheduler", "tcp://127.0.0.1:9"]) == 2
+    assert time.perf_counter() - start < 15
+    assert "no Dask scheduler answered at tcp://127.0.0.1:9 within 5 s" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_a_local_cluster_gives_the_serial_runs(spec_file, tmp_path):
+    """A real LocalCluster of 2 worker processes: the same runs.csv as the serial path."""
+    pytest.importorskip("dask.distributed")
+    spec = load_spec(spec_file)
+    serial = run_montecarlo(spec, 10, tmp_path / "serial", seed=7)
+    dask = run_montecarlo(spec, 10, tmp_path / "dask", seed=7, workers=2, batch=2)
+    assert dask["engine"].startswith("dask LocalCluster") and dask["workers"] == 2
+    assert dask["batches"] == 5
+    assert ((tmp_path / "serial" / "runs.csv").read_text()
+            == (tmp_path / "dask" / "runs.csv").read_text())
+    assert serial["rms_error_mm"] == dask["rms_error_mm"]
+
+
+@pytest.mark.slow
+def test_a_worker_that_dies_loses_its_batch_and_the_study_goes_on():
+    dd = pytest.importorskip("dask.distributed")
+    import dask
+
+    from pneumatic_ctrl.montecarlo.executors import connect, run_on_dask
+
+    def fn(batch):          # defined here, so that it travels to the workers by value
+        if batch[0] == "die":
+            os._exit(1)
+        return [(i, (), {"outcome": "ok"}) for i, _, _ in batch[3]]
+
+    batches = [(m, None, None, [(k, (), ())]) for k, m in enumerate("ab" + "d" + "ce")]
+    batches[2] = ("die",) + batches[2][1:]
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+        client, cluster, _ = connect(2)
+        try:
+            out = list(run_on_dask(batches, fn, client))
+        finally:
+            client.close()
+            cluster.close()
+    assert [i for i, _ in out] == [0, 1, 2, 3, 4]
+    outcomes = [rows[0][2]["outcome"] for _, rows in out]
+    assert outcomes[2].startswith("lost: KilledWorker")
+    assert outcomes.count("ok") >= 3      # the others ran (or were retried) elsewhere
+    del dd
