@@ -882,12 +882,15 @@ high = 1.1
 #: Runs per controller on the robustness page (small, to build in seconds).
 ROBUSTNESS_RUNS = 40
 
+#: The robustness page's sweep of FL-DF.
+SWEEP_GRID = "friction_scale=0.5:2:7,M=2.5:8:7"
+
 
 def _robustness():
     """The robustness page's numbers and figures: a Monte Carlo per controller, a sweep."""
     import tomllib
 
-    from pneumatic_ctrl.montecarlo import run_montecarlo, run_sweep, spec_from_dict
+    from pneumatic_ctrl.montecarlo import parse_grid, run_montecarlo, run_sweep, spec_from_dict
     from pneumatic_ctrl.montecarlo.study import read_runs
     from pneumatic_ctrl.plots import plot_histograms
 
@@ -910,17 +913,31 @@ def _robustness():
     data["scenario"]["controller"] = "fl-df"
     data["scenario"]["t_final"] = 4.0
     spec = spec_from_dict(data, source="spec.toml")
-    sweep = run_sweep(spec, "friction_scale=0.5:2:7,M=2.5:8:7", folder / "sweep")
+    sweep = run_sweep(spec, SWEEP_GRID, folder / "sweep")
     failed = sweep["failed"]
     grid = read_runs(folder / "sweep" / "runs.csv")
     bad = [o != "ok" for o in grid["outcome"]]
     if any(bad):
-        k = np.asarray(grid["friction_scale"])[bad]
-        m = np.asarray(grid["M"])[bad]
-        where = (f" All of them have a friction factor of {k.max():.3g} or less (FL-DF "
-                 "compensates more friction than the plant has) and a mass from "
-                 f"{m.min():.3g} to {m.max():.3g} kg; the first reads "
-                 f"``{grid['outcome'][bad.index(True)]}``.")
+        # each failed point again at half the step: is the failure the loop's or the RK4's?
+        from pneumatic_ctrl.montecarlo.runs import run_values
+        from pneumatic_ctrl.montecarlo.spec import build_scenario
+        scenario = build_scenario(spec.scenario)
+        axes = [(paths, scale) for _, paths, _, scale in parse_grid(SWEEP_GRID, spec.bench)]
+        again = []
+        for i in np.flatnonzero(bad):
+            values = (grid["friction_scale"][i], grid["M"][i])
+            again.append(run_values(spec.bench, scenario,
+                                    [(p, sc, v) for (p, sc), v in zip(axes, values)], [],
+                                    spec.dt / 2, spec.decimate * 2))
+        finished = [r for r in again if r["outcome"] == "ok"]
+        where = (f" The first reads ``{grid['outcome'][bad.index(True)]}``. Simulated again at "
+                 f"half the step (dt = {spec.dt / 2:g} s), {len(finished)} of them finish")
+        if finished:
+            rms = [r["rms_error_mm"] for r in finished]
+            where += f" (RMS {min(rms):.3g} to {max(rms):.3g} mm)"
+        where += (": those failures are the fixed-step integration's, not the loop's; a "
+                  "spec can set ``dt`` in [scenario]." if len(finished) == len(again) else
+                  ": the others fail at that step too.")
     else:
         where = ""
     ok = np.isfinite(grid["rms_error_mm"])

@@ -262,8 +262,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="instead of a controller, drive the plant open loop with the voltage "
                         "in FILE.csv (columns t [s] from 0, u [V]; held between samples) up "
                         "to its last time or --t-final; fast engine, the plant at rest at "
-                        "--y0 to start; takes --config, --dt, --decimate, --out, --plot, "
-                        "--format")
+                        "--y0 to start; takes --config, --t-final, --y0, --dt, --decimate, "
+                        "--out, --plot, --format")
     p.add_argument("--filters", choices=("on", "off"), default=None,
                    help="instrumentation filters on the measured y, v, a (default on, as on "
                         "the paper's bench); the same as --estimator filters / ideal")
@@ -322,7 +322,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="FILE.png",
                    help="draw position, error, voltage and pressures on one page "
                         "(.png, .pdf or .svg)")
-    p.add_argument("--format", choices=("text", "json"), default="text")
+    p.add_argument("--format", choices=("text", "json"), default="text",
+                   help="text for a reader (default) or json for a script")
     _add_quiet(p)
     p.set_defaults(run=_cmd_simulate)
 
@@ -363,7 +364,8 @@ def build_parser() -> argparse.ArgumentParser:
                             "on 2 Dask workers against 1000 single runs / 2, and check the "
                             "goal (at most 1.25x); the dask extra")
     _add_config(p)
-    p.add_argument("--format", choices=("text", "json"), default="text")
+    p.add_argument("--format", choices=("text", "json"), default="text",
+                   help="text for a reader (default) or json for a script")
     _add_quiet(p)
     p.set_defaults(run=_cmd_bench)
 
@@ -371,14 +373,16 @@ def build_parser() -> argparse.ArgumentParser:
                        description="List every registered controller: name, description, "
                                    "gains, states, recorded outputs and design specification "
                                    "with its defaults.")
-    p.add_argument("--format", choices=("text", "json"), default="text")
+    p.add_argument("--format", choices=("text", "json"), default="text",
+                   help="text for a reader (default) or json for a script")
     p.set_defaults(run=_cmd_controllers)
 
     p = sub.add_parser("estimators", help="list the registered estimators",
                        description="List every registered estimator: name, description, "
                                    "states, tuning settings with their defaults, and whether "
                                    "it needs a sampled controller (--sample-time).")
-    p.add_argument("--format", choices=("text", "json"), default="text")
+    p.add_argument("--format", choices=("text", "json"), default="text",
+                   help="text for a reader (default) or json for a script")
     p.set_defaults(run=_cmd_estimators)
 
     p = sub.add_parser("study", help="studies over many runs (estimators)",
@@ -515,7 +519,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "standard error")
     q.add_argument("--plot", metavar="FILE.png",
                    help="draw the tests, the fitted map and the residuals (.png, .pdf, .svg)")
-    q.add_argument("--format", choices=("text", "json"), default="text")
+    q.add_argument("--format", choices=("text", "json"), default="text",
+                   help="text for a reader (default) or json for a script")
     _add_config(q)
     q.set_defaults(run=_cmd_identify_friction)
     q = targets.add_parser(
@@ -534,7 +539,8 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--out", metavar="BENCH.toml",
                    help="write the starting bench with the fitted valve (provenance names the "
                         "data and each fitted value's standard error)")
-    q.add_argument("--format", choices=("text", "json"), default="text")
+    q.add_argument("--format", choices=("text", "json"), default="text",
+                   help="text for a reader (default) or json for a script")
     _add_config(q)
     q.set_defaults(run=_cmd_identify_valve)
 
@@ -564,7 +570,8 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--plot", metavar="FILE.png",
                    help="draw measured against simulated position and pressures, and the "
                         "residuals (.png, .pdf, .svg)")
-    q.add_argument("--format", choices=("text", "json"), default="text")
+    q.add_argument("--format", choices=("text", "json"), default="text",
+                   help="text for a reader (default) or json for a script")
     _add_config(q)
     _add_quiet(q)
     q.set_defaults(run=_cmd_identify_model)
@@ -584,7 +591,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write the starting bench with the fitted sigma0, sigma1")
     q.add_argument("--plot", metavar="FILE.png",
                    help="draw measured against simulated position and pressures")
-    q.add_argument("--format", choices=("text", "json"), default="text")
+    q.add_argument("--format", choices=("text", "json"), default="text",
+                   help="text for a reader (default) or json for a script")
     _add_config(q)
     _add_quiet(q)
     q.set_defaults(run=_cmd_identify_presliding)
@@ -612,8 +620,8 @@ def build_parser() -> argparse.ArgumentParser:
                             "worst_run.png into --out.")
             p.add_argument("--grid", required=True, metavar="NAME=LO:HI:N[,NAME=LO:HI:N]",
                            help="the axes: a field by its bench-file name, or mass_scale, "
-                                "friction_scale, valve_scale (a factor), from LO to HI in N "
-                                "steps, e.g. friction_scale=0.5:2:16,M=3:10:16")
+                                "friction_scale, valve_scale (a factor), N points from LO to "
+                                "HI, e.g. friction_scale=0.5:2:16,M=3:10:16")
         p.add_argument("--spec", required=True, metavar="SPEC.toml",
                        help="the scenario and the distributions ([scenario], [plant.FIELD], "
                             "[controller.FIELD]; docs: robustness)")
@@ -626,7 +634,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="runs per task (default: 4 tasks per worker at least, at most 25 "
                             "runs each)")
         p.add_argument("--out", required=True, metavar="DIR", help="folder for the results")
-        p.add_argument("--format", choices=("text", "json"), default="text")
+        p.add_argument("--format", choices=("text", "json"), default="text",
+                   help="text for a reader (default) or json for a script")
         _add_quiet(p)
         p.set_defaults(run=_cmd_montecarlo if name == "montecarlo" else _cmd_sweep)
 
@@ -854,6 +863,11 @@ def _cmd_simulate_voltage(args):
     except DataError as exc:
         raise UsageError(f"--voltage {exc}") from None
     bench = _bench(args)
+    if args.t_final is not None and args.t_final > data["t"][-1]:
+        import warnings
+        warnings.warn(f"--t-final {args.t_final:g} runs past the log's last sample "
+                      f"({data['t'][-1]:g} s): its last voltage is held to the end",
+                      RuntimeWarning, stacklevel=2)
     try:
         run = simulate_open_loop(bench, data["t"], data["u"], dt=args.dt,
                                  decimate=args.decimate, y0=args.y0,
@@ -882,7 +896,7 @@ def _cmd_simulate_voltage(args):
     print(f"  peak speed          {summary['peak_speed_m_s']:.4g} m/s")
     print(f"  peak pressures      p1 {peak['p1'] / 1e5:.3f} bar, p2 {peak['p2'] / 1e5:.3f} bar "
           "(absolute)")
-    print(f"  air consumption     {1e3 * summary['air_consumption_kg']:.4g} g")
+    print(f"  air consumption     {summary['air_consumption_nl']:.3f} normal litres (ANR)")
     print(f"  hit an end stop:    {'yes' if summary['hit_end_stop'] else 'no'}")
     print(f"  RK4: {summary['n_steps']} steps of {args.dt:g} s, integration took "
           f"{summary['sim_wall_s']:.3f} s")
@@ -1346,7 +1360,7 @@ def _fit_progress(args):
     return show
 
 
-def _run_model_fit(args, free, segment=None):
+def _run_model_fit(args, free, segment=None, command="identify model"):
     from .identify import DataError, FitError
     from .identify.model import identified_model_bench, identify_model, model_table
     if args.out:
@@ -1375,7 +1389,7 @@ def _run_model_fit(args, free, segment=None):
     bench = None
     if args.out:
         try:
-            bench = identified_model_bench(fit, base)
+            bench = identified_model_bench(fit, base, command)
         except ValueError as exc:
             raise UsageError(f"the fitted values cannot make a bench: {exc}") from None
     if args.plot:
@@ -1400,7 +1414,7 @@ def _cmd_identify_model(args):
 def _cmd_identify_presliding(args):
     # in one piece: below break-away the bristle deflection holds the force, and no
     # reading gives it at a piece's start
-    return _run_model_fit(args, ("sigma0", "sigma1"))
+    return _run_model_fit(args, ("sigma0", "sigma1"), command="identify presliding")
 
 
 def _study_inputs(args):
@@ -1416,11 +1430,24 @@ def _study_inputs(args):
         spec = load_spec(args.spec)
     except (SpecError, BenchFileError) as exc:
         raise UsageError(f"--spec {exc}") from None
-    _check_out_dir("--out", args.out)
     return spec
 
 
 def _run_study(args, call):
+    """Create --out, run ``call``; on a usage error, remove --out again if it was made empty."""
+    from pathlib import Path
+    out = Path(args.out)
+    existed = out.exists()
+    _check_out_dir("--out", args.out)
+    try:
+        return _run_study_in(args, call)
+    except UsageError:
+        if not existed and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()
+        raise
+
+
+def _run_study_in(args, call):
     from .montecarlo.executors import DaskMissing, SchedulerUnreachable
     if args.workers > 1 or args.scheduler:
         try:
@@ -1478,7 +1505,7 @@ def _cmd_sweep(args):
     try:
         grid = parse_grid(args.grid, spec.bench)
     except SpecError as exc:
-        raise UsageError(f"--grid {exc}") from None
+        raise UsageError(f"--grid {str(exc).removeprefix('grid ')}") from None
     summary = _run_study(args, lambda: run_sweep(
         spec, grid, args.out, workers=args.workers, scheduler=args.scheduler,
         batch=args.batch, progress=_progress_stream(args)))

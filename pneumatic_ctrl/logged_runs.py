@@ -13,8 +13,9 @@ the sensors' readings, one row per sample of the logger, starting at rest.
   pulses step the chamber pressures, so that the force on the piston climbs
   in stairs to :data:`PRESLIDING_DEFAULTS` ``force_fraction`` of the
   break-away force, down to as far the other way, and back, while the
-  piston creeps by bristle deflection (tens of micrometres) and rings at the
-  bristle mode after each stair.
+  piston creeps by bristle deflection (tens of micrometres, and near
+  break-away LuGre's drift that stays) and rings at the bristle mode after
+  each stair.
 
 Every default is in :data:`RUN_DEFAULTS` and :data:`PRESLIDING_DEFAULTS` with its
 provenance.

@@ -65,15 +65,16 @@ def mismatch_fields(bench) -> dict:
 
 
 def field_paths(bench, name: str, *, what: str = "mismatch field",
-                exclude: tuple = ()) -> tuple:
+                exclude: tuple = (), alias_suffix: str = "") -> tuple:
     """The ``"section.field"`` paths ``name`` stands for: a field's own, or an alias's.
 
     Raises
     ------
     ValueError
         Naming ``name`` as ``what``, for a name that is no numeric field of
-        ``bench`` (listing the aliases and the field names); the fields of
-        the sections in ``exclude`` are left out.
+        ``bench`` (listing the aliases, named with ``alias_suffix`` where
+        the caller takes them so, and the field names); the fields of the
+        sections in ``exclude`` are left out.
     """
     fields = {n: p for n, p in mismatch_fields(bench).items()
               if p.split(".")[0] not in exclude}
@@ -82,7 +83,7 @@ def field_paths(bench, name: str, *, what: str = "mismatch field",
     if name in fields:
         return (fields[name],)
     raise ValueError(f"{what} {name!r}: not a numeric field of this bench; use "
-                     f"{', '.join(ALIASES)} or a field name "
+                     f"{', '.join(a + alias_suffix for a in ALIASES)} or a field name "
                      f"({', '.join(sorted(n for n in fields if '.' not in n))})")
 
 

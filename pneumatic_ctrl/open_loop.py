@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ._jit import jit
+from .valve_laws.iso6358 import ANR_DENSITY
 from .plant_side import (AIR, N_PLANT_SIDE, P1, P2, V, XS, Y, Z, plant_mechanics,
                          plant_side_rates, rk4_stage, rk4_update, step_outcome)
 
@@ -154,7 +155,8 @@ class OpenLoopRun:
                 "y_final_mm": 1e3 * float(s["y"][-1]),
                 "peak_speed_m_s": float(np.max(np.abs(s["v"]))),
                 "peak_pressure_pa": {"p1": float(np.max(s["p1"])), "p2": float(np.max(s["p2"]))},
-                "air_consumption_kg": float(s["m_air"][-1] - s["m_air"][0]),
+                "air_consumption_nl": 1e3 * float(s["m_air"][-1] - s["m_air"][0])
+                / ANR_DENSITY,
                 "hit_end_stop": self.end_stop_steps > 0, "failure": self.failure,
                 "sim_wall_s": self.sim_wall_s, **self.notes}
 
@@ -232,9 +234,22 @@ def simulate_open_loop(bench, t, u, *, dt: float = 1e-4, decimate: int = 1, y0=N
 
     if not (isinstance(decimate, int) and not isinstance(decimate, bool) and decimate >= 1):
         raise ValueError(f"decimate = {decimate!r}: must be an integer >= 1")
+    from .simulate import MAX_RECORD_BYTES
+    u_max = bench.valve.u_max
+    top = float(np.max(np.abs(u)))
+    if top > u_max * (1 + 1e-9):
+        raise ValueError(f"voltage: |u| reaches {top:.6g} V, above the bench's u_max = "
+                         f"{u_max:g} V (mV given? or the rig's bench is another)")
     steps = voltage_steps(t, u, dt, t_final)
+    rows = (steps.size - 1) // decimate + 2
+    per_row = 8 * (1 + len(OPEN_LOOP_SIGNALS))
+    if rows * per_row > MAX_RECORD_BYTES:
+        raise ValueError(f"voltage: {steps.size * dt:g} s at dt = {dt:g} s records {rows} "
+                         f"samples, {rows * per_row / 2**30:.3g} GiB, above the "
+                         f"{MAX_RECORD_BYTES / 2**30:g} GiB a run may take (t in ms? the "
+                         "column t is in seconds)")
     x0 = initial_plant_side(bench, y0, p1, p2, float(steps[0]), v0, z0)
-    out = np.empty(((steps.size - 1) // decimate + 2, 1 + len(OPEN_LOOP_SIGNALS)))
+    out = np.empty((rows, 1 + len(OPEN_LOOP_SIGNALS)))
     start = time.perf_counter()
     rows, contact, failed, code = run_open_loop(x0, steps, float(dt), decimate, pack(bench),
                                                 friction_model_code(friction), out)

@@ -340,17 +340,26 @@ def plot_model_fit(fit, path):
                 label="simulated (fitted)")
         ax.set_ylabel(f"{name} [{shown}]")
         ax.set_title(f"{name}: NRMSE {100 * fit.nrmse[name]:.3g} %", fontsize=9)
-        r = (fit.simulated[name] - fit.measured[name]) * (1e6 if unit == "m" else 1e-3)
-        ax_r.plot(t, r, lw=0.6, color="tab:blue")
+        r = fit.simulated[name] - fit.measured[name]
+        if unit == "m":
+            # micrometres for a fit that explains the run, millimetres for one that drifts
+            k_r, shown_r = (1e6, "um") if np.max(np.abs(r)) < 1e-3 else (1e3, "mm")
+        else:
+            k_r, shown_r = 1e-3, "kPa"
+        ax_r.plot(t, r * k_r, lw=0.6, color="tab:blue")
         ax_r.axhline(0.0, color="k", lw=0.6)
-        ax_r.set_ylabel(f"simulated - measured [{'um' if unit == 'm' else 'kPa'}]")
+        for start in getattr(fit, "piece_starts", ())[1:]:
+            ax_r.axvline(start, color="tab:gray", lw=0.5, ls=":")
+        ax_r.set_ylabel(f"simulated - measured [{shown_r}]")
         for a in (ax, ax_r):
             a.grid(True, alpha=0.3)
         ax.legend(fontsize=8, loc="upper right")
     axes[-1][0].set_xlabel("time [s]")
     axes[-1][1].set_xlabel("time [s]")
     fitted = ", ".join(p.name for p in fit.free)
-    fig.suptitle(f"Output-error fit of {fitted} to {len(t)} samples")
+    pieces = (f", simulated in {fit.segments} pieces (dotted: where each starts)"
+              if fit.segments > 1 else "")
+    fig.suptitle(f"Output-error fit of {fitted} to {len(t)} samples{pieces}")
     _save(fig, path)
 
 
@@ -398,14 +407,21 @@ def _controller_names():
     return CONTROLLERS
 
 
-def plot_sweep(axes_def, rms, path, *, title="RMS error over the grid"):
-    """A sweep's figure: RMS [mm] along one axis, or a heat map over two."""
+def plot_sweep(axes_def, rms, path, *, title="RMS error over the grid", units=None):
+    """A sweep's figure: RMS [mm] along one axis, or a heat map over two.
+
+    ``units`` maps an axis name to its unit, for the labels.
+    """
+    units = units or {}
+
+    def label(name):
+        return f"{name} [{units[name]}]" if units.get(name) not in (None, "", "1") else name
     fig = Figure(figsize=(8, 6), layout="constrained")
     ax = fig.subplots()
     if len(axes_def) == 1:
         (name, _, values, _), = axes_def
         ax.plot(values, rms, "o-", color="tab:blue")
-        ax.set_xlabel(name)
+        ax.set_xlabel(label(name))
         ax.set_ylabel("RMS position error [mm]")
         ax.grid(True, alpha=0.3)
     else:
@@ -417,7 +433,11 @@ def plot_sweep(axes_def, rms, path, *, title="RMS error over the grid"):
             yy, xx = np.nonzero(bad)
             ax.plot(vx[xx], vy[yy], "rx", ms=8, label="failed")
             ax.legend(fontsize=8)
-        ax.set_xlabel(nx)
-        ax.set_ylabel(ny)
+        ax.set_xlabel(label(nx))
+        ax.set_ylabel(label(ny))
+        for axis, values in ((ax.xaxis, vx), (ax.yaxis, vy)):
+            if len(values) <= 12:          # a tick at each cell's centre
+                axis.set_ticks(values)
+                axis.set_ticklabels([f"{v:.3g}" for v in values])
     ax.set_title(title)
     _save(fig, path)

@@ -211,6 +211,10 @@ def _identify_files():
         "run_mm": "t,u,y,p1,p2\n" + "".join(f"{i / 1000},0,500,5e5,5e5\n" for i in range(25)),
         "run_bar": "t,u,y,p1,p2\n" + "".join(f"{i / 1000},0,0.5,5.1,5.1\n" for i in range(25)),
         "voltage_late": "t,u\n0.5,0\n1.0,1\n",
+        "run_ms": "t,u,y,p1,p2\n" + "".join(f"{i},0,0.5,5e5,5e5\n" for i in range(25)),
+        "run_gauge": "t,u,y,p1,p2\n" + "".join(f"{i / 1000},0,0.5,{4e5 - 1.5e4 * i},4e5\n"
+                                               for i in range(25)),
+        "voltage_mv": "t,u\n0,0\n0.001,5000\n0.002,0\n",
     }
     paths = {}
     for name, text in texts.items():
@@ -400,6 +404,10 @@ CLI_CASES = [
     ("a logged run in mm", ["identify", "model", "--free", "M", "--data", BAD_DATA["run_mm"]], 2, "y reaches 500: positions in m are expected (mm given?)"),
     ("a logged run in bar", ["identify", "model", "--free", "M", "--data", BAD_DATA["run_bar"]], 2, "p1 falls to 5.1: absolute pressures in Pa are expected"),
     ("a free value that is not the plant's", ["identify", "model", "--free", "wc_position", "--data", BAD_DATA["run_mm"]], 2, "--free 'wc_position': not a numeric field of this bench"),
+    ("a logged run with t in ms", ["identify", "model", "--free", "M", "--data", BAD_DATA["run_ms"]], 2, "samples every 1 (the median step of t): seconds are expected"),
+    ("a logged run in gauge pressures", ["identify", "model", "--free", "M", "--data", BAD_DATA["run_gauge"]], 2, "p1 falls to 4e+04 Pa, below the atmosphere (101325 Pa): absolute pressures are expected (gauge given?)"),
+    ("a field freed twice, by an alias and its name", ["identify", "model", "--free", "mass,M", "--data", BAD_DATA["run_ms"]], 2, "--free: 'M' and 'mass' both set cylinder.M: free each field once"),
+    ("a logged voltage in mV", ["simulate", "--voltage", BAD_DATA["voltage_mv"]], 2, "|u| reaches 5000 V, above the bench's u_max = 10 V (mV given?"),
     ("a negative segment", ["identify", "model", "--free", "M", "--segment", "-1", "--data", BAD_DATA["run_mm"]], 2, "--segment -1.0: must be >= 0 seconds"),
     ("a logged voltage that starts late", ["simulate", "--voltage", BAD_DATA["voltage_late"]], 2, "t must start at 0 (got t = 0.5 s first)"),
     ("an open-loop run with a reference", ["simulate", "--voltage", BAD_DATA["voltage_late"], "--move", "0.2,0.4,1"], 2, "--move with --voltage: an open-loop run has no controller"),

@@ -76,6 +76,7 @@ def test_three_values_are_found_from_a_start_that_differs(logged, rig):
     assert np.allclose(c, c.T) and np.allclose(np.diag(c), 1.0)
 
 
+@pytest.mark.slow
 def test_an_alias_is_fitted_as_one_factor(logged, rig):
     path, _ = logged
     start = apply_mismatch(rig, "friction=x1.4")
@@ -93,6 +94,8 @@ def test_free_names_are_checked(rig):
         free_parameters(rig, "wc_position")        # the controller's filters
     with pytest.raises(ValueError, match="is 0 on the starting bench"):
         free_parameters(rig, "F_ext")
+    with pytest.raises(ValueError, match="'F_C' and 'friction' both set friction.F_C"):
+        free_parameters(rig, "friction,F_C")
 
 
 def test_presliding_parameters_are_found_within_the_goal(tmp_path, rig):

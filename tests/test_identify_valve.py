@@ -125,3 +125,14 @@ def test_iso_standard_errors_cover_the_truth(tmp_path, iso_rig):
             lo, hi = fit.result.interval(name)
             hits[name] += lo <= getattr(truth.valve, name) <= hi
     assert min(hits.values()) >= 43, hits
+
+
+def test_eq3_from_a_leaking_iso_bench_gets_the_rest_pressure_it_held(tmp_path, iso_rig):
+    """Eq. 3's valve holds any pressure: the bench written takes p0 from the leaking one."""
+    start, _ = iso_rig
+    data, out = tmp_path / "f.csv", tmp_path / "eq3.toml"
+    write_table(data, valve_flow_tests(start, seed=0))
+    assert main(["identify", "valve", "--config", str(AXIS), "--data", str(data), "--out",
+                 str(out)]) == 0
+    found = load_bench(out)
+    assert found.valve.law == "polynomial" and found.supply.p0 > found.supply.patm

@@ -147,12 +147,15 @@ def test_the_command_line_and_its_bad_input(spec_file, tmp_path, capsys):
     assert "must be NAME=LOW:HIGH:N" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_an_unreachable_scheduler_fails_in_seconds(spec_file, tmp_path, capsys):
     pytest.importorskip("dask.distributed")
+    out = tmp_path / "never"
     start = time.perf_counter()
     assert main(["montecarlo", "--spec", str(spec_file), "--runs", "2", "--out",
-                 str(tmp_path), "--scheduler", "tcp://127.0.0.1:9"]) == 2
+                 str(out), "--scheduler", "tcp://127.0.0.1:9"]) == 2
     assert time.perf_counter() - start < 15
+    assert not out.exists()         # the folder it made for the results is gone again
     assert "no Dask scheduler answered at tcp://127.0.0.1:9 within 5 s" in capsys.readouterr().err
 
 

@@ -110,6 +110,10 @@ def free_parameters(bench, names) -> tuple:
             raise ValueError(f"free: {name!r} is named twice")
         seen.add(name)
         paths = field_paths(bench, name, what="free", exclude=_NOT_IN_THE_PLANT)
+        shared = [(q.name, p) for q in out for p in paths if p in q.paths]
+        if shared:
+            raise ValueError(f"free: {name!r} and {shared[0][0]!r} both set {shared[0][1]}: "
+                             "free each field once")
         start = tuple(getattr(getattr(bench, p.split(".")[0]), p.split(".")[1]) for p in paths)
         zero = [p for p, v in zip(paths, start) if v == 0.0]
         if zero:
@@ -133,18 +137,34 @@ def bench_with(bench, free, factors):
                                for path, start in zip(p.paths, p.start)})
 
 
-def read_run(path) -> dict:
+#: NRMSE of a signal above which a fit is said to explain the run poorly (assumed: 20 %;
+#: the docs' fits leave 0.001 % to 8 %, the last being the sensor noise on a pressure that
+#: barely moves).
+_POOR_FIT = 0.2
+
+#: Longest median sample interval [s] of a logged run: 100 Hz (assumed: the pneumatic
+#: modes are tens of hertz; a slower log is more likely times in ms).
+_SLOWEST_LOG = 0.01
+
+
+def read_run(path, bench=None) -> dict:
     """The logged run: ``t`` (from 0), ``u``, ``y``, ``p1``, ``p2`` as arrays.
 
     Raises
     ------
     DataError
         As :func:`~pneumatic_ctrl.identify.data.read_columns`, and for values
-        whose size says another unit: positions above 10 m (mm given?),
-        pressures below 10 kPa (bar or gauge given?), voltages above 100 V.
+        whose size says another unit: samples slower than 100 Hz (ms
+        given?), positions above 10 m (mm given?), pressures below 10 kPa (bar
+        or kPa given?) or below the atmosphere of ``bench`` (gauge given?),
+        voltages above 100 V or the bench's ``u_max`` (mV given?).
     """
     data = read_columns(path, required=("t", "u", "y", "p1", "p2"), min_rows=20,
                         increasing="t")
+    step = float(np.median(np.diff(data["t"])))
+    if step > _SLOWEST_LOG:
+        raise DataError(f"{path}: samples every {step:.4g} (the median step of t): seconds "
+                        "are expected, and a log of 100 Hz or more (t in ms?)")
     if np.max(np.abs(data["y"])) > 10.0:
         raise DataError(f"{path}: y reaches {np.max(np.abs(data['y'])):.4g}: positions in m "
                         "are expected (mm given?)")
@@ -156,6 +176,18 @@ def read_run(path) -> dict:
     if np.max(np.abs(data["u"])) > 100.0:
         raise DataError(f"{path}: u reaches {np.max(np.abs(data['u'])):.4g}: volts are "
                         "expected (mV given?)")
+    if bench is not None:
+        patm, u_max = bench.supply.patm, bench.valve.u_max
+        for name in ("p1", "p2"):
+            low = float(np.min(data[name]))
+            if low < 0.9 * patm:
+                raise DataError(f"{path}: {name} falls to {low:.4g} Pa, below the atmosphere "
+                                f"({patm:g} Pa): absolute pressures are expected (gauge "
+                                "given?)")
+        top = float(np.max(np.abs(data["u"])))
+        if top > u_max * (1 + 1e-9):
+            raise DataError(f"{path}: |u| reaches {top:.4g} V, above the bench's u_max = "
+                            f"{u_max:g} V (give the rig's bench with --config)")
     data["t"] = data["t"] - data["t"][0]
     return data
 
@@ -178,6 +210,7 @@ class ModelFit:
     dt: float = 1e-4
     starting_pressures: tuple = ()   # the fitted p1, p2 at t = 0 [Pa]
     segments: int = 1                # pieces the run was simulated in
+    piece_starts: tuple = ()         # the time [s] each piece starts at
 
     def value(self, p: FreeParameter) -> tuple:
         """``(values, stderrs)`` of ``p``'s fields (a group: its factor and the factor's error)."""
@@ -314,7 +347,7 @@ def identify_model(path, bench, free, *, dt: float = 1e-4, segment=DEFAULT_SEGME
     from ..packed import pack
 
     free = free_parameters(bench, free)
-    run = read_run(path)
+    run = read_run(path, bench)
     t, u = run["t"], run["u"]
     bounds = segment_bounds(t, segment, run["y"], 2.0 * bench.friction.v_S)
     y_rest, p1_rest, p2_rest = _rest_state(run)
@@ -408,9 +441,13 @@ def identify_model(path, bench, free, *, dt: float = 1e-4, segment=DEFAULT_SEGME
         # explain, and the fit can stop in a minimum of them (one 4 s run stopped with M
         # 3.2 % off and three starting positions at their bounds): start from the fit in
         # one piece instead, which is close when the model is and a few % off when not.
+        import warnings
         try:
-            whole = identify_model(path, bench, [p.name for p in free], dt=dt, segment=None,
-                                   progress=progress)
+            with warnings.catch_warnings():
+                # in one piece a model a little off drifts: the pieces' fit is the one judged
+                warnings.simplefilter("ignore", RuntimeWarning)
+                whole = identify_model(path, bench, [p.name for p in free], dt=dt,
+                                       segment=None, progress=progress)
             guess[:k] = whole.factors
             count[0] += whole.simulations
         except FitError:
@@ -439,16 +476,24 @@ def identify_model(path, bench, free, *, dt: float = 1e-4, segment=DEFAULT_SEGME
     def nrmse(s):
         return {n: float(np.sqrt(np.mean((s[n] - measured[n]) ** 2)) / spread[n])
                 for n in names}
+    poor = {n: v for n, v in nrmse(best).items() if v > _POOR_FIT}
+    if poor:
+        import warnings
+        warnings.warn("the fitted plant explains the run poorly (NRMSE " + ", ".join(
+            f"{n} {100 * v:.0f} %" for n, v in poor.items()) + "): the values are those of a "
+            "wrong model; check the units, the starting bench and the names freed",
+            RuntimeWarning, stacklevel=2)
     return ModelFit(str(path), free, second.values[:k].copy(), second, nrmse(best),
                     nrmse(at_start) if at_start is not None else {}, t, measured, best,
                     count[0], wall, float(dt),
                     tuple(float(v) for v in (p1_rest + _NUISANCE["p1"][0] * second.values[k],
                                              p2_rest + _NUISANCE["p2"][0] * second.values[k + 1])),
-                    segments=n_seg)
+                    segments=n_seg, piece_starts=tuple(float(t[a]) for a, _ in bounds))
 
 
-def identified_model_bench(fit: ModelFit, bench):
-    """``bench`` with the fitted values; each one's provenance names the data and its error."""
+def identified_model_bench(fit: ModelFit, bench, command: str = "identify model"):
+    """``bench`` with the fitted values; each one's provenance names the data, the command
+    and the value's standard error."""
     new = bench_with(bench, fit.free, fit.factors)
     prov = dict(bench.provenance)
     for p in fit.free:
@@ -460,7 +505,7 @@ def identified_model_bench(fit: ModelFit, bench):
                 said = f"{p.name} factor {k:.4g}, standard error {e:.3g}"
             else:
                 said = f"standard error {abs(s) * e:.3g} {p.unit}"
-            prov[path] = f"identified from {fit.source} by identify model ({said})"
+            prov[path] = f"identified from {fit.source} by {command} ({said})"
     return dataclasses.replace(new, provenance=prov)
 
 

@@ -200,25 +200,34 @@ def identify_valve(path, bench) -> ValveFit:
     if isinstance(bench.valve, ServoValve):
         valve = dataclasses.replace(valve, bandwidth_hz=bench.valve.bandwidth_hz,
                                     damping=bench.valve.damping)
-    rms = law_residuals(bench.replace(valve=valve), data)
+    rms = law_residuals(_with_valve(bench, valve)[0], data)
     return ValveFit(str(path), valve, q_max, q_max_err, rms,
                     {"process": process, "u": u, "p": p, "q": q})
+
+
+def _with_valve(bench, valve) -> tuple:
+    """``(bench with valve, p0 derived?)``: a rest pressure given when the valve needs one.
+
+    A leaking starting valve held the rest pressure; Eq. 3's valve holds any, so
+    the rest pressure must be given: the one the starting bench's valve held.
+    """
+    import dataclasses
+    if bench.supply.p0 is not None:
+        return bench.replace(valve=valve), False
+    from ..equilibrium import operating_point
+    op = operating_point(bench, bench.cylinder.L / 2, inside=False)
+    A1, A2 = bench.cylinder.A1, bench.cylinder.A2
+    p0 = (A1 * op.p1 + A2 * op.p2) / (A1 + A2)
+    return bench.replace(valve=valve, supply=dataclasses.replace(bench.supply,
+                                                                 p0=float(p0))), True
 
 
 def identified_valve_bench(fit: ValveFit, bench):
     """``bench`` with the fitted valve; the provenance names the data and ``q_max``'s error."""
     import dataclasses
-    new = bench.replace(valve=fit.valve)
+    new, derived = _with_valve(bench, fit.valve)
     prov = {k: v for k, v in bench.provenance.items() if not k.startswith("valve.")}
-    if bench.supply.p0 is None:
-        # a leaking starting valve held the rest pressure; Eq. 3's valve holds any, so the
-        # rest pressure must be given: the one the starting bench's valve held
-        from ..equilibrium import operating_point
-        op = operating_point(bench, bench.cylinder.L / 2, inside=False)
-        A1, A2 = bench.cylinder.A1, bench.cylinder.A2
-        p0 = (A1 * op.p1 + A2 * op.p2) / (A1 + A2)
-        new = bench.replace(valve=fit.valve,
-                            supply=dataclasses.replace(bench.supply, p0=float(p0)))
+    if derived:
         prov["supply.p0"] = ("derived: the area-weighted rest pressure the starting bench's "
                              "leaking valve held at mid-stroke")
     for f in dataclasses.fields(fit.valve):

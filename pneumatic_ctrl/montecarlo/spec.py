@@ -5,8 +5,8 @@
     [scenario]
     controller = "fl-df"          # any Scenario field, and sine = [c, a, w] or move = [y0, y1, T]
     t_final = 2.0
-    config = "my_bench.toml"      # optional: the nominal bench (default the paper's),
-                                  # relative to the spec file
+    config = "my_bench.toml"      # optional: the nominal bench (default the paper's); a
+                                  # relative path is taken from the spec file's folder
 
     [plant.M]                     # a field by its bench-file name (or section.field), or
     distribution = "normal"       # an alias with _scale: mass_scale, friction_scale,
@@ -139,10 +139,10 @@ def _distribution(bench, name, table, where) -> Distribution:
     is_scale = name.endswith(SCALE_SUFFIX) and name[:-len(SCALE_SUFFIX)] in ALIASES
     try:
         paths = field_paths(bench, name[:-len(SCALE_SUFFIX)] if is_scale else name,
-                            what=f"{where}:", exclude=("filters", "sensors"))
+                            what=f"{where}:", exclude=("filters", "sensors"),
+                            alias_suffix=SCALE_SUFFIX)
     except ValueError as exc:
-        raise SpecError(str(exc).replace("a field name", "a field name, or "
-                        + ", ".join(a + SCALE_SUFFIX for a in ALIASES) + ";", 1)) from None
+        raise SpecError(str(exc)) from None
     if not is_scale and name in ALIASES:
         raise SpecError(f"{where}: {name!r} is an alias of several fields; draw its factor as "
                         f"{name}{SCALE_SUFFIX}")
@@ -196,20 +196,23 @@ def _check_reach(bench, d, where):
         except ValueError as exc:
             shown = (f"a factor {value:.6g} on {', '.join(d.paths)}" if d.is_scale
                      else f"{d.paths[0]} = {value:.6g}")
+            fix = (f"its bounds {list(d.bounds)} let it: narrow them" if d.bounds is not None
+                   else "give bounds = [low, high] to clip the draws, or another distribution")
             raise SpecError(
                 f"{where}: this {d.kind} distribution can draw {shown} (at its 6-sigma or "
-                f"range end), which the bench refuses ({exc}); give bounds = [low, high] to "
-                "clip the draws, or another distribution") from None
+                f"range end), which the bench refuses ({exc}); {fix}") from None
 
 
 def _scenario(table, folder, where="scenario"):
     from ..paper import paper_bench
-    if not isinstance(table, dict) or "controller" not in table:
+    if not isinstance(table, dict):
         raise SpecError(f"[{where}] must name a controller (controller = \"fl-df\")")
     unknown = sorted(set(table) - set(_SCENARIO_FIELDS) - set(_SCENARIO_EXTRAS))
     if unknown:
         raise SpecError(f"{where}.{unknown[0]}: not a key of [scenario] (it takes "
                         f"{', '.join(_SCENARIO_FIELDS + _SCENARIO_EXTRAS)})")
+    if "controller" not in table:
+        raise SpecError(f"[{where}] must name a controller (controller = \"fl-df\")")
     if "config" in table:
         from ..bench_io import load_bench
         path = Path(table["config"])
@@ -290,9 +293,13 @@ def parse_grid(text: str, bench) -> tuple:
             raise SpecError(f"grid item {item.strip()!r}: needs LOW < HIGH and N >= 1")
         name = name.strip()
         is_scale = name.endswith(SCALE_SUFFIX) and name[:-len(SCALE_SUFFIX)] in ALIASES
+        if not is_scale and name in ALIASES:
+            raise SpecError(f"grid item {item.strip()!r}: {name!r} is an alias of several "
+                            f"fields; sweep its factor as {name}{SCALE_SUFFIX}")
         try:
             paths = field_paths(bench, name[:-len(SCALE_SUFFIX)] if is_scale else name,
-                                what="grid", exclude=("filters", "sensors"))
+                                what="grid", exclude=("filters", "sensors"),
+                                alias_suffix=SCALE_SUFFIX)
         except ValueError as exc:
             raise SpecError(str(exc)) from None
         axes.append((name, paths, np.linspace(lo, hi, n), is_scale))

@@ -36,6 +36,13 @@ __all__ = ["run_montecarlo", "run_sweep", "batch_size", "MAX_BATCH"]
 MAX_BATCH = 25
 
 
+def _unit(bench, path) -> str:
+    """The declared unit of a bench field ``"section.field"``."""
+    section, fname = path.split(".")
+    field = next(f for f in dataclasses.fields(getattr(bench, section)) if f.name == fname)
+    return field.metadata.get("unit", "")
+
+
 def batch_size(runs: int, workers: int) -> int:
     """Runs per batch: four batches per worker at least, at most :data:`MAX_BATCH`."""
     return max(1, min(MAX_BATCH, math.ceil(runs / (4 * max(workers, 1)))))
@@ -263,7 +270,8 @@ def run_sweep(spec, grid, out, *, workers: int = 1, scheduler: str | None = None
                                     for a in axes_def}}})
     plot_sweep(axes_def, rms.reshape([len(a[2]) for a in axes_def]),
                Path(out) / "heatmap.png",
-               title=f"{scenario.controller.upper()}: RMS error over the grid")
+               title=f"{scenario.controller.upper()}: RMS error over the grid",
+               units={a[0]: "1" if a[3] else _unit(spec.bench, a[1][0]) for a in axes_def})
     summary["heatmap"] = str(Path(out) / "heatmap.png")
     return _finish(spec, scenario, axes, worst, out, summary, columns, "worst point")
 
