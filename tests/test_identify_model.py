@@ -62,6 +62,7 @@ def test_a_constant_voltage_drives_the_piston_into_its_end_stop(rig):
     assert run.signals["y"].max() > rig.cylinder.L
 
 
+@pytest.mark.slow
 def test_three_values_are_found_from_a_start_that_differs(logged, rig):
     path, _ = logged
     fit = identify_model(path, apply_mismatch(rig, START), "M,q_max,sigma2")
@@ -98,6 +99,7 @@ def test_free_names_are_checked(rig):
         free_parameters(rig, "friction,F_C")
 
 
+@pytest.mark.slow
 def test_presliding_parameters_are_found_within_the_goal(tmp_path, rig):
     from pneumatic_ctrl.logged_runs import presliding_run
     path = tmp_path / "pre.csv"
