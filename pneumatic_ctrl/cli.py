@@ -1241,6 +1241,28 @@ def _cmd_experiment_valve(args):
     print(f"wrote {args.out}: {len(data['q'])} flow tests, {args.points} per sweep")
 
 
+def _report_fit(args, fit, bench, table, plot=None):
+    """What every identify command does after its fit: figure, bench file, then the report.
+
+    ``bench`` is the bench to write (None without --out); ``plot(fit, path)``
+    draws the figure of --plot, for the commands that have one.
+    """
+    has_plot = hasattr(args, "plot")
+    if plot is not None and args.plot:
+        plot(fit, args.plot)
+    if bench is not None:
+        from .bench_io import write_text_atomic
+        write_text_atomic(args.out, bench_to_toml(bench))
+    if args.format == "json":
+        return _print_json({**fit.as_dict(), "bench": args.out,
+                            **({"plot": args.plot} if has_plot else {})})
+    print(table(fit))
+    if args.out:
+        print(f"  bench written to {args.out}")
+    if has_plot and args.plot:
+        print(f"  figure written to {args.plot}")
+
+
 def _cmd_identify_valve(args):
     from .identify import DataError, FitError
     from .identify.valve import identified_valve_bench, identify_valve, valve_table
@@ -1259,14 +1281,7 @@ def _cmd_identify_valve(args):
         raise UsageError(f"--data {exc}") from None
     except ValueError as exc:
         raise UsageError(f"the fitted valve cannot make a bench: {exc}") from None
-    if bench is not None:
-        from .bench_io import write_text_atomic
-        write_text_atomic(args.out, bench_to_toml(bench))
-    if args.format == "json":
-        return _print_json({**fit.as_dict(), "bench": args.out})
-    print(table(fit))
-    if args.out:
-        print(f"  bench written to {args.out}")
+    return _report_fit(args, fit, bench, table)
 
 
 def _cmd_identify_friction(args):
@@ -1292,19 +1307,8 @@ def _cmd_identify_friction(args):
             bench = identified_bench(fit, base)
         except ValueError as exc:
             raise UsageError(f"the fitted friction cannot make a bench: {exc}") from None
-    if args.plot:
-        from .plots import plot_friction_fit
-        plot_friction_fit(fit, args.plot)
-    if bench is not None:
-        from .bench_io import write_text_atomic
-        write_text_atomic(args.out, bench_to_toml(bench))
-    if args.format == "json":
-        return _print_json({**fit.as_dict(), "bench": args.out, "plot": args.plot})
-    print(friction_table(fit))
-    if args.out:
-        print(f"  bench written to {args.out}")
-    if args.plot:
-        print(f"  figure written to {args.plot}")
+    from .plots import plot_friction_fit
+    return _report_fit(args, fit, bench, friction_table, plot_friction_fit)
 
 
 def _check_experiment_noise(args):
@@ -1392,19 +1396,8 @@ def _run_model_fit(args, free, segment=None, command="identify model"):
             bench = identified_model_bench(fit, base, command)
         except ValueError as exc:
             raise UsageError(f"the fitted values cannot make a bench: {exc}") from None
-    if args.plot:
-        from .plots import plot_model_fit
-        plot_model_fit(fit, args.plot)
-    if bench is not None:
-        from .bench_io import write_text_atomic
-        write_text_atomic(args.out, bench_to_toml(bench))
-    if args.format == "json":
-        return _print_json({**fit.as_dict(), "bench": args.out, "plot": args.plot})
-    print(model_table(fit))
-    if args.out:
-        print(f"  bench written to {args.out}")
-    if args.plot:
-        print(f"  figure written to {args.plot}")
+    from .plots import plot_model_fit
+    return _report_fit(args, fit, bench, model_table, plot_model_fit)
 
 
 def _cmd_identify_model(args):

@@ -106,17 +106,20 @@ def excitation_reference(L: float, duration: float, seed: int, *, hold=None, pea
     return SampledReference(t, y)
 
 
-def _readings(bench, result, seed, noise_pressure, quantization):
-    """The logged columns: the voltage held at each sample and the sensors' readings."""
-    from .sensors import noise_table
-    s = result.signals
-    noise = noise_table(seed, result.t.size)
-    y = s["y"] + 0.0
-    if quantization > 0:
-        y = quantization * np.floor(y / quantization + 0.5)
-    return {"t": result.t, "u": s["u"], "y": y,
-            "p1": s["p1"] + noise_pressure * noise[:, 1],
-            "p2": s["p2"] + noise_pressure * noise[:, 2]}
+def _readings(t, u, y, p1, p2, seed, noise_pressure, quantization) -> dict:
+    """The logged columns: the voltage and :func:`~pneumatic_ctrl.sensors.sense`'s readings.
+
+    The noise is :func:`~pneumatic_ctrl.sensors.noise_table` of ``seed``, a row
+    per sample: for a sampled loop with that seed, the readings its controller read.
+    """
+    from .params import Sensors
+    from .sensors import noise_table, pack_sensors, sense
+    s = pack_sensors(Sensors(quantization=quantization, noise_position=0.0,
+                             noise_p1=noise_pressure, noise_p2=noise_pressure))
+    noise = noise_table(seed, t.size)
+    read = np.array([sense(yi, a, b, n[0], n[1], n[2], s)
+                     for yi, a, b, n in zip(y, p1, p2, noise)])
+    return {"t": t, "u": u, "y": read[:, 0], "p1": read[:, 1], "p2": read[:, 2]}
 
 
 def _check(name, value, positive=False):
@@ -143,8 +146,6 @@ def excitation_run(bench, *, duration=None, seed: int = 0, noise_pressure=None,
     seed : int
         Seed of the moves and of the sensor noise.
     """
-    import dataclasses
-
     from .closed_loop import Scenario
     from .params import Sensors
     from .simulate import simulate
@@ -169,9 +170,9 @@ def excitation_run(bench, *, duration=None, seed: int = 0, noise_pressure=None,
     # the recorded grid is the sample grid, plus the final time: that row is dropped
     keep = slice(0, result.t.size - 1) if result.t.size > 1 and (
         result.t[-1] - result.t[-2] < ts * 0.999) else slice(None)
-    result = dataclasses.replace(result, t=result.t[keep],
-                                 signals={k: v[keep] for k, v in result.signals.items()})
-    return _readings(bench, result, seed, sp, q)
+    sig = result.signals
+    return _readings(result.t[keep], sig["u"][keep], sig["y"][keep], sig["p1"][keep],
+                     sig["p2"][keep], seed, sp, q)
 
 
 def presliding_voltage(bench, *, sample_time=None, force_fraction=None, stairs=None,
@@ -230,7 +231,6 @@ def presliding_run(bench, *, seed: int = 0, noise_pressure=None, quantization=No
     :data:`PRESLIDING_DEFAULTS`).
     """
     from .open_loop import simulate_open_loop
-    from .sensors import noise_table
 
     sp = _default(PRESLIDING_DEFAULTS, "noise_pressure", noise_pressure)
     q = _default(PRESLIDING_DEFAULTS, "quantization", quantization)
@@ -240,13 +240,8 @@ def presliding_run(bench, *, seed: int = 0, noise_pressure=None, quantization=No
     ts = t[1] - t[0]
     run = simulate_open_loop(bench, t, u, t_final=t[-1] + ts, decimate=int(round(ts / 1e-4)))
     s = {k: v[:t.size] for k, v in run.signals.items()}
-    noise = noise_table(seed, t.size)
-    y = s["y"] + 0.0
-    if q > 0:
-        y = q * np.floor(y / q + 0.5)
     top = float(np.max(np.abs(s["F"])))
     if top >= bench.friction.F_S:
         raise ValueError(f"the pre-sliding test's friction reached {top:.3g} N, at or above "
                          f"F_S = {bench.friction.F_S:g} N: lower force_fraction")
-    return {"t": t, "u": u, "y": y, "p1": s["p1"] + sp * noise[:, 1],
-            "p2": s["p2"] + sp * noise[:, 2]}
+    return _readings(t, u, s["y"], s["p1"], s["p2"], seed, sp, q)

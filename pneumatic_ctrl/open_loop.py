@@ -12,11 +12,9 @@ starts at or after ``t_k``. The same RK4 step as the closed loops, in steps of
 
 from __future__ import annotations
 
-import io
 import math
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -162,21 +160,8 @@ class OpenLoopRun:
 
     def save(self, path) -> None:
         """Write ``t`` and the signals to ``.csv`` (units in the header) or ``.npz``."""
-        from .bench_io import write_bytes_atomic, write_text_atomic
-        path = Path(path)
-        columns = {"t": self.t, **self.signals}
-        units = {"t": "s", **dict(OPEN_LOOP_SIGNALS)}
-        if path.suffix == ".npz":
-            buf = io.BytesIO()
-            np.savez(buf, **columns)
-            write_bytes_atomic(path, buf.getvalue())
-        elif path.suffix == ".csv":
-            buf = io.StringIO()
-            np.savetxt(buf, np.column_stack(list(columns.values())), delimiter=",", comments="",
-                       fmt="%.10g", header=",".join(f"{n} [{units[n]}]" for n in columns))
-            write_text_atomic(path, buf.getvalue())
-        else:
-            raise ValueError(f"out = {str(path)!r}: must end in .csv or .npz")
+        from .simulate import save_signals
+        save_signals(path, {"t": self.t, **self.signals}, {"t": "s", **dict(OPEN_LOOP_SIGNALS)})
 
 
 def initial_plant_side(bench, y0=None, p1=None, p2=None, u0=0.0, v0=0.0,

@@ -34,7 +34,7 @@ from .references import TABLE, MoveReference
 from .valve_laws.iso6358 import ANR_DENSITY
 
 __all__ = ["ENGINES", "MAX_RECORD_BYTES", "SimulationResult", "simulate", "step_count",
-           "time_grid"]
+           "time_grid", "save_signals"]
 
 ENGINES = ("fast", "iosys")
 
@@ -205,24 +205,28 @@ class SimulationResult:
 
         The CSV header names each column with its unit, ``y [m]``.
         """
-        import io
-        from pathlib import Path
-        path = Path(path)
-        columns = {"t": self.t, **self.signals}
         units = {"t": "s", **{s.name: s.unit for s in
                              recorded_signal_specs(self.scenario.controller)}}
-        if path.suffix == ".npz":
-            buf = io.BytesIO()
-            np.savez(buf, **columns)
-            write_bytes_atomic(path, buf.getvalue())
-        elif path.suffix == ".csv":
-            buf = io.StringIO()
-            data = np.column_stack(list(columns.values()))
-            np.savetxt(buf, data, delimiter=",", comments="", fmt="%.10g",
-                       header=",".join(f"{name} [{units[name]}]" for name in columns))
-            write_text_atomic(path, buf.getvalue())
-        else:
-            raise ValueError(f"out = {str(path)!r}: must end in .csv or .npz")
+        save_signals(path, {"t": self.t, **self.signals}, units)
+
+
+def save_signals(path, columns: dict, units: dict) -> None:
+    """Write named columns to ``.csv`` (a header ``name [unit]``) or ``.npz``, atomically."""
+    import io
+    from pathlib import Path
+    path = Path(path)
+    if path.suffix == ".npz":
+        buf = io.BytesIO()
+        np.savez(buf, **columns)
+        write_bytes_atomic(path, buf.getvalue())
+    elif path.suffix == ".csv":
+        buf = io.StringIO()
+        data = np.column_stack(list(columns.values()))
+        np.savetxt(buf, data, delimiter=",", comments="", fmt="%.10g",
+                   header=",".join(f"{name} [{units[name]}]" for name in columns))
+        write_text_atomic(path, buf.getvalue())
+    else:
+        raise ValueError(f"out = {str(path)!r}: must end in .csv or .npz")
 
 
 def _settings_dict(scenario) -> dict | None:

@@ -216,9 +216,14 @@ def _identify_files():
                                                for i in range(25)),
         "voltage_mv": "t,u\n0,0\n0.001,5000\n0.002,0\n",
     }
+    return _written(folder, texts, ".csv")
+
+
+def _written(folder, texts, suffix):
+    """Each text as ``folder/NAME+suffix`` (rewritten only when it changed): name -> path."""
     paths = {}
     for name, text in texts.items():
-        path = folder / f"{name}.csv"
+        path = folder / f"{name}{suffix}"
         if not path.exists() or path.read_text() != text:
             folder.mkdir(parents=True, exist_ok=True)
             path.write_text(text)
@@ -239,14 +244,7 @@ def _spec_files():
         "negative": head + '[plant.M]\ndistribution = "normal"\nmean = 3.66\nstd = 2.0\n',
         "no_controller": '[scenario]\nt_final = 1.0\n',
     }
-    paths = {}
-    for name, text in texts.items():
-        path = folder / f"{name}.toml"
-        if not path.exists() or path.read_text() != text:
-            folder.mkdir(parents=True, exist_ok=True)
-            path.write_text(text)
-        paths[name] = str(path)
-    return paths
+    return _written(folder, texts, ".toml")
 
 
 SPECS = _spec_files()
