@@ -18,13 +18,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit, jit_inline
 from .valve_laws.iso6358 import ANR_DENSITY
 from .plant_side import (AIR, N_PLANT_SIDE, P1, P2, V, XS, Y, Z, plant_mechanics,
                          plant_side_rates, rk4_stage, rk4_update, step_outcome)
 
 __all__ = ["OPEN_LOOP_SIGNALS", "OpenLoopRun", "run_open_loop", "simulate_open_loop",
-           "voltage_steps"]
+           "voltage_steps", "plant_step", "plant_outputs"]
 
 #: What an open-loop run records, with units: the plant's state and force, the voltage
 #: sent and the one the valve law sees (the spool's), the supply flow and the air used.
@@ -46,6 +46,39 @@ def _rhs(x, dx, u, c, friction_model):
     a, z_dot, F = plant_mechanics(x, 0.0, c, friction_model)
     u_valve, q_supply = plant_side_rates(x, dx, a, z_dot, u, False, _NO_FILTERS, c)
     return a, F, u_valve, q_supply
+
+
+@jit_inline
+def _rk4_from(x, u, dt, c, friction_model, rate1, rate2, rate3, rate4, xt):
+    """The RK4 step of ``x`` under ``u`` from its first rate ``rate1``: ``(contact, code)``."""
+    n = N_PLANT_SIDE
+    rk4_stage(xt, x, 0.5 * dt, rate1, n)
+    _rhs(xt, rate2, u, c, friction_model)
+    rk4_stage(xt, x, 0.5 * dt, rate2, n)
+    _rhs(xt, rate3, u, c, friction_model)
+    rk4_stage(xt, x, dt, rate3, n)
+    _rhs(xt, rate4, u, c, friction_model)
+    finite = rk4_update(x, dt, rate1, rate2, rate3, rate4, n)
+    return step_outcome(x, finite, c)
+
+
+@jit
+def plant_outputs(x, u, c, friction_model, rate):
+    """``(a, F, u_valve, q_supply)`` of the plant side at ``x`` under ``u`` [V] (rates in ``rate``)."""
+    return _rhs(x, rate, u, c, friction_model)
+
+
+@jit
+def plant_step(x, u, dt, c, friction_model, rate1, rate2, rate3, rate4, xt):
+    """One RK4 step of ``dt`` [s] of the plant side ``x`` (in place) under ``u`` [V] held.
+
+    ``rate1`` to ``rate4`` and ``xt`` are scratch of ``N_PLANT_SIDE``. Returns
+    ``(contact, code)``: the piston against an end stop, and the violation
+    code (0: sound) of :func:`~pneumatic_ctrl.limits.state_violation`. The
+    step of :func:`run_open_loop`, and of the exported plant (``export plant``).
+    """
+    _rhs(x, rate1, u, c, friction_model)
+    return _rk4_from(x, u, dt, c, friction_model, rate1, rate2, rate3, rate4, xt)
 
 
 @jit
@@ -76,14 +109,7 @@ def run_open_loop(x0, u_steps, dt, decimate, c, friction_model, out):
         if step % decimate == 0:
             _record(out, rows, step * dt, x, a, F, u, u_valve, q_supply)
             rows += 1
-        rk4_stage(xt, x, 0.5 * dt, rate1, n)
-        _rhs(xt, rate2, u, c, friction_model)
-        rk4_stage(xt, x, 0.5 * dt, rate2, n)
-        _rhs(xt, rate3, u, c, friction_model)
-        rk4_stage(xt, x, dt, rate3, n)
-        _rhs(xt, rate4, u, c, friction_model)
-        finite = rk4_update(x, dt, rate1, rate2, rate3, rate4, n)
-        contact, code = step_outcome(x, finite, c)
+        contact, code = _rk4_from(x, u, dt, c, friction_model, rate1, rate2, rate3, rate4, xt)
         if contact:
             contact_steps += 1
         if code != 0:

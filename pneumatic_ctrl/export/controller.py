@@ -1,0 +1,378 @@
+"""``export controller``: the sampled controller, estimator included, as C99 for a target.
+
+What the generated ``step`` computes is :func:`~pneumatic_ctrl.sampled.controller_sample`
+for the chosen controller and estimator, translated with everything it calls
+(:mod:`~pneumatic_ctrl.export.translate`): the same function both engines run
+at each sample. The bench the controller believes, its gains and the
+estimator's parameters are baked in as ``static const``, each listed with its
+provenance. The state lives in a struct the caller owns; there is no heap, no
+global mutable state and no library call beyond ``<math.h>``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import __version__
+from .constants import BakedBench, Constant, constant_lines
+from .translate import BENCH, NotTranslatable, Translator, array, const, scalar, unavailable
+
+__all__ = ["ControllerExport", "export_controller", "exportable_estimators",
+           "check_estimator", "C_FLAGS", "STEP_INPUTS"]
+
+#: Flags the generated C is compiled with so that it computes what numba computes:
+#: no fused multiply-add (numba does not contract), no fast-math reassociation.
+C_FLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math")
+
+#: The step's inputs after the state: the readings and the reference, with units.
+STEP_INPUTS = (("y", "m", "position read by the encoder"),
+               ("p1", "Pa", "chamber 1 pressure read (absolute)"),
+               ("p2", "Pa", "chamber 2 pressure read (absolute)"),
+               ("yd", "m", "reference position"), ("vd", "m/s", "reference velocity"),
+               ("ad", "m/s^2", "reference acceleration"), ("jd", "m/s^3", "reference jerk"))
+
+_NOT_ON_TARGET = ("the true position, velocity and acceleration of the simulation, which a "
+                  "target does not have")
+
+
+def exportable_estimators() -> tuple:
+    """Names of the estimators that run on what a target reads (the encoder, the pressures)."""
+    from ..estimators import ESTIMATORS
+    return tuple(e.name for e in ESTIMATORS.values() if e.reads_position
+                 and not e.analog_filters and not e.continuous)
+
+
+def check_estimator(name: str):
+    """The estimator's declaration, or ValueError saying why it cannot be exported."""
+    from ..estimators import get_estimator
+    est = get_estimator(name)
+    if name not in exportable_estimators():
+        what = ("the true signals through the paper's analogue Butterworth filters"
+                if est.analog_filters else _NOT_ON_TARGET)
+        raise ValueError(f"estimator = {name!r}: cannot be exported: it reads {what}; a "
+                         f"target reads the encoder and the pressures: use one of "
+                         f"{', '.join(exportable_estimators())}")
+    return est
+
+
+@dataclass(frozen=True)
+class ControllerExport:
+    """The generated files: ``<name>.h``, ``<name>.c``, ``README``, ``example_main.c``."""
+
+    name: str
+    controller: str
+    estimator: str
+    files: dict
+    constants: tuple
+    sample_time: float
+    substeps: int
+    design: dict
+
+    def write(self, out_dir, force: bool = False) -> list:
+        """Write the files into ``out_dir`` (created); refuse a non-empty one unless ``force``."""
+        from .files import write_files
+        return write_files(out_dir, self.files, force)
+
+
+def _c_name(text: str) -> str:
+    name = re.sub(r"[^0-9a-zA-Z_]", "_", text)
+    return name if name and not name[0].isdigit() else f"c_{name}"
+
+
+def export_controller(bench, controller: str, estimator: str, sample_time: float, *,
+                      spec=None, gain_set: str = "rule", gains=None, estimator_settings=None,
+                      dt: float = 1e-4, v_max: float = 1.35, y0: float | None = None,
+                      name: str | None = None,
+                      command: str = "") -> ControllerExport:
+    """Generate the C of ``controller`` with ``estimator`` at ``sample_time`` for ``bench``.
+
+    Parameters
+    ----------
+    bench : Bench
+        The bench the controller believes (gains and estimator designed on it).
+    controller, estimator : str
+        Registered names; the estimator must be one a target can run
+        (:func:`exportable_estimators`).
+    sample_time : float
+        ``TS`` [s], a multiple of ``dt``.
+    spec, gain_set, gains
+        The design (as ``simulate``): the specification, the gain set, or the
+        gains themselves.
+    estimator_settings : object, optional
+        The estimator's tuning (its settings dataclass).
+    dt : float
+        Substep [s] of the controller's own states between samples (as the
+        simulations' ``dt``, so that the C computes what they compute).
+    v_max : float
+        Fastest piston speed [m/s] the observer must follow, for the check of
+        ``dt`` against RK4's stability on the bristle state (default 1.35 m/s,
+        1.5 times the paper's sine's peak speed: the margin ``simulate`` takes).
+    y0 : float, optional
+        Position [m] where ``init`` puts the estimator at rest (default mid-stroke).
+    name : str, optional
+        File and symbol prefix (default ``<controller>_<estimator>``).
+    command : str
+        The command line that made it, written into the files.
+
+    Raises
+    ------
+    ValueError
+        For an estimator or controller that cannot be exported, a sample time
+        the design does not support, or a bad name.
+    """
+    from ..closed_loop import bench_at_start
+    from ..controllers import get_controller
+    from ..equilibrium import operating_point
+    from ..limits import rk4_bristle_dt_limit
+    from ..sampled import controller_sample
+    from ..sampled_loop import sample_steps
+    from .resolve import resolve
+
+    ctrl = get_controller(controller)
+    est = check_estimator(estimator)
+    if not (isinstance(sample_time, (int, float)) and not isinstance(sample_time, bool)
+            and math.isfinite(sample_time) and sample_time > 0):
+        raise ValueError(f"sample_time = {sample_time!r}: must be positive and finite [s]")
+    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt = {dt!r}: must be positive and finite [s]")
+    ns = sample_steps(sample_time, dt)
+    if ctrl.states:
+        limit = rk4_bristle_dt_limit(bench.friction, v_max)
+        if dt > limit:
+            import warnings
+            warnings.warn(f"dt = {dt:g} s: the {ctrl.label} observer's state is integrated "
+                          f"between samples by RK4 in substeps of dt, stable up to "
+                          f"{limit:.3g} s at speeds up to v_max = {v_max:.3g} m/s: expect a "
+                          "runaway of the observer at such speeds; give a smaller --dt (the "
+                          f"sample time stays {sample_time:g} s)", RuntimeWarning,
+                          stacklevel=2)
+    settings = est.check_settings(estimator_settings)
+    try:
+        est_prm = np.ascontiguousarray(est.design(bench, ns * dt, settings), dtype=float)
+    except ValueError as exc:
+        raise ValueError(f"sample_time = {sample_time!r}: the design of estimator "
+                         f"{estimator!r} fails there: {exc}") from None
+    gains = ctrl.design_gains(bench, spec, gain_set) if gains is None else \
+        ctrl.check_gains(gains)
+    y0 = bench.cylinder.L / 2 if y0 is None else float(y0)
+    op = operating_point(bench_at_start(bench), y0, inside=False)
+    xe0 = tuple(float(x) for x in est.initial(bench, op, est_prm))
+    xc0 = tuple(float(s.initial) for s in ctrl.states)
+
+    if name is not None and not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", str(name)):
+        raise ValueError(f"name = {name!r}: must be a C identifier (letters, digits, _)")
+    name = name or _c_name(f"{controller}_{estimator}")
+    baked = BakedBench(bench)
+    tr = Translator(baked, resolve, prefix="pc")
+    no = unavailable(_NOT_ON_TARGET)
+    args = [const(controller), array("xc", True), array("xe", True), const(est.code),
+            array("est_prm", False, len(est_prm)), const(ns), scalar("double", "h"), no, no, no, no, no, no,
+            scalar("double", "y_m"), scalar("double", "p1_m"), scalar("double", "p2_m"),
+            scalar("double", "yd"), scalar("double", "vd"), scalar("double", "ad"),
+            scalar("double", "jd"), const(0.0), array("gains", False, len(gains)), BENCH]
+    try:
+        top = tr.call(controller_sample, args, "export")
+    except NotTranslatable as exc:
+        raise ValueError(f"controller = {controller!r} with estimator = {estimator!r}: cannot "
+                         f"be exported: {exc}") from None
+
+    extra = [Constant("GAINS", tuple(gains), "", "the gains " + ", ".join(
+                 f"{g.name} [{g.unit}]" for g in ctrl.gains),
+                      _design_note(ctrl, spec, gain_set, gains)),
+             Constant("EST_PRM", tuple(float(p) for p in est_prm), "",
+                      f"parameters of estimator {estimator!r}",
+                      f"designed: {est.name}'s design at TS = {ns * dt!r} s on the bench"
+                      + (f" with {settings!r}" if settings is not None else "")),
+             Constant("H_SUB", dt, "s", "substep of the controller's states between samples",
+                      f"derived: TS / {ns} (the simulations' dt)"),
+             Constant("XC0", xc0 or (0.0,), "", "initial controller states",
+                      "declared by the controller"),
+             Constant("XE0", xe0 or (0.0,), "", "initial estimator states",
+                      f"derived: the estimator at rest at y0 = {y0!r} m")]
+    files = _files(name, ctrl, est, tr, top, baked.constants(), extra, sample_time, ns,
+                   command, op)
+    design = dict(bench=bench, est_code=est.code, est_prm=tuple(float(p) for p in est_prm),
+                  gains=tuple(gains), dt=float(dt), xc0=xc0, xe0=xe0, y0=y0)
+    return ControllerExport(name, controller, estimator, files,
+                            tuple(baked.constants()) + tuple(extra), float(sample_time), ns,
+                            design)
+
+
+def _design_note(ctrl, spec, gain_set, gains) -> str:
+    import dataclasses
+    if spec is None:
+        spec = ctrl.spec_type()
+    fields = ", ".join(f"{f.name} = {getattr(spec, f.name)!r} ({f.metadata['provenance']})"
+                       for f in dataclasses.fields(spec))
+    return f"designed: {ctrl.name}, gain set {gain_set!r}, from {type(spec).__name__}: {fields}"
+
+
+def _files(name, ctrl, est, tr, top, bench_constants, extra, ts, ns, command, op) -> dict:
+    upper = name.upper()
+    nc, ne, no = len(ctrl.states), len(est.states), len(ctrl.outputs)
+    params = dict(xc="s->xc", xe="s->xe", est_prm="EST_PRM", h="H_SUB", y_m="y", p1_m="p1",
+                  p2_m="p2", yd="yd", vd="vd", ad="ad", jd="jd", gains="GAINS")
+    call_args = ", ".join(params[p] for _, p in top.params)
+    # controller_sample returns (u, saturated, (y^, v^, a^), outputs, states)
+    out_fields = [f"    s->outputs[{i}] = r.r3_{i};" for i in range(no)]
+    inputs = ", ".join(f"double {n}" for n, _, _ in STEP_INPUTS)
+    signals = lambda items: "; ".join(f"[{i}] {s.name} [{s.unit}] {s.doc}"  # noqa: E731
+                                      for i, s in enumerate(items)) or "none"
+    generated = (f"Generated by pneumatic-ctrl {__version__}" + (f": {command}" if command
+                                                                 else "") + ".")
+    header = f"""/* {name}.h: the {ctrl.label} controller with the {est.label} estimator, sampled at
+ * TS = {ts!r} s. {generated}
+ * Do not edit: regenerate it. See README for the calling convention. */
+#ifndef {upper}_H
+#define {upper}_H
+
+/* sample time [s]: call {name}_step once every TS */
+#define {upper}_SAMPLE_TIME {ts!r}
+#define {upper}_N_CONTROLLER_STATES {nc}
+#define {upper}_N_ESTIMATOR_STATES {ne}
+#define {upper}_N_OUTPUTS {no}
+/* where init puts the estimator at rest: position [m] and the pressures that hold it [Pa] */
+#define {upper}_Y0 {op.y!r}
+#define {upper}_P1_0 {op.p1!r}
+#define {upper}_P2_0 {op.p2!r}
+
+/* Everything the controller keeps between samples; the caller owns it. */
+typedef struct {{
+    /* controller states: {signals(ctrl.states)} */
+    double xc[{max(nc, 1)}];
+    /* estimator states: {signals(est.states)} */
+    double xe[{max(ne, 1)}];
+    /* at the last sample: the voltage [V], whether it was clipped to u_max, the estimates
+       the law used [m, m/s, m/s^2] and the controller's outputs: {signals(ctrl.outputs)} */
+    double u;
+    int saturated;
+    double y_hat, v_hat, a_hat;
+    double outputs[{max(no, 1)}];
+}} {name}_state;
+
+/* Put the controller and its estimator at rest (the export's y0). */
+void {name}_init({name}_state *s);
+
+/* One sample: the readings y [m], p1, p2 [Pa, absolute] and the reference yd [m],
+   vd [m/s], ad [m/s^2], jd [m/s^3] -> the valve voltage u [V] to send (and hold until
+   the next sample). Advances the state to the next sample. */
+double {name}_step({name}_state *s, {inputs});
+
+#endif
+"""
+    body = tr.source()
+    source = "\n".join([
+        f"/* {name}.c: the {ctrl.label} controller with the {est.label} estimator at TS = "
+        f"{ts!r} s.",
+        f" * {generated}",
+        " * Do not edit: every function below is translated from the Python function named",
+        " * above it (pneumatic-ctrl's equations, the ones its simulations run).",
+        " * Compile as C99 with -ffp-contract=off (no fused multiply-add), no -ffast-math. */",
+        "#include <math.h>",
+        f'#include "{name}.h"',
+        "",
+        "/* ---- baked values: [unit] meaning; provenance ---- */",
+        *constant_lines(bench_constants),
+        *constant_lines(extra),
+        "",
+        "/* ---- the equations ---- */",
+        body,
+        "/* ---- the calling convention (README) ---- */",
+        f"void {name}_init({name}_state *s) {{",
+        "    int i;",
+        f"    for (i = 0; i < {nc}; i++) s->xc[i] = XC0[i];",
+        f"    for (i = 0; i < {ne}; i++) s->xe[i] = XE0[i];",
+        f"    for (i = {nc}; i < {max(nc, 1)}; i++) s->xc[i] = 0.0;",
+        f"    for (i = 0; i < {max(no, 1)}; i++) s->outputs[i] = 0.0;",
+        "    s->u = 0.0;",
+        "    s->saturated = 0;",
+        "    s->y_hat = 0.0;",
+        "    s->v_hat = 0.0;",
+        "    s->a_hat = 0.0;",
+        "}",
+        "",
+        f"double {name}_step({name}_state *s, {inputs}) {{",
+        f"    {top.name}_ret r = {top.name}({call_args});",
+        "    s->u = r.r0;",
+        "    s->saturated = r.r1;",
+        "    s->y_hat = r.r2_0;",
+        "    s->v_hat = r.r2_1;",
+        "    s->a_hat = r.r2_2;",
+        *out_fields,
+        "    return r.r0;",
+        "}",
+        ""])
+    return {f"{name}.h": header, f"{name}.c": source,
+            "README": _readme(name, ctrl, est, ts, ns, generated, bench_constants + extra),
+            "example_main.c": _example(name)}
+
+
+def _readme(name, ctrl, est, ts, ns, generated, constants) -> str:
+    rows = "\n".join(f"  {k.name:<18} [{k.unit}] {k.doc}; {k.provenance}" for k in constants)
+    inputs = "\n".join(f"  {n:<4} [{u}] {d}" for n, u, d in STEP_INPUTS)
+    return f"""{name}: the {ctrl.label} controller ({ctrl.description}) with the {est.label}
+estimator ({est.description}), sampled at TS = {ts!r} s.
+{generated}
+
+Files
+  {name}.h        the state struct, {name}_init and {name}_step
+  {name}.c        the controller: every function translated from pneumatic-ctrl's
+                  Python equations (named above each), the values baked in
+  example_main.c  a small program that calls it
+
+Calling convention
+  {name}_state s;          /* the caller owns it: static, on the stack, anywhere */
+  {name}_init(&s);         /* at rest at the export's y0, before the first sample */
+  every TS seconds:
+      u = {name}_step(&s, y, p1, p2, yd, vd, ad, jd);
+      send u [V] to the valve and hold it until the next sample.
+  Inputs:
+{inputs}
+  After a step, s.saturated says the voltage was clipped to u_max, s.y_hat,
+  s.v_hat, s.a_hat are the estimates the law used, s.outputs the controller's
+  outputs (the header lists them).
+
+  The controller's own states are integrated between samples in {ns} substeps:
+  {name}_step takes the same time whatever the inputs, except the valve
+  inversion's Newton iterations (at most 100) and, for Levant, its cubic's
+  (at most 60). No heap, no global mutable state, no library call beyond
+  <math.h> (atan, exp, pow, sqrt, copysign, fabs as the equations need).
+
+Build
+  cc -std=c99 -O2 -ffp-contract=off -c {name}.c
+  cc -std=c99 -O2 -ffp-contract=off example_main.c {name}.c -lm -o example && ./example
+  -ffp-contract=off keeps the compiler from fusing a multiply and an add into one
+  rounding (an FMA), which the simulation does not do; with it the C computes
+  the simulation's numbers to the last bit on an IEEE double target. Do not use
+  -ffast-math.
+
+Baked values ([unit] meaning; provenance)
+{rows}
+"""
+
+
+def _example(name) -> str:
+    upper = name.upper()
+    return f"""/* example_main.c: calls {name}_step at every sample for 0.1 s, with the piston read at
+ * rest where init put it and the reference 1 mm away, and prints the voltages. */
+#include <stdio.h>
+#include "{name}.h"
+
+int main(void) {{
+    {name}_state s;
+    int k;
+    {name}_init(&s);
+    for (k = 0; k < 10; k++) {{
+        double t = k * {upper}_SAMPLE_TIME;
+        /* the readings would come from the rig: here the rest state init assumes */
+        double y = {upper}_Y0, p1 = {upper}_P1_0, p2 = {upper}_P2_0;
+        double u = {name}_step(&s, y, p1, p2, y + 0.001, 0.0, 0.0, 0.0);
+        printf("t = %.4f s  u = %+.6f V%s\\n", t, u, s.saturated ? "  (saturated)" : "");
+    }}
+    return 0;
+}}
+"""
