@@ -639,6 +639,70 @@ def build_parser() -> argparse.ArgumentParser:
         _add_quiet(p)
         p.set_defaults(run=_cmd_montecarlo if name == "montecarlo" else _cmd_sweep)
 
+    p = sub.add_parser("export", help="the controller as C for a target, the plant as an FMU",
+                       description="Generate what leaves the toolbox: the designed, sampled "
+                                   "controller with its estimator as C99 (export controller), "
+                                   "or the plant as an FMI 2.0 co-simulation FMU (export "
+                                   "plant). Both are translated from the equations the "
+                                   "simulations run (docs: deploy).")
+    kinds = p.add_subparsers(dest="kind", metavar="KIND", required=True)
+    q = kinds.add_parser(
+        "controller", help="the sampled controller and its estimator as C99",
+        description="Write <name>.h, <name>.c, README and example_main.c into --out: a state "
+                    "struct, <name>_init and <name>_step(state, y, p1, p2, yd, vd, ad, jd) -> "
+                    "u, the bench (--config), the gains and the estimator's parameters baked "
+                    "in with their provenance. No heap, no global mutable state, only "
+                    "<math.h>.")
+    q.add_argument("--controller", choices=controller_names(), required=True,
+                   help="a registered controller (see 'pneumatic-ctrl controllers')")
+    q.add_argument("--estimator", choices=estimator_names(), required=True,
+                   help="where the law's y, v, a come from: one a target can run "
+                        "(differences, kalman, high-gain, levant; not ideal or filters, "
+                        "which read the simulation's true signals)")
+    q.add_argument("--sample-time", type=float, required=True, metavar="TS",
+                   help="the controller's sample time [s], a multiple of --dt")
+    q.add_argument("--dt", type=float, default=1e-4, metavar="S",
+                   help="substep [s] of the controller's own states between samples, as "
+                        "simulate's --dt (default 1e-4)")
+    q.add_argument("--y0", type=float, metavar="Y",
+                   help="position [m] where init puts the estimator at rest (default L/2)")
+    q.add_argument("--name", metavar="NAME",
+                   help="file and symbol prefix, a C identifier (default "
+                        "<controller>_<estimator>)")
+    q.add_argument("--pva-gains", choices=("rule", "paper"), default="rule",
+                   help="PVA gains by the paper's rule (default) or as printed")
+    q.add_argument("--estimator-setting", action="append", default=[], metavar="FIELD=VALUE",
+                   help="an estimator's tuning value, e.g. bandwidth=200 for high-gain "
+                        "(repeatable; 'pneumatic-ctrl estimators' lists them)")
+    _add_sensors(q, defaults={})
+    _add_config(q)
+    _add_spec(q)
+    q.add_argument("--out", required=True, metavar="DIR",
+                   help="folder for the files (refused if it exists and is not empty)")
+    q.add_argument("--force", action="store_true",
+                   help="write into --out even if it holds files (those of the same names "
+                        "are replaced)")
+    q.add_argument("--format", choices=("text", "json"), default="text",
+                   help="text for a reader (default) or json for a script")
+    q.set_defaults(run=_cmd_export_controller)
+    q = kinds.add_parser(
+        "plant", help="the plant as an FMI 2.0 co-simulation FMU",
+        description="Write --out (a .fmu): modelDescription.xml, the C sources and a binary "
+                    "for this platform. Input u [V]; outputs y [m], v [m/s], p1, p2 [Pa], F "
+                    "[N]; the bench (--config) baked in; its own RK4 of step --dt inside "
+                    "(communication steps must be multiples of it). Needs the export extra "
+                    "(fmpy) and a C compiler.")
+    q.add_argument("--dt", type=float, default=1e-4, metavar="S",
+                   help="the FMU's RK4 step [s] (default 1e-4, the simulations')")
+    q.add_argument("--y0", type=float, metavar="Y",
+                   help="position [m] where the piston rests at t = 0 (default L/2)")
+    _add_config(q)
+    q.add_argument("--out", required=True, metavar="FILE.fmu", help="the FMU to write")
+    q.add_argument("--force", action="store_true", help="replace --out if it exists")
+    q.add_argument("--format", choices=("text", "json"), default="text",
+                   help="text for a reader (default) or json for a script")
+    q.set_defaults(run=_cmd_export_plant)
+
     p = sub.add_parser("params", help="print a bench as TOML, with each value's provenance",
                        description="Print a bench as TOML (the paper's by default), each value "
                                    "with its unit and provenance as a comment: the starting "
@@ -1503,6 +1567,71 @@ def _cmd_sweep(args):
         spec, grid, args.out, workers=args.workers, scheduler=args.scheduler,
         batch=args.batch, progress=_progress_stream(args)))
     return _print_study(summary, args, "Sweep")
+
+
+def _command_line(args) -> str:
+    return "pneumatic-ctrl " + " ".join(sys.argv[1:]) if sys.argv[1:2] == ["export"] else ""
+
+
+def _cmd_export_controller(args):
+    from .export.controller import export_controller
+    bench = _sensor_bench(args, _bench(args))
+    spec = _spec_for(args.controller, _spec_values(args))
+    settings = _estimator_settings(args.estimator, args.estimator_setting)
+    if args.pva_gains == "paper" and args.controller != "pva":
+        raise UsageError(f"--pva-gains paper: the printed gains are for --controller pva, not "
+                         f"{args.controller!r}")
+    try:
+        export = export_controller(bench, args.controller, args.estimator, args.sample_time,
+                                   spec=spec, gain_set=args.pva_gains if args.controller == "pva"
+                                   else "rule", estimator_settings=settings, dt=args.dt,
+                                   y0=args.y0, name=args.name, command=_command_line(args))
+        written = export.write(args.out, force=args.force)
+    except (ValueError, TypeError) as exc:
+        raise UsageError(_flag_message(str(exc)).replace("sample_time = ", "--sample-time ")
+                         .replace("dt = ", "--dt ", 1)) from None
+    info = {"name": export.name, "controller": args.controller, "estimator": args.estimator,
+            "sample_time": export.sample_time, "substeps": export.substeps,
+            "files": [str(p) for p in written],
+            "constants": {k.name: {"value": k.value, "unit": k.unit, "provenance": k.provenance}
+                          for k in export.constants}}
+    if args.format == "json":
+        _print_json(info)
+        return
+    print(f"{export.name}: {args.controller} with {args.estimator} at TS = "
+          f"{export.sample_time:g} s ({export.substeps} substeps), "
+          f"{len(export.constants)} values baked in")
+    for p in written:
+        print(f"  wrote {p}")
+    print(f"build: cc -std=c99 -O2 -ffp-contract=off {Path(args.out) / 'example_main.c'} "
+          f"{Path(args.out) / (export.name + '.c')} -lm -o example")
+
+
+def _cmd_export_plant(args):
+    from .export.files import CompilerMissing
+    try:
+        from .export.fmu import export_plant
+        fmu = export_plant(_bench(args), dt=args.dt, y0=args.y0, command=_command_line(args))
+        path = fmu.build(args.out, force=args.force)
+    except ImportError as exc:
+        raise UsageError(str(exc)) from None
+    except CompilerMissing as exc:
+        raise UsageError(f"export plant: {exc}") from None
+    except ValueError as exc:
+        raise UsageError(_flag_message(str(exc)).replace("dt = ", "--dt ", 1)) from None
+    from fmpy.validation import validate_fmu
+    problems = validate_fmu(str(path))
+    info = {"fmu": str(path), "guid": fmu.guid, "dt": fmu.dt,
+            "inputs": ["u"], "outputs": ["y", "v", "p1", "p2", "F"],
+            "validation_problems": problems}
+    if args.format == "json":
+        _print_json(info)
+    else:
+        print(f"wrote {path}: FMI 2.0 co-simulation, input u [V], outputs y [m], v [m/s], "
+              f"p1, p2 [Pa], F [N]; RK4 steps of {fmu.dt:g} s inside")
+        print("fmpy.validate: " + ("no problems" if not problems else "; ".join(problems)))
+    if problems:
+        raise UsageError(f"{path}: fmpy found {len(problems)} problem(s) in the FMU")
 
 
 def _cmd_params(args):

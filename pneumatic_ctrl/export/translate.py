@@ -329,10 +329,14 @@ class Translator:
 
     def source(self) -> str:
         """Structs, prototypes and definitions of every function translated, callees first."""
-        out = ["/* the smaller of a and b as Python's min() chooses (b only if b < a) */",
-               "static double pc_min(double a, double b) { return b < a ? b : a; }",
-               "/* the larger of a and b as Python's max() chooses (b only if b > a) */",
-               "static double pc_max(double a, double b) { return b > a ? b : a; }", ""]
+        text = "\n".join(line for fn in self._order for line in fn.body)
+        out = []
+        if "pc_min(" in text:
+            out += ["/* the smaller of a and b as Python's min() chooses (b only if b < a) */",
+                    "static double pc_min(double a, double b) { return b < a ? b : a; }"]
+        if "pc_max(" in text:
+            out += ["/* the larger of a and b as Python's max() chooses (b only if b > a) */",
+                    "static double pc_max(double a, double b) { return b > a ? b : a; }"]
         for fn in self._order:
             if isinstance(fn.shape, tuple) and fn.shape[0] == "tuple":
                 fields = _leaves(fn.shape)
@@ -429,14 +433,40 @@ class _Body:
     def emit(self, line: str):
         self.out.append("    " * self.indent + line)
 
+    def _drop_unread(self):
+        """Remove locals that are stored and never read (``e`` of ``e, s1 = f()``): C warns
+        of them. Their right-hand sides are pure (calls are in temporaries), so nothing else
+        changes."""
+        while True:
+            text = "\n".join(self.out)
+            dead = []
+            for name in self.declared:
+                if name in self.arrays:
+                    continue
+                reads = len(re.findall(rf"\b{re.escape(name)}\b", text)) - sum(
+                    1 for line in self.out if line.lstrip().startswith(f"{name} = "))
+                if reads == 0:
+                    dead.append(name)
+            if not dead:
+                return
+            for name in dead:
+                del self.declared[name]
+                self.out = [line for line in self.out
+                            if not line.lstrip().startswith(f"{name} = ")]
+
     def lines(self) -> list:
-        decls = []
+        self._drop_unread()
+        used = re.compile(r"\b(%s)\b" % "|".join(re.escape(n) for _, n in self.params)) \
+            if self.params else None
+        seen = set(used.findall("\n".join(self.out))) if used else set()
+        decls = [f"    (void){n};" for _, n in self.params if n not in seen]
         for name, ctype in self.declared.items():
             if name in self.arrays:
                 decls.append(f"    double {name}[{self.arrays[name]}];")
             else:
                 decls.append(f"    {ctype}{'' if ctype.endswith('*') else ' '}{name};")
-        return decls + self.out
+        return [d for d in decls if not d.startswith("    (void)")] + \
+            [d for d in decls if d.startswith("    (void)")] + self.out
 
     # -- the function ----------------------------------------------------------------------
 
@@ -550,6 +580,8 @@ class _Body:
                 self.assign(t, v)
         elif isinstance(target, ast.Name):
             name = target.id
+            if name == "_":
+                return              # Python's discard: the value is not kept
             if self.assign_count.get(name, 0) == 1 and val.kind in ("const", "bench",
                                                                       "unavailable"):
                 self.env[name] = val
@@ -635,7 +667,8 @@ class _Body:
     def check_available(self, leaves, node):
         for v in leaves:
             if v.kind == "unavailable":
-                self.fail(node, f"using an input a target does not have: {v.why}")
+                raise NotTranslatable(f"{self.where(node)}: uses an input a target does not "
+                                      f"have: {v.why}")
             if v.kind in ("bench", "callable"):
                 self.fail(node, f"returning or storing a {v.kind}")
 
@@ -805,10 +838,10 @@ class _Body:
                 self.fail(node, "a constant division by zero")
             return const(_PYOPS[type(op)](a.value, b.value))
         a, b = _as_scalar(a), _as_scalar(b)
+        self.check_available((a, b), node)
         for v in (a, b):
             if v.kind not in ("double", "int"):
-                self.fail(node, f"arithmetic on a {v.kind}"
-                          + (f": {v.why}" if v.kind == "unavailable" else ""))
+                self.fail(node, f"arithmetic on a {v.kind}")
         kind = "int" if a.kind == b.kind == "int" and not isinstance(op, ast.Div) else "double"
         left = a.expr if not (isinstance(op, ast.Div) and a.kind == b.kind == "int") \
             else f"(double){a.expr}"
@@ -864,10 +897,10 @@ class _Body:
         for op, a, b in zip(e.ops, vals, vals[1:]):
             if type(op) not in _CMPOPS:
                 self.fail(e, f"the comparison {type(op).__name__}")
+            self.check_available((a, b), e)
             for v in (a, b):
                 if v.kind not in ("double", "int", "bool"):
-                    self.fail(e, f"comparing a {v.kind}"
-                              + (f": {v.why}" if v.kind == "unavailable" else ""))
+                    self.fail(e, f"comparing a {v.kind}")
             parts.append(f"({a.expr} {_CMPOPS[type(op)]} {b.expr})")
         return scalar("bool", parts[0] if len(parts) == 1 else f"({' && '.join(parts)})")
 
@@ -981,6 +1014,7 @@ class _Body:
             if all(a.kind == "const" for a in args):
                 return const(func(*(a.value for a in args)))
             cargs = [_as_scalar(a) for a in args]
+            self.check_available(cargs, node)
             for a in cargs:
                 if a.kind not in ("double", "int"):
                     self.fail(node, f"math.{func.__name__} of a {a.kind}")

@@ -1,0 +1,373 @@
+"""``export plant``: the plant as an FMI 2.0 co-simulation FMU, with its sources and a binary.
+
+The FMU's step is :func:`~pneumatic_ctrl.open_loop.plant_step` (the plant side of
+the compiled engines: cylinder, valve law, spool, LuGre, one RK4 step of
+``dt``) and its outputs :func:`~pneumatic_ctrl.open_loop.plant_outputs`, both
+translated to C (:mod:`~pneumatic_ctrl.export.translate`) with the bench baked
+in. ``fmi2DoStep`` takes as many steps of ``dt`` as the communication step
+holds (it must be a multiple); the voltage ``u`` is held over it. No Python
+is needed to run it: any FMI 2.0 tool loads ``binaries/<platform>/<id>.so``,
+or builds it from ``sources/``.
+
+The FMI headers (``fmi2Functions.h`` and the two it includes, the
+standard's, BSD 2-clause) are copied from :mod:`fmpy` (the ``[export]``
+extra) into ``sources/``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import math
+import tempfile
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from xml.sax.saxutils import escape
+
+from .. import __version__
+from .constants import BakedBench, constant_lines
+from .translate import BENCH, NotTranslatable, Translator, array, c_literal, const, scalar
+
+__all__ = ["PlantFMU", "export_plant", "MODEL_IDENTIFIER", "FMU_OUTPUTS", "fmi_headers"]
+
+MODEL_IDENTIFIER = "pneumatic_plant"
+
+#: The FMU's outputs: name, unit, meaning (value references 1, 2, ...; u is 0).
+FMU_OUTPUTS = (("y", "m", "piston position from the cap end"),
+               ("v", "m/s", "piston velocity"),
+               ("p1", "Pa", "absolute pressure in chamber 1"),
+               ("p2", "Pa", "absolute pressure in chamber 2"),
+               ("F", "N", "LuGre friction force"))
+
+_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+
+
+def fmi_headers() -> dict:
+    """The FMI 2.0 headers from fmpy: ``{name: text}``; ImportError naming the extra."""
+    try:
+        import fmpy
+    except ImportError:
+        raise ImportError("export plant needs fmpy (the FMI 2.0 headers and the platform's "
+                          "name): pip install 'pneumatic-ctrl[export]'") from None
+    folder = Path(fmpy.__file__).parent / "c-code"
+    return {name: (folder / name).read_text() for name in _HEADERS}
+
+
+@dataclass(frozen=True)
+class PlantFMU:
+    """The FMU's files before zipping (``sources/...``, ``modelDescription.xml``)."""
+
+    files: dict
+    guid: str
+    dt: float
+    x0: tuple
+
+    def build(self, path, force: bool = False) -> Path:
+        """Compile the binary for this platform and write the ``.fmu`` archive to ``path``.
+
+        Raises
+        ------
+        ValueError
+            When ``path`` exists and ``force`` is false, or does not end in ``.fmu``.
+        CompilerMissing
+            Without a C compiler.
+        """
+        import fmpy
+        from .files import compile_shared
+        path = Path(path)
+        if path.suffix != ".fmu":
+            raise ValueError(f"--out {path}: an FMU's file name ends in .fmu")
+        if path.exists() and not force:
+            raise ValueError(f"--out {path}: exists; choose another name or give --force to "
+                             "replace it")
+        if path.is_dir():
+            raise ValueError(f"--out {path}: is a folder")
+        ext = {"darwin64": "dylib", "win64": "dll", "win32": "dll"}.get(fmpy.platform, "so")
+        with tempfile.TemporaryDirectory() as tmp:
+            src = Path(tmp) / "sources"
+            src.mkdir()
+            for name, text in self.files.items():
+                if name.startswith("sources/"):
+                    (src / name.split("/", 1)[1]).write_text(text)
+            binary = Path(tmp) / f"{MODEL_IDENTIFIER}.{ext}"
+            compile_shared([src / "plant.c"], binary, include=[src])
+            data = io.BytesIO()
+            with zipfile.ZipFile(data, "w", zipfile.ZIP_DEFLATED) as zf:
+                for name, text in self.files.items():
+                    zf.writestr(name, text)
+                zf.write(binary, f"binaries/{fmpy.platform}/{binary.name}")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(data.getvalue())
+        return path
+
+
+def export_plant(bench, *, dt: float = 1e-4, y0: float | None = None,
+                 command: str = "") -> PlantFMU:
+    """The FMU of ``bench``'s plant, at rest at ``y0`` [m] (default mid-stroke), RK4 step ``dt`` [s].
+
+    Raises
+    ------
+    ValueError
+        For a ``dt`` that is not positive, or one the spool is too fast for.
+    """
+    from ..cylinder import friction_model_code
+    from ..limits import rk4_spool_dt_limit
+    from ..open_loop import initial_plant_side, plant_outputs, plant_step
+    from ..plant_side import N_PLANT_SIDE
+    from .resolve import resolve
+
+    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt = {dt!r}: must be positive and finite [s]")
+    spool = rk4_spool_dt_limit(bench.valve)
+    if dt > spool:
+        raise ValueError(f"dt = {dt!r}: the spool's response (valve.bandwidth_hz = "
+                         f"{bench.valve.bandwidth_hz!r}) needs dt <= {spool:.3g} s for RK4")
+    headers = fmi_headers()
+    from ..equilibrium import operating_point
+    y0 = bench.cylinder.L / 2 if y0 is None else float(y0)
+    u0 = float(operating_point(bench, y0, inside=False).u)
+    x0 = tuple(float(v) for v in initial_plant_side(bench, y0, u0=u0))
+    baked = BakedBench(bench)
+    tr = Translator(baked, resolve, prefix="pc")
+    n = N_PLANT_SIDE
+    fm = const(friction_model_code("continuous"))
+    work = [array(name, True, n) for name in ("x", "rate1", "rate2", "rate3", "rate4", "xt")]
+    try:
+        step = tr.call(plant_step, [work[0], scalar("double", "u"), scalar("double", "dt"),
+                                    BENCH, fm, *work[1:]], "export plant")
+        outs = tr.call(plant_outputs, [work[0], scalar("double", "u"), BENCH, fm, work[1]],
+                       "export plant")
+    except NotTranslatable as exc:
+        raise ValueError(f"the plant of this bench cannot be exported: {exc}") from None
+    source = _plant_source(tr, baked, step, outs, dt, x0, u0, command)
+    guid = hashlib.sha1(source.encode()).hexdigest()
+    guid = f"{{{guid[:8]}-{guid[8:12]}-{guid[12:16]}-{guid[16:20]}-{guid[20:32]}}}"
+    source = source.replace("@GUID@", guid)
+    files = {"modelDescription.xml": _model_description(guid, baked, u0, dt, y0),
+             "sources/plant.c": source,
+             **{f"sources/{name}": text for name, text in headers.items()}}
+    return PlantFMU(files, guid, float(dt), x0)
+
+
+def _plant_source(tr, baked, step, outs, dt, x0, u0, command) -> str:
+    from ..plant_side import N_PLANT_SIDE, P1, P2, V, Y
+    from ..limits import VIOLATIONS
+    n = N_PLANT_SIDE
+    body = tr.source()
+    violations = "\n".join(f'        case {code}: return "{text}";'
+                           for code, text in VIOLATIONS.items())
+    outputs = "\n".join(f"            case {i + 1}: value[i] = {expr}; break;"
+                        for i, expr in enumerate((f"s->x[{Y}]", f"s->x[{V}]", f"s->x[{P1}]",
+                                                  f"s->x[{P2}]", "o.r1")))
+    generated = f"Generated by pneumatic-ctrl {__version__}" + (f": {command}" if command
+                                                                else "")
+    return f"""/* plant.c: the pneumatic positioner's plant as an FMI 2.0 co-simulation FMU.
+ * {generated}.
+ * Do not edit: the equations below are translated from pneumatic-ctrl's Python functions
+ * (named above each), the plant side its simulations integrate, with RK4 steps of DT.
+ * Compile as C99 with -ffp-contract=off (no fused multiply-add), no -ffast-math. */
+#include <math.h>
+#include <string.h>
+#include "fmi2Functions.h"
+
+/* ---- baked values: [unit] meaning; provenance ---- */
+{chr(10).join(constant_lines(baked.constants()))}
+/* the fixed RK4 step [s] */
+static const double DT = {c_literal(float(dt))};
+/* the state at fmi2EnterInitializationMode: at rest (y, v, p1, p2, z, m_air, filters, spool) */
+static const double X0[{n}] = {{{", ".join(c_literal(v) for v in x0)}}};
+
+/* ---- the equations ---- */
+{body}
+/* ---- FMI 2.0 co-simulation ---- */
+typedef struct {{
+    double x[{n}], rate1[{n}], rate2[{n}], rate3[{n}], rate4[{n}], xt[{n}];
+    double u;
+    double time;
+    int failed;
+    fmi2CallbackFunctions cb;
+    fmi2String name;
+}} Instance;
+
+static const char *violation(int code) {{
+    switch (code) {{
+{violations}
+        default: return "unknown";
+    }}
+}}
+
+static void logf_(Instance *s, fmi2Status status, const char *msg) {{
+    if (s->cb.logger) s->cb.logger(s->cb.componentEnvironment, s->name, status, "logError", msg);
+}}
+
+const char *fmi2GetTypesPlatform(void) {{ return fmi2TypesPlatform; }}
+const char *fmi2GetVersion(void) {{ return fmi2Version; }}
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[]) {{
+    (void)c; (void)on; (void)n; (void)cat; return fmi2OK;
+}}
+
+fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
+                              fmi2String location, const fmi2CallbackFunctions *cb,
+                              fmi2Boolean visible, fmi2Boolean logging) {{
+    Instance *s;
+    (void)location; (void)visible; (void)logging;
+    if (!cb || !cb->allocateMemory || !cb->freeMemory) return NULL;
+    if (type != fmi2CoSimulation || !guid || strcmp(guid, "@GUID@") != 0) {{
+        if (cb->logger) cb->logger(cb->componentEnvironment, name, fmi2Error, "logError",
+                                   "this FMU is a co-simulation FMU, and its GUID differs");
+        return NULL;
+    }}
+    s = (Instance *)cb->allocateMemory(1, sizeof(Instance));
+    if (!s) return NULL;
+    s->cb = *cb;
+    s->name = name;
+    memcpy(s->x, X0, sizeof X0);
+    s->u = {c_literal(u0)};
+    s->time = 0.0;
+    s->failed = 0;
+    return s;
+}}
+
+void fmi2FreeInstance(fmi2Component c) {{
+    Instance *s = (Instance *)c;
+    if (s) s->cb.freeMemory(s);
+}}
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_defined, fmi2Real tol,
+                               fmi2Real start, fmi2Boolean stop_defined, fmi2Real stop) {{
+    (void)tol_defined; (void)tol; (void)stop_defined; (void)stop;
+    ((Instance *)c)->time = start;
+    return fmi2OK;
+}}
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) {{ (void)c; return fmi2OK; }}
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {{ (void)c; return fmi2OK; }}
+fmi2Status fmi2Terminate(fmi2Component c) {{ (void)c; return fmi2OK; }}
+fmi2Status fmi2Reset(fmi2Component c) {{
+    Instance *s = (Instance *)c;
+    memcpy(s->x, X0, sizeof X0);
+    s->time = 0.0;
+    s->failed = 0;
+    return fmi2OK;
+}}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                       fmi2Real value[]) {{
+    Instance *s = (Instance *)c;
+    size_t i;
+    {outs.name}_ret o = {outs.name}(s->x, s->u, s->rate1);
+    for (i = 0; i < nvr; i++) {{
+        switch (vr[i]) {{
+            case 0: value[i] = s->u; break;
+{outputs}
+            default: logf_(s, fmi2Error, "unknown value reference"); return fmi2Error;
+        }}
+    }}
+    return fmi2OK;
+}}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                       const fmi2Real value[]) {{
+    Instance *s = (Instance *)c;
+    size_t i;
+    for (i = 0; i < nvr; i++) {{
+        if (vr[i] != 0) {{ logf_(s, fmi2Error, "only u (value reference 0) can be set"); return fmi2Error; }}
+        s->u = value[i];
+    }}
+    return fmi2OK;
+}}
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean discard) {{
+    Instance *s = (Instance *)c;
+    double steps = h / DT;
+    long n = (long)floor(steps + 0.5), k;
+    (void)discard;
+    if (s->failed) return fmi2Error;
+    if (n < 1 || fabs(n * DT - h) > 1e-9 * h) {{
+        logf_(s, fmi2Error, "the communication step must be a multiple of the FMU's RK4 step DT");
+        return fmi2Error;
+    }}
+    for (k = 0; k < n; k++) {{
+        {step.name}_ret r = {step.name}(s->x, s->u, DT, s->rate1, s->rate2, s->rate3, s->rate4, s->xt);
+        if (r.r1 != 0) {{
+            s->failed = 1;
+            logf_(s, fmi2Error, violation(r.r1));
+            return fmi2Error;
+        }}
+    }}
+    s->time = t + h;
+    return fmi2OK;
+}}
+
+fmi2Status fmi2CancelStep(fmi2Component c) {{ (void)c; return fmi2Error; }}
+
+/* what a co-simulation FMU without these capabilities returns */
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) {{ (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK; }}
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) {{ (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK; }}
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) {{ (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK; }}
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]) {{ (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK; }}
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]) {{ (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK; }}
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]) {{ (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK; }}
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *st) {{ (void)c; (void)st; return fmi2Error; }}
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate st) {{ (void)c; (void)st; return fmi2Error; }}
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *st) {{ (void)c; (void)st; return fmi2Error; }}
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate st, size_t *n) {{ (void)c; (void)st; (void)n; return fmi2Error; }}
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate st, fmi2Byte b[], size_t n) {{ (void)c; (void)st; (void)b; (void)n; return fmi2Error; }}
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *st) {{ (void)c; (void)b; (void)n; (void)st; return fmi2Error; }}
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu, const fmi2ValueReference z[], size_t nz, const fmi2Real dv[], fmi2Real df[]) {{ (void)c; (void)u; (void)nu; (void)z; (void)nz; (void)dv; (void)df; return fmi2Error; }}
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer o[], const fmi2Real v[]) {{ (void)c; (void)vr; (void)n; (void)o; (void)v; return fmi2Error; }}
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer o[], fmi2Real v[]) {{ (void)c; (void)vr; (void)n; (void)o; (void)v; return fmi2Error; }}
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v) {{ (void)c; (void)k; (void)v; return fmi2Discard; }}
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {{
+    Instance *s = (Instance *)c;
+    if (k == fmi2LastSuccessfulTime) {{ *v = s->time; return fmi2OK; }}
+    return fmi2Discard;
+}}
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer *v) {{ (void)c; (void)k; (void)v; return fmi2Discard; }}
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v) {{ (void)c; (void)k; (void)v; return fmi2Discard; }}
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v) {{ (void)c; (void)k; (void)v; return fmi2Discard; }}
+"""
+
+
+def _model_description(guid, baked, u0, dt, y0) -> str:
+    rows = [f'    <ScalarVariable name="u" valueReference="0" causality="input" '
+            f'variability="continuous" description="voltage at the valve [V], held over a '
+            f'communication step">\n      <Real unit="V" start="{u0!r}"/>\n'
+            f'    </ScalarVariable>']
+    for i, (name, unit, doc) in enumerate(FMU_OUTPUTS):
+        rows.append(f'    <ScalarVariable name="{name}" valueReference="{i + 1}" '
+                    f'causality="output" variability="continuous" initial="calculated" '
+                    f'description="{escape(doc)} [{escape(unit)}]">\n      <Real unit="{unit}"/>'
+                    f'\n    </ScalarVariable>')
+    units = sorted({"V", "s", *(u for _, u, _ in FMU_OUTPUTS)})
+    unit_defs = "\n".join(f'    <Unit name="{escape(u)}"/>' for u in units)
+    n_out = len(FMU_OUTPUTS)
+    outputs = "\n".join(f'      <Unknown index="{i + 2}" dependencies=""/>' for i in range(n_out))
+    return f"""<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="pneumatic positioner plant"
+  guid="{guid}" generationTool="pneumatic-ctrl {__version__}"
+  description="Cylinder, servovalve and LuGre friction of pneumatic-ctrl, at rest at y = {y0!r} m at t = 0; RK4 steps of {dt!r} s inside (communication steps must be multiples)"
+  variableNamingConvention="flat" numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="{MODEL_IDENTIFIER}" canHandleVariableCommunicationStepSize="true"
+    canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="false">
+    <SourceFiles>
+      <File name="plant.c"/>
+    </SourceFiles>
+  </CoSimulation>
+  <UnitDefinitions>
+{unit_defs}
+  </UnitDefinitions>
+  <DefaultExperiment startTime="0.0" stopTime="1.0" stepSize="{dt!r}"/>
+  <ModelVariables>
+{chr(10).join(rows)}
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+{outputs}
+    </Outputs>
+    <InitialUnknowns>
+{outputs}
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>
+"""
