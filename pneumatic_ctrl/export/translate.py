@@ -435,8 +435,8 @@ class _Body:
 
     def _drop_unread(self):
         """Remove locals that are stored and never read (``e`` of ``e, s1 = f()``): C warns
-        of them. Their right-hand sides are pure (calls are in temporaries), so nothing else
-        changes."""
+        of them. A right-hand side is a pure expression or a translated call (always in a
+        temporary of its own), which is kept as a statement for what it stores."""
         while True:
             text = "\n".join(self.out)
             dead = []
@@ -449,10 +449,18 @@ class _Body:
                     dead.append(name)
             if not dead:
                 return
+            calls = re.compile(rf"\b{re.escape(self.tr.prefix)}_\w+\(")
             for name in dead:
                 del self.declared[name]
-                self.out = [line for line in self.out
-                            if not line.lstrip().startswith(f"{name} = ")]
+                kept = []
+                for line in self.out:
+                    if line.lstrip().startswith(f"{name} = "):
+                        # a translated call may store into its arrays: keep it, drop the result
+                        if calls.search(line):
+                            kept.append(line.replace(f"{name} = ", "", 1))
+                        continue
+                    kept.append(line)
+                self.out = kept
 
     def lines(self) -> list:
         self._drop_unread()
