@@ -1575,6 +1575,11 @@ def _command_line(args) -> str:
 
 def _cmd_export_controller(args):
     from .export.controller import export_controller
+    from .export.files import check_out_dir
+    try:
+        check_out_dir(args.out, args.force)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
     bench = _sensor_bench(args, _bench(args))
     spec = _spec_for(args.controller, _spec_values(args))
     settings = _estimator_settings(args.estimator, args.estimator_setting)
@@ -1608,7 +1613,11 @@ def _cmd_export_controller(args):
 
 
 def _cmd_export_plant(args):
-    from .export.files import CompilerMissing
+    from .export.files import CompilerMissing, check_out_file
+    try:
+        check_out_file(args.out, ".fmu", "an FMU", args.force)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
     try:
         from .export.fmu import export_plant
         fmu = export_plant(_bench(args), dt=args.dt, y0=args.y0, command=_command_line(args))

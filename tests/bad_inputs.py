@@ -418,4 +418,10 @@ CLI_CASES = [
     ("no workers", ["montecarlo", "--spec", SPECS["good"], "--runs", "2", "--workers", "0", "--out", "/tmp/pneumatic-ctrl-mc"], 2, "--workers 0: at least 1"),
     ("a logged run of no length", ["experiment", "open-loop", "--out", "/tmp/pneumatic-ctrl-x.csv", "--duration", "0"], 2, "--duration 0.0: must be positive and finite"),
     ("study of an unknown controller", ["study", "estimators", "--out", "/tmp/pneumatic-ctrl-study-bad", "--controllers", "fl-df,pid"], 2, "--controllers 'pid': must be among"),
+    ("exporting an estimator that reads the true signals", ["export", "controller", "--controller", "fl-df", "--estimator", "filters", "--sample-time", "1e-3", "--out", "/tmp/pneumatic-ctrl-export-bad"], 2, "--estimator 'filters': cannot be exported: it reads the true signals through the paper's analogue Butterworth filters"),
+    ("exporting at a sample time off the substep", ["export", "controller", "--controller", "fl-df", "--estimator", "levant", "--sample-time", "1.5e-4", "--out", "/tmp/pneumatic-ctrl-export-bad"], 2, "--sample-time 0.00015: must be a multiple of --dt 0.0001 s"),
+    ("exporting a Kalman filter the bench gives no noise", ["export", "controller", "--controller", "fl-df", "--estimator", "kalman", "--sample-time", "1e-3", "--out", "/tmp/pneumatic-ctrl-export-bad"], 2, "the design of estimator 'kalman' fails there"),
+    ("exporting a negative sample time", ["export", "controller", "--controller", "pva", "--estimator", "levant", "--sample-time", "-1e-3", "--out", "/tmp/pneumatic-ctrl-export-bad"], 2, "--sample-time -0.001: must be positive and finite"),
+    ("exporting into a folder that holds files", ["export", "controller", "--controller", "pva", "--estimator", "levant", "--sample-time", "1e-3", "--out", str(Path(__file__).parent / "data")], 2, "the folder exists and is not empty; choose another or give --force"),
+    ("an FMU file name without .fmu", ["export", "plant", "--out", "/tmp/pneumatic-ctrl-plant.zip"], 2, "an FMU's file name ends in .fmu"),
 ]

@@ -113,6 +113,7 @@ def test_generated_controller_equals_python_on_1e5_random_inputs(fl_df_export):
     assert np.all(np.isfinite(u_py))
     # spread over the operating range, both signs, saturation included
     assert np.min(u_py) < -1.0 and np.max(u_py) > 1.0
+    assert 0.001 < np.mean(np.abs(u_py) >= bench.valve.u_max) < 0.2
     # the bound the issue sets; on this machine the two agree to the bit (docs/deploy.rst)
     assert relative_gap(u_c, u_py, bench.valve.u_max) <= 1e-12
 

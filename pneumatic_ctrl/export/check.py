@@ -167,7 +167,8 @@ def random_inputs(bench, n: int, sample_time: float, start, seed: int = 0, run: 
     ``F_S tanh(v / v_S)``; chamber 2's pressure wandering (two more cosines,
     within 0.2 ps) and chamber 1's the one that gives that motion by Eq. 4.
     The reference lies within 50 mm of the position with random derivatives
-    (+/-1 m/s, +/-10 m/s^2, +/-100 m/s^3) at each sample. The controller is
+    (+/-1 m/s, +/-10 m/s^2, +/-100 m/s^3) at each sample, five times that in
+    every fourth run, so that the valve saturates there. The controller is
     restarted at each run (:func:`compare_controllers`).
     """
     rng = np.random.default_rng(seed)
@@ -190,10 +191,13 @@ def random_inputs(bench, n: int, sample_time: float, start, seed: int = 0, run: 
         F = fr.F_S * np.tanh(v / fr.v_S)
         force = cyl.M * a + fr.sigma2 * v + F - F_load + patm * (cyl.A1 - cyl.A2)
         p1 = (force + cyl.A2 * p2) / cyl.A1
-        yd = y + rng.uniform(-0.05, 0.05, m)
+        # every fourth run asks five times as much of the law: the valve saturates there
+        wide = 5.0 if (first // run) % 4 == 3 else 1.0
+        yd = y + wide * rng.uniform(-0.05, 0.05, m)
         out[first:first + m] = np.column_stack([
             y, np.clip(p1, 1.01 * patm, 0.99 * ps), np.clip(p2, 1.01 * patm, 0.99 * ps), yd,
-            rng.uniform(-1, 1, m), rng.uniform(-10, 10, m), rng.uniform(-100, 100, m)])
+            wide * rng.uniform(-1, 1, m), wide * rng.uniform(-10, 10, m),
+            wide * rng.uniform(-100, 100, m)])
     return out
 
 

@@ -13,11 +13,38 @@ import shutil
 import subprocess
 from pathlib import Path
 
-__all__ = ["write_files", "find_compiler", "compile_shared", "CompilerMissing"]
+__all__ = ["write_files", "check_out_dir", "check_out_file", "find_compiler", "compile_shared",
+           "CompilerMissing"]
 
 
 class CompilerMissing(RuntimeError):
     """No C compiler on this machine."""
+
+
+def check_out_dir(out_dir, force: bool = False) -> Path:
+    """``out_dir`` as a Path, or ValueError when it is a file, or a folder that is not empty
+    and ``force`` is false."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out}: is a file, not a folder")
+    if out.is_dir() and any(out.iterdir()) and not force:
+        raise ValueError(f"--out {out}: the folder exists and is not empty; choose another "
+                         "or give --force to write over its files")
+    return out
+
+
+def check_out_file(path, suffix: str, what: str, force: bool = False) -> Path:
+    """``path`` as a Path, or ValueError when it does not end in ``suffix``, is a folder, or
+    exists and ``force`` is false."""
+    path = Path(path)
+    if path.suffix != suffix:
+        raise ValueError(f"--out {path}: {what}'s file name ends in {suffix}")
+    if path.is_dir():
+        raise ValueError(f"--out {path}: is a folder")
+    if path.exists() and not force:
+        raise ValueError(f"--out {path}: exists; choose another name or give --force to "
+                         "replace it")
+    return path
 
 
 def write_files(out_dir, files: dict, force: bool = False) -> list:
@@ -26,14 +53,9 @@ def write_files(out_dir, files: dict, force: bool = False) -> list:
     Raises
     ------
     ValueError
-        When ``out_dir`` is a file, or a folder that is not empty and ``force`` is false.
+        As :func:`check_out_dir`.
     """
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out}: is a file, not a folder")
-    if out.is_dir() and any(out.iterdir()) and not force:
-        raise ValueError(f"--out {out}: the folder exists and is not empty; choose another "
-                         "or give --force to write over its files")
+    out = check_out_dir(out_dir, force)
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for name, content in files.items():

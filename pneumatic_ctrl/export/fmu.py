@@ -74,15 +74,8 @@ class PlantFMU:
             Without a C compiler.
         """
         import fmpy
-        from .files import compile_shared
-        path = Path(path)
-        if path.suffix != ".fmu":
-            raise ValueError(f"--out {path}: an FMU's file name ends in .fmu")
-        if path.exists() and not force:
-            raise ValueError(f"--out {path}: exists; choose another name or give --force to "
-                             "replace it")
-        if path.is_dir():
-            raise ValueError(f"--out {path}: is a folder")
+        from .files import check_out_file, compile_shared
+        path = check_out_file(path, ".fmu", "an FMU", force)
         ext = {"darwin64": "dylib", "win64": "dll", "win32": "dll"}.get(fmpy.platform, "so")
         with tempfile.TemporaryDirectory() as tmp:
             src = Path(tmp) / "sources"

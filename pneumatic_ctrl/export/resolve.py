@@ -10,20 +10,14 @@ registries, with the name, code or law known when the code is generated.
 
 from __future__ import annotations
 
-import numba
-import numpy as np
-
 from ..controllers import CONTROLLERS
 from ..controllers import dispatch as controller_dispatch
 from ..estimators import ESTIMATORS
 from ..estimators import dispatch as estimator_dispatch
 from .. import valve
-from .translate import INTRINSICS, NotTranslatable, Val, array, const, intrinsic, scalar
+from .translate import Val, const, scalar
 
 __all__ = ["resolve"]
-
-intrinsic(numba.literally, "skip")
-intrinsic(np.empty, "np_empty")
 
 
 def _controller(body, arg, node):

@@ -27,9 +27,13 @@ import math
 import textwrap
 import types as pytypes
 from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numba
+import numpy as np
 
 __all__ = ["NotTranslatable", "Val", "Translator", "array", "scalar", "const", "unavailable",
-           "BENCH", "c_literal", "MATH_FUNCTIONS", "INTRINSICS"]
+           "BENCH", "c_literal", "MATH_FUNCTIONS", "INTRINSICS", "CFunction"]
 
 
 class NotTranslatable(ValueError):
@@ -207,16 +211,12 @@ def _flat(v: Val) -> list:
     return [v]
 
 
-# -- intrinsics: functions the engines resolve when they compile -----------------------------
+# -- intrinsics: calls with a meaning of their own -----------------------------------------
 
-#: Python object -> name of the :class:`_Body` method that translates a call of it.
-INTRINSICS: dict = {}
-
-
-def intrinsic(obj, method: str) -> None:
-    """Translate calls of ``obj`` with ``_Body.<method>`` (registered by the modules that
-    define compile-time dispatch, see :mod:`pneumatic_ctrl.export.resolve`)."""
-    INTRINSICS[obj] = method
+#: Python object -> name of the :class:`_Body` method that translates a call of it:
+#: ``numba.literally`` (a typing hint, nothing at run time) and ``np.empty`` of a size
+#: known when the code is made (a local C array).
+INTRINSICS = MappingProxyType({numba.literally: "skip", np.empty: "np_empty"})
 
 
 # -- the translator ---------------------------------------------------------------------------
@@ -667,8 +667,8 @@ class _Body:
         if shape == ("tuple", ()):
             self.emit("return;")
         elif isinstance(shape, tuple) and shape[0] == "tuple":
-            name = self._struct_placeholder()
-            self.emit(f"return ({name}){{{', '.join(v.expr for v in leaves)}}};")
+            # the struct is named after the function, known once the translation ends
+            self.emit(f"return (@RET@){{{', '.join(v.expr for v in leaves)}}};")
         else:
             self.emit(f"return {leaves[0].expr};")
 
@@ -679,10 +679,6 @@ class _Body:
                                       f"have: {v.why}")
             if v.kind in ("bench", "callable"):
                 self.fail(node, f"returning or storing a {v.kind}")
-
-    def _struct_placeholder(self):
-        # the struct's name is the function's, known once the translation ends
-        return "@RET@"
 
     def do_if(self, s):
         cond = self.expr(s.test)
@@ -807,16 +803,12 @@ class _Body:
         if isinstance(e, ast.IfExp):
             return self.ifexp(e)
         if isinstance(e, ast.Tuple):
-            return Val("tuple", items=tuple(self.materialize_if_call(self.expr(x), x)
-                                            for x in e.elts))
+            return Val("tuple", items=tuple(self.expr(x) for x in e.elts))
         if isinstance(e, ast.Subscript):
             return self.subscript(e)
         if isinstance(e, ast.Call):
             return self.callexpr(e)
         self.fail(e, f"the expression {type(e).__name__}")
-
-    def materialize_if_call(self, v, node):
-        return v
 
     def attribute(self, e):
         if isinstance(e.value, ast.Name):
