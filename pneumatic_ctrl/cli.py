@@ -1569,6 +1569,19 @@ def _cmd_sweep(args):
     return _print_study(summary, args, "Sweep")
 
 
+#: The export functions' argument names, as their flags.
+_EXPORT_FLAGS = (("sample_time = ", "--sample-time "), ("dt = ", "--dt "), ("name = ", "--name "),
+                 ("y0 = ", "--y0 "), ("the --controller-config file", "the --config file"))
+
+
+def _export_message(exc) -> str:
+    """An export error with the arguments named as the flags that set them."""
+    message = _flag_message(str(exc))
+    for name, flag in _EXPORT_FLAGS:
+        message = message.replace(name, flag)
+    return message
+
+
 def _command_line(args) -> str:
     return "pneumatic-ctrl " + " ".join(sys.argv[1:]) if sys.argv[1:2] == ["export"] else ""
 
@@ -1593,8 +1606,7 @@ def _cmd_export_controller(args):
                                    y0=args.y0, name=args.name, command=_command_line(args))
         written = export.write(args.out, force=args.force)
     except (ValueError, TypeError) as exc:
-        raise UsageError(_flag_message(str(exc)).replace("sample_time = ", "--sample-time ")
-                         .replace("dt = ", "--dt ", 1)) from None
+        raise UsageError(_export_message(exc)) from None
     info = {"name": export.name, "controller": args.controller, "estimator": args.estimator,
             "sample_time": export.sample_time, "substeps": export.substeps,
             "files": [str(p) for p in written],
@@ -1627,7 +1639,12 @@ def _cmd_export_plant(args):
     except CompilerMissing as exc:
         raise UsageError(f"export plant: {exc}") from None
     except ValueError as exc:
-        raise UsageError(_flag_message(str(exc)).replace("dt = ", "--dt ", 1)) from None
+        raise UsageError(_export_message(exc)) from None
+    except RuntimeError as exc:         # the compiler failed: its first error, in one line
+        first = next((line for line in str(exc).splitlines() if "error" in line),
+                     str(exc).splitlines()[0])
+        raise UsageError(f"export plant: the C compiler failed on the generated plant (a "
+                         f"defect to report): {first.strip()}") from None
     from fmpy.validation import validate_fmu
     problems = validate_fmu(str(path))
     info = {"fmu": str(path), "guid": fmu.guid, "dt": fmu.dt,

@@ -60,11 +60,26 @@ def test_the_plant_and_the_iso_valve_law_stay_inside_the_subset():
     for path in ("docs/examples/vertical_axis.toml", "docs/examples/rig_bench.toml"):
         bench = load_bench(path)
         law = bench.valve.law
-        source = export_plant(bench).files["sources/plant.c"]
+        source = export_plant(bench, dt=5e-5).files["sources/plant.c"]
         assert "fmi2DoStep" in source and "pc_open_loop_plant_step" in source
         assert f"pc_{law}_flows" in source
         ex = export_controller(bench, "fl-df", "levant", TS, dt=5e-5)
         assert f"pc_{law}_invert" in ex.files[f"{ex.name}.c"]
+
+
+@needs_cc
+def test_iso_valve_bench_compiles_and_equals_python(tmp_path):
+    # the vertical single-rod axis: ISO 6358 law (its flow function has powers), gravity
+    from pneumatic_ctrl.bench_io import load_bench
+    from pneumatic_ctrl.export.check import PythonController, compare_controllers, random_inputs
+    bench = load_bench("docs/examples/vertical_axis.toml")
+    bench = bench.replace(sensors=dataclasses.replace(bench.sensors, quantization=5e-6))
+    ex = export_controller(bench, "fl-df", "kalman", TS, dt=5e-5)
+    c_ctrl = compiled(tmp_path, ex)
+    inputs = random_inputs(bench, 10_000, TS, operating_point(bench), seed=5)
+    u_c, u_py = compare_controllers(c_ctrl, PythonController(ex), inputs)
+    assert np.all(np.isfinite(u_py))
+    assert relative_gap(u_c, u_py, bench.valve.u_max) <= 1e-12
 
 
 def _outside(x, c):
@@ -218,34 +233,59 @@ def test_plant_fmu_passes_fmpy_validation(plant_fmu):
 
 
 def test_plant_fmu_matches_the_fast_engine_under_a_voltage_sequence(plant_fmu):
+    from pneumatic_ctrl.open_loop import simulate_open_loop
+    n, h = 1500, 1e-3
+    u = np.repeat(np.random.default_rng(0).uniform(-0.8, 0.8, n // 100), 100)
+    got = _step_fmu(plant_fmu, u, h)
+    run = simulate_open_loop(paper_bench(), np.arange(n) * h, u, dt=1e-4, decimate=10,
+                             t_final=n * h)
+    want = np.column_stack([run.signals[x] for x in ("y", "v", "p1", "p2", "F")])
+    assert np.ptp(want[:, 0]) > 0.05          # the piston moved
+    scale = np.max(np.abs(want), axis=0)
+    assert np.max(np.abs(got - want) / scale) <= 1e-6
+
+
+def _step_fmu(path, u, h):
+    """The FMU's outputs at every communication point under ``u`` held over steps of ``h``."""
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
-    from pneumatic_ctrl.open_loop import simulate_open_loop
-    md = read_model_description(str(plant_fmu))
+    md = read_model_description(str(path))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(plant_fmu)),
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
                     modelIdentifier=md.coSimulation.modelIdentifier, instanceName="plant")
     fmu.instantiate()
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
     fmu.exitInitializationMode()
     names = ["y", "v", "p1", "p2", "F"]
-    n, h = 1500, 1e-3
-    u = np.repeat(np.random.default_rng(0).uniform(-0.8, 0.8, n // 100), 100)
     got = []
-    for k in range(n):
+    for k, uk in enumerate(u):
         got.append(fmu.getReal([vr[x] for x in names]))
-        fmu.setReal([vr["u"]], [u[k]])
+        fmu.setReal([vr["u"]], [uk])
         fmu.doStep(k * h, h)
     got.append(fmu.getReal([vr[x] for x in names]))
     fmu.terminate()
     fmu.freeInstance()
-    run = simulate_open_loop(paper_bench(), np.arange(n) * h, u, dt=1e-4, decimate=10,
+    return np.array(got)
+
+
+def test_iso_valve_plant_fmu_matches_the_fast_engine(tmp_path):
+    pytest.importorskip("fmpy", reason="export plant needs fmpy (the export extra)")
+    if not HAS_CC:
+        pytest.skip("no C compiler: cc (or $CC) is not on PATH")
+    from pneumatic_ctrl.bench_io import load_bench
+    from pneumatic_ctrl.export.fmu import export_plant
+    from pneumatic_ctrl.open_loop import simulate_open_loop
+    bench = load_bench("docs/examples/vertical_axis.toml")
+    path = export_plant(bench, dt=5e-5, y0=0.1).build(tmp_path / "axis.fmu")
+    n, h = 600, 1e-3
+    u = np.repeat(np.random.default_rng(1).uniform(-1.5, 1.5, n // 100), 100)
+    got = _step_fmu(path, u, h)
+    run = simulate_open_loop(bench, np.arange(n) * h, u, dt=5e-5, decimate=20, y0=0.1,
                              t_final=n * h)
-    want = np.column_stack([run.signals[x] for x in names])
-    assert np.ptp(want[:, 0]) > 0.05          # the piston moved
-    scale = np.max(np.abs(want), axis=0)
-    assert np.max(np.abs(np.array(got) - want) / scale) <= 1e-6
+    want = np.column_stack([run.signals[x] for x in ("y", "v", "p1", "p2", "F")])
+    assert np.ptp(want[:, 0]) > 0.01
+    assert np.max(np.abs(got - want) / np.max(np.abs(want), axis=0)) <= 1e-6
 
 
 def test_plant_fmu_runs_in_fmpy_simulate(plant_fmu):
@@ -287,10 +327,10 @@ def test_cli_export_controller_refuses_what_cannot_be_exported(tmp_path, capsys)
                 "--out", str(tmp_path / "a"))
     assert "--sample-time 0.00015: must be a multiple of --dt" in msg
     msg = error(*base, "--estimator", "kalman", "--out", str(tmp_path / "a"))
-    assert "--sample-time 0.001: the design of estimator 'kalman' fails" in msg
-    assert "no noise" in msg
+    assert "--estimator 'kalman': the position reading has no noise" in msg
+    assert "[sensors] of the --config file) (designed at --sample-time 0.001 s)" in msg
     msg = error(*base, "--estimator", "levant", "--name", "2bad", "--out", str(tmp_path / "a"))
-    assert "name = '2bad': must be a C identifier" in msg
+    assert "--name '2bad': must be a C identifier" in msg
     full = tmp_path / "full"
     full.mkdir()
     (full / "notes.txt").write_text("mine")
@@ -299,6 +339,14 @@ def test_cli_export_controller_refuses_what_cannot_be_exported(tmp_path, capsys)
     assert main(["export", "controller", *base, "--estimator", "levant", "--out", str(full),
                  "--force"]) == 0
     assert (full / "notes.txt").read_text() == "mine"
+
+
+def test_export_refuses_a_start_outside_the_stroke_and_a_slow_sample_time():
+    with pytest.raises(ValueError, match="y0 = 2.0: operating position must lie inside"):
+        export_controller(rig_bench(), "fl-df", "levant", TS, y0=2.0)
+    with pytest.raises(ValueError, match=r"pole at 53.33 rad/s.*\|p\| TS = 1.07 > 0.5"):
+        export_controller(rig_bench(), "fl-df", "levant", 0.02)
+    assert export_controller(rig_bench(), "fl-df", "levant", 0.009).substeps == 90
 
 
 def test_cli_export_plant_refuses_bad_output_and_a_missing_compiler(tmp_path, capsys,

@@ -154,12 +154,15 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
     try:
         est_prm = np.ascontiguousarray(est.design(bench, ns * dt, settings), dtype=float)
     except ValueError as exc:
-        raise ValueError(f"sample_time = {sample_time!r}: the design of estimator "
-                         f"{estimator!r} fails there: {exc}") from None
+        raise ValueError(f"{exc} (designed at sample_time = {sample_time!r} s)") from None
     gains_given = gains is not None
     gains = ctrl.check_gains(gains) if gains_given else ctrl.design_gains(bench, spec, gain_set)
-    y0 = bench.cylinder.L / 2 if y0 is None else float(y0)
-    op = operating_point(bench_at_start(bench), y0, inside=False)
+    _check_sampling_of_poles(ctrl, bench, spec, gains, sample_time)
+    y0 = bench.cylinder.L / 2 if y0 is None else y0
+    try:
+        op = operating_point(bench_at_start(bench), y0)
+    except ValueError as exc:
+        raise ValueError(str(exc).replace("y = ", "y0 = ", 1)) from None
     xe0 = tuple(float(x) for x in est.initial(bench, op, est_prm))
     xc0 = tuple(float(s.initial) for s in ctrl.states)
 
@@ -187,7 +190,8 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
              Constant("EST_PRM", tuple(float(p) for p in est_prm), "",
                       f"parameters of estimator {estimator!r}",
                       f"designed: {est.name}'s design at TS = {ns * dt!r} s on the bench"
-                      + (f" with {settings!r}" if settings is not None else "")),
+                      + (f" with {settings!r}" if settings is not None else "")
+                      + f", its {bench.sensors!r}"),
              Constant("H_SUB", dt, "s", "substep of the controller's states between samples",
                       f"derived: TS / {ns} (the simulations' dt)"),
              Constant("XC0", xc0 or (0.0,), "", "initial controller states",
@@ -201,6 +205,26 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
     return ControllerExport(name, controller, estimator, files,
                             tuple(baked.constants()) + tuple(extra), float(sample_time), ns,
                             design)
+
+
+#: The largest |pole| TS a sampled realisation of a design is accepted for: 0.5 rad, a
+#: pole sampled about 12 times per period (assumed: the usual rule asks 10 to 30; at pi the
+#: samples no longer tell the pole's oscillation apart).
+MAX_POLE_TS = 0.5
+
+
+def _check_sampling_of_poles(ctrl, bench, spec, gains, ts):
+    """ValueError when the design's fastest pole is too fast for the sample time ``ts`` [s]."""
+    if ctrl.linear_poles is None:
+        return
+    spec = ctrl.spec_type() if spec is None else spec
+    fastest = float(np.max(np.abs(ctrl.linear_poles(bench, spec, gains))))
+    if fastest * ts > MAX_POLE_TS:
+        raise ValueError(f"sample_time = {ts!r}: the {ctrl.label} design places a pole at "
+                         f"{fastest:.4g} rad/s, which a controller sampled every {ts:g} s "
+                         f"cannot realise (|p| TS = {fastest * ts:.3g} > {MAX_POLE_TS}); "
+                         f"sample at {MAX_POLE_TS / fastest:.3g} s or faster, or design "
+                         "slower poles (--settling-time)")
 
 
 def _design_note(ctrl, spec, gain_set) -> str:
@@ -322,10 +346,13 @@ estimator ({est.description}), sampled at TS = {ts!r} s.
 {generated}
 
 Files
-  {name}.h        the state struct, {name}_init and {name}_step
-  {name}.c        the controller: every function translated from pneumatic-ctrl's
-                  Python equations (named above each), the values baked in
-  example_main.c  a small program that calls it
+  {name}.h
+      the state struct, {name}_init and {name}_step
+  {name}.c
+      the controller: every function translated from pneumatic-ctrl's Python
+      equations (named above each), the values baked in
+  example_main.c
+      a small program that calls it
 
 Calling convention
   {name}_state s;          /* the caller owns it: static, on the stack, anywhere */

@@ -95,17 +95,22 @@ class PlantFMU:
         return path
 
 
-def export_plant(bench, *, dt: float = 1e-4, y0: float | None = None,
+def export_plant(bench, *, dt: float = 1e-4, y0: float | None = None, v_max: float = 1.35,
                  command: str = "") -> PlantFMU:
     """The FMU of ``bench``'s plant, at rest at ``y0`` [m] (default mid-stroke), RK4 step ``dt`` [s].
+
+    ``v_max`` [m/s] is the fastest speed the FMU is expected to see, for the
+    warning on RK4's stability of the bristle state (default 1.35 m/s, the
+    margin ``simulate`` takes on the paper's sine).
 
     Raises
     ------
     ValueError
-        For a ``dt`` that is not positive, or one the spool is too fast for.
+        For a ``dt`` that is not positive, one the spool is too fast for, or a
+        ``y0`` outside the stroke.
     """
     from ..cylinder import friction_model_code
-    from ..limits import rk4_spool_dt_limit
+    from ..limits import rk4_bristle_dt_limit, rk4_spool_dt_limit
     from ..open_loop import initial_plant_side, plant_outputs, plant_step
     from ..plant_side import N_PLANT_SIDE
     from .resolve import resolve
@@ -116,10 +121,20 @@ def export_plant(bench, *, dt: float = 1e-4, y0: float | None = None,
     if dt > spool:
         raise ValueError(f"dt = {dt!r}: the spool's response (valve.bandwidth_hz = "
                          f"{bench.valve.bandwidth_hz!r}) needs dt <= {spool:.3g} s for RK4")
+    bristle = rk4_bristle_dt_limit(bench.friction, v_max)
+    if dt > bristle:
+        import warnings
+        warnings.warn(f"dt = {dt:g} s exceeds the RK4 stability bound {bristle:.3g} s of the "
+                      f"bristle state at speeds up to v_max = {v_max:.3g} m/s: the FMU will "
+                      "fail (fmi2Error) once the piston moves that fast; use a smaller dt",
+                      RuntimeWarning, stacklevel=2)
     headers = fmi_headers()
     from ..equilibrium import operating_point
-    y0 = bench.cylinder.L / 2 if y0 is None else float(y0)
-    u0 = float(operating_point(bench, y0, inside=False).u)
+    try:
+        op = operating_point(bench, y0)
+    except ValueError as exc:
+        raise ValueError(str(exc).replace("y = ", "y0 = ", 1)) from None
+    y0, u0 = float(op.y), float(op.u)
     x0 = tuple(float(v) for v in initial_plant_side(bench, y0, u0=u0))
     baked = BakedBench(bench)
     tr = Translator(baked, resolve, prefix="pc")
@@ -161,6 +176,7 @@ def _plant_source(tr, baked, step, outs, dt, x0, u0, command) -> str:
  * (named above each), the plant side its simulations integrate, with RK4 steps of DT.
  * Compile as C99 with -ffp-contract=off (no fused multiply-add), no -ffast-math. */
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 #include "fmi2Functions.h"
 
@@ -192,6 +208,14 @@ static const char *violation(int code) {{
 
 static void logf_(Instance *s, fmi2Status status, const char *msg) {{
     if (s->cb.logger) s->cb.logger(s->cb.componentEnvironment, s->name, status, "logError", msg);
+}}
+
+/* formatted here: a tool's logger may not format (fmpy's prints the message as given) */
+static void log_failure(Instance *s, const char *why) {{
+    char text[320];
+    snprintf(text, sizeof text, "%s at t = %.9g s (y = %.9g m, v = %.9g m/s, p1 = %.9g Pa, "
+             "p2 = %.9g Pa)", why, s->time, s->x[{Y}], s->x[{V}], s->x[{P1}], s->x[{P2}]);
+    logf_(s, fmi2Error, text);
 }}
 
 const char *fmi2GetTypesPlatform(void) {{ return fmi2TypesPlatform; }}
@@ -239,6 +263,7 @@ fmi2Status fmi2Terminate(fmi2Component c) {{ (void)c; return fmi2OK; }}
 fmi2Status fmi2Reset(fmi2Component c) {{
     Instance *s = (Instance *)c;
     memcpy(s->x, X0, sizeof X0);
+    s->u = {c_literal(u0)};
     s->time = 0.0;
     s->failed = 0;
     return fmi2OK;
@@ -277,14 +302,19 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean disca
     (void)discard;
     if (s->failed) return fmi2Error;
     if (n < 1 || fabs(n * DT - h) > 1e-9 * h) {{
-        logf_(s, fmi2Error, "the communication step must be a multiple of the FMU's RK4 step DT");
+        char text[160];
+        snprintf(text, sizeof text, "communication step %.9g s: must be a multiple of the "
+                 "FMU's RK4 step %.9g s", h, DT);
+        logf_(s, fmi2Error, text);
         return fmi2Error;
     }}
+    s->time = t;
     for (k = 0; k < n; k++) {{
         {step.name}_ret r = {step.name}(s->x, s->u, DT, s->rate1, s->rate2, s->rate3, s->rate4, s->xt);
+        s->time = t + (k + 1) * DT;
         if (r.r1 != 0) {{
             s->failed = 1;
-            logf_(s, fmi2Error, violation(r.r1));
+            log_failure(s, violation(r.r1));
             return fmi2Error;
         }}
     }}
@@ -323,9 +353,11 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2Stri
 
 
 def _model_description(guid, baked, u0, dt, y0) -> str:
+    u_max = float(baked.packed.u_max)
     rows = [f'    <ScalarVariable name="u" valueReference="0" causality="input" '
             f'variability="continuous" description="voltage at the valve [V], held over a '
-            f'communication step">\n      <Real unit="V" start="{u0!r}"/>\n'
+            f'communication step; clipped to +/-{u_max!r} V, NaN closes the valve">\n'
+            f'      <Real unit="V" start="{u0!r}" min="{-u_max!r}" max="{u_max!r}"/>\n'
             f'    </ScalarVariable>']
     for i, (name, unit, doc) in enumerate(FMU_OUTPUTS):
         rows.append(f'    <ScalarVariable name="{name}" valueReference="{i + 1}" '

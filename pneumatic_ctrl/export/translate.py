@@ -860,7 +860,7 @@ class _Body:
             if not 0 <= n <= 64:
                 self.fail(e, f"the integer power {n}")
             # numba's static power: res = 1; while n: if n & 1: res *= val; val *= val
-            val = self.materialize_scalar(base)
+            val = self.materialize_scalar(base).expr
             res = "1.0"
             while n:
                 if n & 1:
