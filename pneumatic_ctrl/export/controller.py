@@ -207,7 +207,7 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
                             design)
 
 
-#: The largest |pole| TS a sampled realisation of a design is accepted for: 0.5 rad, a
+#: The largest ``|p| TS`` a sampled realisation of a design is accepted for: 0.5 rad, a
 #: pole sampled about 12 times per period (assumed: the usual rule asks 10 to 30; at pi the
 #: samples no longer tell the pole's oscillation apart).
 MAX_POLE_TS = 0.5
