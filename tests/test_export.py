@@ -35,6 +35,14 @@ def compiled(tmp_path, export):
     return CController(lib, export)
 
 
+def c_against_python(tmp_path, bench, controller, estimator, n, seed, dt=1e-4):
+    """``(u_c, u_py)``: the compiled export and the Python controller on ``n`` random inputs."""
+    from pneumatic_ctrl.export.check import PythonController, compare_controllers, random_inputs
+    ex = export_controller(bench, controller, estimator, TS, dt=dt)
+    inputs = random_inputs(bench, n, TS, operating_point(bench), seed=seed)
+    return compare_controllers(compiled(tmp_path, ex), PythonController(ex), inputs)
+
+
 def relative_gap(a, b, scale):
     return float(np.max(np.abs(a - b)) / scale)
 
@@ -71,13 +79,9 @@ def test_the_plant_and_the_iso_valve_law_stay_inside_the_subset():
 def test_iso_valve_bench_compiles_and_equals_python(tmp_path):
     # the vertical single-rod axis: ISO 6358 law (its flow function has powers), gravity
     from pneumatic_ctrl.bench_io import load_bench
-    from pneumatic_ctrl.export.check import PythonController, compare_controllers, random_inputs
     bench = load_bench("docs/examples/vertical_axis.toml")
     bench = bench.replace(sensors=dataclasses.replace(bench.sensors, quantization=5e-6))
-    ex = export_controller(bench, "fl-df", "kalman", TS, dt=5e-5)
-    c_ctrl = compiled(tmp_path, ex)
-    inputs = random_inputs(bench, 10_000, TS, operating_point(bench), seed=5)
-    u_c, u_py = compare_controllers(c_ctrl, PythonController(ex), inputs)
+    u_c, u_py = c_against_python(tmp_path, bench, "fl-df", "kalman", 10_000, 5, dt=5e-5)
     assert np.all(np.isfinite(u_py))
     assert relative_gap(u_c, u_py, bench.valve.u_max) <= 1e-12
 
@@ -136,12 +140,8 @@ def test_generated_controller_equals_python_on_1e5_random_inputs(fl_df_export):
 @needs_cc
 @pytest.mark.parametrize("estimator", ["kalman", "levant"])
 def test_generated_controller_with_observers_equals_python(tmp_path, estimator):
-    from pneumatic_ctrl.export.check import PythonController, compare_controllers, random_inputs
-    ex = export_controller(rig_bench(), "smc", estimator, TS)
-    c_ctrl = compiled(tmp_path, ex)
-    bench = ex.design["bench"]
-    inputs = random_inputs(bench, 20_000, TS, operating_point(bench), seed=3)
-    u_c, u_py = compare_controllers(c_ctrl, PythonController(ex), inputs)
+    bench = rig_bench()
+    u_c, u_py = c_against_python(tmp_path, bench, "smc", estimator, 20_000, 3)
     assert np.all(np.isfinite(u_py))
     assert relative_gap(u_c, u_py, bench.valve.u_max) <= 1e-12
 
@@ -189,13 +189,10 @@ def test_closed_loop_with_the_c_controller_reproduces_the_python_rms(fl_df_expor
 @pytest.mark.slow
 @pytest.mark.parametrize("controller", list(CONTROLLERS))
 def test_every_controller_compiles_and_equals_python(tmp_path, controller):
-    from pneumatic_ctrl.export.check import PythonController, compare_controllers, random_inputs
+    bench = rig_bench()
     for estimator in exportable_estimators():
-        ex = export_controller(rig_bench(), controller, estimator, TS)
-        c_ctrl = compiled(tmp_path / estimator, ex)
-        bench = ex.design["bench"]
-        inputs = random_inputs(bench, 10_000, TS, operating_point(bench), seed=7)
-        u_c, u_py = compare_controllers(c_ctrl, PythonController(ex), inputs)
+        u_c, u_py = c_against_python(tmp_path / estimator, bench, controller, estimator,
+                                     10_000, 7)
         assert np.all(np.isfinite(u_py)), estimator
         assert relative_gap(u_c, u_py, bench.valve.u_max) <= 1e-12, estimator
 

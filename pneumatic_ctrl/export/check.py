@@ -171,10 +171,11 @@ def random_inputs(bench, n: int, sample_time: float, start, seed: int = 0, run: 
     every fourth run, so that the valve saturates there. The controller is
     restarted at each run (:func:`compare_controllers`).
     """
+    from ..cylinder import static_force
+    from ..packed import pack
     rng = np.random.default_rng(seed)
-    cyl, fr = bench.cylinder, bench.friction
+    cyl, fr, c = bench.cylinder, bench.friction, pack(bench)
     L, ps, patm = cyl.L, bench.supply.ps, bench.supply.patm
-    F_load = bench.load.force(cyl.M)
     room = min(start.y - 0.05 * L, 0.95 * L - start.y) / 2
     out = np.empty((n, 7))
     for first in range(0, n, run):
@@ -189,8 +190,9 @@ def random_inputs(bench, n: int, sample_time: float, start, seed: int = 0, run: 
         p2 = start.p2 + (rng.uniform(-0.1, 0.1, 2)[:, None] * ps
                          * (1 - np.cos(wp[:, None] * t))).sum(0)
         F = fr.F_S * np.tanh(v / fr.v_S)
-        force = cyl.M * a + fr.sigma2 * v + F - F_load + patm * (cyl.A1 - cyl.A2)
-        p1 = (force + cyl.A2 * p2) / cyl.A1
+        # Eq. 4 solved for p1: static_force is affine in p1 with slope A1
+        at_zero = np.array([static_force(0.0, q, c) for q in p2])
+        p1 = (cyl.M * a + fr.sigma2 * v + F - at_zero) / cyl.A1
         # every fourth run asks five times as much of the law: the valve saturates there
         wide = 5.0 if (first // run) % 4 == 3 else 1.0
         yd = y + wide * rng.uniform(-0.05, 0.05, m)

@@ -124,19 +124,23 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
         For an estimator or controller that cannot be exported, a sample time
         the design does not support, or a bad name.
     """
-    from ..closed_loop import bench_at_start
+    from ..closed_loop import Scenario
     from ..controllers import get_controller
     from ..equilibrium import operating_point
     from ..limits import rk4_bristle_dt_limit
     from ..sampled import controller_sample
-    from ..sampled_loop import sample_steps
+    from ..sampled_loop import prepare, sample_steps
     from .resolve import resolve
 
     ctrl = get_controller(controller)
     est = check_estimator(estimator)
-    if not (isinstance(sample_time, (int, float)) and not isinstance(sample_time, bool)
-            and math.isfinite(sample_time) and sample_time > 0):
-        raise ValueError(f"sample_time = {sample_time!r}: must be positive and finite [s]")
+    try:
+        op = operating_point(bench, y0)
+    except ValueError as exc:
+        raise ValueError(str(exc).replace("y = ", "y0 = ", 1)) from None
+    # checks the sample time and the estimator's settings as a sampled simulation does
+    scenario = Scenario(controller=controller, estimator=estimator, sample_time=sample_time,
+                        t_final=sample_time, y0=op.y, estimator_settings=estimator_settings)
     if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
         raise ValueError(f"dt = {dt!r}: must be positive and finite [s]")
     ns = sample_steps(sample_time, dt)
@@ -150,21 +154,19 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
                           "runaway of the observer at such speeds; give a smaller --dt (the "
                           f"sample time stays {sample_time:g} s)", RuntimeWarning,
                           stacklevel=2)
-    settings = est.check_settings(estimator_settings)
-    try:
-        est_prm = np.ascontiguousarray(est.design(bench, ns * dt, settings), dtype=float)
-    except ValueError as exc:
-        raise ValueError(f"{exc} (designed at sample_time = {sample_time!r} s)") from None
     gains_given = gains is not None
     gains = ctrl.check_gains(gains) if gains_given else ctrl.design_gains(bench, spec, gain_set)
     _check_sampling_of_poles(ctrl, bench, spec, gains, sample_time)
-    y0 = bench.cylinder.L / 2 if y0 is None else y0
+    # the estimator's design and the states at rest as a sampled simulation sets them up
     try:
-        op = operating_point(bench_at_start(bench), y0)
+        setup = prepare(bench, bench, scenario, dt, ns)
     except ValueError as exc:
-        raise ValueError(str(exc).replace("y = ", "y0 = ", 1)) from None
-    xe0 = tuple(float(x) for x in est.initial(bench, op, est_prm))
-    xc0 = tuple(float(s.initial) for s in ctrl.states)
+        raise ValueError(f"{exc} (designed at sample_time = {sample_time!r} s)") from None
+    settings = est.check_settings(estimator_settings)
+    est_prm = setup.est_prm
+    xe0 = tuple(float(x) for x in setup.xe0[:len(est.states)])
+    xc0 = tuple(float(x) for x in setup.xc0)
+    y0 = op.y
 
     if name is not None and not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", str(name)):
         raise ValueError(f"name = {name!r}: must be a C identifier (letters, digits, _)")

@@ -515,7 +515,7 @@ class _Body:
         if val.kind == "tuple":
             return Val("tuple", items=tuple(self._param(f"{name}_{i}", _as_scalar(v))
                                             for i, v in enumerate(val.items)))
-        if val.kind == "tuple" or val.kind not in ("double", "int", "bool", "array"):
+        if val.kind not in ("double", "int", "bool", "array"):
             raise NotTranslatable(f"{self.where()}: argument {name!r} is a {val.kind}")
         cname = self.local(name)
         shape = _shape(val)
@@ -619,8 +619,6 @@ class _Body:
             kind = "double" if ctype == "double" else val.kind
             return scalar(kind, cname)
         if val.kind == "array":
-            if val.expr in self.arrays and cname == val.expr:
-                return val
             self.declare(cname, _ctype(("array", val.writable)))
             self.emit(f"{cname} = {val.expr};")
             return array(cname, val.writable, val.length)
