@@ -28,8 +28,8 @@ _RUN = """
 import json, sys
 import pneumatic_ctrl
 from pneumatic_ctrl import paper_bench
-from pneumatic_ctrl.closed_loop import Scenario
-from pneumatic_ctrl.simulate import simulate
+from pneumatic_ctrl.loop.closed_loop import Scenario
+from pneumatic_ctrl.engines.simulate import simulate
 bench = paper_bench()
 out = {}
 for c, f in %r:

@@ -4,9 +4,9 @@ Run: python design/paper_gains.py
 """
 
 from pneumatic_ctrl import paper_bench
-from pneumatic_ctrl.design import (fl_gains, linear_model, lyapunov_bound, paper_pva_gains,
+from pneumatic_ctrl.control.design import (fl_gains, linear_model, lyapunov_bound, paper_pva_gains,
                                    pva_closed_loop_poles, pva_gains)
-from pneumatic_ctrl.paper import PAPER_EQ33, PAPER_FL_GAINS, PAPER_PVA_GAINS
+from pneumatic_ctrl.plant.paper import PAPER_EQ33, PAPER_FL_GAINS, PAPER_PVA_GAINS
 
 
 def main():

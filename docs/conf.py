@@ -73,7 +73,7 @@ def _cli_reference():
 
 
 def _performance():
-    from pneumatic_ctrl.benchmark import run_benchmark
+    from pneumatic_ctrl.studies.benchmark import run_benchmark
 
     r = run_benchmark(t_final=10.0, repeat=3)
     runs_f = ", ".join(f"{t:.4f}" for t in r["fast_runs_s"])
@@ -94,7 +94,7 @@ def _performance():
 
 def _sampled_performance():
     """A sampled run's cost against a continuous one (``pneumatic-ctrl bench --sampled``)."""
-    from pneumatic_ctrl.benchmark import run_sampled_benchmark
+    from pneumatic_ctrl.studies.benchmark import run_sampled_benchmark
 
     r = run_sampled_benchmark(t_final=10.0, repeat=5)
     med = r["median_s"]
@@ -109,8 +109,8 @@ def _sampled_performance():
 
 def _design_numbers():
     from pneumatic_ctrl import paper_bench
-    from pneumatic_ctrl.design import design, lyapunov_bound, fl_gains
-    from pneumatic_ctrl.paper import PAPER_EQ33
+    from pneumatic_ctrl.control.design import design, lyapunov_bound, fl_gains
+    from pneumatic_ctrl.plant.paper import PAPER_EQ33
 
     d = design(paper_bench()).as_dict()
     lm, fl, ly = d["linear_model"], d["fl_gains"], d["lyapunov"]
@@ -168,11 +168,11 @@ def _bad_inputs():
 def _limits_numbers():
     import math
     from pneumatic_ctrl import paper_bench
-    from pneumatic_ctrl.closed_loop import Scenario
-    from pneumatic_ctrl.design import fl_gains
-    from pneumatic_ctrl.error_bound import check_eq31
-    from pneumatic_ctrl.limits import rk4_bristle_dt_limit, valve_speed_limit
-    from pneumatic_ctrl.simulate import simulate
+    from pneumatic_ctrl.loop.closed_loop import Scenario
+    from pneumatic_ctrl.control.design import fl_gains
+    from pneumatic_ctrl.control.error_bound import check_eq31
+    from pneumatic_ctrl.plant.limits import rk4_bristle_dt_limit, valve_speed_limit
+    from pneumatic_ctrl.engines.simulate import simulate
 
     b = paper_bench()
     fr = b.friction
@@ -201,8 +201,8 @@ def _limits_numbers():
 
 def _columns():
     """Every column a run records: the common ones, then each controller's."""
-    from pneumatic_ctrl.closed_loop import LOOP_SIGNAL_SPECS
-    from pneumatic_ctrl.controllers import CONTROLLERS
+    from pneumatic_ctrl.loop.closed_loop import LOOP_SIGNAL_SPECS
+    from pneumatic_ctrl.control.controllers import CONTROLLERS
 
     rows = [("t", "s", "time", "every run")]
     rows += [(s.name, s.unit, s.doc, "every run") for s in LOOP_SIGNAL_SPECS]
@@ -270,11 +270,11 @@ def _own_bench_text(bench, text):
     import math
     import re
 
-    from pneumatic_ctrl.bench_io import BenchFileError, bench_from_toml
-    from pneumatic_ctrl.equilibrium import operating_point
-    from pneumatic_ctrl.packed import pack
-    from pneumatic_ctrl.simulate import ANR_DENSITY
-    from pneumatic_ctrl.valve import valve_flows_and_supply
+    from pneumatic_ctrl.plant.bench_io import BenchFileError, bench_from_toml
+    from pneumatic_ctrl.plant.equilibrium import operating_point
+    from pneumatic_ctrl.plant.packed import pack
+    from pneumatic_ctrl.engines.simulate import ANR_DENSITY
+    from pneumatic_ctrl.plant.valve import valve_flows_and_supply
 
     cyl, valve = bench.cylinder, bench.valve
     bore, rod = 0.032, 0.012                      # m, the catalogue's (the file's comments)
@@ -340,8 +340,8 @@ def _own_design_text(bench):
     """Section 2: the rest state and Eq. 33 from ``design --format json``, its warnings."""
     import json
 
-    from pneumatic_ctrl.design import fl_gains, linear_model
-    from pneumatic_ctrl.equilibrium import operating_point
+    from pneumatic_ctrl.control.design import fl_gains, linear_model
+    from pneumatic_ctrl.plant.equilibrium import operating_point
 
     out, err = _run_cli(["design", "--config", EXAMPLE_NAME, "--format", "json"])
     report = json.loads(out)
@@ -398,7 +398,7 @@ def _softest(bench):
 
     from scipy.optimize import minimize_scalar
 
-    from pneumatic_ctrl.design import linear_model
+    from pneumatic_ctrl.control.design import linear_model
     L = bench.cylinder.L
     r = minimize_scalar(lambda y: linear_model(bench, y).a1, bounds=(0.05 * L, 0.95 * L),
                         method="bounded", options={"xatol": 1e-5 * L})
@@ -410,8 +410,8 @@ def _own_family_text(bench):
     import dataclasses
     import math
 
-    from pneumatic_ctrl.design import linear_model
-    from pneumatic_ctrl.equilibrium import operating_point
+    from pneumatic_ctrl.control.design import linear_model
+    from pneumatic_ctrl.plant.equilibrium import operating_point
 
     L = bench.cylinder.L
     rodless = bench.replace(cylinder=dataclasses.replace(bench.cylinder, A2=bench.cylinder.A1))
@@ -474,9 +474,9 @@ def _own_family_text(bench):
 
 def _own_runs(bench):
     """The page's move under each controller, filters on: ``{name: SimulationResult}``."""
-    from pneumatic_ctrl.closed_loop import Scenario
-    from pneumatic_ctrl.references import MoveReference
-    from pneumatic_ctrl.simulate import simulate
+    from pneumatic_ctrl.loop.closed_loop import Scenario
+    from pneumatic_ctrl.loop.references import MoveReference
+    from pneumatic_ctrl.engines.simulate import simulate
 
     ref = MoveReference(**OWN_MOVE)
     return {name: simulate(bench, Scenario(controller=name, filters=True, t_final=OWN_T_FINAL,
@@ -486,13 +486,13 @@ def _own_runs(bench):
 
 def _own_runs_text(bench, runs):
     """Section 3: the table of the move under each controller, and what it says."""
-    from pneumatic_ctrl.controllers import get_controller
-    from pneumatic_ctrl.design import fl_gains, linear_model
-    from pneumatic_ctrl.equilibrium import operating_point
-    from pneumatic_ctrl.packed import pack
-    from pneumatic_ctrl.references import MoveReference
-    from pneumatic_ctrl.simulate import ANR_DENSITY
-    from pneumatic_ctrl.valve import valve_flows_and_supply
+    from pneumatic_ctrl.control.controllers import get_controller
+    from pneumatic_ctrl.control.design import fl_gains, linear_model
+    from pneumatic_ctrl.plant.equilibrium import operating_point
+    from pneumatic_ctrl.plant.packed import pack
+    from pneumatic_ctrl.loop.references import MoveReference
+    from pneumatic_ctrl.engines.simulate import ANR_DENSITY
+    from pneumatic_ctrl.plant.valve import valve_flows_and_supply
 
     label = {name: get_controller(name).label for name in runs}
     rows = []
@@ -570,11 +570,11 @@ def _own_payload_text(bench):
 
     import numpy as np
 
-    from pneumatic_ctrl.closed_loop import Scenario
-    from pneumatic_ctrl.design import fl_gains
-    from pneumatic_ctrl.params import Load
-    from pneumatic_ctrl.references import MoveReference
-    from pneumatic_ctrl.simulate import simulate
+    from pneumatic_ctrl.loop.closed_loop import Scenario
+    from pneumatic_ctrl.control.design import fl_gains
+    from pneumatic_ctrl.plant.params import Load
+    from pneumatic_ctrl.loop.references import MoveReference
+    from pneumatic_ctrl.engines.simulate import simulate
 
     M = bench.cylinder.M
     believes = {
@@ -634,7 +634,7 @@ def _own_payload_text(bench):
 
 def _own_cylinder_numbers():
     """The numbers of own_cylinder.rst, from the example bench: ``{file name: reST}``."""
-    from pneumatic_ctrl.bench_io import bench_from_toml
+    from pneumatic_ctrl.plant.bench_io import bench_from_toml
 
     text = EXAMPLE.read_text(encoding="utf-8")
     bench = bench_from_toml(text, source=EXAMPLE_NAME)
@@ -654,9 +654,9 @@ def _own_cylinder_numbers():
 def _sampling_numbers():
     """How sampling at dt moves the RMS error against the continuous loop (realistic_loop.rst)."""
     from pneumatic_ctrl import paper_bench
-    from pneumatic_ctrl.closed_loop import Scenario
-    from pneumatic_ctrl.controllers import get_controller
-    from pneumatic_ctrl.simulate import simulate
+    from pneumatic_ctrl.loop.closed_loop import Scenario
+    from pneumatic_ctrl.control.controllers import get_controller
+    from pneumatic_ctrl.engines.simulate import simulate
 
     bench = paper_bench()
     rows = []
@@ -716,7 +716,7 @@ def _study_summary(result):
 
 def _identify_friction():
     """The friction identification on the example rig (identify.rst), from the CLI."""
-    from pneumatic_ctrl.bench_io import load_bench
+    from pneumatic_ctrl.plant.bench_io import load_bench
 
     rig = HERE / "examples" / "rig_bench.toml"
     data, out = GENERATED / "identify" / "steady.csv", GENERATED / "identify" / "rig.toml"
@@ -750,7 +750,7 @@ def _identify_friction():
 
 def _identify_valve():
     """The valve identification on the example rig (identify.rst), from the CLI."""
-    from pneumatic_ctrl.bench_io import load_bench
+    from pneumatic_ctrl.plant.bench_io import load_bench
 
     rig = HERE / "examples" / "rig_bench.toml"
     data, out = GENERATED / "identify" / "flow.csv", GENERATED / "identify" / "rig_valve.toml"
@@ -776,7 +776,7 @@ def _identify_iso():
     """The ISO 6358 ratings identified on an ISO rig (identify.rst), from the CLI."""
     import dataclasses
 
-    from pneumatic_ctrl.bench_io import bench_to_toml, load_bench
+    from pneumatic_ctrl.plant.bench_io import bench_to_toml, load_bench
 
     catalogue = HERE / "examples" / "vertical_axis.toml"
     start = load_bench(catalogue)
@@ -811,8 +811,8 @@ def _identify_iso():
 
 def _identify_dynamic(kind):
     """``identify model`` or ``identify presliding`` on the example rig, from the CLI."""
-    from pneumatic_ctrl.bench_io import bench_to_toml, load_bench
-    from pneumatic_ctrl.mismatch import apply_mismatch
+    from pneumatic_ctrl.plant.bench_io import bench_to_toml, load_bench
+    from pneumatic_ctrl.plant.mismatch import apply_mismatch
 
     rig_file = HERE / "examples" / "rig_bench.toml"
     rig = load_bench(rig_file)
@@ -890,9 +890,9 @@ def _robustness():
     """The robustness page's numbers and figures: a Monte Carlo per controller, a sweep."""
     import tomllib
 
-    from pneumatic_ctrl.montecarlo import parse_grid, run_montecarlo, run_sweep, spec_from_dict
-    from pneumatic_ctrl.montecarlo.study import read_runs
-    from pneumatic_ctrl.plots import plot_histograms
+    from pneumatic_ctrl.studies.montecarlo import parse_grid, run_montecarlo, run_sweep, spec_from_dict
+    from pneumatic_ctrl.studies.montecarlo.study import read_runs
+    from pneumatic_ctrl.studies.plots import plot_histograms
 
     folder = GENERATED / "robustness"
     folder.mkdir(parents=True, exist_ok=True)
@@ -919,8 +919,8 @@ def _robustness():
     bad = [o != "ok" for o in grid["outcome"]]
     if any(bad):
         # each failed point again at half the step: is the failure the loop's or the RK4's?
-        from pneumatic_ctrl.montecarlo.runs import run_values
-        from pneumatic_ctrl.montecarlo.spec import build_scenario
+        from pneumatic_ctrl.studies.montecarlo.runs import run_values
+        from pneumatic_ctrl.studies.montecarlo.spec import build_scenario
         scenario = build_scenario(spec.scenario)
         axes = [(paths, scale) for _, paths, _, scale in parse_grid(SWEEP_GRID, spec.bench)]
         again = []
@@ -958,7 +958,7 @@ def _robustness():
 def _generate(app):
     sys.path.insert(0, str(HERE))
     from make_parameters import render
-    from pneumatic_ctrl.reproduce import reproduce
+    from pneumatic_ctrl.studies.reproduce import reproduce
 
     _write(GENERATED / "cli.rst", _cli_reference())
     _write(GENERATED / "columns.rst", _columns())
@@ -968,10 +968,10 @@ def _generate(app):
     for name, text in _own_cylinder_numbers().items():
         _write(GENERATED / name, text)
     from pneumatic_ctrl import paper_bench
-    from pneumatic_ctrl.bench_io import bench_to_toml
+    from pneumatic_ctrl.plant.bench_io import bench_to_toml
     _write(GENERATED / "paper_bench.toml", bench_to_toml(paper_bench()))
     reproduce(GENERATED / "reproduction", progress=None)
-    from pneumatic_ctrl.study import study_estimators
+    from pneumatic_ctrl.studies.estimator_study import study_estimators
     _write(GENERATED / "study_summary.rst",
            _study_summary(study_estimators(GENERATED / "study", progress=None)))
     _write(GENERATED / "sampling_numbers.rst", _sampling_numbers())

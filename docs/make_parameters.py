@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from pneumatic_ctrl import paper_bench
-from pneumatic_ctrl.params import SECTIONS
+from pneumatic_ctrl.plant.params import SECTIONS
 
 
 def render() -> str:

@@ -9,9 +9,9 @@ import json
 from pathlib import Path
 
 from pneumatic_ctrl import paper_bench
-from pneumatic_ctrl.closed_loop import Scenario
-from pneumatic_ctrl.plots import plot_fig3
-from pneumatic_ctrl.simulate import simulate
+from pneumatic_ctrl.loop.closed_loop import Scenario
+from pneumatic_ctrl.studies.plots import plot_fig3
+from pneumatic_ctrl.engines.simulate import simulate
 
 HERE = Path(__file__).resolve().parent
 FIGURE = HERE / "_static" / "readme_fig3.png"

@@ -5,8 +5,8 @@ Perondi and Suzuki, *Feedback linearization control with friction
 compensation applied to a pneumatic positioning system*.
 """
 
-from .params import Bench, Cylinder, Filters, Friction, ServoValve, Supply
-from .paper import paper_bench
+from pneumatic_ctrl.plant.params import Bench, Cylinder, Filters, Friction, ServoValve, Supply
+from pneumatic_ctrl.plant.paper import paper_bench
 
 __all__ = ["Bench", "Cylinder", "Filters", "Friction", "ServoValve", "Supply",
            "paper_bench", "cylinder_block"]
@@ -17,6 +17,6 @@ def __getattr__(name):
     # the plant block on first use: importing it loads numba, which printing a bench
     # or the CLI's --help does not need
     if name == "cylinder_block":
-        from .cylinder import cylinder_block
+        from pneumatic_ctrl.plant.cylinder import cylinder_block
         return cylinder_block
     raise AttributeError(f"module 'pneumatic_ctrl' has no attribute {name!r}")

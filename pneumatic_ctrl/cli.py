@@ -9,9 +9,9 @@ import math
 import sys
 from pathlib import Path
 
-from .bench_io import BenchFileError, bench_to_toml, load_bench
-from .declared_names import controller_names, estimator_names
-from .paper import PAPER_EQ33, PAPER_FL_GAINS, paper_bench
+from pneumatic_ctrl.plant.bench_io import BenchFileError, bench_to_toml, load_bench
+from pneumatic_ctrl.commands.declared_names import controller_names, estimator_names
+from pneumatic_ctrl.plant.paper import PAPER_EQ33, PAPER_FL_GAINS, paper_bench
 
 __all__ = ["main", "build_parser"]
 
@@ -134,7 +134,7 @@ def _estimator_settings(name, items):
     """``--estimator-setting FIELD=VALUE`` items as the estimator's settings (None: defaults)."""
     if not items:
         return None
-    from .estimators import get_estimator
+    from pneumatic_ctrl.control.estimators import get_estimator
     est = get_estimator(name)
     fields = {f.name for f in est.setting_fields()}
     values = {}
@@ -181,7 +181,7 @@ def _spec_values(args) -> dict:
 
 def _spec_for(name, values):
     """Controller ``name``'s design specification with the given fields replaced."""
-    from .controllers import get_controller
+    from pneumatic_ctrl.control.controllers import get_controller
     spec_type = get_controller(name).spec_type
     fields = {f.name for f in dataclasses.fields(spec_type)}
     unknown = sorted(set(values) - fields)
@@ -219,7 +219,7 @@ def build_parser() -> argparse.ArgumentParser:
                "failed numerically (one line on stderr; with --out the trajectory up to the "
                "failure is saved); 130 interrupted by Ctrl-C (with --out the fast engine's "
                "trajectory up to then is saved).")
-    from . import __version__
+    from pneumatic_ctrl import __version__
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
                                 parser_class=_Parser)
@@ -389,7 +389,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Studies that run every controller under a realistic loop.")
     studies = p.add_subparsers(dest="study", required=True, metavar="STUDY",
                                parser_class=_Parser)
-    from .study import STUDY_DEFAULTS as d
+    from pneumatic_ctrl.studies.estimator_study import STUDY_DEFAULTS as d
     q = studies.add_parser(
         "estimators", help="every controller with every estimator, sampled, noisy, mismatched",
         description="On the paper's sine, run every controller with every estimator at a "
@@ -422,7 +422,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "user would log, with sensor noise: to try the "
                                    "identification, test it, or plan the real test.")
     kinds = p.add_subparsers(dest="kind", required=True, metavar="KIND", parser_class=_Parser)
-    from .experiments import EXPERIMENT_DEFAULTS as e
+    from pneumatic_ctrl.studies.experiments import EXPERIMENT_DEFAULTS as e
     q = kinds.add_parser(
         "steady-velocity", help="constant-velocity friction tests in both directions",
         description="Move the piston at each of 12 constant speeds (2 mm/s to 0.5 m/s) in both "
@@ -458,8 +458,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config(q)
     q.set_defaults(run=_cmd_experiment_valve)
 
-    from .logged_runs import PRESLIDING_DEFAULTS as pre
-    from .logged_runs import RUN_DEFAULTS as run
+    from pneumatic_ctrl.studies.logged_runs import PRESLIDING_DEFAULTS as pre
+    from pneumatic_ctrl.studies.logged_runs import RUN_DEFAULTS as run
     q = kinds.add_parser(
         "open-loop", help="a logged run under the rig's position loop, for identify model",
         description="Run the rig's own position loop (FL-PD sampled at 1 ms, designed on "
@@ -777,7 +777,7 @@ def _read_columns(option, path, names):
 
 def _read_trajectory(path, smoothing=0.0):
     """A sampled reference from a CSV file with columns t, y (header line first)."""
-    from .references import SampledReference
+    from pneumatic_ctrl.loop.references import SampledReference
 
     t, y = _read_columns("--reference", path, "t [s], y [m]")
     try:
@@ -788,7 +788,7 @@ def _read_trajectory(path, smoothing=0.0):
 
 def _read_load(path):
     """A load profile from a CSV file with columns t, F (header line first)."""
-    from .loads import LoadProfile
+    from pneumatic_ctrl.plant.loads import LoadProfile
 
     t, F = _read_columns("--load", path, "t [s], F [N]")
     try:
@@ -809,7 +809,7 @@ def _numbers(option, text, count):
 
 def _reference(args):
     """The reference the options ask for, and the initial position it implies."""
-    from .references import MoveReference, SineReference
+    from pneumatic_ctrl.loop.references import MoveReference, SineReference
     try:
         if args.reference:
             return _read_trajectory(args.reference, args.smoothing), args.y0
@@ -824,7 +824,7 @@ def _reference(args):
 
 
 def _scenario(args):
-    from .closed_loop import Scenario
+    from pneumatic_ctrl.loop.closed_loop import Scenario
     reference, y0 = _reference(args)
     controller, gain_set = args.controller, args.pva_gains
     if args.load_feedforward and not args.load:
@@ -905,9 +905,9 @@ _OPEN_LOOP_OPTIONS = ("voltage", "config", "t_final", "dt", "decimate", "y0", "o
 
 
 def _cmd_simulate_voltage(args):
-    from .errors import SimulationError
-    from .identify import DataError, read_columns
-    from .open_loop import simulate_open_loop
+    from pneumatic_ctrl.core.errors import SimulationError
+    from pneumatic_ctrl.identify import DataError, read_columns
+    from pneumatic_ctrl.engines.open_loop import simulate_open_loop
 
     defaults = vars(build_parser().parse_args(["simulate", "--voltage", "x"]))
     given = [k for k, v in vars(args).items()
@@ -946,7 +946,7 @@ def _cmd_simulate_voltage(args):
     if args.out:
         run.save(args.out)
     if args.plot:
-        from .plots import plot_open_loop
+        from pneumatic_ctrl.studies.plots import plot_open_loop
         plot_open_loop(run, args.plot, title=f"open loop under {args.voltage}")
     summary = {**run.summary(), "voltage": args.voltage, "engine": "fast", "out": args.out,
                "plot": args.plot}
@@ -971,8 +971,8 @@ def _cmd_simulate_voltage(args):
 
 
 def _cmd_simulate(args):
-    from .errors import SimulationError, SimulationInterrupted
-    from .simulate import simulate
+    from pneumatic_ctrl.core.errors import SimulationError, SimulationInterrupted
+    from pneumatic_ctrl.engines.simulate import simulate
 
     if args.voltage:
         if args.controller:
@@ -1017,7 +1017,7 @@ def _cmd_simulate(args):
     if args.out:
         result.save(args.out)
     if args.plot:
-        from .plots import plot_run
+        from pneumatic_ctrl.studies.plots import plot_run
         plot_run(result, args.plot)
     summary = result.summary()
     if args.format == "json":
@@ -1062,7 +1062,7 @@ def _cmd_simulate(args):
     print(f"  voltage saturated:  {'yes' if summary['saturated'] else 'no'}")
     print(f"  hit an end stop:    {'yes' if summary['hit_end_stop'] else 'no'}")
     if summary["estimator_settings"]:
-        from .estimators import get_estimator
+        from pneumatic_ctrl.control.estimators import get_estimator
         units = {f.name: f.metadata["unit"]
                  for f in get_estimator(summary["estimator"]).setting_fields()}
         print("  estimator settings: " + ", ".join(
@@ -1091,14 +1091,14 @@ def _cmd_simulate(args):
 
 def _cmd_reproduce(args):
     _check_out_dir("--out", args.out)
-    from .reproduce import reproduce
+    from pneumatic_ctrl.studies.reproduce import reproduce
     result = reproduce(args.out, engine=args.engine, progress=_progress_stream(args))
     print(f"wrote {args.out}/report.md, table1.csv, table1.md and the figures "
           f"({result['wall_s']:.1f} s)")
 
 
 def _cmd_bench(args):
-    from .benchmark import run_benchmark
+    from pneumatic_ctrl.studies.benchmark import run_benchmark
     if args.repeat is None:
         args.repeat = 3 if args.identify else 5
     if args.repeat < 1:
@@ -1106,7 +1106,7 @@ def _cmd_bench(args):
     if not args.t_final > 0:
         raise UsageError(f"--t-final {args.t_final}: must be positive")
     if args.startup:
-        from .benchmark import run_startup
+        from pneumatic_ctrl.studies.benchmark import run_startup
         report = run_startup(repeat=args.repeat, progress=_progress_stream(args))
         if args.format == "json":
             return _print_json(report)
@@ -1123,7 +1123,7 @@ def _cmd_bench(args):
               f"{ratios['simulate / numba floor']:.2f}x that)")
         return None
     if args.montecarlo:
-        from .benchmark import run_montecarlo_benchmark
+        from pneumatic_ctrl.studies.benchmark import run_montecarlo_benchmark
         try:
             import dask.distributed  # noqa: F401
         except ImportError:
@@ -1145,7 +1145,7 @@ def _cmd_bench(args):
               "worker loading the compiled engine)")
         return None
     if args.identify:
-        from .benchmark import run_identify_benchmark
+        from pneumatic_ctrl.studies.benchmark import run_identify_benchmark
         report = run_identify_benchmark(duration=args.t_final, repeat=args.repeat,
                                         progress=_progress_stream(args), bench=_bench(args))
         if args.format == "json":
@@ -1160,7 +1160,7 @@ def _cmd_bench(args):
             f"{k} {100 * v:+.4f} %" for k, v in report["relative_errors"].items()))
         return None
     if args.sampled:
-        from .benchmark import run_sampled_benchmark
+        from pneumatic_ctrl.studies.benchmark import run_sampled_benchmark
         report = run_sampled_benchmark(t_final=args.t_final, repeat=args.repeat,
                                        progress=_progress_stream(args), bench=_bench(args))
         if args.format == "json":
@@ -1188,7 +1188,7 @@ def _cmd_bench(args):
 
 
 def _cmd_estimators(args):
-    from .estimators import ESTIMATORS
+    from pneumatic_ctrl.control.estimators import ESTIMATORS
     listing = []
     for e in ESTIMATORS.values():
         listing.append({
@@ -1215,7 +1215,7 @@ def _cmd_estimators(args):
 
 
 def _cmd_study_estimators(args):
-    from .study import study_estimators, with_settings
+    from pneumatic_ctrl.studies.estimator_study import study_estimators, with_settings
     _check_out_dir("--out", args.out)
     for option in ("sample_time", "delay", "quantization", "noise_position", "noise_pressure",
                    "t_final"):
@@ -1229,7 +1229,7 @@ def _cmd_study_estimators(args):
     mismatch = "" if args.mismatch.strip().lower() == "none" else args.mismatch
     controllers = None
     if args.controllers:
-        from .controllers import CONTROLLERS
+        from pneumatic_ctrl.control.controllers import CONTROLLERS
         controllers = list(dict.fromkeys(c.strip() for c in args.controllers.split(",")))
         unknown = [c for c in controllers if c not in CONTROLLERS]
         if unknown:
@@ -1237,16 +1237,16 @@ def _cmd_study_estimators(args):
                              f"{', '.join(CONTROLLERS)}")
     try:
         if mismatch:
-            from .mismatch import apply_mismatch
+            from pneumatic_ctrl.plant.mismatch import apply_mismatch
             apply_mismatch(_bench(args), mismatch)
         settings = with_settings(
             sample_time=args.sample_time, delay=args.delay, quantization=args.quantization,
             noise_position=args.noise_position, noise_pressure=args.noise_pressure,
             mismatch=mismatch, t_final=args.t_final, noise_seed=args.noise_seed)
-        from .closed_loop import Scenario
+        from pneumatic_ctrl.loop.closed_loop import Scenario
         Scenario("fl-df", estimator="ideal", sample_time=settings.sample_time,
                  delay=settings.delay, noise_seed=settings.noise_seed)
-        from .sampled_loop import delay_steps, sample_steps
+        from pneumatic_ctrl.engines.hybrid import delay_steps, sample_steps
         sample_steps(settings.sample_time, 1e-4)
         delay_steps(settings.delay, 1e-4)
     except ValueError as exc:
@@ -1264,7 +1264,7 @@ def _cmd_study_estimators(args):
 def _cmd_experiment_steady(args):
     import numpy as np
 
-    from .experiments import EXPERIMENT_DEFAULTS, steady_velocity, write_columns
+    from pneumatic_ctrl.studies.experiments import EXPERIMENT_DEFAULTS, steady_velocity, write_columns
     _check_out_file("--out", args.out, (".csv",))
     for option in ("noise_pressure", "quantization"):
         value = getattr(args, option)
@@ -1287,7 +1287,7 @@ def _cmd_experiment_steady(args):
 
 
 def _cmd_experiment_valve(args):
-    from .experiments import valve_flow_tests, write_table
+    from pneumatic_ctrl.studies.experiments import valve_flow_tests, write_table
     _check_out_file("--out", args.out, (".csv",))
     if not (math.isfinite(args.noise_flow) and 0 <= args.noise_flow < 1):
         raise UsageError(f"--noise-flow {args.noise_flow!r}: must lie in [0, 1) (a fraction "
@@ -1315,7 +1315,7 @@ def _report_fit(args, fit, bench, table, plot=None):
     if plot is not None and args.plot:
         plot(fit, args.plot)
     if bench is not None:
-        from .bench_io import write_text_atomic
+        from pneumatic_ctrl.plant.bench_io import write_text_atomic
         write_text_atomic(args.out, bench_to_toml(bench))
     if args.format == "json":
         return _print_json({**fit.as_dict(), "bench": args.out,
@@ -1328,13 +1328,13 @@ def _report_fit(args, fit, bench, table, plot=None):
 
 
 def _cmd_identify_valve(args):
-    from .identify import DataError, FitError
-    from .identify.valve import identified_valve_bench, identify_valve, valve_table
+    from pneumatic_ctrl.identify import DataError, FitError
+    from pneumatic_ctrl.identify.valve import identified_valve_bench, identify_valve, valve_table
     if args.out:
         _check_out_file("--out", args.out, (".toml",))
     base = _bench(args)
     if args.law == "iso6358":
-        from .identify.iso_valve import identified_iso_bench, identify_iso_valve, iso_valve_table
+        from pneumatic_ctrl.identify.iso_valve import identified_iso_bench, identify_iso_valve, iso_valve_table
         fitter, writer, table = identify_iso_valve, identified_iso_bench, iso_valve_table
     else:
         fitter, writer, table = identify_valve, identified_valve_bench, valve_table
@@ -1349,8 +1349,8 @@ def _cmd_identify_valve(args):
 
 
 def _cmd_identify_friction(args):
-    from .identify import DataError, FitError
-    from .identify.friction import friction_table, identified_bench, identify_friction
+    from pneumatic_ctrl.identify import DataError, FitError
+    from pneumatic_ctrl.identify.friction import friction_table, identified_bench, identify_friction
     if args.out:
         _check_out_file("--out", args.out, (".toml",))
         if args.asymmetric:
@@ -1371,7 +1371,7 @@ def _cmd_identify_friction(args):
             bench = identified_bench(fit, base)
         except ValueError as exc:
             raise UsageError(f"the fitted friction cannot make a bench: {exc}") from None
-    from .plots import plot_friction_fit
+    from pneumatic_ctrl.studies.plots import plot_friction_fit
     return _report_fit(args, fit, bench, friction_table, plot_friction_fit)
 
 
@@ -1385,7 +1385,7 @@ def _check_experiment_noise(args):
 
 
 def _write_logged_run(args, data, what):
-    from .experiments import write_columns
+    from pneumatic_ctrl.studies.experiments import write_columns
     write_columns(args.out, data, comment=(
         f"pneumatic-ctrl experiment {what} on {args.config or 'the paper' + chr(39) + 's bench'}"
         f", seed {args.seed}\npressure noise {args.noise_pressure:g} Pa, position sensor "
@@ -1395,7 +1395,7 @@ def _write_logged_run(args, data, what):
 
 
 def _cmd_experiment_run(args):
-    from .logged_runs import excitation_run
+    from pneumatic_ctrl.studies.logged_runs import excitation_run
     _check_out_file("--out", args.out, (".csv",))
     _check_experiment_noise(args)
     if not (math.isfinite(args.duration) and args.duration > 0):
@@ -1406,7 +1406,7 @@ def _cmd_experiment_run(args):
 
 
 def _cmd_experiment_presliding(args):
-    from .logged_runs import presliding_run
+    from pneumatic_ctrl.studies.logged_runs import presliding_run
     _check_out_file("--out", args.out, (".csv",))
     _check_experiment_noise(args)
     try:
@@ -1429,8 +1429,8 @@ def _fit_progress(args):
 
 
 def _run_model_fit(args, free, segment=None, command="identify model"):
-    from .identify import DataError, FitError
-    from .identify.model import identified_model_bench, identify_model, model_table
+    from pneumatic_ctrl.identify import DataError, FitError
+    from pneumatic_ctrl.identify.model import identified_model_bench, identify_model, model_table
     if args.out:
         _check_out_file("--out", args.out, (".toml",))
     if args.plot:
@@ -1460,7 +1460,7 @@ def _run_model_fit(args, free, segment=None, command="identify model"):
             bench = identified_model_bench(fit, base, command)
         except ValueError as exc:
             raise UsageError(f"the fitted values cannot make a bench: {exc}") from None
-    from .plots import plot_model_fit
+    from pneumatic_ctrl.studies.plots import plot_model_fit
     return _report_fit(args, fit, bench, model_table, plot_model_fit)
 
 
@@ -1475,7 +1475,7 @@ def _cmd_identify_presliding(args):
 
 
 def _study_inputs(args):
-    from .montecarlo import SpecError, load_spec
+    from pneumatic_ctrl.studies.montecarlo import SpecError, load_spec
     if args.workers < 1:
         raise UsageError(f"--workers {args.workers}: at least 1")
     if args.batch is not None and args.batch < 1:
@@ -1505,7 +1505,7 @@ def _run_study(args, call):
 
 
 def _run_study_in(args, call):
-    from .montecarlo.executors import DaskMissing, SchedulerUnreachable
+    from pneumatic_ctrl.studies.montecarlo.executors import DaskMissing, SchedulerUnreachable
     if args.workers > 1 or args.scheduler:
         try:
             import dask.distributed  # noqa: F401
@@ -1544,7 +1544,7 @@ def _print_study(summary, args, what):
 
 
 def _cmd_montecarlo(args):
-    from .montecarlo import run_montecarlo
+    from pneumatic_ctrl.studies.montecarlo import run_montecarlo
     if args.runs < 1:
         raise UsageError(f"--runs {args.runs}: at least 1")
     if args.seed < 0:
@@ -1557,7 +1557,7 @@ def _cmd_montecarlo(args):
 
 
 def _cmd_sweep(args):
-    from .montecarlo import SpecError, parse_grid, run_sweep
+    from pneumatic_ctrl.studies.montecarlo import SpecError, parse_grid, run_sweep
     spec = _study_inputs(args)
     try:
         grid = parse_grid(args.grid, spec.bench)
@@ -1587,8 +1587,8 @@ def _command_line(args) -> str:
 
 
 def _cmd_export_controller(args):
-    from .export.controller import export_controller
-    from .export.files import check_out_dir
+    from pneumatic_ctrl.export.controller import export_controller
+    from pneumatic_ctrl.export.files import check_out_dir
     try:
         check_out_dir(args.out, args.force)
     except ValueError as exc:
@@ -1625,13 +1625,13 @@ def _cmd_export_controller(args):
 
 
 def _cmd_export_plant(args):
-    from .export.files import CompilerMissing, check_out_file
+    from pneumatic_ctrl.export.files import CompilerMissing, check_out_file
     try:
         check_out_file(args.out, ".fmu", "an FMU", args.force)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     try:
-        from .export.fmu import export_plant
+        from pneumatic_ctrl.export.fmu import export_plant
         fmu = export_plant(_bench(args), dt=args.dt, y0=args.y0, command=_command_line(args))
         path = fmu.build(args.out, force=args.force)
     except ImportError as exc:
@@ -1670,8 +1670,8 @@ def _fmt_poles(poles):
 
 
 def _cmd_design(args):
-    from .controllers import CONTROLLERS, get_controller
-    from .design import design
+    from pneumatic_ctrl.control.controllers import CONTROLLERS, get_controller
+    from pneumatic_ctrl.control.design import design
 
     common = _spec_values(args)
     fields = {name: {f.name for f in dataclasses.fields(c.spec_type)}
@@ -1778,7 +1778,7 @@ def _gain_groups(gains):
 
 
 def _cmd_controllers(args):
-    from .controllers import CONTROLLERS
+    from pneumatic_ctrl.control.controllers import CONTROLLERS
     listing = [c.as_dict() for c in CONTROLLERS.values()]
     if args.format == "json":
         return _print_json(listing)
@@ -1802,7 +1802,7 @@ def _cmd_controllers(args):
 
 def main(argv=None) -> int:
     import warnings
-    from .errors import SimulationError
+    from pneumatic_ctrl.core.errors import SimulationError
 
     parser = build_parser()
     try:

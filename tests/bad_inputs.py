@@ -9,7 +9,7 @@ import numpy as np
 
 
 def _controllers():
-    from pneumatic_ctrl.controllers import CONTROLLERS
+    from pneumatic_ctrl.control.controllers import CONTROLLERS
     return tuple(CONTROLLERS)
 
 
@@ -27,14 +27,14 @@ def _replace(section, **change):
 
 def _iso(**change):
     def run():
-        from pneumatic_ctrl.valve_laws.iso6358 import ISO6358Valve
+        from pneumatic_ctrl.plant.valve_laws.iso6358 import ISO6358Valve
         ISO6358Valve(**{"u_max": 10.0, "C": 2.75e-8, "b": 0.3, **change})
     return run
 
 
 def _with_load(**load):
     def run():
-        from pneumatic_ctrl.params import Load
+        from pneumatic_ctrl.plant.params import Load
         b = _bench()
         b.replace(load=Load(**load))
     return run
@@ -42,8 +42,8 @@ def _with_load(**load):
 
 def _simulate(engine="fast", **kwargs):
     def run():
-        from pneumatic_ctrl.closed_loop import Scenario
-        from pneumatic_ctrl.simulate import simulate
+        from pneumatic_ctrl.loop.closed_loop import Scenario
+        from pneumatic_ctrl.engines.simulate import simulate
         scenario = kwargs.pop("scenario", Scenario(controller="pva", t_final=1.0))
         simulate(_bench(), scenario, engine=engine, **kwargs)
     return run
@@ -51,29 +51,29 @@ def _simulate(engine="fast", **kwargs):
 
 def _scenario(**kwargs):
     def run():
-        from pneumatic_ctrl.closed_loop import Scenario
+        from pneumatic_ctrl.loop.closed_loop import Scenario
         Scenario(**kwargs)
     return run
 
 
 def _with_reference(make):
     def run():
-        from pneumatic_ctrl.closed_loop import Scenario
-        from pneumatic_ctrl.simulate import simulate
+        from pneumatic_ctrl.loop.closed_loop import Scenario
+        from pneumatic_ctrl.engines.simulate import simulate
         simulate(_bench(), Scenario(controller="fl-df", t_final=1.0, reference=make()))
     return run
 
 
 def _sampled(t, y):
     def run():
-        from pneumatic_ctrl.references import SampledReference
+        from pneumatic_ctrl.loop.references import SampledReference
         SampledReference(t, y)
     return run
 
 
 def _toml(edit):
     def run():
-        from pneumatic_ctrl.bench_io import bench_from_toml, bench_to_toml
+        from pneumatic_ctrl.plant.bench_io import bench_from_toml, bench_to_toml
         bench_from_toml(edit(bench_to_toml(_bench())), source="bench.toml")
     return run
 
@@ -84,38 +84,38 @@ def _call(fn):
 
 def _fl(**kw):
     def run():
-        from pneumatic_ctrl.design import fl_gains
+        from pneumatic_ctrl.control.design import fl_gains
         fl_gains(**kw)
     return run
 
 
 def _op(y):
     def run():
-        from pneumatic_ctrl.design import operating_point
+        from pneumatic_ctrl.control.design import operating_point
         operating_point(_bench(), y)
     return run
 
 
 def _gamma():
-    from pneumatic_ctrl.design import fl_gains, lyapunov_bound
+    from pneumatic_ctrl.control.design import fl_gains, lyapunov_bound
     lyapunov_bound(fl_gains()).bound(-1.0)
 
 
 def _fit_missing():
-    from pneumatic_ctrl.valve_fit import fit_valve_polynomials, iso6358_curves
+    from pneumatic_ctrl.plant.valve_fit import fit_valve_polynomials, iso6358_curves
     pc, oc = iso6358_curves(ps=7e5, patm=1e5, u_max=10, b=0.3)
     del oc["fill2"]
     fit_valve_polynomials(pc, oc, ps=7e5, patm=1e5, u_max=10)
 
 
 def _controller_gains():
-    from pneumatic_ctrl.controllers.block import controller_block
+    from pneumatic_ctrl.control.controllers.block import controller_block
     controller_block("pva", _bench(), [1.0, 2.0])
 
 
 def _valve_opening(cubic):
     def run():
-        from pneumatic_ctrl.design import linear_model
+        from pneumatic_ctrl.control.design import linear_model
         b = _bench()
         opening = {name: tuple(cubic) for name in ("fu_fill1", "fu_exh1", "fu_fill2", "fu_exh2")}
         linear_model(b.replace(valve=dataclasses.replace(b.valve, **opening)))
@@ -123,7 +123,7 @@ def _valve_opening(cubic):
 
 
 def _oscillating_spline():
-    from pneumatic_ctrl.references import SampledReference
+    from pneumatic_ctrl.loop.references import SampledReference
     SampledReference([0.475, 4.146, 6.44, 6.666, 6.829, 9.031, 9.46],
                      [0.653, 0.731, 0.874, 0.518, 0.89, 0.682, 0.84]).check_stroke(1.0, 10.0)
 
@@ -136,14 +136,14 @@ EXAMPLE_BENCH = Path(__file__).resolve().parent.parent / "docs" / "examples" / "
 
 def _sine(**kw):
     def make():
-        from pneumatic_ctrl.references import SineReference
+        from pneumatic_ctrl.loop.references import SineReference
         return SineReference(**kw)
     return make
 
 
 def _leaky_overload():
-    from pneumatic_ctrl.bench_io import load_bench
-    from pneumatic_ctrl.equilibrium import operating_point
+    from pneumatic_ctrl.plant.bench_io import load_bench
+    from pneumatic_ctrl.plant.equilibrium import operating_point
     b = load_bench(EXAMPLE_BENCH)
     heavy = b.replace(cylinder=dataclasses.replace(b.cylinder, M=45.0),
                       valve=dataclasses.replace(b.valve, C_leak=1e-8))
@@ -151,12 +151,12 @@ def _leaky_overload():
 
 
 def _repeated_load():
-    from pneumatic_ctrl.loads import LoadProfile
+    from pneumatic_ctrl.plant.loads import LoadProfile
     LoadProfile([0.0, 1.0, 1.0, 2.0, 3.0], [0.0] * 5)
 
 
 def _leaking_with_p0():
-    from pneumatic_ctrl.valve_laws.iso6358 import ISO6358Valve
+    from pneumatic_ctrl.plant.valve_laws.iso6358 import ISO6358Valve
     b = _bench()
     b.replace(valve=ISO6358Valve(u_max=10.0, C=2.75e-8, b=0.3, C_leak=1e-10))
 
@@ -166,9 +166,9 @@ def _leaking_with_p0():
 def _sampled_run(bench_change=None, **scenario):
     """A sampled FL-DF run (0.01 s) with the given scenario fields and sensors."""
     def run():
-        from pneumatic_ctrl.closed_loop import Scenario
-        from pneumatic_ctrl.params import Sensors
-        from pneumatic_ctrl.simulate import simulate
+        from pneumatic_ctrl.loop.closed_loop import Scenario
+        from pneumatic_ctrl.plant.params import Sensors
+        from pneumatic_ctrl.engines.simulate import simulate
         b = _bench()
         if bench_change:
             b = b.replace(sensors=Sensors(**bench_change))
@@ -178,7 +178,7 @@ def _sampled_run(bench_change=None, **scenario):
 
 def _mismatch(text):
     def run():
-        from pneumatic_ctrl.mismatch import apply_mismatch
+        from pneumatic_ctrl.plant.mismatch import apply_mismatch
         apply_mismatch(_bench(), text)
     return run
 

@@ -10,7 +10,7 @@ if os.environ.get("CI"):
     settings.load_profile("ci")
 
 from pneumatic_ctrl import paper_bench
-from pneumatic_ctrl.packed import pack
+from pneumatic_ctrl.plant.packed import pack
 
 
 @pytest.fixture(scope="session")

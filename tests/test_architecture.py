@@ -9,19 +9,19 @@ import numpy as np
 import pytest
 
 from pneumatic_ctrl import paper_bench
-from pneumatic_ctrl.bench_io import bench_to_toml
+from pneumatic_ctrl.plant.bench_io import bench_to_toml
 from pneumatic_ctrl.cli import main
-from pneumatic_ctrl.closed_loop import (LOOP_SIGNALS, Scenario, closed_loop_system,
+from pneumatic_ctrl.loop.closed_loop import (LOOP_SIGNALS, Scenario, closed_loop_system,
                                         controller_gains, initial_state, loop_layout,
                                         recorded_signals)
-from pneumatic_ctrl.controllers import CONTROLLERS, get_controller
-from pneumatic_ctrl.controllers.block import CONTROLLER_SIGNALS
-from pneumatic_ctrl.cylinder import PLANT_STATES, mechanics
-from pneumatic_ctrl.valve import valve_flows_and_supply
-from pneumatic_ctrl.friction import CONTINUOUS
-from pneumatic_ctrl.packed import pack
-from pneumatic_ctrl.references import paper_sine
-from pneumatic_ctrl.simulate import simulate
+from pneumatic_ctrl.control.controllers import CONTROLLERS, get_controller
+from pneumatic_ctrl.control.controllers.block import CONTROLLER_SIGNALS
+from pneumatic_ctrl.plant.cylinder import PLANT_STATES, mechanics
+from pneumatic_ctrl.plant.valve import valve_flows_and_supply
+from pneumatic_ctrl.plant.friction import CONTINUOUS
+from pneumatic_ctrl.plant.packed import pack
+from pneumatic_ctrl.loop.references import paper_sine
+from pneumatic_ctrl.engines.simulate import simulate
 
 ALL = list(CONTROLLERS)
 

@@ -1,6 +1,6 @@
 import pytest
 
-from pneumatic_ctrl.bench_io import BenchFileError, bench_from_toml, bench_to_toml, load_bench
+from pneumatic_ctrl.plant.bench_io import BenchFileError, bench_from_toml, bench_to_toml, load_bench
 
 
 def test_toml_round_trip_is_exact(bench):

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from pneumatic_ctrl import cylinder_block
-from pneumatic_ctrl.cylinder import acceleration, h_term, plant_derivatives, pressure_rates
-from pneumatic_ctrl.friction import CONTINUOUS, ORIGINAL
-from pneumatic_ctrl.cylinder import chamber_volumes
-from pneumatic_ctrl.valve import u_hat, valve_flows
+from pneumatic_ctrl.plant.cylinder import acceleration, h_term, plant_derivatives, pressure_rates
+from pneumatic_ctrl.plant.friction import CONTINUOUS, ORIGINAL
+from pneumatic_ctrl.plant.cylinder import chamber_volumes
+from pneumatic_ctrl.plant.valve import u_hat, valve_flows
 
 
 def test_block_signals(bench):

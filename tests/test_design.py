@@ -4,7 +4,7 @@ import control as ct
 import numpy as np
 import pytest
 
-from pneumatic_ctrl.design import (design, fl_gains, linear_model, linearize_plant,
+from pneumatic_ctrl.control.design import (design, fl_gains, linear_model, linearize_plant,
                                    lyapunov_bound, minimal_realization, operating_point,
                                    paper_pva_gains, pva_closed_loop_poles, pva_gains,
                                    stroke_family)
@@ -129,7 +129,7 @@ def test_design_bundle(bench):
 
 def test_pva_sine_error_from_the_linear_model(model):
     """Eq. 33 under Eq. 32, 0.45 m at 2 rad/s: 46 mm RMS with the printed gains (docs/model.rst, "Numerical facts")."""
-    from pneumatic_ctrl.design import pva_sine_error_rms
+    from pneumatic_ctrl.control.design import pva_sine_error_rms
     assert pva_sine_error_rms(model, paper_pva_gains(), 0.45, 2.0) == pytest.approx(0.0461, rel=1e-2)
     rule = pva_sine_error_rms(model, pva_gains(model, fl_gains()), 0.45, 2.0)
     # independent check by simulating the linear closed loop to steady state
@@ -148,8 +148,8 @@ def test_pva_sine_error_from_the_linear_model(model):
 def test_pva_poles_with_filters_match_an_interconnected_linear_loop(bench):
     """The closed-form characteristic polynomial against control.feedback of the blocks."""
     import control as ct
-    from pneumatic_ctrl.controllers.pva import pva_poles_with_filters
-    from pneumatic_ctrl.filters import butterworth2_matrices, cutoffs
+    from pneumatic_ctrl.control.controllers.pva import pva_poles_with_filters
+    from pneumatic_ctrl.plant.filters import butterworth2_matrices, cutoffs
 
     model = linear_model(bench)
     s = ct.tf("s")
@@ -167,7 +167,7 @@ def test_pva_poles_with_filters_match_an_interconnected_linear_loop(bench):
 
 def test_design_warns_on_unstable_loops_and_negative_gains(bench, capsys):
     from pneumatic_ctrl.cli import main
-    from pneumatic_ctrl.design import design
+    from pneumatic_ctrl.control.design import design
     d = design(bench).as_dict()
     assert d["controllers"]["pva"]["paper"]["warnings"] == [
         w for w in d["warnings"] if w.startswith("PVA (paper)")]

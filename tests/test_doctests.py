@@ -5,8 +5,8 @@ import importlib
 
 import pytest
 
-MODULES = ["pneumatic_ctrl.cylinder", "pneumatic_ctrl.design", "pneumatic_ctrl.paper",
-           "pneumatic_ctrl.valve_fit"]
+MODULES = ["pneumatic_ctrl.plant.cylinder", "pneumatic_ctrl.control.design", "pneumatic_ctrl.plant.paper",
+           "pneumatic_ctrl.plant.valve_fit"]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from pneumatic_ctrl import paper_bench
-from pneumatic_ctrl.equilibrium import operating_point
-from pneumatic_ctrl.estimators import ESTIMATORS, MAX_STATES, get_estimator
-from pneumatic_ctrl.packed import pack
-from pneumatic_ctrl.params import Sensors
+from pneumatic_ctrl.plant.equilibrium import operating_point
+from pneumatic_ctrl.control.estimators import ESTIMATORS, MAX_STATES, get_estimator
+from pneumatic_ctrl.plant.packed import pack
+from pneumatic_ctrl.plant.params import Sensors
 
 TS = 1e-3
 
@@ -68,7 +68,7 @@ def test_model_observers_track_a_known_motion(bench, name):
 
 
 def test_high_gain_poles_are_where_they_were_placed(bench):
-    from pneumatic_ctrl.estimators.high_gain import observer_poles
+    from pneumatic_ctrl.control.estimators.high_gain import observer_poles
     est, prm, _, _ = _design(bench, "high-gain")
     Ad, K = prm[:9].reshape(3, 3), prm[12:15].reshape(3, 1)
     C = np.array([[1.0, 0.0, 0.0]])
@@ -79,7 +79,7 @@ def test_high_gain_poles_are_where_they_were_placed(bench):
 
 def test_kalman_gain_is_dlqe_current_form(bench):
     import control as ct
-    from pneumatic_ctrl.estimators.force_model import force_model, zoh
+    from pneumatic_ctrl.control.estimators.force_model import force_model, zoh
     est, prm, _, _ = _design(bench, "kalman")
     A, B, C = force_model(bench)
     Ad, Bd = zoh(A, B, TS)
@@ -105,7 +105,7 @@ def test_differences_on_a_ramp(bench):
 
 
 def test_levant_implicit_step_solves_its_equation():
-    from pneumatic_ctrl.estimators.levant import implicit_error
+    from pneumatic_ctrl.control.estimators.levant import implicit_error
     rng = np.random.default_rng(1)
     b, c3, d3 = 0.03, 1e-4, 1.1e-6
     for w in rng.normal(scale=1e-4, size=200):
@@ -128,7 +128,7 @@ def test_levant_is_exact_on_a_smooth_signal_and_stays_bounded_on_noise():
     assert np.abs(errs).max(axis=0)[0] < 1e-3
     # on a reading quantised to 5 um it stays bounded (explicit Euler would chatter more)
     xe = np.array([0.5, 0.6, 0.0])
-    from pneumatic_ctrl.sensors import quantize
+    from pneumatic_ctrl.plant.sensors import quantize
     vs = []
     for k in range(4000):
         y, v, a = _piston(k * TS)
@@ -137,7 +137,7 @@ def test_levant_is_exact_on_a_smooth_signal_and_stays_bounded_on_noise():
 
 
 def test_sense_quantizes_adds_noise_and_bias():
-    from pneumatic_ctrl.sensors import noise_table, pack_sensors, sense
+    from pneumatic_ctrl.plant.sensors import noise_table, pack_sensors, sense
     s = pack_sensors(Sensors(quantization=1e-3, noise_p1=10.0, bias_p2=-5.0))
     y_m, p1_m, p2_m = sense(0.10049, 2e5, 3e5, 0.0, 1.0, 1.0, s)
     assert y_m == pytest.approx(0.100) and p1_m == 2e5 + 10.0 and p2_m == 3e5 - 5.0
@@ -146,7 +146,7 @@ def test_sense_quantizes_adds_noise_and_bias():
 
 
 def test_mismatch_shorthand():
-    from pneumatic_ctrl.mismatch import apply_mismatch, parse_mismatch
+    from pneumatic_ctrl.plant.mismatch import apply_mismatch, parse_mismatch
     b = paper_bench()
     assert parse_mismatch("mass=+0.2, friction=x1.5,q_max=-0.1") == (
         ("mass", "+", 0.2), ("friction", "x", 1.5), ("q_max", "+", -0.1))
@@ -160,7 +160,7 @@ def test_mismatch_shorthand():
 
 
 def test_sensors_section_round_trips_a_bench_file():
-    from pneumatic_ctrl.bench_io import bench_from_toml, bench_to_toml
+    from pneumatic_ctrl.plant.bench_io import bench_from_toml, bench_to_toml
     b = paper_bench().replace(sensors=Sensors(quantization=5e-6, noise_p1=800.0, bias_p2=2e3))
     assert bench_from_toml(bench_to_toml(b)) == b
     text = bench_to_toml(paper_bench())
@@ -169,8 +169,8 @@ def test_sensors_section_round_trips_a_bench_file():
 
 
 def test_mismatch_valve_alias_follows_the_law():
-    from pneumatic_ctrl.mismatch import apply_mismatch
-    from pneumatic_ctrl.paper import paper_iso_valve
+    from pneumatic_ctrl.plant.mismatch import apply_mismatch
+    from pneumatic_ctrl.plant.paper import paper_iso_valve
     b = paper_bench()
     assert apply_mismatch(b, "valve=-0.1").valve.q_max == pytest.approx(0.9 * b.valve.q_max)
     iso = b.replace(valve=paper_iso_valve())
@@ -187,7 +187,7 @@ def test_differences_starts_from_its_first_reading(bench):
 
 
 def test_study_records_what_could_not_run(tmp_path):
-    from pneumatic_ctrl.study import STUDY_COLUMNS, study_estimators, with_settings
+    from pneumatic_ctrl.studies.estimator_study import STUDY_COLUMNS, study_estimators, with_settings
     settings = with_settings(quantization=0.0, t_final=1.0)
     result = study_estimators(tmp_path, settings=settings, controllers=["fl-df"],
                               estimators=["ideal", "kalman"])

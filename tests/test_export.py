@@ -10,8 +10,8 @@ import pytest
 
 from pneumatic_ctrl import paper_bench
 from pneumatic_ctrl.cli import main
-from pneumatic_ctrl.controllers import CONTROLLERS
-from pneumatic_ctrl.equilibrium import operating_point
+from pneumatic_ctrl.control.controllers import CONTROLLERS
+from pneumatic_ctrl.plant.equilibrium import operating_point
 from pneumatic_ctrl.export.controller import exportable_estimators, export_controller
 from pneumatic_ctrl.export.translate import NotTranslatable, Translator, const, scalar
 
@@ -62,7 +62,7 @@ def test_every_controller_and_estimator_stays_inside_the_subset(controller, esti
 
 
 def test_the_plant_and_the_iso_valve_law_stay_inside_the_subset():
-    from pneumatic_ctrl.bench_io import load_bench
+    from pneumatic_ctrl.plant.bench_io import load_bench
     from pneumatic_ctrl.export.fmu import export_plant
     pytest.importorskip("fmpy", reason="the FMI headers come from fmpy (the export extra)")
     for path in ("docs/examples/vertical_axis.toml", "docs/examples/rig_bench.toml"):
@@ -78,7 +78,7 @@ def test_the_plant_and_the_iso_valve_law_stay_inside_the_subset():
 @needs_cc
 def test_iso_valve_bench_compiles_and_equals_python(tmp_path):
     # the vertical single-rod axis: ISO 6358 law (its flow function has powers), gravity
-    from pneumatic_ctrl.bench_io import load_bench
+    from pneumatic_ctrl.plant.bench_io import load_bench
     bench = load_bench("docs/examples/vertical_axis.toml")
     bench = bench.replace(sensors=dataclasses.replace(bench.sensors, quantization=5e-6))
     u_c, u_py = c_against_python(tmp_path, bench, "fl-df", "kalman", 10_000, 5, dt=5e-5)
@@ -149,9 +149,9 @@ def test_generated_controller_with_observers_equals_python(tmp_path, estimator):
 @needs_cc
 @pytest.mark.slow
 def test_generated_controller_replays_a_recorded_closed_loop_run(fl_df_export):
-    from pneumatic_ctrl.closed_loop import Scenario
-    from pneumatic_ctrl.sensors import noise_table, pack_sensors, sense
-    from pneumatic_ctrl.simulate import simulate
+    from pneumatic_ctrl.loop.closed_loop import Scenario
+    from pneumatic_ctrl.plant.sensors import noise_table, pack_sensors, sense
+    from pneumatic_ctrl.engines.simulate import simulate
     ex, c_ctrl = fl_df_export
     bench = ex.design["bench"]
     sc = Scenario(controller="fl-df", estimator="differences", sample_time=TS, t_final=2.0)
@@ -173,9 +173,9 @@ def test_generated_controller_replays_a_recorded_closed_loop_run(fl_df_export):
 @needs_cc
 @pytest.mark.slow
 def test_closed_loop_with_the_c_controller_reproduces_the_python_rms(fl_df_export):
-    from pneumatic_ctrl.closed_loop import Scenario
+    from pneumatic_ctrl.loop.closed_loop import Scenario
     from pneumatic_ctrl.export.check import closed_loop_with
-    from pneumatic_ctrl.simulate import simulate
+    from pneumatic_ctrl.engines.simulate import simulate
     ex, c_ctrl = fl_df_export
     bench = ex.design["bench"]
     sc = Scenario(controller="fl-df", estimator="differences", sample_time=TS, t_final=3.0)
@@ -230,7 +230,7 @@ def test_plant_fmu_passes_fmpy_validation(plant_fmu):
 
 
 def test_plant_fmu_matches_the_fast_engine_under_a_voltage_sequence(plant_fmu):
-    from pneumatic_ctrl.open_loop import simulate_open_loop
+    from pneumatic_ctrl.engines.open_loop import simulate_open_loop
     n, h = 1500, 1e-3
     u = np.repeat(np.random.default_rng(0).uniform(-0.8, 0.8, n // 100), 100)
     got = _step_fmu(plant_fmu, u, h)
@@ -270,9 +270,9 @@ def test_iso_valve_plant_fmu_matches_the_fast_engine(tmp_path):
     pytest.importorskip("fmpy", reason="export plant needs fmpy (the export extra)")
     if not HAS_CC:
         pytest.skip("no C compiler: cc (or $CC) is not on PATH")
-    from pneumatic_ctrl.bench_io import load_bench
+    from pneumatic_ctrl.plant.bench_io import load_bench
     from pneumatic_ctrl.export.fmu import export_plant
-    from pneumatic_ctrl.open_loop import simulate_open_loop
+    from pneumatic_ctrl.engines.open_loop import simulate_open_loop
     bench = load_bench("docs/examples/vertical_axis.toml")
     path = export_plant(bench, dt=5e-5, y0=0.1).build(tmp_path / "axis.fmu")
     n, h = 600, 1e-3
@@ -287,7 +287,7 @@ def test_iso_valve_plant_fmu_matches_the_fast_engine(tmp_path):
 
 def test_plant_fmu_runs_in_fmpy_simulate(plant_fmu):
     from fmpy import simulate_fmu
-    from pneumatic_ctrl.open_loop import simulate_open_loop
+    from pneumatic_ctrl.engines.open_loop import simulate_open_loop
     res = simulate_fmu(str(plant_fmu), stop_time=0.3, output_interval=1e-3,
                        start_values={"u": 0.3}, output=["y", "p1"])
     run = simulate_open_loop(paper_bench(), [0.0, 0.3], [0.3, 0.3], dt=1e-4, decimate=10)

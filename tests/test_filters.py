@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from pneumatic_ctrl.filters import butterworth2_block, instrument_filters
+from pneumatic_ctrl.plant.filters import butterworth2_block, instrument_filters
 
 
 @pytest.mark.parametrize("wc", [350.0, 60.0, 40.0])

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from pneumatic_ctrl.friction import (friction_force, friction_rate, lugre_f,
+from pneumatic_ctrl.plant.friction import (friction_force, friction_rate, lugre_f,
                                      steady_friction_continuous, stribeck_force,
                                      switching_functions, zddot_continuous, zdot_continuous,
                                      zdot_original)

@@ -10,14 +10,14 @@ import numpy as np
 import pytest
 
 from pneumatic_ctrl import cylinder_block
-from pneumatic_ctrl.bench_io import write_text_atomic
+from pneumatic_ctrl.plant.bench_io import write_text_atomic
 from pneumatic_ctrl.cli import main
-from pneumatic_ctrl.closed_loop import Scenario
-from pneumatic_ctrl.design import fl_gains
-from pneumatic_ctrl.error_bound import check_eq31
-from pneumatic_ctrl.limits import SimulationError, rk4_bristle_dt_limit, valve_speed_limit
-from pneumatic_ctrl.references import MoveReference
-from pneumatic_ctrl.simulate import simulate
+from pneumatic_ctrl.loop.closed_loop import Scenario
+from pneumatic_ctrl.control.design import fl_gains
+from pneumatic_ctrl.control.error_bound import check_eq31
+from pneumatic_ctrl.plant.limits import SimulationError, rk4_bristle_dt_limit, valve_speed_limit
+from pneumatic_ctrl.loop.references import MoveReference
+from pneumatic_ctrl.engines.simulate import simulate
 
 
 def test_plant_pushed_into_the_end_stop_stays_there(bench):
@@ -94,7 +94,7 @@ def test_valve_speed_limit(bench):
 
 
 def test_cli_simulation_failure_exits_3_and_keeps_the_trajectory(capsys, tmp_path, bench):
-    from pneumatic_ctrl.bench_io import bench_to_toml
+    from pneumatic_ctrl.plant.bench_io import bench_to_toml
     stiff = bench.replace(friction=dataclasses.replace(bench.friction, sigma0=5e7))
     cfg = tmp_path / "stiff.toml"
     cfg.write_text(bench_to_toml(stiff))

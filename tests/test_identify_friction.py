@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from pneumatic_ctrl import paper_bench
-from pneumatic_ctrl.bench_io import load_bench
+from pneumatic_ctrl.plant.bench_io import load_bench
 from pneumatic_ctrl.cli import main
-from pneumatic_ctrl.experiments import steady_velocity, write_columns
+from pneumatic_ctrl.studies.experiments import steady_velocity, write_columns
 from pneumatic_ctrl.identify.friction import identified_bench, identify_friction
 
 RIG = Path(__file__).resolve().parents[1] / "docs" / "examples" / "rig_bench.toml"
@@ -70,7 +70,7 @@ def test_asymmetric_seals_give_two_maps(tmp_path, rig):
 
 
 def test_pressure_columns_give_the_same_fit(tmp_path, rig):
-    from pneumatic_ctrl.packed import pack
+    from pneumatic_ctrl.plant.packed import pack
     v, F = steady_velocity(rig, seed=4)
     c = pack(rig)
     # the pressures whose force is F, as a user's logger would give them
@@ -111,7 +111,7 @@ def test_a_single_rod_vertical_axis_is_identified_too(tmp_path):
 
 
 def test_chained_identifications_keep_where_each_value_came_from(tmp_path, rig):
-    from pneumatic_ctrl.experiments import valve_flow_tests, write_table
+    from pneumatic_ctrl.studies.experiments import valve_flow_tests, write_table
     steady, flow = tmp_path / "steady.csv", tmp_path / "flow.csv"
     write_columns(steady, dict(zip(("v", "F"), steady_velocity(rig, seed=0))))
     write_table(flow, valve_flow_tests(rig, seed=0))

@@ -5,13 +5,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pneumatic_ctrl.bench_io import load_bench
+from pneumatic_ctrl.plant.bench_io import load_bench
 from pneumatic_ctrl.cli import main
-from pneumatic_ctrl.experiments import write_columns
+from pneumatic_ctrl.studies.experiments import write_columns
 from pneumatic_ctrl.identify import DataError
 from pneumatic_ctrl.identify.model import free_parameters, identify_model
-from pneumatic_ctrl.mismatch import apply_mismatch
-from pneumatic_ctrl.open_loop import simulate_open_loop, voltage_steps
+from pneumatic_ctrl.plant.mismatch import apply_mismatch
+from pneumatic_ctrl.engines.open_loop import simulate_open_loop, voltage_steps
 
 RIG = Path(__file__).resolve().parents[1] / "docs" / "examples" / "rig_bench.toml"
 
@@ -27,7 +27,7 @@ def rig():
 @pytest.fixture(scope="module")
 def logged(rig, tmp_path_factory):
     """A 4 s logged run of the rig's loop (experiment open-loop), as a file."""
-    from pneumatic_ctrl.logged_runs import excitation_run
+    from pneumatic_ctrl.studies.logged_runs import excitation_run
     path = tmp_path_factory.mktemp("run") / "run.csv"
     data = excitation_run(rig, duration=4.0, seed=0)
     write_columns(path, data)
@@ -46,8 +46,8 @@ def test_the_voltage_is_held_between_its_samples():
 
 def test_an_open_loop_replay_of_a_sampled_loop_reproduces_it_exactly(rig):
     """The sampled loop's held voltage, replayed open loop: the same plant, the same steps."""
-    from pneumatic_ctrl.closed_loop import Scenario
-    from pneumatic_ctrl.simulate import simulate
+    from pneumatic_ctrl.loop.closed_loop import Scenario
+    from pneumatic_ctrl.engines.simulate import simulate
     loop = simulate(rig, Scenario("fl-pd", estimator="ideal", sample_time=1e-3, t_final=1.0),
                     decimate=10)
     t, u = loop.t[:-1], loop.signals["u"][:-1]
@@ -101,7 +101,7 @@ def test_free_names_are_checked(rig):
 
 @pytest.mark.slow
 def test_presliding_parameters_are_found_within_the_goal(tmp_path, rig):
-    from pneumatic_ctrl.logged_runs import presliding_run
+    from pneumatic_ctrl.studies.logged_runs import presliding_run
     path = tmp_path / "pre.csv"
     write_columns(path, presliding_run(rig, seed=0))
     fit = identify_model(path, apply_mismatch(rig, "sigma0=x0.5,sigma1=x2"), "sigma0,sigma1",
@@ -117,7 +117,7 @@ def test_the_command_line_path_from_experiment_to_bench_file(tmp_path, capsys, r
     run, start, out, fig = (tmp_path / n for n in ("run.csv", "start.toml", "fit.toml",
                                                     "fit.png"))
     assert main(["experiment", "presliding", "--config", str(RIG), "--out", str(run)]) == 0
-    from pneumatic_ctrl.bench_io import bench_to_toml
+    from pneumatic_ctrl.plant.bench_io import bench_to_toml
     start.write_text(bench_to_toml(apply_mismatch(rig, "sigma0=x0.6")))
     assert main(["identify", "presliding", "--config", str(start), "--data", str(run),
                  "--out", str(out), "--plot", str(fig)]) == 0
@@ -175,7 +175,7 @@ def test_values_in_another_unit_are_refused(tmp_path, logged):
 @pytest.mark.slow
 def test_model_standard_errors_cover_the_truth(tmp_path, rig):
     """Over 20 seeded 4 s runs, each true value inside its 95 % interval in 17 or more."""
-    from pneumatic_ctrl.logged_runs import excitation_run
+    from pneumatic_ctrl.studies.logged_runs import excitation_run
     start = apply_mismatch(rig, START)
     true = {"M": rig.cylinder.M, "q_max": rig.valve.q_max, "sigma2": rig.friction.sigma2}
     hits = dict.fromkeys(true, 0)

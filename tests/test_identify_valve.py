@@ -6,9 +6,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pneumatic_ctrl.bench_io import load_bench
+from pneumatic_ctrl.plant.bench_io import load_bench
 from pneumatic_ctrl.cli import main
-from pneumatic_ctrl.experiments import valve_flow_tests, write_table
+from pneumatic_ctrl.studies.experiments import valve_flow_tests, write_table
 from pneumatic_ctrl.identify.valve import identified_valve_bench, identify_valve
 
 RIG = Path(__file__).resolve().parents[1] / "docs" / "examples" / "rig_bench.toml"
@@ -32,8 +32,8 @@ def test_experiment_and_identify_from_the_command_line(tmp_path, capsys, rig):
 
 
 def test_fl_df_designed_on_the_identified_valve_tracks_as_on_the_true_one(tmp_path, rig):
-    from pneumatic_ctrl.closed_loop import Scenario
-    from pneumatic_ctrl.simulate import simulate
+    from pneumatic_ctrl.loop.closed_loop import Scenario
+    from pneumatic_ctrl.engines.simulate import simulate
     write_table(tmp_path / "f.csv", valve_flow_tests(rig, seed=0))
     identified = identified_valve_bench(identify_valve(tmp_path / "f.csv", rig), rig)
     true = simulate(rig, Scenario("fl-df", t_final=10.0))

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from pneumatic_ctrl.closed_loop import Scenario
-from pneumatic_ctrl.loads import LoadProfile
-from pneumatic_ctrl.references import MoveReference
-from pneumatic_ctrl.simulate import simulate
+from pneumatic_ctrl.loop.closed_loop import Scenario
+from pneumatic_ctrl.plant.loads import LoadProfile
+from pneumatic_ctrl.loop.references import MoveReference
+from pneumatic_ctrl.engines.simulate import simulate
 
 HOLD = MoveReference(0.5, 0.5, 0.0, 0.1)    # at rest at mid-stroke
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from pneumatic_ctrl.cli import main
-from pneumatic_ctrl.montecarlo import SpecError, load_spec, run_montecarlo, run_sweep, spec_from_dict
-from pneumatic_ctrl.montecarlo.study import read_runs
+from pneumatic_ctrl.studies.montecarlo import SpecError, load_spec, run_montecarlo, run_sweep, spec_from_dict
+from pneumatic_ctrl.studies.montecarlo.study import read_runs
 
 SPEC = """
 [scenario]
@@ -178,7 +178,7 @@ def test_a_worker_that_dies_loses_its_batch_and_the_study_goes_on():
     dd = pytest.importorskip("dask.distributed")
     import dask
 
-    from pneumatic_ctrl.montecarlo.executors import connect, run_on_dask
+    from pneumatic_ctrl.studies.montecarlo.executors import connect, run_on_dask
 
     def fn(batch):          # defined here, so that it travels to the workers by value
         if batch[0] == "die":

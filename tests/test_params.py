@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from pneumatic_ctrl.params import SECTIONS
+from pneumatic_ctrl.plant.params import SECTIONS
 
 
 def _replace(bench, section, **changes):

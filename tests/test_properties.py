@@ -9,14 +9,14 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from pneumatic_ctrl.closed_loop import Scenario
-from pneumatic_ctrl.design import fl_gains
-from pneumatic_ctrl.friction import (switching_functions, zddot_continuous, zdot_continuous,
+from pneumatic_ctrl.loop.closed_loop import Scenario
+from pneumatic_ctrl.control.design import fl_gains
+from pneumatic_ctrl.plant.friction import (switching_functions, zddot_continuous, zdot_continuous,
                                      zdot_original)
-from pneumatic_ctrl.references import SineReference
-from pneumatic_ctrl.simulate import simulate
-from pneumatic_ctrl.cylinder import chamber_volumes
-from pneumatic_ctrl.valve import invert_valve, u_hat, valve_flows
+from pneumatic_ctrl.loop.references import SineReference
+from pneumatic_ctrl.engines.simulate import simulate
+from pneumatic_ctrl.plant.cylinder import chamber_volumes
+from pneumatic_ctrl.plant.valve import invert_valve, u_hat, valve_flows
 
 SETTINGS = settings(max_examples=60, deadline=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture])

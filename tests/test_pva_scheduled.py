@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from pneumatic_ctrl.closed_loop import Scenario
-from pneumatic_ctrl.controllers import FLSpec, get_controller
-from pneumatic_ctrl.controllers.pva_scheduled import GRID_FRACTIONS, gains_at, scheduled_gains
-from pneumatic_ctrl.design import (PVAGains, fl_gains, linear_model, pva_closed_loop_poles,
+from pneumatic_ctrl.loop.closed_loop import Scenario
+from pneumatic_ctrl.control.controllers import FLSpec, get_controller
+from pneumatic_ctrl.control.controllers.pva_scheduled import GRID_FRACTIONS, gains_at, scheduled_gains
+from pneumatic_ctrl.control.design import (PVAGains, fl_gains, linear_model, pva_closed_loop_poles,
                                    pva_sine_error_rms)
-from pneumatic_ctrl.simulate import simulate
+from pneumatic_ctrl.engines.simulate import simulate
 
 N = len(GRID_FRACTIONS)
 

@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from pneumatic_ctrl.references import MoveReference, SampledReference, SineReference, paper_sine
+from pneumatic_ctrl.loop.references import MoveReference, SampledReference, SineReference, paper_sine
 
 
 def _fd_check(ref, times, tol):

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from pneumatic_ctrl import paper_bench
-from pneumatic_ctrl.closed_loop import Scenario
-from pneumatic_ctrl.params import Sensors
-from pneumatic_ctrl.simulate import simulate
+from pneumatic_ctrl.loop.closed_loop import Scenario
+from pneumatic_ctrl.plant.params import Sensors
+from pneumatic_ctrl.engines.simulate import simulate
 
 REALISTIC = Sensors(quantization=5e-6, noise_p1=1e3, noise_p2=1e3)
 
@@ -125,8 +125,8 @@ def test_both_engines_agree_on_more_sampled_runs(noisy, controller, estimator, d
 
 @pytest.mark.slow
 def test_every_controller_runs_with_every_estimator(noisy):
-    from pneumatic_ctrl.controllers import CONTROLLERS
-    from pneumatic_ctrl.estimators import ESTIMATORS
+    from pneumatic_ctrl.control.controllers import CONTROLLERS
+    from pneumatic_ctrl.control.estimators import ESTIMATORS
     for controller in CONTROLLERS:
         for estimator in ESTIMATORS:
             run = simulate(noisy, Scenario(controller, estimator=estimator, t_final=0.5,
@@ -135,7 +135,7 @@ def test_every_controller_runs_with_every_estimator(noisy):
 
 
 def test_a_spool_and_a_load_in_the_sampled_loop(bench):
-    from pneumatic_ctrl.loads import LoadProfile
+    from pneumatic_ctrl.plant.loads import LoadProfile
     valve = dataclasses.replace(bench.valve, bandwidth_hz=80.0, damping=0.7)
     b = bench.replace(valve=valve)
     load = LoadProfile([0.0, 0.1, 0.2, 0.3], [0.0, 30.0, 30.0, 0.0])
@@ -159,8 +159,8 @@ def test_the_mismatch_is_the_plants(bench):
 def test_a_failed_sampled_run_keeps_the_trajectory(bench):
     # a differentiator bound too low for FL-DF's start-up drives the piston to ~3 m/s, a
     # speed the fast engine cannot integrate at dt = 1e-4 s: the run stops with the state
-    from pneumatic_ctrl.errors import SimulationError
-    from pneumatic_ctrl.estimators.levant import LevantSettings
+    from pneumatic_ctrl.core.errors import SimulationError
+    from pneumatic_ctrl.control.estimators.levant import LevantSettings
     sc = Scenario("fl-df", estimator="levant", t_final=1.0, sample_time=1e-3,
                   estimator_settings=LevantSettings(lipschitz=100.0))
     with pytest.raises(SimulationError) as info:
@@ -172,7 +172,7 @@ def test_a_failed_sampled_run_keeps_the_trajectory(bench):
 def test_a_nan_voltage_in_the_iosys_engine_is_a_simulation_error(bench):
     # dt = 1e-3 s is past RK4's bound for the observer's bristle: it diverges, and so does
     # the voltage; the hybrid stepper must stop with the run so far, as the fast engine does
-    from pneumatic_ctrl.errors import SimulationError
+    from pneumatic_ctrl.core.errors import SimulationError
     sc = Scenario("fl-df", filters=True, t_final=0.4, sample_time=1e-3)
     with pytest.warns(RuntimeWarning, match="observer state"):
         with pytest.raises(SimulationError) as info:
@@ -190,7 +190,7 @@ def test_estimator_and_filters_must_agree():
 
 
 def test_summary_records_the_estimator_settings(noisy):
-    from pneumatic_ctrl.estimators.high_gain import HighGainSettings
+    from pneumatic_ctrl.control.estimators.high_gain import HighGainSettings
     run = simulate(noisy, Scenario("fl-df", estimator="high-gain", t_final=0.1,
                                    sample_time=1e-3,
                                    estimator_settings=HighGainSettings(bandwidth=200.0)))

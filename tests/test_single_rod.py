@@ -8,15 +8,15 @@ import numpy as np
 import pytest
 
 from pneumatic_ctrl import paper_bench
-from pneumatic_ctrl.bench_io import load_bench
-from pneumatic_ctrl.closed_loop import Scenario
-from pneumatic_ctrl.cylinder import acceleration, chamber_volumes, pressure_rates
-from pneumatic_ctrl.design import linear_model
-from pneumatic_ctrl.equilibrium import holding_force, operating_point
-from pneumatic_ctrl.packed import pack
-from pneumatic_ctrl.params import STANDARD_GRAVITY, Cylinder, Load
-from pneumatic_ctrl.references import MoveReference
-from pneumatic_ctrl.simulate import simulate
+from pneumatic_ctrl.plant.bench_io import load_bench
+from pneumatic_ctrl.loop.closed_loop import Scenario
+from pneumatic_ctrl.plant.cylinder import acceleration, chamber_volumes, pressure_rates
+from pneumatic_ctrl.control.design import linear_model
+from pneumatic_ctrl.plant.equilibrium import holding_force, operating_point
+from pneumatic_ctrl.plant.packed import pack
+from pneumatic_ctrl.plant.params import STANDARD_GRAVITY, Cylinder, Load
+from pneumatic_ctrl.loop.references import MoveReference
+from pneumatic_ctrl.engines.simulate import simulate
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "docs" / "examples" / "vertical_axis.toml"
 
@@ -153,7 +153,7 @@ def test_engines_agree_on_the_vertical_iso_axis(controller):
 
 def test_eq33_a2_and_b0_by_hand_on_a_loaded_single_rod_bench(bench):
     """The velocity column of the linearization survives the large static forces of a load."""
-    from pneumatic_ctrl.valve import valve_flows
+    from pneumatic_ctrl.plant.valve import valve_flows
     b = dnci32(bench, incline_deg=90.0, payload=5.0)
     cyl, c = b.cylinder, pack(b)
     y = 0.2
@@ -173,7 +173,7 @@ def test_a_leaking_valve_keeps_eq33_once_its_common_mode_pair_is_cancelled():
     apart.
     """
     import control as ct
-    from pneumatic_ctrl.design import linearize_plant
+    from pneumatic_ctrl.control.design import linearize_plant
     b = load_bench(EXAMPLE)
     for bench in (b, b.replace(load=Load())):      # vertical, and flat (order 4 before)
         m = linear_model(bench)
@@ -193,7 +193,7 @@ def test_design_of_a_valve_with_a_dead_zone_still_gives_what_needs_no_linear_mod
     import dataclasses as dc
 
     from pneumatic_ctrl.cli import main
-    from pneumatic_ctrl.design import design
+    from pneumatic_ctrl.control.design import design
     b = load_bench(EXAMPLE)
     dz = b.replace(valve=dc.replace(b.valve, u_dead=0.1))
     d = design(dz)

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from pneumatic_ctrl.cli import main
-from pneumatic_ctrl.closed_loop import Scenario, controller_gains
-from pneumatic_ctrl.controllers import get_controller
-from pneumatic_ctrl.controllers.smc import SMCSpec, lambda_for, switching_gain
-from pneumatic_ctrl.packed import pack
-from pneumatic_ctrl.simulate import simulate
+from pneumatic_ctrl.loop.closed_loop import Scenario, controller_gains
+from pneumatic_ctrl.control.controllers import get_controller
+from pneumatic_ctrl.control.controllers.smc import SMCSpec, lambda_for, switching_gain
+from pneumatic_ctrl.plant.packed import pack
+from pneumatic_ctrl.engines.simulate import simulate
 
 
 def _perturbed(bench, mass, friction):

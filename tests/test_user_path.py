@@ -6,11 +6,11 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from pneumatic_ctrl.bench_io import bench_to_toml
+from pneumatic_ctrl.plant.bench_io import bench_to_toml
 from pneumatic_ctrl.cli import main
-from pneumatic_ctrl.closed_loop import Scenario
-from pneumatic_ctrl.references import SampledReference, paper_sine
-from pneumatic_ctrl.simulate import simulate
+from pneumatic_ctrl.loop.closed_loop import Scenario
+from pneumatic_ctrl.loop.references import SampledReference, paper_sine
+from pneumatic_ctrl.engines.simulate import simulate
 
 
 def test_interrupt_is_one_line_and_130(monkeypatch, capsys):
@@ -42,8 +42,8 @@ def test_the_decimate_a_refusal_suggests_fits(bench, capsys):
     import re
     assert main(["simulate", "--controller", "pva", "--t-final", "1e5"]) == 2
     fit = int(re.search(r"--decimate (\d+)", capsys.readouterr().err).group(1))
-    from pneumatic_ctrl.simulate import _check_memory
-    from pneumatic_ctrl.closed_loop import loop_layout, recorded_signals
+    from pneumatic_ctrl.engines.simulate import _check_memory
+    from pneumatic_ctrl.loop.closed_loop import loop_layout, recorded_signals
     args = ("fast", loop_layout("pva").n_states, 1 + len(recorded_signals("pva")), 10**9, 1e-4)
     _check_memory(*args, fit)                    # fits
     with pytest.raises(ValueError, match="GiB a run may take"):
@@ -62,7 +62,7 @@ def test_sampled_paper_sine_gives_the_paper_sine_result(bench):
 
 
 def test_move_that_ends_after_the_run_warns(bench):
-    from pneumatic_ctrl.references import MoveReference
+    from pneumatic_ctrl.loop.references import MoveReference
     with pytest.warns(RuntimeWarning, match="the move ends at t = 5 s, after t_final = 3 s"):
         run = simulate(bench, Scenario(controller="pva", t_final=3.0,
                                        reference=MoveReference(0.3, 0.7, 0.0, 5.0)))
@@ -142,9 +142,9 @@ def test_iosys_reports_its_own_steps(bench):
 
 
 def test_cli_names_the_controllers_and_estimators_without_importing_them():
-    from pneumatic_ctrl.declared_names import controller_names, estimator_names
-    from pneumatic_ctrl.controllers import CONTROLLERS
-    from pneumatic_ctrl.estimators import ESTIMATORS
+    from pneumatic_ctrl.commands.declared_names import controller_names, estimator_names
+    from pneumatic_ctrl.control.controllers import CONTROLLERS
+    from pneumatic_ctrl.control.estimators import ESTIMATORS
     assert controller_names() == tuple(CONTROLLERS)
     assert estimator_names() == tuple(ESTIMATORS)
 
@@ -164,7 +164,7 @@ def test_help_and_params_load_neither_numba_nor_control():
 
 
 def test_chunked_run_equals_one_call(bench, monkeypatch):
-    import pneumatic_ctrl.simulate as sim
+    import pneumatic_ctrl.engines.simulate as sim
     sc = Scenario(controller="fl-df", t_final=0.5)
     monkeypatch.setattr(sim, "_CHUNK_STEPS", 700)          # 5000 steps in 8 calls
     chunked = simulate(bench, sc, decimate=7)
@@ -176,8 +176,8 @@ def test_chunked_run_equals_one_call(bench, monkeypatch):
 
 
 def test_ctrl_c_keeps_the_run_so_far(bench, monkeypatch, capsys, tmp_path):
-    import pneumatic_ctrl.fast_engine as fe
-    import pneumatic_ctrl.simulate as sim
+    import pneumatic_ctrl.engines.fast as fe
+    import pneumatic_ctrl.engines.simulate as sim
     real = fe.run_rk4
     calls = []
 

@@ -3,10 +3,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from pneumatic_ctrl.packed import pack
-from pneumatic_ctrl.cylinder import chamber_volumes
-from pneumatic_ctrl.valve import invert_valve, u_hat, valve_flows
-from pneumatic_ctrl.valve_fit import (PROCESSES, fit_cubic, fit_valve_polynomials,
+from pneumatic_ctrl.plant.packed import pack
+from pneumatic_ctrl.plant.cylinder import chamber_volumes
+from pneumatic_ctrl.plant.valve import invert_valve, u_hat, valve_flows
+from pneumatic_ctrl.plant.valve_fit import (PROCESSES, fit_cubic, fit_valve_polynomials,
                                       iso6358_curves, iso6358_flow)
 
 P = np.polynomial.polynomial.polyval

@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from pneumatic_ctrl.closed_loop import Scenario
-from pneumatic_ctrl.packed import pack
-from pneumatic_ctrl.paper import paper_iso_valve
-from pneumatic_ctrl.simulate import simulate
-from pneumatic_ctrl.spool import spool_rates
+from pneumatic_ctrl.loop.closed_loop import Scenario
+from pneumatic_ctrl.plant.packed import pack
+from pneumatic_ctrl.plant.paper import paper_iso_valve
+from pneumatic_ctrl.engines.simulate import simulate
+from pneumatic_ctrl.plant.spool import spool_rates
 
 
 def _spooled(bench, hz, damping=None):
@@ -79,9 +79,9 @@ def test_both_laws_agree_on_the_vertical_single_rod_axis(controller):
     """
     from pathlib import Path
 
-    from pneumatic_ctrl.bench_io import load_bench
-    from pneumatic_ctrl.references import MoveReference
-    from pneumatic_ctrl.valve_fit import fit_valve_polynomials, iso6358_curves
+    from pneumatic_ctrl.plant.bench_io import load_bench
+    from pneumatic_ctrl.loop.references import MoveReference
+    from pneumatic_ctrl.plant.valve_fit import fit_valve_polynomials, iso6358_curves
 
     b = load_bench(Path(__file__).resolve().parent.parent / "docs/examples/vertical_axis.toml")
     v = dataclasses.replace(b.valve, C_leak=0.0)
@@ -98,7 +98,7 @@ def test_both_laws_agree_on_the_vertical_single_rod_axis(controller):
 
 def test_an_overdamped_spool_is_held_to_its_fast_real_eigenvalue(bench):
     """zeta > 1: the faster eigenvalue w (zeta + sqrt(zeta^2 - 1)) sets the RK4 step."""
-    from pneumatic_ctrl.limits import rk4_spool_dt_limit
+    from pneumatic_ctrl.plant.limits import rk4_spool_dt_limit
     fast = _spooled(bench, 3500.0, 2.0)
     w = 2 * math.pi * 3500.0
     assert rk4_spool_dt_limit(fast.valve) == pytest.approx(2.785 / (w * (2 + math.sqrt(3))))

@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from pneumatic_ctrl.cylinder import chamber_volumes
-from pneumatic_ctrl.equilibrium import operating_point, rest_pressures
-from pneumatic_ctrl.packed import PlantConst, pack
-from pneumatic_ctrl.valve import invert_valve, u_hat, valve_flows, valve_flows_and_supply
-from pneumatic_ctrl.valve_fit import iso6358_flow
-from pneumatic_ctrl.valve_laws import VALVE_LAWS, get_valve_law, law_of
-from pneumatic_ctrl.valve_laws.iso6358 import X_LAMINAR, ISO6358Valve
-from pneumatic_ctrl.valve_laws.polynomial import ServoValve
+from pneumatic_ctrl.plant.cylinder import chamber_volumes
+from pneumatic_ctrl.plant.equilibrium import operating_point, rest_pressures
+from pneumatic_ctrl.plant.packed import PlantConst, pack
+from pneumatic_ctrl.plant.valve import invert_valve, u_hat, valve_flows, valve_flows_and_supply
+from pneumatic_ctrl.plant.valve_fit import iso6358_flow
+from pneumatic_ctrl.plant.valve_laws import VALVE_LAWS, get_valve_law, law_of
+from pneumatic_ctrl.plant.valve_laws.iso6358 import X_LAMINAR, ISO6358Valve
+from pneumatic_ctrl.plant.valve_laws.polynomial import ServoValve
 
 EPS = np.finfo(float).eps
 RHO0 = 1.185

@@ -1,9 +1,9 @@
 """The generated controller beside the Python one: load it, step both, close the loop on it.
 
 :class:`CController` loads a compiled export through :mod:`ctypes`;
-:class:`PythonController` steps :func:`~pneumatic_ctrl.sampled.controller_sample`
+:class:`PythonController` steps :func:`~pneumatic_ctrl.control.sampled_controller.controller_sample`
 with the same design, the way the compiled engine does. :func:`closed_loop_with`
-runs the fast engine's plant side (:func:`~pneumatic_ctrl.open_loop.plant_step`)
+runs the fast engine's plant side (:func:`~pneumatic_ctrl.engines.open_loop.plant_step`)
 with any such controller at the samples, as the sampled engine runs it, so that
 the C controller can be put in the loop where the Python one was.
 """
@@ -22,8 +22,8 @@ class CController:
     """A compiled export, loaded: ``init()``, ``step(y, p1, p2, yd, vd, ad, jd) -> u``."""
 
     def __init__(self, library, export):
-        from ..controllers import get_controller
-        from ..estimators import get_estimator
+        from pneumatic_ctrl.control.controllers import get_controller
+        from pneumatic_ctrl.control.estimators import get_estimator
         name = export.name
         ctrl_name, est_name = export.controller, export.estimator
         nc = max(len(get_controller(ctrl_name).states), 1)
@@ -62,9 +62,9 @@ class PythonController:
     """The same controller as the engines step it: ``controller_sample`` on the design."""
 
     def __init__(self, export):
-        from ..controllers.dispatch import engine_key
-        from ..estimators import MAX_STATES
-        from ..packed import pack
+        from pneumatic_ctrl.control.controllers.dispatch import engine_key
+        from pneumatic_ctrl.control.estimators import MAX_STATES
+        from pneumatic_ctrl.plant.packed import pack
         d = export.design
         self.key = engine_key(export.controller)
         self.est_code = d["est_code"]
@@ -83,7 +83,7 @@ class PythonController:
         self.xe = self._xe0.copy()
 
     def step(self, y, p1, p2, yd, vd, ad, jd) -> float:
-        from ..sampled import controller_sample
+        from pneumatic_ctrl.control.sampled_controller import controller_sample
         # the true signals are not read by an exportable estimator: NaN would show if they were
         nan = float("nan")
         u, self.saturated, _, _, _ = controller_sample(
@@ -110,18 +110,18 @@ def closed_loop_with(controller, bench, reference, t_final: float, sample_time: 
                      dt: float = 1e-4, noise_seed: int = 0, y0=None) -> LoopRecord:
     """The sampled loop of ``simulate`` (no delay, no load profile) with ``controller``.
 
-    At every sample the plant's sensors are read (:func:`~pneumatic_ctrl.sensors.sense`
+    At every sample the plant's sensors are read (:func:`~pneumatic_ctrl.plant.sensors.sense`
     on the noise of ``noise_seed``), the reference taken at the sample, and
     ``controller.step`` gives the voltage held over the sample's steps of
-    the plant side (:func:`~pneumatic_ctrl.open_loop.plant_step`).
+    the plant side (:func:`~pneumatic_ctrl.engines.open_loop.plant_step`).
     """
-    from ..cylinder import friction_model_code
-    from ..open_loop import initial_plant_side, plant_step
-    from ..packed import pack
-    from ..plant_side import N_PLANT_SIDE, P1, P2, Y
-    from ..sampled_loop import sample_steps
-    from ..sensors import noise_table, pack_sensors, sense
-    from ..simulate import time_grid
+    from pneumatic_ctrl.plant.cylinder import friction_model_code
+    from pneumatic_ctrl.engines.open_loop import initial_plant_side, plant_step
+    from pneumatic_ctrl.plant.packed import pack
+    from pneumatic_ctrl.engines.plant_side import N_PLANT_SIDE, P1, P2, Y
+    from pneumatic_ctrl.engines.hybrid import sample_steps
+    from pneumatic_ctrl.plant.sensors import noise_table, pack_sensors, sense
+    from pneumatic_ctrl.engines.simulate import time_grid
 
     ns = sample_steps(sample_time, dt)
     n_steps, _ = time_grid(t_final, dt, 1)
@@ -160,7 +160,7 @@ def random_inputs(bench, n: int, sample_time: float, start, seed: int = 0, run: 
     operating range, as runs of ``run`` samples a controller can follow.
 
     Each run starts at rest at ``start`` (an
-    :class:`~pneumatic_ctrl.equilibrium.OperatingPoint`: where the exported
+    :class:`~pneumatic_ctrl.plant.equilibrium.OperatingPoint`: where the exported
     ``init`` puts the estimator) and makes a random motion the piston could
     make: three cosines of random frequency (1 to 10 rad/s) and amplitude, with
     speeds up to about 0.9 m/s inside the stroke; a friction force
@@ -171,8 +171,8 @@ def random_inputs(bench, n: int, sample_time: float, start, seed: int = 0, run: 
     every fourth run, so that the valve saturates there. The controller is
     restarted at each run (:func:`compare_controllers`).
     """
-    from ..cylinder import static_force
-    from ..packed import pack
+    from pneumatic_ctrl.plant.cylinder import static_force
+    from pneumatic_ctrl.plant.packed import pack
     rng = np.random.default_rng(seed)
     cyl, fr, c = bench.cylinder, bench.friction, pack(bench)
     L, ps, patm = cyl.L, bench.supply.ps, bench.supply.patm

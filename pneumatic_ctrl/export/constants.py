@@ -1,6 +1,6 @@
 """The values a generated C file bakes in, each with its unit, meaning and provenance.
 
-The packed bench's fields (:class:`~pneumatic_ctrl.packed.PlantConst`) come
+The packed bench's fields (:class:`~pneumatic_ctrl.plant.packed.PlantConst`) come
 from the bench's sections, whose declarations carry unit and meaning and whose
 bench carries the provenance of each value; the packed fields derived when
 packing say how. The translator asks :class:`BakedBench` for a field when an
@@ -14,8 +14,8 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
-from ..packed import pack
-from .translate import array, c_literal, const, scalar
+from pneumatic_ctrl.plant.packed import pack
+from pneumatic_ctrl.export.translate import array, c_literal, const, scalar
 
 __all__ = ["BakedBench", "Constant", "constant_lines"]
 
@@ -68,7 +68,7 @@ class BakedBench:
 
     def __call__(self, name: str):
         if name not in self.packed._fields:
-            from .translate import NotTranslatable
+            from pneumatic_ctrl.export.translate import NotTranslatable
             raise NotTranslatable(f"the packed bench has no field {name!r}")
         value = getattr(self.packed, name)
         if isinstance(value, (bool, int)):

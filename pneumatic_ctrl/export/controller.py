@@ -1,6 +1,6 @@
 """``export controller``: the sampled controller, estimator included, as C99 for a target.
 
-What the generated ``step`` computes is :func:`~pneumatic_ctrl.sampled.controller_sample`
+What the generated ``step`` computes is :func:`~pneumatic_ctrl.control.sampled_controller.controller_sample`
 for the chosen controller and estimator, translated with everything it calls
 (:mod:`~pneumatic_ctrl.export.translate`): the same function both engines run
 at each sample. The bench the controller believes, its gains and the
@@ -17,9 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import __version__
-from .constants import BakedBench, Constant, constant_lines
-from .translate import BENCH, NotTranslatable, Translator, array, const, scalar, unavailable
+from pneumatic_ctrl import __version__
+from pneumatic_ctrl.export.constants import BakedBench, Constant, constant_lines
+from pneumatic_ctrl.export.translate import BENCH, NotTranslatable, Translator, array, const, scalar, unavailable
 
 __all__ = ["ControllerExport", "export_controller", "exportable_estimators",
            "check_estimator", "C_FLAGS", "STEP_INPUTS"]
@@ -41,14 +41,14 @@ _NOT_ON_TARGET = ("the true position, velocity and acceleration of the simulatio
 
 def exportable_estimators() -> tuple:
     """Names of the estimators that run on what a target reads (the encoder, the pressures)."""
-    from ..estimators import ESTIMATORS
+    from pneumatic_ctrl.control.estimators import ESTIMATORS
     return tuple(e.name for e in ESTIMATORS.values() if e.reads_position
                  and not e.analog_filters and not e.continuous)
 
 
 def check_estimator(name: str):
     """The estimator's declaration, or ValueError saying why it cannot be exported."""
-    from ..estimators import get_estimator
+    from pneumatic_ctrl.control.estimators import get_estimator
     est = get_estimator(name)
     if name not in exportable_estimators():
         what = ("the true signals through the paper's analogue Butterworth filters"
@@ -74,7 +74,7 @@ class ControllerExport:
 
     def write(self, out_dir, force: bool = False) -> list:
         """Write the files into ``out_dir`` (created); refuse a non-empty one unless ``force``."""
-        from .files import write_files
+        from pneumatic_ctrl.export.files import write_files
         return write_files(out_dir, self.files, force)
 
 
@@ -124,13 +124,13 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
         For an estimator or controller that cannot be exported, a sample time
         the design does not support, or a bad name.
     """
-    from ..closed_loop import Scenario
-    from ..controllers import get_controller
-    from ..equilibrium import operating_point
-    from ..limits import rk4_bristle_dt_limit
-    from ..sampled import controller_sample
-    from ..sampled_loop import prepare, sample_steps
-    from .resolve import resolve
+    from pneumatic_ctrl.loop.closed_loop import Scenario
+    from pneumatic_ctrl.control.controllers import get_controller
+    from pneumatic_ctrl.plant.equilibrium import operating_point
+    from pneumatic_ctrl.plant.limits import rk4_bristle_dt_limit
+    from pneumatic_ctrl.control.sampled_controller import controller_sample
+    from pneumatic_ctrl.engines.hybrid import prepare, sample_steps
+    from pneumatic_ctrl.export.resolve import resolve
 
     ctrl = get_controller(controller)
     est = check_estimator(estimator)

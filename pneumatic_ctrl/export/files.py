@@ -89,7 +89,7 @@ def compile_shared(sources, output, flags=(), include=()) -> Path:
     RuntimeError
         With the compiler's messages when it fails.
     """
-    from .controller import C_FLAGS
+    from pneumatic_ctrl.export.controller import C_FLAGS
     cmd = [find_compiler(), *C_FLAGS, "-Wall", "-Werror=implicit-function-declaration",
            "-fPIC", "-shared", *flags, *(f"-I{d}" for d in include),
            *(str(s) for s in sources), "-o", str(output), "-lm"]

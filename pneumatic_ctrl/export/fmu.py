@@ -1,8 +1,8 @@
 """``export plant``: the plant as an FMI 2.0 co-simulation FMU, with its sources and a binary.
 
-The FMU's step is :func:`~pneumatic_ctrl.open_loop.plant_step` (the plant side of
+The FMU's step is :func:`~pneumatic_ctrl.engines.open_loop.plant_step` (the plant side of
 the compiled engines: cylinder, valve law, spool, LuGre, one RK4 step of
-``dt``) and its outputs :func:`~pneumatic_ctrl.open_loop.plant_outputs`, both
+``dt``) and its outputs :func:`~pneumatic_ctrl.engines.open_loop.plant_outputs`, both
 translated to C (:mod:`~pneumatic_ctrl.export.translate`) with the bench baked
 in. ``fmi2DoStep`` takes as many steps of ``dt`` as the communication step
 holds (it must be a multiple); the voltage ``u`` is held over it. No Python
@@ -25,9 +25,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from xml.sax.saxutils import escape
 
-from .. import __version__
-from .constants import BakedBench, constant_lines
-from .translate import BENCH, NotTranslatable, Translator, array, c_literal, const, scalar
+from pneumatic_ctrl import __version__
+from pneumatic_ctrl.export.constants import BakedBench, constant_lines
+from pneumatic_ctrl.export.translate import BENCH, NotTranslatable, Translator, array, c_literal, const, scalar
 
 __all__ = ["PlantFMU", "export_plant", "MODEL_IDENTIFIER", "FMU_OUTPUTS", "fmi_headers"]
 
@@ -74,7 +74,7 @@ class PlantFMU:
             Without a C compiler.
         """
         import fmpy
-        from .files import check_out_file, compile_shared
+        from pneumatic_ctrl.export.files import check_out_file, compile_shared
         path = check_out_file(path, ".fmu", "an FMU", force)
         ext = {"darwin64": "dylib", "win64": "dll", "win32": "dll"}.get(fmpy.platform, "so")
         with tempfile.TemporaryDirectory() as tmp:
@@ -109,11 +109,11 @@ def export_plant(bench, *, dt: float = 1e-4, y0: float | None = None, v_max: flo
         For a ``dt`` that is not positive, one the spool is too fast for, or a
         ``y0`` outside the stroke.
     """
-    from ..cylinder import friction_model_code
-    from ..limits import rk4_bristle_dt_limit, rk4_spool_dt_limit
-    from ..open_loop import initial_plant_side, plant_outputs, plant_step
-    from ..plant_side import N_PLANT_SIDE
-    from .resolve import resolve
+    from pneumatic_ctrl.plant.cylinder import friction_model_code
+    from pneumatic_ctrl.plant.limits import rk4_bristle_dt_limit, rk4_spool_dt_limit
+    from pneumatic_ctrl.engines.open_loop import initial_plant_side, plant_outputs, plant_step
+    from pneumatic_ctrl.engines.plant_side import N_PLANT_SIDE
+    from pneumatic_ctrl.export.resolve import resolve
 
     if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
         raise ValueError(f"dt = {dt!r}: must be positive and finite [s]")
@@ -129,7 +129,7 @@ def export_plant(bench, *, dt: float = 1e-4, y0: float | None = None, v_max: flo
                       "fail (fmi2Error) once the piston moves that fast; use a smaller dt",
                       RuntimeWarning, stacklevel=2)
     headers = fmi_headers()
-    from ..equilibrium import operating_point
+    from pneumatic_ctrl.plant.equilibrium import operating_point
     try:
         op = operating_point(bench, y0)
     except ValueError as exc:
@@ -159,8 +159,8 @@ def export_plant(bench, *, dt: float = 1e-4, y0: float | None = None, v_max: flo
 
 
 def _plant_source(tr, baked, step, outs, dt, x0, u0, command) -> str:
-    from ..plant_side import N_PLANT_SIDE, P1, P2, V, Y
-    from ..limits import VIOLATIONS
+    from pneumatic_ctrl.engines.plant_side import N_PLANT_SIDE, P1, P2, V, Y
+    from pneumatic_ctrl.plant.limits import VIOLATIONS
     n = N_PLANT_SIDE
     body = tr.source()
     violations = "\n".join(f'        case {code}: return "{text}";'

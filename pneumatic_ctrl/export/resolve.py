@@ -2,20 +2,20 @@
 
 The compiled engines reach the controller's law, the estimator's step and the
 valve law through numba overloads that pick the function from a registry at
-typing time (:mod:`pneumatic_ctrl.controllers.dispatch`,
-:mod:`pneumatic_ctrl.estimators.dispatch`, :mod:`pneumatic_ctrl.valve`). The
+typing time (:mod:`pneumatic_ctrl.control.controllers.dispatch`,
+:mod:`pneumatic_ctrl.control.estimators.dispatch`, :mod:`pneumatic_ctrl.plant.valve`). The
 translator meets the same calls; :func:`resolve` answers them from the same
 registries, with the name, code or law known when the code is generated.
 """
 
 from __future__ import annotations
 
-from ..controllers import CONTROLLERS
-from ..controllers import dispatch as controller_dispatch
-from ..estimators import ESTIMATORS
-from ..estimators import dispatch as estimator_dispatch
-from .. import valve
-from .translate import Val, const, scalar
+from pneumatic_ctrl.control.controllers import CONTROLLERS
+from pneumatic_ctrl.control.controllers import dispatch as controller_dispatch
+from pneumatic_ctrl.control.estimators import ESTIMATORS
+from pneumatic_ctrl.control.estimators import dispatch as estimator_dispatch
+from pneumatic_ctrl.plant import valve
+from pneumatic_ctrl.export.translate import Val, const, scalar
 
 __all__ = ["resolve"]
 

@@ -13,7 +13,7 @@ They share the reading of measured data (:mod:`~pneumatic_ctrl.identify.data`)
 and the fit with its uncertainty (:mod:`~pneumatic_ctrl.identify.fit`).
 """
 
-from .data import DataError, read_columns
-from .fit import FitError, FitResult, fit_least_squares
+from pneumatic_ctrl.identify.data import DataError, read_columns
+from pneumatic_ctrl.identify.fit import FitError, FitResult, fit_least_squares
 
 __all__ = ["DataError", "read_columns", "FitError", "FitResult", "fit_least_squares"]

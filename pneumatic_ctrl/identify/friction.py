@@ -2,7 +2,7 @@
 
 At constant velocity the LuGre bristles settle, and the friction force is the
 static map (Eq. 11 with the viscous term, in the plant's continuous form,
-:func:`~pneumatic_ctrl.friction.steady_friction_continuous`)::
+:func:`~pneumatic_ctrl.plant.friction.steady_friction_continuous`)::
 
     F(v) = (F_C + (F_S - F_C) exp(-(v / v_S)^2)) S0(v) + sigma2 v
 
@@ -24,10 +24,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._jit import jit
-from ..friction import steady_friction_continuous
-from .data import DataError, read_columns
-from .fit import FitError, FitResult, fit_least_squares
+from pneumatic_ctrl.core.jit import jit
+from pneumatic_ctrl.plant.friction import steady_friction_continuous
+from pneumatic_ctrl.identify.data import DataError, read_columns
+from pneumatic_ctrl.identify.fit import FitError, FitResult, fit_least_squares
 
 __all__ = ["FRICTION_PARAMETERS", "FrictionFit", "static_map", "identify_friction",
            "read_friction_data", "identified_bench", "starting_values", "friction_table"]
@@ -138,8 +138,8 @@ def read_friction_data(path, bench=None) -> tuple:
         if bench is None:
             raise DataError(f"{path}: columns v,p1,p2 need the bench's areas and mass: give "
                             "--config") from None
-        from ..cylinder import static_force
-        from ..packed import pack
+        from pneumatic_ctrl.plant.cylinder import static_force
+        from pneumatic_ctrl.plant.packed import pack
         c = pack(bench)
         a = cols.get("a", np.zeros_like(cols["v"]))
         cols["F"] = np.array([static_force(p1, p2, c) for p1, p2 in
@@ -191,7 +191,7 @@ def identify_friction(path, *, bench=None, asymmetric: bool = False) -> Friction
     ------
     DataError, FitError
     """
-    from ..paper import paper_bench
+    from pneumatic_ctrl.plant.paper import paper_bench
     base = paper_bench() if bench is None else bench
     v, F = read_friction_data(path, bench)
     kv = base.friction.kv

@@ -3,7 +3,7 @@
 The same tests as the fit of Eq. 3 (:mod:`~pneumatic_ctrl.identify.valve`):
 rows ``process, u, p, q``, a pressure sweep at full opening and an opening
 sweep for each of the four processes. The model is the plant's own ISO 6358
-law (:mod:`pneumatic_ctrl.valve_laws.iso6358`): every port an orifice of
+law (:mod:`pneumatic_ctrl.plant.valve_laws.iso6358`): every port an orifice of
 sonic conductance ``C s`` (``s`` the spool's linear opening past its dead
 zone) with critical ratio ``b`` and subsonic index ``m``. The three are
 fitted together to all points by least squares, each residual relative to its
@@ -30,9 +30,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .data import DataError
-from .fit import FitError, fit_least_squares
-from .valve import law_residuals, read_flow_tests
+from pneumatic_ctrl.identify.data import DataError
+from pneumatic_ctrl.identify.fit import FitError, fit_least_squares
+from pneumatic_ctrl.identify.valve import law_residuals, read_flow_tests
 
 __all__ = ["ISO_PARAMETERS", "IsoValveFit", "identify_iso_valve", "identified_iso_bench",
            "iso_valve_table"]
@@ -72,7 +72,7 @@ class IsoValveFit:
 
 def _base_valve(bench):
     """The rig's ISO valve to fit from: its dead zone and leakage, or none."""
-    from ..valve_laws.iso6358 import ISO6358Valve
+    from pneumatic_ctrl.plant.valve_laws.iso6358 import ISO6358Valve
     v = bench.valve
     common = {"u_max": v.u_max, "bandwidth_hz": v.bandwidth_hz, "damping": v.damping}
     if isinstance(v, ISO6358Valve):
@@ -105,8 +105,8 @@ def identify_iso_valve(path, bench) -> IsoValveFit:
     """
     import warnings
 
-    from ..packed import pack
-    from ..valve import valve_flows
+    from pneumatic_ctrl.plant.packed import pack
+    from pneumatic_ctrl.plant.valve import valve_flows
 
     data = read_flow_tests(path, bench)
     base = _base_valve(bench)

@@ -4,7 +4,7 @@ The data are a logged run, columns ``t, u, y, p1, p2``: the voltage sent to
 the valve [V] and the measured position [m] and pressures [Pa], open loop or
 with the rig's own position loop closed (the voltage logged). The plant of
 the bench, with the named values free, is simulated open loop under the
-logged voltage (:func:`~pneumatic_ctrl.open_loop.simulate_open_loop`, the
+logged voltage (:func:`~pneumatic_ctrl.engines.open_loop.simulate_open_loop`, the
 compiled engine), and the values are those for which the simulated position
 and pressures come closest to the measured ones, by least squares.
 
@@ -43,8 +43,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .data import DataError, read_columns
-from .fit import FitError, fit_least_squares
+from pneumatic_ctrl.identify.data import DataError, read_columns
+from pneumatic_ctrl.identify.fit import FitError, fit_least_squares
 
 __all__ = ["REST_WINDOW", "DEFAULT_SEGMENT", "MODEL_SIGNALS", "FreeParameter", "ModelFit", "free_parameters",
            "read_run", "identify_model", "identified_model_bench", "model_table"]
@@ -98,7 +98,7 @@ def free_parameters(bench, names) -> tuple:
         of the plant (listing them), or a field that is 0 on ``bench`` (a
         factor cannot move it).
     """
-    from ..mismatch import field_paths
+    from pneumatic_ctrl.plant.mismatch import field_paths
     if isinstance(names, str):
         names = [n.strip() for n in names.split(",")]
     names = [n for n in names if n]
@@ -132,7 +132,7 @@ def free_parameters(bench, names) -> tuple:
 
 def bench_with(bench, free, factors):
     """``bench`` with each free value at its starting value times its factor."""
-    from ..mismatch import with_fields
+    from pneumatic_ctrl.plant.mismatch import with_fields
     return with_fields(bench, {path: start * float(k) for p, k in zip(free, factors)
                                for path, start in zip(p.paths, p.start)})
 
@@ -342,9 +342,9 @@ def identify_model(path, bench, free, *, dt: float = 1e-4, segment=DEFAULT_SEGME
     DataError, FitError, ValueError
         Bad data, a fit that does not converge (with its cost and count), bad names.
     """
-    from ..friction import steady_friction_continuous
-    from ..open_loop import simulate_open_loop
-    from ..packed import pack
+    from pneumatic_ctrl.plant.friction import steady_friction_continuous
+    from pneumatic_ctrl.engines.open_loop import simulate_open_loop
+    from pneumatic_ctrl.plant.packed import pack
 
     free = free_parameters(bench, free)
     run = read_run(path, bench)

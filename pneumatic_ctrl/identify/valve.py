@@ -7,7 +7,7 @@ the mass flow into the chamber [kg/s]. For each process two sweeps:
 * at full opening (``|u| = u_max``), over the chamber pressure: the pressure cubic;
 * at one pressure, over the opening: the opening cubic.
 
-The cubics are fitted by :func:`~pneumatic_ctrl.valve_fit.fit_valve_polynomials`
+The cubics are fitted by :func:`~pneumatic_ctrl.plant.valve_fit.fit_valve_polynomials`
 (the same fit the paper's bench is made with).
 
 Eq. 3 fixes only the product ``q_max f_p``: any ``q_max`` with cubics scaled
@@ -31,8 +31,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .data import DataError, read_columns
-from .fit import FitError
+from pneumatic_ctrl.identify.data import DataError, read_columns
+from pneumatic_ctrl.identify.fit import FitError
 
 __all__ = ["ValveFit", "identify_valve", "identified_valve_bench", "valve_table",
            "fill1_normalisation", "read_flow_tests", "law_residuals"]
@@ -89,7 +89,7 @@ def _q_max(p, q, ps, patm):
 
 def fill1_normalisation(bench) -> float:
     """``f_p,fill1(patm / ps)`` of the bench's valve of Eq. 3 (1 for another law)."""
-    from ..valve_laws.polynomial import ServoValve
+    from pneumatic_ctrl.plant.valve_laws.polynomial import ServoValve
     if not isinstance(bench.valve, ServoValve):
         return 1.0
     x0 = bench.supply.patm / bench.supply.ps
@@ -148,8 +148,8 @@ def law_residuals(rig, data) -> dict:
 
     The other chamber is held at the mid pressure, as in the tests.
     """
-    from ..packed import pack
-    from ..valve import valve_flows
+    from pneumatic_ctrl.plant.packed import pack
+    from pneumatic_ctrl.plant.valve import valve_flows
     c = pack(rig)
     sup = rig.supply
     mid = 0.5 * (sup.patm + sup.ps)
@@ -174,7 +174,7 @@ def identify_valve(path, bench) -> ValveFit:
     FitError
         Too few points, or a fit that gives no flow at full opening.
     """
-    from ..valve_fit import fit_valve_polynomials
+    from pneumatic_ctrl.plant.valve_fit import fit_valve_polynomials
 
     data = read_flow_tests(path, bench)
     process, u, p, q, full = (data[k] for k in ("process", "u", "p", "q", "full"))
@@ -196,7 +196,7 @@ def identify_valve(path, bench) -> ValveFit:
     except ValueError as exc:
         raise FitError(f"{path}: {exc}") from None
     import dataclasses
-    from ..valve_laws.polynomial import ServoValve
+    from pneumatic_ctrl.plant.valve_laws.polynomial import ServoValve
     if isinstance(bench.valve, ServoValve):
         valve = dataclasses.replace(valve, bandwidth_hz=bench.valve.bandwidth_hz,
                                     damping=bench.valve.damping)
@@ -214,7 +214,7 @@ def _with_valve(bench, valve) -> tuple:
     import dataclasses
     if bench.supply.p0 is not None:
         return bench.replace(valve=valve), False
-    from ..equilibrium import operating_point
+    from pneumatic_ctrl.plant.equilibrium import operating_point
     op = operating_point(bench, bench.cylinder.L / 2, inside=False)
     A1, A2 = bench.cylinder.A1, bench.cylinder.A2
     p0 = (A1 * op.p1 + A2 * op.p2) / (A1 + A2)

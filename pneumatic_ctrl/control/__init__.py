@@ -1,0 +1,1 @@
+"""Control: the controllers, the estimators, their design, and the controller at a sample."""

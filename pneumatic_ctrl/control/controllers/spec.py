@@ -1,0 +1,203 @@
+"""What a controller module declares: :class:`ControllerSpec`, and the design specifications.
+
+A controller is one module of this package that defines ``CONTROLLER``, a
+:class:`ControllerSpec`. The registry (:data:`pneumatic_ctrl.control.controllers.CONTROLLERS`)
+finds it there; the CLI, ``design``, both engines, the plots and the docs read
+what it declares and list nothing themselves.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+from pneumatic_ctrl.plant.paper import PAPER_DESIGN_SPEC
+
+__all__ = ["Gain", "ControllerSpec", "FLSpec", "spec_field", "check_spec"]
+
+
+@dataclass(frozen=True)
+class Gain:
+    """One tuning parameter of a controller law: name, SI unit and meaning."""
+
+    name: str
+    unit: str
+    doc: str
+
+
+def spec_field(default: float, unit: str, doc: str, provenance: str, rule: str = "positive"):
+    """A design-specification field with its unit, meaning, rule and provenance."""
+    return field(default=default, metadata={"unit": unit, "doc": doc, "rule": rule,
+                                            "provenance": provenance})
+
+
+_RULES = {
+    "positive": (lambda x: x > 0, "must be positive and finite"),
+    "fraction": (lambda x: 0 < x < 1, "must lie in (0, 1) (a fraction: 0.02 for 2 %)"),
+    "nonnegative_fraction": (lambda x: 0 <= x < 1, "must lie in [0, 1)"),
+    "at_least_one": (lambda x: x >= 1, "must be finite and >= 1 (the third pole lies left of "
+                                       "the dominant pair)"),
+}
+
+
+def check_spec(spec) -> None:
+    """Check every field of a specification dataclass against its rule.
+
+    Raises
+    ------
+    ValueError
+        Naming the class, the field, the value and the rule.
+    """
+    for f in dataclasses.fields(spec):
+        value = getattr(spec, f.name)
+        ok, rule = _RULES[f.metadata["rule"]]
+        if not (isinstance(value, (int, float)) and not isinstance(value, bool)
+                and math.isfinite(value) and ok(value)):
+            raise ValueError(f"{type(spec).__name__}.{f.name} = {value!r}: {rule}")
+
+
+def _recorded(name):
+    from pneumatic_ctrl.loop.closed_loop import recorded_signals
+    return recorded_signals(name)
+
+
+@dataclass(frozen=True)
+class FLSpec:
+    """Specification of the FL error dynamics (Sec. 5), shared by FL-DF, FL-PD and PVA.
+
+    The dominant pair has the 2 % settling time and the step overshoot given;
+    the third pole lies ``third_pole_factor`` times farther left.
+    """
+
+    settling_time: float = spec_field(
+        PAPER_DESIGN_SPEC["settling_time"], "s", "2 % settling time of the dominant pair",
+        "printed: Sec. 5")
+    overshoot: float = spec_field(
+        PAPER_DESIGN_SPEC["overshoot"], "1", "step overshoot of the dominant pair",
+        "printed: Sec. 5", rule="fraction")
+    third_pole_factor: float = spec_field(
+        PAPER_DESIGN_SPEC["third_pole_factor"], "1", "third pole / real part of the pair",
+        "printed: Sec. 5", rule="at_least_one")
+
+    def __post_init__(self):
+        check_spec(self)
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """Everything a controller declares, once.
+
+    Parameters
+    ----------
+    name : str
+        Name used everywhere (``--controller NAME``), e.g. ``"fl-df"``.
+    label : str
+        Name in tables and plot legends, e.g. ``"FL-DF"``.
+    description : str
+        One line for ``pneumatic-ctrl controllers``.
+    gains : tuple of Gain
+        The parameters of :attr:`law`, in the order of its ``gains`` tuple.
+    states : tuple of Signal
+        The controller's own states (observers, integrators), in the order of
+        the law's ``xc`` tuple; each with its initial value and solver atol.
+    outputs : tuple of Signal
+        Signals the law returns besides ``u`` and ``saturated``, recorded by
+        both engines.
+    law : compiled function
+        ``law(xc, y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c) -> (u, saturated,
+        dxc, outputs)``: measured position [m], velocity [m/s], acceleration
+        [m/s^2] and pressures [Pa], the reference and its derivatives, the
+        gains tuple and the packed bench ``c`` the controller believes. ``u``
+        [V] lies in ``[-u_max, u_max]``; ``saturated`` says it had to be
+        clipped; ``dxc`` and ``outputs`` are tuples matching :attr:`states`
+        and :attr:`outputs`.
+    design : callable
+        ``design(bench, spec, gain_set, y) -> tuple of float``: the gains for
+        the bench the controller believes, linearized (where the design needs
+        it) at position ``y`` [m] (None: mid-stroke).
+    spec_type : type
+        Frozen dataclass of the design specification (defaults with
+        provenance); :class:`FLSpec` for the FL family.
+    gain_sets : tuple of str
+        Names accepted for ``gain_set`` (``"rule"`` first: designed by rule).
+    linear_poles : callable, optional
+        ``linear_poles(bench, spec, gains, y) -> array``: the poles the design
+        places (on the linear model at ``y``, or of the designed error dynamics).
+    filtered_poles : callable, optional
+        The same with the instrumentation filters of ``bench`` in the loop,
+        where the controller's linear loop is known with them.
+    color : str
+        Matplotlib colour of the controller in figures.
+    """
+
+    name: str
+    label: str
+    description: str
+    gains: tuple
+    states: tuple
+    outputs: tuple
+    law: Callable = field(repr=False)
+    design: Callable = field(repr=False)
+    spec_type: type = FLSpec
+    gain_sets: tuple = ("rule",)
+    linear_poles: Callable | None = field(default=None, repr=False)
+    filtered_poles: Callable | None = field(default=None, repr=False)
+    color: str = "tab:gray"
+
+    @property
+    def gain_names(self) -> tuple:
+        return tuple(g.name for g in self.gains)
+
+    def design_gains(self, bench, spec=None, gain_set: str = "rule", y=None) -> tuple:
+        """The gains designed for ``bench`` (the controller's model) at ``y``, as floats.
+
+        Raises
+        ------
+        ValueError
+            For a gain set the controller does not have, a specification of
+            the wrong type, or a design that gives non-finite gains.
+        """
+        spec = self.spec_type() if spec is None else spec
+        if not isinstance(spec, self.spec_type):
+            raise ValueError(f"spec = {spec!r}: controller {self.name!r} takes a "
+                             f"{self.spec_type.__name__}")
+        if gain_set not in self.gain_sets:
+            raise ValueError(f"gain set = {gain_set!r}: controller {self.name!r} has "
+                             f"{', '.join(self.gain_sets)}")
+        return self.check_gains(self.design(bench, spec, gain_set, y))
+
+    def check_gains(self, gains) -> tuple:
+        """``gains`` as a tuple of floats, or ValueError naming what is wrong.
+
+        ``gains`` is a sequence in the declared order, a mapping from the
+        declared names, or an object with ``as_dict()`` (``FLGains``, ``PVAGains``).
+        """
+        try:
+            named = gains.as_dict() if hasattr(gains, "as_dict") else gains
+            if hasattr(named, "keys"):
+                named = [named[name] for name in self.gain_names]
+            values = tuple(float(g) for g in named)
+        except (TypeError, ValueError, KeyError):
+            values = ()
+        if len(values) != len(self.gains) or not all(math.isfinite(g) for g in values):
+            raise ValueError(f"gains = {gains!r}: {self.name} takes {len(self.gains)} finite "
+                             f"numbers ({', '.join(self.gain_names)})")
+        return values
+
+    def as_dict(self) -> dict:
+        """What ``pneumatic-ctrl controllers --format json`` prints for this controller."""
+        def signals(items):
+            return [{"name": s.name, "unit": s.unit, "doc": s.doc} for s in items]
+        spec = self.spec_type()
+        return {
+            "name": self.name, "label": self.label, "description": self.description,
+            "gains": signals(self.gains), "gain_sets": list(self.gain_sets),
+            "states": signals(self.states), "outputs": signals(self.outputs),
+            "recorded_signals": list(_recorded(self.name)),
+            "design_spec": {f.name: {"default": getattr(spec, f.name), "unit": f.metadata["unit"],
+                                     "doc": f.metadata["doc"],
+                                     "provenance": f.metadata["provenance"]}
+                            for f in dataclasses.fields(spec)},
+        }

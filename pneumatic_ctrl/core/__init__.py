@@ -1,0 +1,1 @@
+"""Foundations shared by every layer: compilation options, errors, registries, declared fields and signals."""

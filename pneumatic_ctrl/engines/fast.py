@@ -1,0 +1,197 @@
+"""The compiled engine: the closed loop fused into one fixed-step RK4 loop.
+
+It calls the same compiled functions as the python-control blocks
+(:func:`~pneumatic_ctrl.plant.cylinder.mechanics`, :func:`~pneumatic_ctrl.plant.cylinder.pneumatics`,
+the registered controller's law, the reference functions) and the filters'
+own state-space matrices; no equation is written again here. The state
+vector is :func:`~pneumatic_ctrl.loop.closed_loop.loop_layout` with the filters
+and the spool (at rest when they are off): every index below is read from it.
+
+The loop is compiled once per controller (its name is a literal argument, see
+:mod:`pneumatic_ctrl.control.controllers.dispatch`) and cached on disk.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from pneumatic_ctrl.core.jit import jit, jit_inline
+from pneumatic_ctrl.loop.closed_loop import recorded_signals
+from pneumatic_ctrl.control.controllers.dispatch import controller_law, load_states, state_count, store_states
+from pneumatic_ctrl.engines.plant_side import (AF, AIR, N_PLANT_SIDE, P1, P2, V, VF, Y, YF, Z, plant_mechanics,
+                         plant_side_rates, rk4_stage, rk4_update, step_outcome)
+from pneumatic_ctrl.loop.references import TABLE, reference_at
+
+__all__ = ["run_rk4", "n_columns", "reference_sample", "load_sample"]
+
+#: Index of the controller's first state: after the plant, the filters and the spool.
+_CONTROLLER = N_PLANT_SIDE
+
+
+def n_columns(controller: str) -> int:
+    """Columns of the output array for ``controller``: ``t`` and its recorded signals."""
+    return 1 + len(recorded_signals(controller))
+
+
+
+@jit_inline
+def _loop_rhs(x, dx, ref, load, name, gains, filters_on, filt, c, cm, friction_model):
+    """Closed-loop derivatives into ``dx`` for reference values ``ref = (yd, vd, ad, jd)``.
+
+    ``load = (F_var, load_rate)``: the time-varying external force [N] and the
+    rate the controller is told of [N/s]. ``c`` is the plant's packed bench,
+    ``cm`` the controller's. Returns
+    ``(saturated, recorded)``: ``recorded`` holds the values of
+    :data:`~pneumatic_ctrl.loop.closed_loop.LOOP_SIGNALS`, then the controller's
+    outputs and states, in :func:`~pneumatic_ctrl.loop.closed_loop.recorded_signals` order.
+    """
+    F_var, load_rate = load
+    a, z_dot, F = plant_mechanics(x, F_var, c, friction_model)
+    if filters_on:
+        ym, vm, am = x[YF], x[VF], x[AF]
+    else:
+        ym, vm, am = x[Y], x[V], a
+    yd, vd, ad, jd = ref
+    xc = load_states(x, _CONTROLLER, name)
+    u, saturated, dxc, outs = controller_law(name, xc, ym, vm, am, x[P1], x[P2], yd, vd, ad, jd,
+                                             load_rate, gains, cm)
+    u_valve, q_supply = plant_side_rates(x, dx, a, z_dot, u, filters_on, filt, c)
+    store_states(dx, _CONTROLLER, dxc)
+    # in LOOP_SIGNALS order
+    recorded = (x[Y], x[V], a, x[P1], x[P2], x[Z], F, yd, vd, ym, vm, am, u,
+                1.0 if saturated else 0.0, u_valve, q_supply, x[AIR], c.F_load + F_var) \
+        + outs + xc
+    return saturated, recorded
+
+
+@jit_inline
+def reference_sample(t, half_index, ref_kind, ref_prm, ref_table):
+    """The reference at ``t = half_index * dt / 2``: compiled function or table row.
+
+    A table ends just past its last sample; later times repeat its last row (at rest).
+    """
+    if ref_kind == TABLE:
+        row = min(half_index, ref_table.shape[0] - 1)
+        return (ref_table[row, 0], ref_table[row, 1], ref_table[row, 2], ref_table[row, 3])
+    return reference_at(t, ref_kind, ref_prm)
+
+
+@jit_inline
+def load_sample(half_index, load_table, feedforward):
+    """``(F_var, load_rate)`` at half step ``half_index`` from the load table, or zeros.
+
+    A table of one row means no load profile; the rate reaches the controller
+    only when it is told (``feedforward``).
+    """
+    if load_table.shape[0] == 1:
+        return 0.0, 0.0
+    row = min(half_index, load_table.shape[0] - 1)
+    return load_table[row, 0], load_table[row, 1] if feedforward else 0.0
+
+
+@jit_inline
+def _record(out, row, t, recorded):
+    out[row, 0] = t
+    for i in range(len(recorded)):
+        out[row, i + 1] = recorded[i]
+
+
+@jit
+def run_rk4(name, x0, dt, first_step, n_steps, total_steps, decimate, gains, filters_on, filt,
+            ref_kind, ref_prm, ref_table, load_table, feedforward, c, cm, friction_model, out,
+            first_row, x_end):
+    """Integrate steps ``first_step`` to ``first_step + n_steps`` of ``dt`` [s] from ``x0``.
+
+    A run of ``total_steps`` may be integrated in one call or in several
+    consecutive ones (each starting from the previous ``x_end``): the
+    arithmetic is the same, bit for bit.
+
+    ``name`` is the controller's
+    :func:`~pneumatic_ctrl.control.controllers.dispatch.engine_key`, ``gains`` its gains
+    tuple; ``c`` and ``cm`` are the packed benches of the plant and of the
+    controller's model. ``filt`` holds, for the position, velocity and
+    acceleration filters, ``(A00, A01, A10, A11, B0, B1)`` of
+    :func:`~pneumatic_ctrl.plant.filters.butterworth2_matrices`. Tuples rather
+    than arrays: they cross the many small calls per step without reference
+    counting. ``load_table`` holds ``(F_var, dF_var/dt)`` at every half step
+    (one row of zeros: no load profile); ``feedforward`` tells the controller
+    the rate.
+
+    The state at the start of every ``decimate``-th step of the run is
+    written to ``out`` from row ``first_row`` on, and the final state after
+    the run's last step; ``out`` has :func:`n_columns` columns.
+
+    Returns
+    -------
+    rows : int
+        Rows of ``out`` filled so far (``first_row`` plus those written).
+    saturated_steps : int
+        Steps in which any RK4 stage had to clip the voltage.
+    contact_steps : int
+        Steps that ended with the piston against an end stop.
+    failed_step : int
+        -1, or the step after which the state failed :func:`~pneumatic_ctrl.plant.limits.state_violation`
+        (the run stops there: ``out`` holds the trajectory up to it and
+        ``x_end`` the failed state).
+    violation : int
+        The code of that failure (0 if none).
+    """
+    numba.literally(name)
+    # a constant when the loop compiles: the stage loops below have a fixed trip count
+    n = _CONTROLLER + state_count(name)
+    x = x0.copy()
+    rate1 = np.empty(n)
+    rate2 = np.empty(n)
+    rate3 = np.empty(n)
+    rate4 = np.empty(n)
+    xt = np.empty(n)
+    rows = first_row
+    saturated_steps = 0
+    contact_steps = 0
+    # as the previous call computed it, (step - 1) dt + dt, which can differ from
+    # step dt in the last bit
+    t_start = 0.0 if first_step == 0 else (first_step - 1) * dt + dt
+    ref_start = reference_sample(t_start, 2 * first_step, ref_kind, ref_prm, ref_table)
+    load_start = load_sample(2 * first_step, load_table, feedforward)
+    for step in range(first_step, first_step + n_steps):
+        t = step * dt
+        # the reference at t + dt is the next step's start: each time is evaluated once
+        ref_mid = reference_sample(t + 0.5 * dt, 2 * step + 1, ref_kind, ref_prm, ref_table)
+        ref_end = reference_sample(t + dt, 2 * step + 2, ref_kind, ref_prm, ref_table)
+        load_mid = load_sample(2 * step + 1, load_table, feedforward)
+        load_end = load_sample(2 * step + 2, load_table, feedforward)
+        sat1, recorded = _loop_rhs(x, rate1, ref_start, load_start, name, gains, filters_on,
+                                   filt, c, cm, friction_model)
+        if step % decimate == 0:
+            _record(out, rows, t, recorded)
+            rows += 1
+        rk4_stage(xt, x, 0.5 * dt, rate1, n)
+        sat2 = _loop_rhs(xt, rate2, ref_mid, load_mid, name, gains, filters_on, filt, c, cm,
+                         friction_model)[0]
+        rk4_stage(xt, x, 0.5 * dt, rate2, n)
+        sat3 = _loop_rhs(xt, rate3, ref_mid, load_mid, name, gains, filters_on, filt, c, cm,
+                         friction_model)[0]
+        rk4_stage(xt, x, dt, rate3, n)
+        sat4 = _loop_rhs(xt, rate4, ref_end, load_end, name, gains, filters_on, filt, c, cm,
+                         friction_model)[0]
+        finite = rk4_update(x, dt, rate1, rate2, rate3, rate4, n)
+        if sat1 or sat2 or sat3 or sat4:
+            saturated_steps += 1
+        contact, code = step_outcome(x, finite, c)
+        if contact:
+            contact_steps += 1
+        if code != 0:
+            for i in range(n):
+                x_end[i] = x[i]
+            return rows, saturated_steps, contact_steps, step, code
+        ref_start = ref_end
+        load_start = load_end
+    if first_step + n_steps == total_steps:
+        recorded = _loop_rhs(x, rate1, ref_start, load_start, name, gains, filters_on, filt, c,
+                             cm, friction_model)[1]
+        _record(out, rows, total_steps * dt, recorded)
+        rows += 1
+    for i in range(n):
+        x_end[i] = x[i]
+    return rows, saturated_steps, contact_steps, -1, 0

@@ -1,0 +1,182 @@
+"""The compiled engine of the sampled loop: the plant by RK4 between samples, the controller at them.
+
+At every sample ``k TS`` the controller (sensors, estimator, law, valve
+inversion, its own states: :func:`~pneumatic_ctrl.control.sampled_controller.controller_sample`)
+computes a voltage; it reaches the valve ``n_delay`` steps of ``dt`` later
+(the computation delay, at most one sample) and is held until the next one
+arrives (zero-order hold). Between samples the plant side (plant, analogue
+filters, spool) is integrated by RK4 in steps of ``dt`` with that voltage held:
+the same right-hand side as the continuous engine
+(:mod:`~pneumatic_ctrl.engines.plant_side`).
+
+The loop carries, besides the plant side's states, the controller's and the
+estimator's states and a record of what the controller holds between samples
+(``hold``, :data:`HOLD_FIELDS` then the controller's outputs and states), so
+that a run may be integrated in consecutive calls of whole samples.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from pneumatic_ctrl.core.jit import jit, jit_inline
+from pneumatic_ctrl.control.controllers.dispatch import state_count, store_states
+from pneumatic_ctrl.engines.fast import load_sample, reference_sample
+from pneumatic_ctrl.engines.plant_side import (AF, AIR, N_PLANT_SIDE, P1, P2, V, VF, Y, YF, Z, plant_mechanics,
+                         plant_side_rates, rk4_stage, rk4_update, step_outcome)
+from pneumatic_ctrl.control.sampled_controller import controller_sample
+from pneumatic_ctrl.plant.sensors import sense
+
+__all__ = ["run_sampled", "HOLD_FIELDS", "hold_size"]
+
+#: What the loop holds between samples, before the controller's outputs and states:
+#: the voltage at the valve and whether it was clipped, the voltage on its way (the
+#: delay) and its flag, the estimates the law used.
+HOLD_FIELDS = ("u", "saturated", "u_next", "saturated_next", "y_hat", "v_hat", "a_hat")
+_U, _SAT, _U_NEXT, _SAT_NEXT, _EST = 0, 1, 2, 3, 4
+_OUTS = len(HOLD_FIELDS)
+
+
+def hold_size(controller: str) -> int:
+    """Length of the ``hold`` vector for ``controller``."""
+    from pneumatic_ctrl.control.controllers import get_controller
+    spec = get_controller(controller)
+    return _OUTS + len(spec.outputs) + len(spec.states)
+
+
+@jit_inline
+def _record_row(out, row, t, x, a, F, yd, vd, u_valve, q_supply, F_load, hold):
+    # in recorded_signals order: LOOP_SIGNALS, then the controller's outputs and states
+    values = (t, x[Y], x[V], a, x[P1], x[P2], x[Z], F, yd, vd, hold[_EST], hold[_EST + 1],
+              hold[_EST + 2], hold[_U], hold[_SAT], u_valve, q_supply, x[AIR], F_load)
+    for i in range(len(values)):
+        out[row, i] = values[i]
+    for i in range(_OUTS, hold.size):
+        out[row, len(values) + i - _OUTS] = hold[i]
+
+
+@jit_inline
+def _plant_rhs(x, dx, u, F_var, filters_on, filt, c, friction_model):
+    a, z_dot, F = plant_mechanics(x, F_var, c, friction_model)
+    u_valve, q_supply = plant_side_rates(x, dx, a, z_dot, u, filters_on, filt, c)
+    return a, F, u_valve, q_supply
+
+
+@jit
+def run_sampled(name, x0, xc0, xe0, hold0, dt, ns, n_delay, first_sample, n_samples,
+                total_steps, decimate, gains, est_code, est_prm, filters_on, filt, ref_kind,
+                ref_prm, ref_table, load_table, feedforward, sensors, noise, c, cm,
+                friction_model, out, first_row, x_end, xc_end, xe_end, hold_end):
+    """Integrate samples ``first_sample`` to ``first_sample + n_samples`` of ``ns`` steps of ``dt``.
+
+    ``x0`` is the plant side's state, ``xc0`` the controller's, ``xe0`` the
+    estimator's (``est_code`` with parameters ``est_prm``), ``hold0`` what the
+    loop holds (:data:`HOLD_FIELDS`...); their values after the last step are
+    written to ``x_end``, ``xc_end``, ``xe_end``, ``hold_end``. A run of
+    ``total_steps`` may stop inside its last sample. ``noise`` has a row of
+    standard normal draws per sample, ``sensors`` is
+    :func:`~pneumatic_ctrl.plant.sensors.pack_sensors` of the plant's sensors. The
+    other arguments are :func:`~pneumatic_ctrl.engines.fast.run_rk4`'s.
+
+    Returns
+    -------
+    rows, saturated_steps, contact_steps, failed_step, violation
+        As :func:`~pneumatic_ctrl.engines.fast.run_rk4`'s; a step counts as
+        saturated when the voltage at the valve was clipped.
+    """
+    numba.literally(name)
+    n = N_PLANT_SIDE
+    x = x0.copy()
+    xc = xc0.copy()
+    xe = xe0.copy()
+    hold = hold0.copy()
+    rate1 = np.empty(n)
+    rate2 = np.empty(n)
+    rate3 = np.empty(n)
+    rate4 = np.empty(n)
+    xt = np.empty(n)
+    rows = first_row
+    saturated_steps = 0
+    contact_steps = 0
+    for k in range(first_sample, first_sample + n_samples):
+        s0 = k * ns
+        if s0 >= total_steps:
+            break
+        # the voltage computed one whole sample ago arrives now
+        if n_delay == ns:
+            hold[_U], hold[_SAT] = hold[_U_NEXT], hold[_SAT_NEXT]
+        F_var, load_rate = load_sample(2 * s0, load_table, feedforward)
+        a, _, _ = plant_mechanics(x, F_var, c, friction_model)
+        y_m, p1_m, p2_m = sense(x[Y], x[P1], x[P2], noise[k, 0], noise[k, 1], noise[k, 2],
+                                sensors)
+        yd, vd, ad, jd = reference_sample(s0 * dt, 2 * s0, ref_kind, ref_prm, ref_table)
+        if filters_on:
+            y_f, v_f, a_f = x[YF], x[VF], x[AF]
+        else:
+            y_f, v_f, a_f = x[Y], x[V], a        # no filters: the true signals, as iosys
+        u, saturated, est, outs, states = controller_sample(
+            name, xc, xe, est_code, est_prm, ns, dt, x[Y], x[V], a, y_f, v_f, a_f,
+            y_m, p1_m, p2_m, yd, vd, ad, jd, load_rate, gains, cm)
+        hold[_U_NEXT] = u
+        hold[_SAT_NEXT] = 1.0 if saturated else 0.0
+        hold[_EST], hold[_EST + 1], hold[_EST + 2] = est
+        store_states(hold, _OUTS, outs)
+        store_states(hold, _OUTS + len(outs), states)
+        for j in range(ns):
+            step = s0 + j
+            if step >= total_steps:
+                break
+            if j == n_delay:
+                hold[_U], hold[_SAT] = hold[_U_NEXT], hold[_SAT_NEXT]
+            t = step * dt
+            u_held = hold[_U]
+            F_var = load_sample(2 * step, load_table, feedforward)[0]
+            F_mid = load_sample(2 * step + 1, load_table, feedforward)[0]
+            F_end = load_sample(2 * step + 2, load_table, feedforward)[0]
+            a1, F1, u_valve, q_supply = _plant_rhs(x, rate1, u_held, F_var, filters_on, filt, c,
+                                                   friction_model)
+            if step % decimate == 0:
+                yd_t, vd_t, _, _ = reference_sample(t, 2 * step, ref_kind, ref_prm, ref_table)
+                _record_row(out, rows, t, x, a1, F1, yd_t, vd_t, u_valve, q_supply,
+                            c.F_load + F_var, hold)
+                rows += 1
+            rk4_stage(xt, x, 0.5 * dt, rate1, n)
+            _plant_rhs(xt, rate2, u_held, F_mid, filters_on, filt, c, friction_model)
+            rk4_stage(xt, x, 0.5 * dt, rate2, n)
+            _plant_rhs(xt, rate3, u_held, F_mid, filters_on, filt, c, friction_model)
+            rk4_stage(xt, x, dt, rate3, n)
+            _plant_rhs(xt, rate4, u_held, F_end, filters_on, filt, c, friction_model)
+            finite = rk4_update(x, dt, rate1, rate2, rate3, rate4, n)
+            if hold[_SAT] > 0.5:
+                saturated_steps += 1
+            contact, code = step_outcome(x, finite, c)
+            if contact:
+                contact_steps += 1
+            if code == 0 and j == 0:
+                for i in range(xc.size):
+                    if not math.isfinite(xc[i]):
+                        code = 1
+            if code != 0:
+                x_end[:] = x
+                xc_end[:] = xc
+                xe_end[:] = xe
+                hold_end[:] = hold
+                return rows, saturated_steps, contact_steps, step, code
+    last = min((first_sample + n_samples) * ns, total_steps)
+    if last == total_steps:
+        F_var = load_sample(2 * total_steps, load_table, feedforward)[0]
+        a1, F1, u_valve, q_supply = _plant_rhs(x, rate1, hold[_U], F_var, filters_on, filt, c,
+                                               friction_model)
+        t = total_steps * dt
+        yd_t, vd_t, _, _ = reference_sample(t, 2 * total_steps, ref_kind, ref_prm, ref_table)
+        _record_row(out, rows, t, x, a1, F1, yd_t, vd_t, u_valve, q_supply, c.F_load + F_var,
+                    hold)
+        rows += 1
+    x_end[:] = x
+    xc_end[:] = xc
+    xe_end[:] = xe
+    hold_end[:] = hold
+    return rows, saturated_steps, contact_steps, -1, 0

@@ -1,0 +1,1 @@
+"""The closed loop: the scenario, the references, and the loop assembled from the blocks."""

@@ -1,0 +1,292 @@
+"""``montecarlo`` and ``sweep``: many closed-loop runs of one scenario, streamed to runs.csv.
+
+Both write into the output folder:
+
+* ``runs.csv``: one row per run, in run order, written as the batches come
+  back: the run's index, its drawn (or grid) values, RMS and largest error
+  [mm], whether the voltage saturated and the piston hit an end stop, and the
+  outcome (``ok``, ``failed at t = ...: reason``, ``refused: ...``, ``lost: ...``);
+* ``summary.json``: mean, median, 95th percentile and worst RMS of the runs
+  that finished, the fraction that did not, wall time, runs per second, the
+  engine and the worker count, the start-up apart;
+* a figure: ``histogram.png`` (Monte Carlo) or ``heatmap.png`` (a sweep);
+* ``worst_run.png``: the run of largest RMS, simulated again, its trajectory.
+
+Memory stays flat in the number of runs: no trajectory is kept but the worst
+run's, which is simulated again at the end from its values; the study keeps
+one RMS per run (8 bytes) for the median and the percentile.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pneumatic_ctrl.studies.montecarlo.runs import RESULT_COLUMNS, draw_values, run_batch
+
+__all__ = ["run_montecarlo", "run_sweep", "batch_size", "MAX_BATCH"]
+
+#: Most runs per batch (assumed: 25 runs of the paper's 10 s case are about 1.5 s of work,
+#: against the few milliseconds a Dask task costs the scheduler: well under 5 %).
+MAX_BATCH = 25
+
+
+def _unit(bench, path) -> str:
+    """The declared unit of a bench field ``"section.field"``."""
+    section, fname = path.split(".")
+    field = next(f for f in dataclasses.fields(getattr(bench, section)) if f.name == fname)
+    return field.metadata.get("unit", "")
+
+
+def batch_size(runs: int, workers: int) -> int:
+    """Runs per batch: four batches per worker at least, at most :data:`MAX_BATCH`."""
+    return max(1, min(MAX_BATCH, math.ceil(runs / (4 * max(workers, 1)))))
+
+
+def _warm(spec, scenario):
+    """Compile (or load from the disk cache) the scenario's engine: one short run."""
+    import warnings
+
+    from pneumatic_ctrl.engines.simulate import simulate
+    short = dataclasses.replace(scenario, t_final=min(scenario.t_final, 0.01)) \
+        if scenario.sample_time is None else scenario
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            simulate(spec.bench, short, engine="fast", dt=spec.dt, decimate=spec.decimate)
+        except Exception:        # the study's own runs report what is wrong
+            pass
+
+
+class _RunsWriter:
+    """runs.csv, written row by row (a temporary file renamed at the end, as atomic)."""
+
+    def __init__(self, path, value_columns):
+        self.path = Path(path)
+        self.tmp = self.path.with_name(f".{self.path.name}.partial")
+        self.f = open(self.tmp, "w")
+        self.f.write(",".join(["run", *value_columns, *RESULT_COLUMNS]) + "\n")
+
+    def write(self, index, values, result):
+        cells = [str(index)] + [f"{v:.10g}" for v in values]
+        for c in RESULT_COLUMNS:
+            v = result[c]
+            cells.append(f"{v:.10g}" if isinstance(v, float) else
+                         '"' + str(v).replace('"', "'") + '"' if "," in str(v) else str(v))
+        self.f.write(",".join(cells) + "\n")
+
+    def close(self):
+        self.f.close()
+        self.tmp.replace(self.path)
+
+
+def _progress(stream, total, start):
+    if stream is None:
+        return lambda done: None
+
+    def show(done):
+        rate = done / max(time.perf_counter() - start, 1e-9)
+        stream.write(f"\r  runs {done}/{total}, {rate:.1f} runs/s   ")
+        stream.flush()
+        if done == total:
+            stream.write("\r" + " " * 60 + "\r")
+    return show
+
+
+def _execute(spec, scenario, axes, items, out, *, workers, scheduler, batch, progress,
+             kind, extra):
+    """Run ``items`` (``(index, plant values, controller values)``) and write the outputs."""
+    from pneumatic_ctrl.studies.montecarlo import executors
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    n = extra["runs"]
+    start = time.perf_counter()
+    _warm(spec, scenario)
+    warm_s = time.perf_counter() - start
+    n_workers = 1 if (workers <= 1 and not scheduler) else workers
+    size = batch or batch_size(n, n_workers)
+    n_batches = math.ceil(n / size)
+
+    def batches():
+        # drawn as they are sent: the parent holds a few batches' values, not all runs'
+        chunk = []
+        for item in items:
+            chunk.append(item)
+            if len(chunk) == size:
+                yield spec, scenario, axes, chunk
+                chunk = []
+        if chunk:
+            yield spec, scenario, axes, chunk
+
+    client = cluster = None
+    startup = warm_s
+    try:
+        if scheduler or workers > 1:
+            client, cluster, connect_s = executors.connect(workers, scheduler)
+            # each worker loads the compiled engine from the disk cache the parent's warm
+            # run filled: start-up too, not runs
+            t1 = time.perf_counter()
+            client.run(_warm, spec, scenario)
+            startup += connect_s + time.perf_counter() - t1
+            t0 = time.perf_counter()
+            results = executors.run_on_dask(batches(), run_batch, client)
+            engine = "dask (scheduler " + scheduler + ")" if scheduler else \
+                f"dask LocalCluster, {workers} worker processes"
+            n_workers = len(client.scheduler_info().get("workers", {})) or n_workers
+        else:
+            t0 = time.perf_counter()
+            results = executors.run_serial(batches(), run_batch)
+            engine = "serial (this process, no Dask)"
+        writer = _RunsWriter(out / "runs.csv", extra["columns"])
+        rms = np.full(n, np.nan)
+        worst = None
+        done = 0
+        show = _progress(progress, n, t0)
+        failed = 0
+        try:
+            for _, rows in results:
+                for index, values, result in rows:
+                    writer.write(index, values, result)
+                    if result["outcome"] == "ok":
+                        rms[index] = result["rms_error_mm"]
+                        if worst is None or result["rms_error_mm"] > worst[2]:
+                            worst = (index, values, result["rms_error_mm"])
+                    else:
+                        failed += 1
+                    done += 1
+                show(done)
+        finally:
+            writer.close()
+        wall = time.perf_counter() - t0
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    ok = rms[np.isfinite(rms)]
+    summary = {
+        "kind": kind, "runs": n, "finished": int(ok.size), "failed": failed,
+        "fraction_failed": failed / n,
+        "rms_error_mm": ({"mean": float(np.mean(ok)), "median": float(np.median(ok)),
+                          "p95": float(np.percentile(ok, 95)), "worst": float(np.max(ok)),
+                          "best": float(np.min(ok))} if ok.size else None),
+        "worst_run": None if worst is None else {"run": worst[0], "values": dict(
+            zip(extra["columns"], worst[1]))},
+        "wall_s": wall, "runs_per_s": n / wall if wall > 0 else None,
+        "startup_s": startup, "engine": engine, "workers": n_workers, "batch_size": size,
+        "batches": n_batches, "scenario": {k: v for k, v in spec.scenario.items()},
+        "spec": spec.source, **extra["summary"]}
+    return summary, rms, worst
+
+
+def _worst_figure(spec, scenario, axes, worst, out, title):
+    """Simulate the worst run again and draw it (worst_run.png); its path or None."""
+    if worst is None:
+        return None
+    from pneumatic_ctrl.studies.plots import plot_run
+    from pneumatic_ctrl.engines.simulate import simulate
+    from pneumatic_ctrl.studies.montecarlo.runs import benches_for
+    plant_axes, controller_axes = axes
+    k = len(plant_axes)
+    values = worst[1]
+    plant, model = benches_for(spec.bench,
+                               [(p, s, v) for (p, s), v in zip(plant_axes, values[:k])],
+                               [(p, s, v) for (p, s), v in zip(controller_axes, values[k:])])
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = simulate(plant, scenario, model, engine="fast", dt=spec.dt, decimate=spec.decimate)
+    path = Path(out) / "worst_run.png"
+    plot_run(r, path, title=title)
+    return path
+
+
+def _finish(spec, scenario, axes, worst, out, summary, columns, label):
+    """Draw the worst run again (worst_run.png), write summary.json; return the summary."""
+    from pneumatic_ctrl.plant.bench_io import write_text_atomic
+    title = "" if worst is None else f"{label} ({worst[0]}): " + ", ".join(
+        f"{c} = {v:.4g}" for c, v in zip(columns, worst[1]))
+    fig = _worst_figure(spec, scenario, axes, worst, out, title)
+    summary["worst_run_figure"] = None if fig is None else str(fig)
+    write_text_atomic(Path(out) / "summary.json", json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def run_montecarlo(spec, runs: int, out, *, seed: int = 0, workers: int = 1,
+                   scheduler: str | None = None, batch: int | None = None,
+                   progress=None) -> dict:
+    """``runs`` closed-loop runs of ``spec`` with drawn values; writes the outputs in ``out``.
+
+    Returns the summary (also ``out/summary.json``).
+    """
+    from pneumatic_ctrl.studies.plots import plot_rms_histogram
+    from pneumatic_ctrl.studies.montecarlo.spec import build_scenario
+    if not (isinstance(runs, int) and runs >= 1):
+        raise ValueError(f"runs = {runs!r}: at least 1")
+    scenario = build_scenario(spec.scenario)
+    axes = ([(d.paths, d.is_scale) for d in spec.plant],
+            [(d.paths, d.is_scale) for d in spec.controller])
+    items = ((i, *draw_values(spec, seed, i)) for i in range(runs))
+    columns = spec.columns()
+    summary, rms, worst = _execute(
+        spec, scenario, axes, items, out, workers=workers, scheduler=scheduler, batch=batch,
+        progress=progress, kind="montecarlo",
+        extra={"columns": columns, "runs": runs,
+               "summary": {"seed": seed, "distributions": {
+                   d.name: dataclasses.asdict(d) for d in spec.plant}}})
+    plot_rms_histogram(rms, Path(out) / "histogram.png",
+                       title=f"{scenario.controller.upper()}: RMS error over {runs} runs")
+    summary["histogram"] = str(Path(out) / "histogram.png")
+    return _finish(spec, scenario, axes, worst, out, summary, columns, "worst run")
+
+
+def run_sweep(spec, grid, out, *, workers: int = 1, scheduler: str | None = None,
+              batch: int | None = None, progress=None) -> dict:
+    """The closed loop of ``spec`` over a grid of one or two fields (:func:`~.spec.parse_grid`).
+
+    The spec's distributions are not drawn: the plant is the nominal bench with
+    the grid's values. Returns the summary (also ``out/summary.json``).
+    """
+    from pneumatic_ctrl.studies.plots import plot_sweep
+    from pneumatic_ctrl.studies.montecarlo.spec import build_scenario, parse_grid
+    axes_def = parse_grid(grid, spec.bench) if isinstance(grid, str) else grid
+    scenario = build_scenario(spec.scenario)
+    mesh = np.meshgrid(*[a[2] for a in axes_def], indexing="ij")
+    points = np.column_stack([m.ravel() for m in mesh])
+    items = [(i, tuple(float(v) for v in row), ()) for i, row in enumerate(points)]
+    axes = ([(a[1], a[3]) for a in axes_def], [])
+    columns = [a[0] for a in axes_def]
+    summary, rms, worst = _execute(
+        spec, scenario, axes, items, out, workers=workers, scheduler=scheduler, batch=batch,
+        progress=progress, kind="sweep",
+        extra={"columns": columns, "runs": len(items),
+               "summary": {"grid": {a[0]: [float(a[2][0]), float(a[2][-1]), len(a[2])]
+                                    for a in axes_def}}})
+    plot_sweep(axes_def, rms.reshape([len(a[2]) for a in axes_def]),
+               Path(out) / "heatmap.png",
+               title=f"{scenario.controller.upper()}: RMS error over the grid",
+               units={a[0]: "1" if a[3] else _unit(spec.bench, a[1][0]) for a in axes_def})
+    summary["heatmap"] = str(Path(out) / "heatmap.png")
+    return _finish(spec, scenario, axes, worst, out, summary, columns, "worst point")
+
+
+def read_runs(path) -> dict:
+    """runs.csv as columns (numbers as floats, the rest as strings): for tests and scripts."""
+    import csv
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    out = {}
+    for name in rows[0] if rows else []:
+        values = [r[name] for r in rows]
+        try:
+            out[name] = np.array([float(v) for v in values])
+        except ValueError:
+            out[name] = values
+    return out
+
