@@ -168,7 +168,7 @@ def _bad_inputs():
 def _limits_numbers():
     import math
     from pneumatic_ctrl import paper_bench
-    from pneumatic_ctrl.loop.closed_loop import Scenario
+    from pneumatic_ctrl.loop.scenario import Scenario
     from pneumatic_ctrl.control.design import fl_gains
     from pneumatic_ctrl.control.error_bound import check_eq31
     from pneumatic_ctrl.plant.limits import rk4_bristle_dt_limit, valve_speed_limit
@@ -201,7 +201,7 @@ def _limits_numbers():
 
 def _columns():
     """Every column a run records: the common ones, then each controller's."""
-    from pneumatic_ctrl.loop.closed_loop import LOOP_SIGNAL_SPECS
+    from pneumatic_ctrl.loop.signals import LOOP_SIGNAL_SPECS
     from pneumatic_ctrl.control.controllers import CONTROLLERS
 
     rows = [("t", "s", "time", "every run")]
@@ -273,7 +273,7 @@ def _own_bench_text(bench, text):
     from pneumatic_ctrl.plant.bench_io import BenchFileError, bench_from_toml
     from pneumatic_ctrl.plant.equilibrium import operating_point
     from pneumatic_ctrl.plant.packed import pack
-    from pneumatic_ctrl.engines.simulate import ANR_DENSITY
+    from pneumatic_ctrl.plant.valve_laws.iso6358 import ANR_DENSITY
     from pneumatic_ctrl.plant.valve import valve_flows_and_supply
 
     cyl, valve = bench.cylinder, bench.valve
@@ -474,7 +474,7 @@ def _own_family_text(bench):
 
 def _own_runs(bench):
     """The page's move under each controller, filters on: ``{name: SimulationResult}``."""
-    from pneumatic_ctrl.loop.closed_loop import Scenario
+    from pneumatic_ctrl.loop.scenario import Scenario
     from pneumatic_ctrl.loop.references import MoveReference
     from pneumatic_ctrl.engines.simulate import simulate
 
@@ -491,7 +491,7 @@ def _own_runs_text(bench, runs):
     from pneumatic_ctrl.plant.equilibrium import operating_point
     from pneumatic_ctrl.plant.packed import pack
     from pneumatic_ctrl.loop.references import MoveReference
-    from pneumatic_ctrl.engines.simulate import ANR_DENSITY
+    from pneumatic_ctrl.plant.valve_laws.iso6358 import ANR_DENSITY
     from pneumatic_ctrl.plant.valve import valve_flows_and_supply
 
     label = {name: get_controller(name).label for name in runs}
@@ -570,7 +570,7 @@ def _own_payload_text(bench):
 
     import numpy as np
 
-    from pneumatic_ctrl.loop.closed_loop import Scenario
+    from pneumatic_ctrl.loop.scenario import Scenario
     from pneumatic_ctrl.control.design import fl_gains
     from pneumatic_ctrl.plant.params import Load
     from pneumatic_ctrl.loop.references import MoveReference
@@ -654,7 +654,7 @@ def _own_cylinder_numbers():
 def _sampling_numbers():
     """How sampling at dt moves the RMS error against the continuous loop (realistic_loop.rst)."""
     from pneumatic_ctrl import paper_bench
-    from pneumatic_ctrl.loop.closed_loop import Scenario
+    from pneumatic_ctrl.loop.scenario import Scenario
     from pneumatic_ctrl.control.controllers import get_controller
     from pneumatic_ctrl.engines.simulate import simulate
 

@@ -9,7 +9,7 @@ import json
 from pathlib import Path
 
 from pneumatic_ctrl import paper_bench
-from pneumatic_ctrl.loop.closed_loop import Scenario
+from pneumatic_ctrl.loop.scenario import Scenario
 from pneumatic_ctrl.studies.plots import plot_fig3
 from pneumatic_ctrl.engines.simulate import simulate
 

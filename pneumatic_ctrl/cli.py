@@ -824,7 +824,7 @@ def _reference(args):
 
 
 def _scenario(args):
-    from pneumatic_ctrl.loop.closed_loop import Scenario
+    from pneumatic_ctrl.loop.scenario import Scenario
     reference, y0 = _reference(args)
     controller, gain_set = args.controller, args.pva_gains
     if args.load_feedforward and not args.load:
@@ -1243,10 +1243,10 @@ def _cmd_study_estimators(args):
             sample_time=args.sample_time, delay=args.delay, quantization=args.quantization,
             noise_position=args.noise_position, noise_pressure=args.noise_pressure,
             mismatch=mismatch, t_final=args.t_final, noise_seed=args.noise_seed)
-        from pneumatic_ctrl.loop.closed_loop import Scenario
+        from pneumatic_ctrl.loop.scenario import Scenario
         Scenario("fl-df", estimator="ideal", sample_time=settings.sample_time,
                  delay=settings.delay, noise_seed=settings.noise_seed)
-        from pneumatic_ctrl.engines.hybrid import delay_steps, sample_steps
+        from pneumatic_ctrl.loop.prepared import delay_steps, sample_steps
         sample_steps(settings.sample_time, 1e-4)
         delay_steps(settings.delay, 1e-4)
     except ValueError as exc:
@@ -1779,7 +1779,9 @@ def _gain_groups(gains):
 
 def _cmd_controllers(args):
     from pneumatic_ctrl.control.controllers import CONTROLLERS
-    listing = [c.as_dict() for c in CONTROLLERS.values()]
+    from pneumatic_ctrl.loop.signals import recorded_signals
+    listing = [{**c.as_dict(), "recorded_signals": list(recorded_signals(c.name))}
+               for c in CONTROLLERS.values()]
     if args.format == "json":
         return _print_json(listing)
     for c in listing:

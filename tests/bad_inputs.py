@@ -42,7 +42,7 @@ def _with_load(**load):
 
 def _simulate(engine="fast", **kwargs):
     def run():
-        from pneumatic_ctrl.loop.closed_loop import Scenario
+        from pneumatic_ctrl.loop.scenario import Scenario
         from pneumatic_ctrl.engines.simulate import simulate
         scenario = kwargs.pop("scenario", Scenario(controller="pva", t_final=1.0))
         simulate(_bench(), scenario, engine=engine, **kwargs)
@@ -51,14 +51,14 @@ def _simulate(engine="fast", **kwargs):
 
 def _scenario(**kwargs):
     def run():
-        from pneumatic_ctrl.loop.closed_loop import Scenario
+        from pneumatic_ctrl.loop.scenario import Scenario
         Scenario(**kwargs)
     return run
 
 
 def _with_reference(make):
     def run():
-        from pneumatic_ctrl.loop.closed_loop import Scenario
+        from pneumatic_ctrl.loop.scenario import Scenario
         from pneumatic_ctrl.engines.simulate import simulate
         simulate(_bench(), Scenario(controller="fl-df", t_final=1.0, reference=make()))
     return run
@@ -166,7 +166,7 @@ def _leaking_with_p0():
 def _sampled_run(bench_change=None, **scenario):
     """A sampled FL-DF run (0.01 s) with the given scenario fields and sensors."""
     def run():
-        from pneumatic_ctrl.loop.closed_loop import Scenario
+        from pneumatic_ctrl.loop.scenario import Scenario
         from pneumatic_ctrl.plant.params import Sensors
         from pneumatic_ctrl.engines.simulate import simulate
         b = _bench()

@@ -11,9 +11,10 @@ import pytest
 from pneumatic_ctrl import paper_bench
 from pneumatic_ctrl.plant.bench_io import bench_to_toml
 from pneumatic_ctrl.cli import main
-from pneumatic_ctrl.loop.closed_loop import (LOOP_SIGNALS, Scenario, closed_loop_system,
-                                        controller_gains, initial_state, loop_layout,
-                                        recorded_signals)
+from pneumatic_ctrl.loop.signals import LOOP_SIGNALS, loop_layout, recorded_signals
+from pneumatic_ctrl.loop.scenario import Scenario
+from pneumatic_ctrl.loop.closed_loop import closed_loop_system
+from pneumatic_ctrl.loop.prepared import controller_gains, initial_state
 from pneumatic_ctrl.control.controllers import CONTROLLERS, get_controller
 from pneumatic_ctrl.control.controllers.block import CONTROLLER_SIGNALS
 from pneumatic_ctrl.plant.cylinder import PLANT_STATES, mechanics

@@ -6,11 +6,14 @@ import control as ct
 import numpy as np
 import pytest
 
-from pneumatic_ctrl.loop.closed_loop import Scenario, closed_loop_system, recorded_signals
+from pneumatic_ctrl.loop.scenario import Scenario
+from pneumatic_ctrl.loop.closed_loop import closed_loop_system
+from pneumatic_ctrl.loop.signals import recorded_signals
 from pneumatic_ctrl.control.controllers.block import controller_block
 from pneumatic_ctrl.control.design import fl_gains, linear_model, pva_gains
 from pneumatic_ctrl.loop.references import MoveReference
-from pneumatic_ctrl.engines.simulate import simulate, time_grid
+from pneumatic_ctrl.engines.simulate import simulate
+from pneumatic_ctrl.loop.prepared import time_grid
 
 CASES = [(c, f) for c in ("pva", "fl-pd", "fl-df") for f in (True, False)]
 
@@ -165,7 +168,7 @@ def test_results_save(tmp_path, bench):
 
 def test_compiled_engine_is_cached_on_disk():
     code = ("from pneumatic_ctrl import paper_bench\n"
-            "from pneumatic_ctrl.loop.closed_loop import Scenario\n"
+            "from pneumatic_ctrl.loop.scenario import Scenario\n"
             "from pneumatic_ctrl.engines.simulate import simulate\n"
             "from pneumatic_ctrl.engines.fast import run_rk4\n"
             "simulate(paper_bench(), Scenario(t_final=0.01))\n"

@@ -149,7 +149,7 @@ def test_generated_controller_with_observers_equals_python(tmp_path, estimator):
 @needs_cc
 @pytest.mark.slow
 def test_generated_controller_replays_a_recorded_closed_loop_run(fl_df_export):
-    from pneumatic_ctrl.loop.closed_loop import Scenario
+    from pneumatic_ctrl.loop.scenario import Scenario
     from pneumatic_ctrl.plant.sensors import noise_table, pack_sensors, sense
     from pneumatic_ctrl.engines.simulate import simulate
     ex, c_ctrl = fl_df_export
@@ -173,7 +173,7 @@ def test_generated_controller_replays_a_recorded_closed_loop_run(fl_df_export):
 @needs_cc
 @pytest.mark.slow
 def test_closed_loop_with_the_c_controller_reproduces_the_python_rms(fl_df_export):
-    from pneumatic_ctrl.loop.closed_loop import Scenario
+    from pneumatic_ctrl.loop.scenario import Scenario
     from pneumatic_ctrl.export.check import closed_loop_with
     from pneumatic_ctrl.engines.simulate import simulate
     ex, c_ctrl = fl_df_export

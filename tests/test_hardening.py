@@ -12,7 +12,7 @@ import pytest
 from pneumatic_ctrl import cylinder_block
 from pneumatic_ctrl.plant.bench_io import write_text_atomic
 from pneumatic_ctrl.cli import main
-from pneumatic_ctrl.loop.closed_loop import Scenario
+from pneumatic_ctrl.loop.scenario import Scenario
 from pneumatic_ctrl.control.design import fl_gains
 from pneumatic_ctrl.control.error_bound import check_eq31
 from pneumatic_ctrl.plant.limits import SimulationError, rk4_bristle_dt_limit, valve_speed_limit

@@ -46,7 +46,7 @@ def test_the_voltage_is_held_between_its_samples():
 
 def test_an_open_loop_replay_of_a_sampled_loop_reproduces_it_exactly(rig):
     """The sampled loop's held voltage, replayed open loop: the same plant, the same steps."""
-    from pneumatic_ctrl.loop.closed_loop import Scenario
+    from pneumatic_ctrl.loop.scenario import Scenario
     from pneumatic_ctrl.engines.simulate import simulate
     loop = simulate(rig, Scenario("fl-pd", estimator="ideal", sample_time=1e-3, t_final=1.0),
                     decimate=10)

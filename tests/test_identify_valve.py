@@ -32,7 +32,7 @@ def test_experiment_and_identify_from_the_command_line(tmp_path, capsys, rig):
 
 
 def test_fl_df_designed_on_the_identified_valve_tracks_as_on_the_true_one(tmp_path, rig):
-    from pneumatic_ctrl.loop.closed_loop import Scenario
+    from pneumatic_ctrl.loop.scenario import Scenario
     from pneumatic_ctrl.engines.simulate import simulate
     write_table(tmp_path / "f.csv", valve_flow_tests(rig, seed=0))
     identified = identified_valve_bench(identify_valve(tmp_path / "f.csv", rig), rig)

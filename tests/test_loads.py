@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pneumatic_ctrl.loop.closed_loop import Scenario
+from pneumatic_ctrl.loop.scenario import Scenario
 from pneumatic_ctrl.plant.loads import LoadProfile
 from pneumatic_ctrl.loop.references import MoveReference
 from pneumatic_ctrl.engines.simulate import simulate

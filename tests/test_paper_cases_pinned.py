@@ -7,7 +7,7 @@ change only when an issue says so.
 
 import pytest
 
-from pneumatic_ctrl.loop.closed_loop import Scenario
+from pneumatic_ctrl.loop.scenario import Scenario
 from pneumatic_ctrl.engines.simulate import simulate
 
 #: RMS position error [mm] over 10 s, fast engine, dt = 1e-4 s, every 10th step.

@@ -9,7 +9,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from pneumatic_ctrl.loop.closed_loop import Scenario
+from pneumatic_ctrl.loop.scenario import Scenario
 from pneumatic_ctrl.control.design import fl_gains
 from pneumatic_ctrl.plant.friction import (switching_functions, zddot_continuous, zdot_continuous,
                                      zdot_original)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pneumatic_ctrl.loop.closed_loop import Scenario
+from pneumatic_ctrl.loop.scenario import Scenario
 from pneumatic_ctrl.control.controllers import FLSpec, get_controller
 from pneumatic_ctrl.control.controllers.pva_scheduled import GRID_FRACTIONS, gains_at, scheduled_gains
 from pneumatic_ctrl.control.design import (PVAGains, fl_gains, linear_model, pva_closed_loop_poles,

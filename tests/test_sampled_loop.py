@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pneumatic_ctrl import paper_bench
-from pneumatic_ctrl.loop.closed_loop import Scenario
+from pneumatic_ctrl.loop.scenario import Scenario
 from pneumatic_ctrl.plant.params import Sensors
 from pneumatic_ctrl.engines.simulate import simulate
 

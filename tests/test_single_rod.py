@@ -9,7 +9,7 @@ import pytest
 
 from pneumatic_ctrl import paper_bench
 from pneumatic_ctrl.plant.bench_io import load_bench
-from pneumatic_ctrl.loop.closed_loop import Scenario
+from pneumatic_ctrl.loop.scenario import Scenario
 from pneumatic_ctrl.plant.cylinder import acceleration, chamber_volumes, pressure_rates
 from pneumatic_ctrl.control.design import linear_model
 from pneumatic_ctrl.plant.equilibrium import holding_force, operating_point

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from pneumatic_ctrl.cli import main
-from pneumatic_ctrl.loop.closed_loop import Scenario, controller_gains
+from pneumatic_ctrl.loop.scenario import Scenario
+from pneumatic_ctrl.loop.prepared import controller_gains
 from pneumatic_ctrl.control.controllers import get_controller
 from pneumatic_ctrl.control.controllers.smc import SMCSpec, lambda_for, switching_gain
 from pneumatic_ctrl.plant.packed import pack

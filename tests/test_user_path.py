@@ -8,7 +8,7 @@ import pytest
 
 from pneumatic_ctrl.plant.bench_io import bench_to_toml
 from pneumatic_ctrl.cli import main
-from pneumatic_ctrl.loop.closed_loop import Scenario
+from pneumatic_ctrl.loop.scenario import Scenario
 from pneumatic_ctrl.loop.references import SampledReference, paper_sine
 from pneumatic_ctrl.engines.simulate import simulate
 
@@ -42,12 +42,12 @@ def test_the_decimate_a_refusal_suggests_fits(bench, capsys):
     import re
     assert main(["simulate", "--controller", "pva", "--t-final", "1e5"]) == 2
     fit = int(re.search(r"--decimate (\d+)", capsys.readouterr().err).group(1))
-    from pneumatic_ctrl.engines.simulate import _check_memory
-    from pneumatic_ctrl.loop.closed_loop import loop_layout, recorded_signals
+    from pneumatic_ctrl.loop.prepared import check_memory
+    from pneumatic_ctrl.loop.signals import loop_layout, recorded_signals
     args = ("fast", loop_layout("pva").n_states, 1 + len(recorded_signals("pva")), 10**9, 1e-4)
-    _check_memory(*args, fit)                    # fits
+    check_memory(*args, fit)                    # fits
     with pytest.raises(ValueError, match="GiB a run may take"):
-        _check_memory(*args, fit - 1)            # and is the smallest that does
+        check_memory(*args, fit - 1)            # and is the smallest that does
 
 
 def test_sampled_paper_sine_gives_the_paper_sine_result(bench):
@@ -164,11 +164,11 @@ def test_help_and_params_load_neither_numba_nor_control():
 
 
 def test_chunked_run_equals_one_call(bench, monkeypatch):
-    import pneumatic_ctrl.engines.simulate as sim
+    import pneumatic_ctrl.engines.fast as fe
     sc = Scenario(controller="fl-df", t_final=0.5)
-    monkeypatch.setattr(sim, "_CHUNK_STEPS", 700)          # 5000 steps in 8 calls
+    monkeypatch.setattr(fe, "CHUNK_STEPS", 700)          # 5000 steps in 8 calls
     chunked = simulate(bench, sc, decimate=7)
-    monkeypatch.setattr(sim, "_CHUNK_STEPS", 10**9)
+    monkeypatch.setattr(fe, "CHUNK_STEPS", 10**9)
     whole = simulate(bench, sc, decimate=7)
     for key in whole.signals:
         assert np.array_equal(chunked.signals[key], whole.signals[key]), key
@@ -177,7 +177,6 @@ def test_chunked_run_equals_one_call(bench, monkeypatch):
 
 def test_ctrl_c_keeps_the_run_so_far(bench, monkeypatch, capsys, tmp_path):
     import pneumatic_ctrl.engines.fast as fe
-    import pneumatic_ctrl.engines.simulate as sim
     real = fe.run_rk4
     calls = []
 
@@ -187,7 +186,7 @@ def test_ctrl_c_keeps_the_run_so_far(bench, monkeypatch, capsys, tmp_path):
             raise KeyboardInterrupt
         return real(*args)
     monkeypatch.setattr(fe, "run_rk4", interrupted_after_one_chunk)
-    monkeypatch.setattr(sim, "_CHUNK_STEPS", 2000)
+    monkeypatch.setattr(fe, "CHUNK_STEPS", 2000)
     out = tmp_path / "partial.csv"
     assert main(["simulate", "--controller", "pva", "--t-final", "1", "--out", str(out)]) == 130
     err = capsys.readouterr().err

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from pneumatic_ctrl.loop.closed_loop import Scenario
+from pneumatic_ctrl.loop.scenario import Scenario
 from pneumatic_ctrl.plant.packed import pack
 from pneumatic_ctrl.plant.paper import paper_iso_valve
 from pneumatic_ctrl.engines.simulate import simulate

@@ -30,7 +30,8 @@ __all__ = [
 ]
 
 
-def linearize_plant(bench: Bench, y: float | None = None, *, friction: str = "continuous"):
+def linearize_plant(bench: Bench, y: float | None = None, *, friction: str = "continuous",
+                    op=None):
     """Linearize the plant block at the rest state that holds its load, in SI units.
 
     :func:`control.linearize` perturbs every state by the same absolute
@@ -46,7 +47,7 @@ def linearize_plant(bench: Bench, y: float | None = None, *, friction: str = "co
         States ``y, v, p1, p2, z`` (the air meter ``m_air`` feeds nothing back and
         is left out); input ``u``; the block's outputs.
     """
-    op = operating_point(bench, y)
+    op = operating_point(bench, y) if op is None else op     # op: the rest state at y, if known
     plant = cylinder_block(bench, friction=friction)
     fr = bench.friction
     scale = np.array([bench.cylinder.L, 1e-3 / fr.kv, op.ps, op.ps, fr.F_S / fr.sigma0, 1e-3])
@@ -154,7 +155,7 @@ def linear_model(bench: Bench, y: float | None = None) -> LinearModel:
     """
     op = operating_point(bench, y)
     check_valve_opens(bench.valve)
-    lin = linearize_plant(bench, op.y)
+    lin = linearize_plant(bench, op.y, op=op)
     siso = lin[lin.output_labels.index("y"), 0]
     import control as ct
     red = minimal_realization(ct.ss(siso.A, siso.B, siso.C, siso.D, inputs=["u"], outputs=["y"]))

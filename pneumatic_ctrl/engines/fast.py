@@ -16,14 +16,18 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from pneumatic_ctrl.control.controllers.dispatch import (controller_law, engine_key, load_states,
+                                                         state_count, store_states)
+from pneumatic_ctrl.core.errors import SimulationInterrupted
 from pneumatic_ctrl.core.jit import jit, jit_inline
-from pneumatic_ctrl.loop.closed_loop import recorded_signals
-from pneumatic_ctrl.control.controllers.dispatch import controller_law, load_states, state_count, store_states
+from pneumatic_ctrl.loop.result import SimulationResult, failed_state
+from pneumatic_ctrl.loop.signals import recorded_signals
+from pneumatic_ctrl.plant.limits import VIOLATIONS, SimulationError
 from pneumatic_ctrl.engines.plant_side import (AF, AIR, N_PLANT_SIDE, P1, P2, V, VF, Y, YF, Z, plant_mechanics,
                          plant_side_rates, rk4_stage, rk4_update, step_outcome)
 from pneumatic_ctrl.loop.references import TABLE, reference_at
 
-__all__ = ["run_rk4", "n_columns", "reference_sample", "load_sample"]
+__all__ = ["run", "run_rk4", "n_columns", "reference_sample", "load_sample", "CHUNK_STEPS"]
 
 #: Index of the controller's first state: after the plant, the filters and the spool.
 _CONTROLLER = N_PLANT_SIDE
@@ -195,3 +199,69 @@ def run_rk4(name, x0, dt, first_step, n_steps, total_steps, decimate, gains, fil
     for i in range(n):
         x_end[i] = x[i]
     return rows, saturated_steps, contact_steps, -1, 0
+
+
+#: Steps the compiled engine integrates per call: 20 s of the paper's run, about 0.1 s
+#: of computing, so that a Ctrl-C is honoured that soon and keeps the run so far.
+CHUNK_STEPS = 200_000
+
+
+def run(loop, progress=None) -> SimulationResult:
+    """Run a prepared continuous loop (:func:`~pneumatic_ctrl.loop.prepared.prepare`).
+
+    ``progress`` is called with the fraction of ``t_final`` done after each
+    chunk of :data:`CHUNK_STEPS` steps. Raises
+    :class:`~pneumatic_ctrl.plant.limits.SimulationError` (with the run so
+    far) when the state fails, :class:`~pneumatic_ctrl.core.errors.SimulationInterrupted`
+    on Ctrl-C.
+    """
+    import time
+
+    name, dt, n_steps = loop.scenario.controller, loop.dt, loop.n_steps
+    signals = loop.signals
+
+    def _result(recorded, saturated_steps, wall, contact_steps):
+        return SimulationResult(
+            scenario=loop.scenario, engine="fast", dt=dt, n_steps=n_steps,
+            decimate=loop.decimate, t=recorded[:, 0].copy(),
+            signals={s: recorded[:, i + 1].copy() for i, s in enumerate(signals)},
+            saturated_steps=int(saturated_steps), sim_wall_s=wall,
+            end_stop_steps=int(contact_steps), reference=loop.reference,
+            model_mismatch=loop.model_mismatch, gains=loop.gains)
+
+    columns = n_columns(name)
+    out = np.empty((loop.times.size, columns))
+    x0 = loop.x0
+    x_end = np.empty(x0.size)
+    key = engine_key(name)
+    ref_prm, ref_table, load_table = loop.inputs
+    fixed = (loop.decimate, loop.gains, loop.scenario.analog_filters, loop.filter_coefficients,
+             loop.reference.kind, ref_prm, ref_table, load_table,
+             loop.scenario.load_feedforward, loop.plant, loop.controller_plant,
+             loop.friction_code)
+    # One step first, so that compiling (or loading from the disk cache) is not timed.
+    run_rk4(key, x0, dt, 0, 1, 1, *fixed, np.empty((2, columns)), 0, np.empty(x0.size))
+    # In chunks of simulated time: between two, Python sees a Ctrl-C, and the run so far
+    # is kept; the arithmetic is the same as in one call.
+    rows, saturated_steps, contact_steps, failed, code = 0, 0, 0, -1, 0
+    x, step, wall = x0, 0, 0.0
+    try:
+        while step < n_steps and failed < 0:
+            chunk = min(CHUNK_STEPS, n_steps - step)
+            start = time.perf_counter()
+            rows, sat, contact, failed, code = run_rk4(key, x, dt, step, chunk, n_steps, *fixed,
+                                                       out, rows, x_end)
+            wall += time.perf_counter() - start
+            saturated_steps += sat
+            contact_steps += contact
+            x, step = x_end.copy(), step + chunk
+            if progress is not None and step < n_steps:
+                progress(step / n_steps)
+    except KeyboardInterrupt:
+        raise SimulationInterrupted(step * dt, _result(out[:rows], saturated_steps, wall,
+                                                       contact_steps)) from None
+    result = _result(out[:rows], saturated_steps, wall, contact_steps)
+    if failed >= 0:
+        raise SimulationError(VIOLATIONS[code], (failed + 1) * dt,
+                              failed_state(x_end, loop.layout), result)
+    return result

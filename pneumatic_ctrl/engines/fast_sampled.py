@@ -22,29 +22,25 @@ import math
 import numba
 import numpy as np
 
+from pneumatic_ctrl.core.errors import SimulationInterrupted
 from pneumatic_ctrl.core.jit import jit, jit_inline
-from pneumatic_ctrl.control.controllers.dispatch import state_count, store_states
-from pneumatic_ctrl.engines.fast import load_sample, reference_sample
+from pneumatic_ctrl.loop.prepared import HOLD_FIELDS
+from pneumatic_ctrl.loop.result import SimulationResult
+from pneumatic_ctrl.loop.signals import recorded_signals
+from pneumatic_ctrl.plant.cylinder import PLANT_STATES
+from pneumatic_ctrl.plant.limits import VIOLATIONS, SimulationError
+from pneumatic_ctrl.control.controllers import get_controller
+from pneumatic_ctrl.control.controllers.dispatch import engine_key, store_states
+from pneumatic_ctrl.engines.fast import load_sample, n_columns, reference_sample
 from pneumatic_ctrl.engines.plant_side import (AF, AIR, N_PLANT_SIDE, P1, P2, V, VF, Y, YF, Z, plant_mechanics,
                          plant_side_rates, rk4_stage, rk4_update, step_outcome)
 from pneumatic_ctrl.control.sampled_controller import controller_sample
 from pneumatic_ctrl.plant.sensors import sense
 
-__all__ = ["run_sampled", "HOLD_FIELDS", "hold_size"]
+__all__ = ["run", "run_sampled", "CHUNK_SAMPLES"]
 
-#: What the loop holds between samples, before the controller's outputs and states:
-#: the voltage at the valve and whether it was clipped, the voltage on its way (the
-#: delay) and its flag, the estimates the law used.
-HOLD_FIELDS = ("u", "saturated", "u_next", "saturated_next", "y_hat", "v_hat", "a_hat")
-_U, _SAT, _U_NEXT, _SAT_NEXT, _EST = 0, 1, 2, 3, 4
+_U, _SAT, _U_NEXT, _SAT_NEXT, _EST = 0, 1, 2, 3, 4   # indices of HOLD_FIELDS
 _OUTS = len(HOLD_FIELDS)
-
-
-def hold_size(controller: str) -> int:
-    """Length of the ``hold`` vector for ``controller``."""
-    from pneumatic_ctrl.control.controllers import get_controller
-    spec = get_controller(controller)
-    return _OUTS + len(spec.outputs) + len(spec.states)
 
 
 @jit_inline
@@ -180,3 +176,75 @@ def run_sampled(name, x0, xc0, xe0, hold0, dt, ns, n_delay, first_sample, n_samp
     xe_end[:] = xe
     hold_end[:] = hold
     return rows, saturated_steps, contact_steps, -1, 0
+
+
+#: Samples the compiled engine integrates per call: about 20 s of the paper's run at 1 ms,
+#: so that a Ctrl-C is honoured within a fraction of a second and keeps the run so far.
+CHUNK_SAMPLES = 20_000
+
+
+def run(loop, progress=None) -> SimulationResult:
+    """Run a prepared sampled loop (:func:`~pneumatic_ctrl.loop.prepared.prepare`) compiled.
+
+    ``progress`` is called with the fraction done after each chunk of
+    :data:`CHUNK_SAMPLES` samples. Raises
+    :class:`~pneumatic_ctrl.plant.limits.SimulationError` with the run so far
+    when the state fails.
+    """
+    import dataclasses
+    import time
+
+    scenario, setup, dt, n_steps = loop.scenario, loop.sampled, loop.dt, loop.n_steps
+    name = scenario.controller
+    spec = get_controller(name)
+    columns = n_columns(name)
+    out = np.empty((loop.times.size, columns))
+    ref_prm, ref_table, load_table = loop.inputs
+    x = loop.x0[:loop.x0.size - len(spec.states)].copy()
+    xc, xe, hold = setup.xc0.copy(), setup.xe0.copy(), setup.hold0.copy()
+    ends = [np.empty(a.size) for a in (x, xc, xe, hold)]
+    key = engine_key(name)
+    fixed = (loop.decimate, loop.gains, setup.estimator.code, setup.est_prm,
+             setup.estimator.analog_filters, loop.filter_coefficients, loop.reference.kind,
+             ref_prm, ref_table, load_table, scenario.load_feedforward, setup.sensors,
+             setup.noise, loop.plant, loop.controller_plant, loop.friction_code)
+
+    def call(first, count, total, out_, row):
+        return run_sampled(key, x, xc, xe, hold, dt, setup.ns, setup.n_delay, first, count,
+                           total, *fixed, out_, row, *ends)
+
+    # one sample first, so that compiling (or loading from the disk cache) is not timed
+    call(0, 1, min(setup.ns, n_steps), np.empty((setup.ns + 2, columns)), 0)
+    rows = saturated = contact = 0
+    failed, code, k, wall = -1, 0, 0, 0.0
+    signals = recorded_signals(name)
+
+    def _partial():
+        return SimulationResult(
+            scenario=scenario, engine="fast", dt=dt, n_steps=n_steps, decimate=loop.decimate,
+            t=out[:rows, 0].copy(),
+            signals={s: out[:rows, i + 1].copy() for i, s in enumerate(signals)},
+            saturated_steps=int(saturated), sim_wall_s=wall, end_stop_steps=int(contact),
+            reference=loop.reference, model_mismatch=loop.model_mismatch, gains=loop.gains,
+            sensors=dataclasses.asdict(loop.bench.sensors))
+
+    try:
+        while k < setup.n_samples and failed < 0:
+            chunk = min(CHUNK_SAMPLES, setup.n_samples - k)
+            t0 = time.perf_counter()
+            rows, sat, cont, failed, code = call(k, chunk, n_steps, out, rows)
+            wall += time.perf_counter() - t0
+            saturated += sat
+            contact += cont
+            x, xc, xe, hold = (e.copy() for e in ends)
+            k += chunk
+            if progress is not None and k < setup.n_samples:
+                progress(k / setup.n_samples)
+    except KeyboardInterrupt:
+        raise SimulationInterrupted(k * setup.ns * dt, _partial()) from None
+    res = _partial()
+    if failed >= 0:
+        state = {s.name: float(v) for s, v in zip(PLANT_STATES, x)}
+        state.update({s.name: float(v) for s, v in zip(spec.states, xc)})
+        raise SimulationError(VIOLATIONS[code], (failed + 1) * dt, state, res)
+    return res

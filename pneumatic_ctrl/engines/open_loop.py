@@ -196,7 +196,7 @@ class OpenLoopRun:
 
     def save(self, path) -> None:
         """Write ``t`` and the signals to ``.csv`` (units in the header) or ``.npz``."""
-        from pneumatic_ctrl.engines.simulate import save_signals
+        from pneumatic_ctrl.loop.result import save_signals
         save_signals(path, {"t": self.t, **self.signals}, {"t": "s", **dict(OPEN_LOOP_SIGNALS)})
 
 
@@ -208,7 +208,7 @@ def initial_plant_side(bench, y0=None, p1=None, p2=None, u0=0.0, v0=0.0,
     given. The spool (when the bench has one) starts at the first voltage
     ``u0`` [V], as after a long hold of it; the filters' states stay at rest.
     """
-    from pneumatic_ctrl.loop.closed_loop import initial_state
+    from pneumatic_ctrl.loop.prepared import initial_state
     x0 = initial_state(bench, "fl-df", y0=y0)[:N_PLANT_SIDE].copy()
     if p1 is not None:
         x0[P1] = p1
@@ -255,7 +255,7 @@ def simulate_open_loop(bench, t, u, *, dt: float = 1e-4, decimate: int = 1, y0=N
 
     if not (isinstance(decimate, int) and not isinstance(decimate, bool) and decimate >= 1):
         raise ValueError(f"decimate = {decimate!r}: must be an integer >= 1")
-    from pneumatic_ctrl.engines.simulate import MAX_RECORD_BYTES
+    from pneumatic_ctrl.loop.prepared import MAX_RECORD_BYTES
     u_max = bench.valve.u_max
     top = float(np.max(np.abs(u)))
     if top > u_max * (1 + 1e-9):

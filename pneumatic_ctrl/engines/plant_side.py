@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 from pneumatic_ctrl.core.jit import jit, jit_inline
-from pneumatic_ctrl.loop.closed_loop import plant_side_blocks
+from pneumatic_ctrl.loop.signals import plant_side_blocks
 from pneumatic_ctrl.plant.cylinder import mechanics, pneumatics, with_varying_load
 from pneumatic_ctrl.plant.filters import FILTERED_SIGNALS
 from pneumatic_ctrl.core.layout import LoopLayout

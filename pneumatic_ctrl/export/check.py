@@ -119,9 +119,9 @@ def closed_loop_with(controller, bench, reference, t_final: float, sample_time: 
     from pneumatic_ctrl.engines.open_loop import initial_plant_side, plant_step
     from pneumatic_ctrl.plant.packed import pack
     from pneumatic_ctrl.engines.plant_side import N_PLANT_SIDE, P1, P2, Y
-    from pneumatic_ctrl.engines.hybrid import sample_steps
+    from pneumatic_ctrl.loop.prepared import sample_steps
     from pneumatic_ctrl.plant.sensors import noise_table, pack_sensors, sense
-    from pneumatic_ctrl.engines.simulate import time_grid
+    from pneumatic_ctrl.loop.prepared import time_grid
 
     ns = sample_steps(sample_time, dt)
     n_steps, _ = time_grid(t_final, dt, 1)

@@ -19,14 +19,12 @@ import numpy as np
 
 from pneumatic_ctrl import __version__
 from pneumatic_ctrl.export.constants import BakedBench, Constant, constant_lines
+from pneumatic_ctrl.export.files import C_FLAGS, write_files
 from pneumatic_ctrl.export.translate import BENCH, NotTranslatable, Translator, array, const, scalar, unavailable
 
 __all__ = ["ControllerExport", "export_controller", "exportable_estimators",
            "check_estimator", "C_FLAGS", "STEP_INPUTS"]
 
-#: Flags the generated C is compiled with so that it computes what numba computes:
-#: no fused multiply-add (numba does not contract), no fast-math reassociation.
-C_FLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math")
 
 #: The step's inputs after the state: the readings and the reference, with units.
 STEP_INPUTS = (("y", "m", "position read by the encoder"),
@@ -74,7 +72,6 @@ class ControllerExport:
 
     def write(self, out_dir, force: bool = False) -> list:
         """Write the files into ``out_dir`` (created); refuse a non-empty one unless ``force``."""
-        from pneumatic_ctrl.export.files import write_files
         return write_files(out_dir, self.files, force)
 
 
@@ -124,12 +121,12 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
         For an estimator or controller that cannot be exported, a sample time
         the design does not support, or a bad name.
     """
-    from pneumatic_ctrl.loop.closed_loop import Scenario
+    from pneumatic_ctrl.loop.scenario import Scenario
     from pneumatic_ctrl.control.controllers import get_controller
     from pneumatic_ctrl.plant.equilibrium import operating_point
     from pneumatic_ctrl.plant.limits import rk4_bristle_dt_limit
     from pneumatic_ctrl.control.sampled_controller import controller_sample
-    from pneumatic_ctrl.engines.hybrid import prepare, sample_steps
+    from pneumatic_ctrl.loop.prepared import sample_steps, sampled_setup
     from pneumatic_ctrl.export.resolve import resolve
 
     ctrl = get_controller(controller)
@@ -159,7 +156,7 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
     _check_sampling_of_poles(ctrl, bench, spec, gains, sample_time)
     # the estimator's design and the states at rest as a sampled simulation sets them up
     try:
-        setup = prepare(bench, bench, scenario, dt, ns)
+        setup = sampled_setup(scenario, bench, op, op, dt, ns, bench.sensors)
     except ValueError as exc:
         raise ValueError(f"{exc} (designed at sample_time = {sample_time!r} s)") from None
     settings = est.check_settings(estimator_settings)

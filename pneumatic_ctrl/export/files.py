@@ -14,7 +14,11 @@ import subprocess
 from pathlib import Path
 
 __all__ = ["write_files", "check_out_dir", "check_out_file", "find_compiler", "compile_shared",
-           "CompilerMissing"]
+           "CompilerMissing", "C_FLAGS"]
+
+#: Flags the generated C is compiled with so that it computes what numba computes:
+#: no fused multiply-add (numba does not contract), no fast-math reassociation.
+C_FLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math")
 
 
 class CompilerMissing(RuntimeError):
@@ -89,7 +93,6 @@ def compile_shared(sources, output, flags=(), include=()) -> Path:
     RuntimeError
         With the compiler's messages when it fails.
     """
-    from pneumatic_ctrl.export.controller import C_FLAGS
     cmd = [find_compiler(), *C_FLAGS, "-Wall", "-Werror=implicit-function-declaration",
            "-fPIC", "-shared", *flags, *(f"-I{d}" for d in include),
            *(str(s) for s in sources), "-o", str(output), "-lm"]

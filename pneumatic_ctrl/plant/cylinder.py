@@ -37,7 +37,6 @@ __all__ = [
     "PLANT_OUTPUTS",
     "PLANT_INPUTS",
     "with_varying_load",
-    "initial_state",
     "rest_state",
 ]
 
@@ -56,18 +55,6 @@ PLANT_OUTPUTS = ("y", "v", "a", "p1", "p2", "F", "q1", "q2", "q_supply", "F_load
 #: The plant's inputs: the spool's voltage [V] and the time-varying external force [N].
 PLANT_INPUTS = ("u", "F_var")
 _FRICTION_MODELS = {"original": ORIGINAL, "continuous": CONTINUOUS}
-
-
-def initial_state(bench: Bench, y0: float | None = None) -> tuple:
-    """The plant at rest at ``y0`` [m] (default ``L/2``), at the rest pressures, ``z = 0``.
-
-    The pressures are :func:`pneumatic_ctrl.plant.equilibrium.operating_point`'s:
-    the ones that hold the load (both ``p0`` for the paper's bench). In the
-    order of :data:`PLANT_STATES`.
-    """
-    from pneumatic_ctrl.plant.equilibrium import operating_point
-    return rest_state(operating_point(bench, bench.cylinder.L / 2 if y0 is None
-                                      else float(y0), inside=False))
 
 
 def rest_state(op) -> tuple:
@@ -209,7 +196,7 @@ def friction_model_code(friction: str) -> int:
             f"friction = {friction!r}: must be one of {sorted(_FRICTION_MODELS)}") from None
 
 
-def cylinder_block(bench: Bench, *, friction: str = "continuous", name: str = "plant"):
+def cylinder_block(bench: Bench, *, friction: str = "continuous", name: str = "plant", c=None):
     """The cylinder, valve and friction as a :class:`control.NonlinearIOSystem`.
 
     Parameters
@@ -242,7 +229,7 @@ def cylinder_block(bench: Bench, *, friction: str = "continuous", name: str = "p
     >>> plant.input_labels
     ['u', 'F_var']
     """
-    c = pack(bench)
+    c = pack(bench) if c is None else c    # c: the bench packed, if the caller has it
     code = friction_model_code(friction)
 
     def updfcn(t, x, u, params):

@@ -91,21 +91,22 @@ def rk4_spool_dt_limit(valve) -> float:
     return RK4_REAL_AXIS_LIMIT / (w * (zeta + math.sqrt(zeta * zeta - 1.0)))
 
 
-def valve_speed_limit(bench) -> float:
+def valve_speed_limit(bench, *, c=None, op=None) -> float:
     """Fastest steady piston speed [m/s] the valve can feed, at rest pressures and full opening.
 
     A chamber of area ``A_i`` held at pressure p while the piston moves at v
     needs the mass flow ``p A_i v / (R T)`` (Eq. 1 with ``dp/dt = 0``); the
     valve gives at most its flow at full opening. The limit is the smallest
     of the four processes (each chamber filling and exhausting) at the rest
-    pressures of :func:`~pneumatic_ctrl.plant.equilibrium.operating_point`.
+    pressures of :func:`~pneumatic_ctrl.plant.equilibrium.operating_point`
+    (``op``, at mid-stroke; derived unless given, as ``c``, the packed bench).
     """
     from pneumatic_ctrl.plant.equilibrium import operating_point
     from pneumatic_ctrl.plant.packed import pack
     from pneumatic_ctrl.plant.valve import valve_flows
 
-    c = pack(bench)
-    op = operating_point(bench)
+    c = pack(bench) if c is None else c
+    op = operating_point(bench) if op is None else op
     speeds = []
     for u in (c.u_max, -c.u_max):
         q1, q2 = valve_flows(u, op.p1, op.p2, c)

@@ -46,12 +46,12 @@ def spool_output(x_s, u, c):
     return x_s
 
 
-def spool_block(bench, name: str = "spool"):
+def spool_block(bench, name: str = "spool", c=None):
     """The spool as a :class:`control.NonlinearIOSystem`: input ``u`` [V], output ``u_valve`` [V]."""
     import numpy as np
 
     from pneumatic_ctrl.plant.packed import pack
-    c = pack(bench)
+    c = pack(bench) if c is None else c    # c: the bench packed, if the caller has it
 
     def updfcn(t, x, u, params):
         return np.array(spool_rates(x[0], x[1], float(u[0]), c))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import statistics
 
-from pneumatic_ctrl.loop.closed_loop import Scenario
+from pneumatic_ctrl.loop.scenario import Scenario
 from pneumatic_ctrl.plant.paper import paper_bench
 from pneumatic_ctrl.engines.simulate import simulate
 
@@ -171,10 +171,10 @@ def run_montecarlo_benchmark(*, runs: int = 1000, workers: int = 2, repeat: int 
 
     from pneumatic_ctrl.studies.montecarlo.runs import draw_values, run_values
     from pneumatic_ctrl.studies.montecarlo.spec import build_scenario, spec_from_dict
-    from pneumatic_ctrl.studies.montecarlo.study import _warm, run_montecarlo
+    from pneumatic_ctrl.studies.montecarlo.study import warm, run_montecarlo
     spec = spec_from_dict(_MONTECARLO_SPEC, source="benchmark")
     scenario = build_scenario(spec.scenario)
-    _warm(spec, scenario)
+    warm(spec, scenario)
     axes = [(d.paths, d.is_scale) for d in spec.plant]
     single = []
     for i in range(repeat):

@@ -132,7 +132,7 @@ def study_estimators(out_dir, *, bench=None, settings: StudySettings = STUDY_DEF
         ``verdicts`` (per controller: the best realistic estimator and its
         ratios) and ``wall_s``.
     """
-    from pneumatic_ctrl.loop.closed_loop import Scenario
+    from pneumatic_ctrl.loop.scenario import Scenario
     from pneumatic_ctrl.control.controllers import CONTROLLERS, get_controller
     from pneumatic_ctrl.control.estimators import ESTIMATORS
     from pneumatic_ctrl.plant.paper import paper_bench

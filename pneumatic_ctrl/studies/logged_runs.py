@@ -146,7 +146,7 @@ def excitation_run(bench, *, duration=None, seed: int = 0, noise_pressure=None,
     seed : int
         Seed of the moves and of the sensor noise.
     """
-    from pneumatic_ctrl.loop.closed_loop import Scenario
+    from pneumatic_ctrl.loop.scenario import Scenario
     from pneumatic_ctrl.plant.params import Sensors
     from pneumatic_ctrl.engines.simulate import simulate
 

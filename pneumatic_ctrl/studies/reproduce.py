@@ -21,7 +21,7 @@ from pathlib import Path
 
 
 from pneumatic_ctrl.plant.bench_io import write_text_atomic
-from pneumatic_ctrl.loop.closed_loop import Scenario
+from pneumatic_ctrl.loop.scenario import Scenario
 from pneumatic_ctrl.plant.paper import paper_bench
 from pneumatic_ctrl.loop.references import paper_sine
 from pneumatic_ctrl.engines.simulate import simulate

@@ -16,7 +16,7 @@ CONTROLLER_INPUTS = ("y_m", "v_m", "a_m", "p1", "p2", "yd", "vd", "ad", "jd", "l
 CONTROLLER_SIGNALS = ("u", "saturated")
 
 
-def controller_block(name: str, bench, gains, *, block_name: str = "controller"):
+def controller_block(name: str, bench, gains, *, block_name: str = "controller", c=None):
     """A registered controller as a :class:`control.NonlinearIOSystem`.
 
     Parameters
@@ -40,7 +40,7 @@ def controller_block(name: str, bench, gains, *, block_name: str = "controller")
     from pneumatic_ctrl.control.controllers import get_controller
 
     spec = get_controller(name)
-    c = pack(bench)
+    c = pack(bench) if c is None else c    # c: the bench packed, if the caller has it
     g = spec.check_gains(gains)
     law = spec.law
 

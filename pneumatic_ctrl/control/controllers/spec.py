@@ -58,11 +58,6 @@ def check_spec(spec) -> None:
             raise ValueError(f"{type(spec).__name__}.{f.name} = {value!r}: {rule}")
 
 
-def _recorded(name):
-    from pneumatic_ctrl.loop.closed_loop import recorded_signals
-    return recorded_signals(name)
-
-
 @dataclass(frozen=True)
 class FLSpec:
     """Specification of the FL error dynamics (Sec. 5), shared by FL-DF, FL-PD and PVA.
@@ -195,7 +190,6 @@ class ControllerSpec:
             "name": self.name, "label": self.label, "description": self.description,
             "gains": signals(self.gains), "gain_sets": list(self.gain_sets),
             "states": signals(self.states), "outputs": signals(self.outputs),
-            "recorded_signals": list(_recorded(self.name)),
             "design_spec": {f.name: {"default": getattr(spec, f.name), "unit": f.metadata["unit"],
                                      "doc": f.metadata["doc"],
                                      "provenance": f.metadata["provenance"]}

@@ -48,7 +48,7 @@ def batch_size(runs: int, workers: int) -> int:
     return max(1, min(MAX_BATCH, math.ceil(runs / (4 * max(workers, 1)))))
 
 
-def _warm(spec, scenario):
+def warm(spec, scenario):
     """Compile (or load from the disk cache) the scenario's engine: one short run."""
     import warnings
 
@@ -107,7 +107,7 @@ def _execute(spec, scenario, axes, items, out, *, workers, scheduler, batch, pro
     out.mkdir(parents=True, exist_ok=True)
     n = extra["runs"]
     start = time.perf_counter()
-    _warm(spec, scenario)
+    warm(spec, scenario)
     warm_s = time.perf_counter() - start
     n_workers = 1 if (workers <= 1 and not scheduler) else workers
     size = batch or batch_size(n, n_workers)
@@ -132,7 +132,7 @@ def _execute(spec, scenario, axes, items, out, *, workers, scheduler, batch, pro
             # each worker loads the compiled engine from the disk cache the parent's warm
             # run filled: start-up too, not runs
             t1 = time.perf_counter()
-            client.run(_warm, spec, scenario)
+            client.run(warm, spec, scenario)
             startup += connect_s + time.perf_counter() - t1
             t0 = time.perf_counter()
             results = executors.run_on_dask(batches(), run_batch, client)

@@ -1,0 +1,422 @@
+"""A run prepared once: everything an engine needs, derived from the benches and the scenario.
+
+:func:`prepare` applies the scenario's mismatch, packs both benches, solves
+the rest state, checks the reference against the stroke and the valve,
+designs the gains, tabulates the reference and the load, lays out the states
+and their initial values, builds the time grid, and, for a sampled
+controller, designs the estimator and draws the noise. Every check of a run's
+validity is made here, and the warnings are returned, not printed. The result,
+a frozen :class:`PreparedLoop`, is what every engine runs
+(:mod:`pneumatic_ctrl.engines`); studies that vary one thing prepare once and
+replace only that.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from pneumatic_ctrl.control.controllers import get_controller
+from pneumatic_ctrl.control.estimators import MAX_STATES, get_estimator
+from pneumatic_ctrl.loop.references import TABLE, MoveReference
+from pneumatic_ctrl.loop.scenario import Scenario
+from pneumatic_ctrl.loop.signals import loop_layout, recorded_signals
+from pneumatic_ctrl.plant.cylinder import PLANT_STATES, friction_model_code, rest_state
+from pneumatic_ctrl.plant.equilibrium import OperatingPoint, operating_point
+from pneumatic_ctrl.plant.filters import (FILTERED_SIGNALS, butterworth2_matrices, cutoffs,
+                                          filter_initial_state)
+from pneumatic_ctrl.plant.limits import (RK4_REAL_AXIS_LIMIT, rk4_bristle_dt_limit,
+                                         rk4_spool_dt_limit)
+from pneumatic_ctrl.plant.packed import PlantConst, pack
+from pneumatic_ctrl.plant.params import Bench
+from pneumatic_ctrl.plant.sensors import noise_table, pack_sensors
+
+__all__ = ["ENGINES", "MAX_RECORD_BYTES", "HOLD_FIELDS", "PreparedLoop", "SampledSetup",
+           "prepare", "controller_gains", "bench_at_start", "initial_state", "step_count",
+           "time_grid", "sample_steps", "delay_steps", "hold_size", "check_memory",
+           "filter_coefficients", "input_tables", "sampled_setup"]
+
+#: The engines a loop can be prepared for (:data:`pneumatic_ctrl.engines.simulate.RUNNERS`).
+ENGINES = ("fast", "iosys")
+
+#: Largest memory [bytes] the recorded signals of one run may take: 2 GiB (assumed: a
+#: tenth of a 24 GiB machine, so that a process pool of a few runs still fits).
+MAX_RECORD_BYTES = 2 * 2**30
+
+#: What a sampled loop holds between samples besides the controller's outputs and states:
+#: the voltage applied and the next one (with their saturation flags, for the delay), and
+#: the estimates the law used at the last sample.
+HOLD_FIELDS = ("u", "saturated", "u_next", "saturated_next", "y_hat", "v_hat", "a_hat")
+
+
+def hold_size(controller: str) -> int:
+    """Length of the held record of ``controller``: :data:`HOLD_FIELDS`, its outputs, its states."""
+    spec = get_controller(controller)
+    return len(HOLD_FIELDS) + len(spec.outputs) + len(spec.states)
+
+
+def step_count(t_final: float, dt: float, decimate: int) -> int:
+    """Steps of ``dt`` that cover ``t_final``, after checking the three values."""
+    for name, value in (("t_final", t_final), ("dt", dt)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} = {value!r}: must be positive and finite")
+    if dt > t_final:
+        raise ValueError(f"dt = {dt!r}: must not exceed t_final = {t_final!r}")
+    if not (isinstance(decimate, int) and not isinstance(decimate, bool) and decimate >= 1):
+        raise ValueError(f"decimate = {decimate!r}: must be an integer >= 1")
+    return int(math.ceil(t_final / dt - 1e-9))
+
+
+def time_grid(t_final: float, dt: float, decimate: int):
+    """``(n_steps, times)``: steps of ``dt`` covering ``t_final``, and the recorded times."""
+    n_steps = step_count(t_final, dt, decimate)
+    recorded = np.arange(0, n_steps, decimate)
+    times = np.append(recorded * dt, n_steps * dt)
+    return n_steps, times
+
+
+def sample_steps(ts: float, dt: float) -> int:
+    """Steps of ``dt`` in a sample ``ts``; ValueError naming the nearest multiples otherwise."""
+    ns = round(ts / dt)
+    if ns < 1 or abs(ns * dt - ts) > 1e-9 * ts:
+        low = max(math.floor(ts / dt), 1) * dt
+        high = max(math.ceil(ts / dt), 1) * dt
+        nearest = f"{low:.6g}" if low == high else f"{low:.6g} or {high:.6g}"
+        raise ValueError(f"sample_time = {ts!r}: must be a multiple of dt = {dt!r} s (nearest: "
+                         f"{nearest} s)")
+    return int(ns)
+
+
+def delay_steps(delay: float, dt: float) -> int:
+    """Steps of ``dt`` in the computation delay; ValueError if it is not a multiple."""
+    m = round(delay / dt)
+    if abs(m * dt - delay) > 1e-9 * max(delay, dt):
+        raise ValueError(f"delay = {delay!r}: must be a multiple of dt = {dt!r} s (nearest: "
+                         f"{math.floor(delay / dt) * dt:.6g} or {math.ceil(delay / dt) * dt:.6g}"
+                         " s)")
+    return int(m)
+
+
+def check_memory(engine, n_states, columns, n_steps, dt, decimate) -> None:
+    """Refuse a recording larger than :data:`MAX_RECORD_BYTES`, saying what would fit.
+
+    Checked before anything of the run's size is allocated.
+    """
+    # the iosys engine also keeps every state on the grid
+    per_row = 8 * (columns + (n_states if engine == "iosys" else 0))
+    rows = (n_steps - 1) // decimate + 2
+    need = per_row * rows
+    if need <= MAX_RECORD_BYTES:
+        return
+    fit = int(math.ceil(n_steps / max(MAX_RECORD_BYTES // per_row - 2, 1)))
+    fit = max(fit, decimate + 1)
+    raise ValueError(f"t_final = {n_steps * dt:g} s with decimate = {decimate} records "
+                     f"{rows} samples of {per_row // 8} values, {need / 2**30:.3g} GiB, "
+                     f"above the {MAX_RECORD_BYTES / 2**30:g} GiB a run may take: record every "
+                     f"{fit}-th step (--decimate {fit}) or simulate less")
+
+
+def controller_gains(bench, scenario: Scenario) -> tuple:
+    """The gains of the scenario's controller, designed for ``bench`` (the controller's model)."""
+    return get_controller(scenario.controller).design_gains(bench, scenario.spec,
+                                                            scenario.gain_set)
+
+
+def bench_at_start(bench, load=None):
+    """``bench`` with the load profile's force at ``t = 0`` added to its constant load.
+
+    The run starts at rest holding that total; a profile the cylinder cannot
+    hold at ``t = 0`` is refused, naming the force.
+    """
+    if load is None:
+        return bench
+    F0 = load(0.0)[0]
+    try:
+        return bench.replace(load=dataclasses.replace(bench.load, F_ext=bench.load.F_ext + F0))
+    except ValueError as exc:
+        raise ValueError(f"load profile at t = 0 ({F0:.6g} N): {exc}") from None
+
+
+def initial_state(bench, controller: str = "fl-df", filters: bool = True,
+                  y0: float | None = None, spool: bool = True, *,
+                  op: OperatingPoint | None = None) -> np.ndarray:
+    """Initial state in the order of :func:`~pneumatic_ctrl.loop.signals.loop_layout`.
+
+    The plant at rest at ``y0`` (default ``L/2``) at the pressures that hold
+    its load (``op``, :func:`~pneumatic_ctrl.plant.equilibrium.operating_point`
+    of ``bench`` at ``y0`` unless given), each filter at rest on its initial
+    input, the spool at the rest voltage, the controller's states at their
+    declared initial values.
+    """
+    if op is None:
+        op = operating_point(bench, bench.cylinder.L / 2 if y0 is None else float(y0),
+                             inside=False)
+    plant = rest_state(op)
+    by_signal = dict(zip((s.name for s in PLANT_STATES), plant))
+    values = list(plant)
+    if filters:
+        for name, _, _ in FILTERED_SIGNALS:
+            # the acceleration is not a state: at rest it is zero
+            values += filter_initial_state(by_signal.get(name, 0.0))
+    if spool:
+        values += [op.u, 0.0]
+    values += [s.initial for s in get_controller(controller).states]
+    return np.array(values, dtype=float)
+
+
+def filter_coefficients(bench) -> tuple:
+    """``(A00, A01, A10, A11, B0, B1)`` of each filter, for the compiled engines."""
+    return tuple(tuple(float(v) for v in (*A.ravel(), *B.ravel()))
+                 for A, B, _, _ in (butterworth2_matrices(wc) for wc in cutoffs(bench.filters)))
+
+
+def _table_rows(reference, dt, n_steps):
+    """Half steps tabulated for a sampled reference or load: to just past its last sample.
+
+    Beyond it the reference holds at rest, and the engine repeats the last
+    row, so the table's size is bounded by the samples, not by ``t_final``.
+    """
+    return min(2 * n_steps + 1, int(math.ceil(2 * float(reference.t[-1]) / dt)) + 2)
+
+
+def input_tables(reference, load, dt, n_steps) -> tuple:
+    """``(ref_prm, ref_table, load_table)`` the compiled engines read the inputs from.
+
+    A sampled reference or a load profile is tabulated at every half step (to
+    just past its last sample); otherwise its table is one row, unused.
+    """
+    if reference.kind == TABLE:
+        ref_table = reference.table(np.arange(_table_rows(reference, dt, n_steps)) * (dt / 2))
+        ref_prm = (0.0, 0.0, 0.0, 0.0)
+    else:
+        ref_table, ref_prm = np.zeros((1, 4)), reference.params
+    if load is None:
+        load_table = np.zeros((1, 2))
+    else:
+        load_table = load.table(np.arange(_table_rows(load, dt, n_steps)) * (dt / 2))
+    return ref_prm, ref_table, load_table
+
+
+@dataclass(frozen=True, eq=False)
+class SampledSetup:
+    """What both engines need for a sampled run: sample counts, estimator, initial holds, noise."""
+
+    ns: int
+    n_delay: int
+    n_samples: int
+    estimator: object
+    est_prm: np.ndarray
+    xe0: np.ndarray
+    xc0: np.ndarray
+    hold0: np.ndarray
+    noise: np.ndarray
+    sensors: tuple
+
+
+@dataclass(frozen=True, eq=False)
+class PreparedLoop:
+    """One run, prepared: the benches, their packed records and every value derived from them.
+
+    Made by :func:`prepare`; the engines only read it. ``bench`` is the plant
+    (the scenario's mismatch applied), ``model`` what the controller believes;
+    ``plant`` and ``controller_plant`` are their packed records (the same
+    object when the benches are equal). ``x0`` is the initial state in the
+    order of :attr:`layout` (the compiled engines' full layout: filters and
+    spool always present, at rest when off); ``op`` the plant's rest state at
+    the start. ``sampled`` is None for a continuous controller. ``warnings``
+    are the messages a caller should show (:func:`pneumatic_ctrl.engines.simulate.simulate`
+    issues them as :class:`RuntimeWarning`).
+    """
+
+    scenario: Scenario
+    engine: str
+    bench: Bench
+    model: Bench
+    plant: PlantConst
+    controller_plant: PlantConst
+    dt: float
+    decimate: int
+    n_steps: int
+    times: np.ndarray
+    reference: object
+    gains: tuple
+    op: OperatingPoint
+    x0: np.ndarray
+    inputs: tuple
+    filter_coefficients: tuple
+    friction_code: int
+    sampled: SampledSetup | None
+    warnings: tuple
+    model_mismatch: bool
+
+    @property
+    def layout(self):
+        """The compiled engines' state layout (:func:`~pneumatic_ctrl.loop.signals.loop_layout`)."""
+        return loop_layout(self.scenario.controller)
+
+    @property
+    def signals(self) -> tuple:
+        """The recorded signals, in column order."""
+        return recorded_signals(self.scenario.controller)
+
+    @property
+    def spool(self) -> bool:
+        """Whether the plant has a spool model."""
+        return self.bench.valve.spool_order > 0
+
+
+def sampled_setup(scenario, model, plant_op, model_op, dt, n_steps, sensors) -> SampledSetup:
+    """The sample counts, the estimator's design and initial state, the noise.
+
+    The estimator is designed on ``model`` (the controller's bench and its
+    declared sensors) and starts from what the controller believes of the
+    rest state (``model_op``); the held voltage starts at the plant's.
+    """
+    ns = sample_steps(scenario.sample_time, dt)
+    n_delay = delay_steps(scenario.delay, dt)
+    n_samples = -(-n_steps // ns)
+    est = get_estimator(scenario.estimator_name)
+    settings = est.check_settings(scenario.estimator_settings)
+    est_prm = np.ascontiguousarray(est.design(model, ns * dt, settings), dtype=float)
+    xe0 = np.zeros(MAX_STATES)
+    xe0[:len(est.states)] = est.initial(model, model_op, est_prm)
+    spec = get_controller(scenario.controller)
+    xc0 = np.array([s.initial for s in spec.states], dtype=float)
+    hold0 = np.zeros(hold_size(scenario.controller))
+    hold0[[HOLD_FIELDS.index("u"), HOLD_FIELDS.index("u_next")]] = plant_op.u
+    hold0[HOLD_FIELDS.index("y_hat")] = plant_op.y
+    hold0[len(HOLD_FIELDS) + len(spec.outputs):] = xc0
+    return SampledSetup(ns, n_delay, n_samples, est, est_prm, xe0, xc0, hold0,
+                        noise_table(scenario.noise_seed, n_samples), pack_sensors(sensors))
+
+
+def _check_step(bench, model, scenario, reference, engine, dt, found):
+    """The fixed step against the RK4 bounds of the bristle and the spool; warnings to ``found``."""
+    # 1.5 x the reference's peak speed: room for the start-up transient's overshoot
+    v_max = 1.5 * reference.peak_speed(scenario.t_final)
+    if engine == "fast":
+        dt_limit = rk4_bristle_dt_limit(bench.friction, v_max)
+        if dt > dt_limit:
+            found.append(f"dt = {dt:g} s exceeds the RK4 stability bound {dt_limit:.3g} s of "
+                         f"the bristle state at speeds up to {v_max:.3g} m/s "
+                         f"(sigma0 |v| / F_C = {RK4_REAL_AXIS_LIMIT / dt_limit:.4g} 1/s): "
+                         "expect a runaway; use a smaller dt")
+        spool_dt = rk4_spool_dt_limit(bench.valve)
+        if dt > spool_dt:
+            raise ValueError(f"valve.bandwidth_hz = {bench.valve.bandwidth_hz!r}: the spool's "
+                             f"response is too fast for the fixed step dt = {dt:g} s (RK4 "
+                             f"is stable on it up to dt = {spool_dt:.3g} s); use a smaller dt "
+                             "or leave the spool out if it is that fast")
+    if not scenario.sampled:
+        return
+    est = get_estimator(scenario.estimator_name)
+    s = bench.sensors
+    if not est.reads_position and (s.quantization > 0 or s.noise_position > 0):
+        found.append(f"estimator {est.name!r} takes the true position: the encoder's "
+                     "quantization and noise play no part (the law still reads the "
+                     "pressure sensors); an estimator that reads it: "
+                     "differences, kalman, high-gain, levant")
+    if get_controller(scenario.controller).states:
+        # the controller's own states are integrated between samples in substeps of dt
+        dt_limit = rk4_bristle_dt_limit(model.friction, v_max)
+        if dt > dt_limit:
+            found.append(f"dt = {dt:g} s exceeds the RK4 stability bound {dt_limit:.3g} s of "
+                         f"the controller's observer state at speeds up to {v_max:.3g} m/s "
+                         "(it is integrated between samples in substeps of dt): expect a "
+                         "runaway of the observer; use a smaller dt")
+        if scenario.sample_time > scenario.t_final:
+            raise ValueError(f"sample_time = {scenario.sample_time!r}: exceeds t_final = "
+                             f"{scenario.t_final!r} s (the run would see one sample)")
+
+
+def prepare(bench, scenario: Scenario, controller_bench=None, *, engine: str = "fast",
+            dt: float = 1e-4, decimate: int = 10, gains=None) -> PreparedLoop:
+    """Every derivation of a run, once, and every check of its validity.
+
+    Parameters
+    ----------
+    bench : Bench
+        The plant (the scenario's ``mismatch`` is applied to it here).
+    scenario : Scenario
+    controller_bench : Bench, optional
+        What the controller believes; default ``bench``.
+    engine : {"fast", "iosys"}
+        The engine the loop is prepared for (the fixed step's stability is
+        checked for the fast one, the memory for the one given).
+    dt : float
+        Step [s] of the fast engine and spacing, with ``decimate``, of the
+        recorded samples.
+    decimate : int
+        Record every ``decimate``-th step.
+    gains : sequence of float, optional
+        Instead of those designed for the controller's bench.
+
+    Returns
+    -------
+    PreparedLoop
+
+    Raises
+    ------
+    ValueError
+        For a bad scenario or step, or a reference that leaves the stroke or
+        outruns the valve.
+    """
+    if engine not in ENGINES:
+        raise ValueError(f"engine = {engine!r}: must be one of {', '.join(ENGINES)}")
+    model = bench if controller_bench is None else controller_bench
+    for name, value in (("bench", bench), ("controller_bench", model)):
+        if not isinstance(value, Bench):
+            raise TypeError(f"{name} must be a Bench, got {type(value).__name__}")
+    if scenario.mismatch is not None:
+        from pneumatic_ctrl.plant.mismatch import apply_mismatch
+        bench = apply_mismatch(bench, scenario.mismatch)
+    if not scenario.sampled and not bench.sensors.ideal:
+        name, value = next((f.name, getattr(bench.sensors, f.name))
+                           for f in dataclasses.fields(bench.sensors)
+                           if getattr(bench.sensors, f.name) != 0.0)
+        raise ValueError(f"sensors.{name} = {value!r}: the sensors are read at the "
+                         "controller's samples: give a sample time (sample_time, "
+                         "--sample-time), or leave the sensors ideal")
+    spec = get_controller(scenario.controller)
+    name = spec.name
+    check_memory(engine, loop_layout(name).n_states, 1 + len(recorded_signals(name)),
+                 step_count(scenario.t_final, dt, decimate), dt, decimate)
+    n_steps, times = time_grid(scenario.t_final, dt, decimate)
+    mismatch = model != bench
+    plant = pack(bench)
+    controller_plant = pack(model) if mismatch else plant
+    start = bench_at_start(bench, scenario.load)
+    y0 = start.cylinder.L / 2 if scenario.y0 is None else float(scenario.y0)
+    op = operating_point(start, y0, inside=False) if 0.0 < y0 < start.cylinder.L else None
+    # the valve's speed limit is taken at mid-stroke on the bench's own load: op when that is
+    # where the run starts
+    at_mid = op if scenario.y0 is None and scenario.load is None else None
+    reference = scenario.reference_for(bench, c=plant, op=at_mid)
+    found = []
+    _check_step(bench, model, scenario, reference, engine, dt, found)
+    if isinstance(reference, MoveReference) and reference.t0 + reference.T > scenario.t_final:
+        found.append(f"the move ends at t = {reference.t0 + reference.T:g} s, after t_final = "
+                     f"{scenario.t_final:g} s: no settling to report")
+    if getattr(reference, "kind", None) == TABLE and reference.t[-1] < scenario.t_final:
+        found.append(f"the sampled reference ends at t = {reference.t[-1]:g} s, before "
+                     f"t_final = {scenario.t_final:g} s: it holds {float(reference.y[-1]):g} m "
+                     "at rest from there on")
+    gains = controller_gains(model, scenario) if gains is None else spec.check_gains(gains)
+    sampled = None
+    if scenario.sampled:
+        sample_steps(scenario.sample_time, dt)
+        model_start = bench_at_start(model, scenario.load) if mismatch else start
+        model_op = operating_point(model_start, y0, inside=False) if mismatch else op
+        sampled = sampled_setup(scenario, model, op, model_op, dt, n_steps, bench.sensors)
+    x0 = initial_state(start, name, y0=y0, op=op)
+    return PreparedLoop(
+        scenario=scenario, engine=engine, bench=bench, model=model, plant=plant,
+        controller_plant=controller_plant, dt=dt, decimate=decimate, n_steps=n_steps,
+        times=times, reference=reference, gains=gains, op=op, x0=x0,
+        inputs=input_tables(reference, scenario.load, dt, n_steps),
+        filter_coefficients=filter_coefficients(model),
+        friction_code=friction_model_code(scenario.friction), sampled=sampled,
+        warnings=tuple(found), model_mismatch=mismatch)
