@@ -1,0 +1,186 @@
+"""``pneumatic-ctrl bench``: the two engines timed side by side, or one goal's timing checked.
+
+The other timings (``--startup``, ``--sampled``, ``--identify``,
+``--montecarlo``) each check a goal the README states; one is run at a time.
+"""
+
+from __future__ import annotations
+
+from pneumatic_ctrl.commands.options import add_config, add_format, add_quiet
+from pneumatic_ctrl.commands.outputs import print_json, progress_stream
+from pneumatic_ctrl.commands.scenario_args import bench_from_args
+from pneumatic_ctrl.commands.usage import UsageError
+
+__all__ = ["SUMMARY", "add_parser", "run", "DEFAULT_REPEAT", "IDENTIFY_REPEAT"]
+
+#: The line ``pneumatic-ctrl --help`` lists (also in :data:`pneumatic_ctrl.cli.COMMANDS`).
+SUMMARY = "time the fast and the iosys engine side by side"
+
+#: Runs of each engine without --repeat.
+DEFAULT_REPEAT = 5
+#: Fits without --repeat for --identify (each fit takes seconds, not milliseconds).
+IDENTIFY_REPEAT = 3
+
+
+def add_parser(sub):
+    """Add the ``bench`` command and its options.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The top-level parser's commands.
+    """
+    p = sub.add_parser("bench", help=SUMMARY,
+                       description="Time both engines on the FL-DF case with filters, in one "
+                                   "run, and print the medians, their ratio and the fast "
+                                   "engine's real-time factor.")
+    p.add_argument("--t-final", type=float, default=10.0, metavar="S",
+                   help="simulated time per run [s] (default %(default)g)")
+    # None: the default depends on what is timed (see run)
+    p.add_argument("--repeat", type=int, default=None, metavar="N",
+                   help="runs of each engine; the median is reported (default "
+                        f"{DEFAULT_REPEAT})")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--startup", action="store_true",
+                       help="instead, time the command line's start-up against 'import "
+                            "numpy' (--help, params, a warm simulate) and check the goals")
+    which.add_argument("--sampled", action="store_true",
+                       help="instead, time FL-DF sampled at 1 ms with each estimator against "
+                            "the continuous FL-DF, and check the goal (at most 1.2x)")
+    which.add_argument("--identify", action="store_true",
+                       help="instead, time identify model with 3 free values (M, q_max, "
+                            "sigma2) on a --t-final s logged run of --config, and check the "
+                            "goal (under 60 s); --repeat defaults to "
+                            f"{IDENTIFY_REPEAT} here")
+    which.add_argument("--montecarlo", action="store_true",
+                       help="instead, time 1000 Monte Carlo runs of the paper's 10 s FL-DF "
+                            "on 2 Dask workers against 1000 single runs / 2, and check the "
+                            "goal (at most 1.25x); the dask extra")
+    add_config(p)
+    add_format(p)
+    add_quiet(p)
+
+
+def run(args) -> int:
+    """Time what the options ask for and print the report.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        0.
+    """
+    if args.repeat is None:
+        args.repeat = IDENTIFY_REPEAT if args.identify else DEFAULT_REPEAT
+    if args.repeat < 1:
+        raise UsageError(f"--repeat {args.repeat}: must be at least 1")
+    if not args.t_final > 0:
+        raise UsageError(f"--t-final {args.t_final}: must be positive")
+    if args.startup:
+        _startup(args)
+    elif args.montecarlo:
+        _montecarlo(args)
+    elif args.identify:
+        _identify(args)
+    elif args.sampled:
+        _sampled(args)
+    else:
+        _engines(args)
+    return 0
+
+
+def _startup(args):
+    from pneumatic_ctrl.studies.benchmark import run_startup
+    report = run_startup(repeat=args.repeat, progress=progress_stream(args))
+    if args.format == "json":
+        print_json(report)
+        return
+    med, ratios, goals = report["median_s"], report["ratios"], report["goals"]
+    print(f"Start-up, median of {report['repeat']} alternating rounds")
+    print(f"  python -c 'import numpy'  {med['import numpy']:.3f} s")
+    for name, base in (("--help", "the numpy import"), ("params", "the numpy import"),
+                       ("simulate", "its integration + the numpy import")):
+        print(f"  {name:26}{med[name]:.3f} s  {ratios[name]:5.2f}x {base} "
+              f"(goal {goals[name]:g}x: {'met' if report['met'][name] else 'NOT met'})")
+    print(f"  (the simulate's integration took {report['simulate_sim_wall_s']:.3f} s; "
+          f"numba's own start, a fresh process calling one cached compiled function, "
+          f"takes {med['numba floor']:.3f} s: simulate is "
+          f"{ratios['simulate / numba floor']:.2f}x that)")
+
+
+def _montecarlo(args):
+    from pneumatic_ctrl.studies.benchmark import run_montecarlo_benchmark
+    try:
+        import dask.distributed  # noqa: F401
+    except ImportError:
+        raise UsageError("--montecarlo needs Dask: pip install 'pneumatic-ctrl[dask]' "
+                         "(or '.[dask]' in a checkout)") from None
+    report = run_montecarlo_benchmark(repeat=args.repeat, progress=progress_stream(args))
+    if args.format == "json":
+        print_json(report)
+        return
+    print(f"Monte Carlo of FL-DF, 10 s each: {report['runs']} runs on "
+          f"{report['workers']} workers ({report['engine']}, {report['batch_size']} runs "
+          "per task)")
+    print(f"  single run    {report['single_run_s']:.4f} s (median of {args.repeat}, "
+          "serial, in this process)")
+    print(f"  ideal         {report['ideal_s']:.2f} s  (runs x single run / workers)")
+    print(f"  measured      {report['wall_s']:.2f} s  ({report['ratio']:.3f}x the ideal, "
+          f"parallel efficiency {100 * report['efficiency']:.0f} %; goal at most "
+          f"{report['goal']:g}x: {'met' if report['met'] else 'NOT met'})")
+    print(f"  start-up      {report['startup_s']:.2f} s apart (the cluster, and each "
+          "worker loading the compiled engine)")
+
+
+def _identify(args):
+    from pneumatic_ctrl.studies.benchmark import run_identify_benchmark
+    report = run_identify_benchmark(duration=args.t_final, repeat=args.repeat,
+                                    progress=progress_stream(args), bench=bench_from_args(args))
+    if args.format == "json":
+        print_json(report)
+        return
+    print(f"identify model --free {','.join(report['free'])} on a {report['duration']:g} s "
+          f"logged run, starting from the rig changed by {report['start']}; median of "
+          f"{report['repeat']} fits (compilation excluded)")
+    print(f"  wall time   {report['median_s']:.2f} s ({report['simulations']} simulations, "
+          f"{1e3 * report['per_simulation_s']:.1f} ms each; goal under "
+          f"{report['goal_s']:g} s: {'met' if report['met'] else 'NOT met'})")
+    print("  error against the rig: " + ", ".join(
+        f"{k} {100 * v:+.4f} %" for k, v in report["relative_errors"].items()))
+
+
+def _sampled(args):
+    from pneumatic_ctrl.studies.benchmark import run_sampled_benchmark
+    report = run_sampled_benchmark(t_final=args.t_final, repeat=args.repeat,
+                                   progress=progress_stream(args), bench=bench_from_args(args))
+    if args.format == "json":
+        print_json(report)
+        return
+    med = report["median_s"]
+    print(f"FL-DF, {report['t_final']:g} s simulated, fast engine, median of "
+          f"{report['repeat']} alternating rounds (compilation excluded)")
+    print(f"  continuous (filters)      {med['continuous']:.4f} s")
+    for name, ratio in report["ratios"].items():
+        print(f"  sampled 1 ms, {name:11} {med[name]:.4f} s  {ratio:5.2f}x "
+              f"(goal {report['goal']:g}x: {'met' if report['met'][name] else 'NOT met'})")
+
+
+def _engines(args):
+    from pneumatic_ctrl.studies.benchmark import run_benchmark
+    report = run_benchmark(t_final=args.t_final, repeat=args.repeat,
+                           progress=progress_stream(args), bench=bench_from_args(args))
+    if args.format == "json":
+        print_json(report)
+        return
+    print(f"FL-DF with filters, {report['t_final']:g} s simulated, median of "
+          f"{report['repeat']} runs each (compilation excluded)")
+    print(f"  fast engine   {report['fast_s']:.4f} s   ({report['realtime_factor']:.0f}x real "
+          "time)")
+    print(f"  iosys engine  {report['iosys_s']:.3f} s   ({report['iosys_solver']})")
+    print(f"  ratio iosys / fast  {report['ratio']:.0f}")
+    print(f"  RMS error: fast {report['fast_rms_mm']:.4f} mm, "
+          f"iosys {report['iosys_rms_mm']:.4f} mm")

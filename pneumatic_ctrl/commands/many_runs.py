@@ -1,0 +1,154 @@
+"""What ``montecarlo`` and ``sweep`` share: the spec and cluster options, the run, the summary.
+
+Both run a spec's scenario many times (:mod:`pneumatic_ctrl.studies.montecarlo`),
+serially or on Dask workers, into an output folder: :func:`add_run_options`
+adds their common options, :func:`load_study_spec` checks them and reads the
+spec, :func:`run_in_out` runs the study, :func:`print_summary` reports it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pneumatic_ctrl.commands.options import add_format, add_quiet
+from pneumatic_ctrl.commands.outputs import check_out_dir, print_json
+from pneumatic_ctrl.commands.usage import UsageError
+from pneumatic_ctrl.plant.bench_io import BenchFileError
+
+__all__ = ["add_run_options", "load_study_spec", "run_in_out", "print_summary"]
+
+
+def add_run_options(p):
+    """Add the options both commands take: the spec, the workers, ``--out``, ``--format``.
+
+    ``--spec``, ``--workers``, ``--scheduler``, ``--batch``, ``--out``,
+    ``--format`` and ``--quiet``, in this order.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    """
+    p.add_argument("--spec", required=True, metavar="SPEC.toml",
+                   help="the scenario and the distributions ([scenario], [plant.FIELD], "
+                        "[controller.FIELD]; docs: robustness)")
+    p.add_argument("--workers", type=int, default=1, metavar="W",
+                   help="1: serially in this process, without Dask (default); W > 1: a "
+                        "Dask LocalCluster of W worker processes (the dask extra)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on an existing Dask cluster (tcp://host:8786) instead")
+    p.add_argument("--batch", type=int, default=None, metavar="N",
+                   help="runs per task (default: 4 tasks per worker at least, at most 25 "
+                        "runs each)")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder for the results")
+    add_format(p)
+    add_quiet(p)
+
+
+def load_study_spec(args):
+    """Check the worker options and read ``--spec``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    pneumatic_ctrl.studies.montecarlo.MonteCarloSpec
+
+    Raises
+    ------
+    UsageError
+        For options that contradict each other, or a spec that cannot be read.
+    """
+    from pneumatic_ctrl.studies.montecarlo import SpecError, load_spec
+    if args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: at least 1")
+    if args.batch is not None and args.batch < 1:
+        raise UsageError(f"--batch {args.batch}: at least 1")
+    if args.scheduler and args.workers != 1:
+        raise UsageError("--scheduler and --workers: the cluster at the address has its own "
+                         "workers; give one of them")
+    try:
+        spec = load_spec(args.spec)
+    except (SpecError, BenchFileError) as exc:
+        raise UsageError(f"--spec {exc}") from None
+    return spec
+
+
+def run_in_out(args, call):
+    """Create ``--out`` and run ``call``; on a usage error, remove a ``--out`` it made empty.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    call : callable
+        Runs the study, without arguments; returns its summary.
+
+    Returns
+    -------
+    dict
+        What ``call`` returns.
+    """
+    out = Path(args.out)
+    existed = out.exists()
+    check_out_dir("--out", args.out)
+    try:
+        return _run(args, call)
+    except UsageError:
+        if not existed and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()
+        raise
+
+
+def _run(args, call):
+    from pneumatic_ctrl.studies.montecarlo.executors import DaskMissing, SchedulerUnreachable
+    if args.workers > 1 or args.scheduler:
+        try:
+            import dask.distributed  # noqa: F401
+        except ImportError:
+            raise UsageError(f"--workers {args.workers}: more than one worker needs Dask: "
+                             "pip install 'pneumatic-ctrl[dask]' (or '.[dask]' in a checkout), "
+                             "or run with --workers 1") from None
+    try:
+        return call()
+    except (DaskMissing, SchedulerUnreachable) as exc:
+        flag = f"--scheduler {args.scheduler}" if args.scheduler else f"--workers {args.workers}"
+        raise UsageError(f"{flag}: {exc}") from None
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def print_summary(summary, args, what):
+    """Print a study's summary as text or JSON.
+
+    Parameters
+    ----------
+    summary : dict
+        What the study returned (and wrote to ``summary.json``).
+    args : argparse.Namespace
+        The parsed command line.
+    what : str
+        The study's name in the first line.
+    """
+    if args.format == "json":
+        print_json(summary)
+        return
+    r = summary["rms_error_mm"]
+    print(f"{what}: {summary['runs']} runs, {summary['engine']}")
+    if r:
+        print(f"  RMS error  mean {r['mean']:.3f} mm, median {r['median']:.3f} mm, "
+              f"p95 {r['p95']:.3f} mm, worst {r['worst']:.3f} mm")
+    print(f"  failed     {summary['failed']} of {summary['runs']} "
+          f"({100 * summary['fraction_failed']:.1f} %)")
+    print(f"  wall time  {summary['wall_s']:.2f} s for the runs ({summary['runs_per_s']:.1f} "
+          f"runs/s), start-up {summary['startup_s']:.2f} s apart")
+    worst = summary.get("worst_run")
+    if worst:
+        print(f"  worst run  {worst['run']}: " + ", ".join(
+            f"{k} = {v:.4g}" for k, v in worst["values"].items()))
+    figure = summary.get("histogram") or summary.get("heatmap")
+    print(f"  wrote {args.out}/runs.csv, summary.json, {Path(figure).name}"
+          + (", worst_run.png" if summary.get("worst_run_figure") else ""))
