@@ -154,3 +154,17 @@ def test_the_architecture_page_names_every_module_and_only_real_ones():
     for layer in LAYERS:
         if layer and layer != "cli":
             assert f"``{layer}``" in page, layer
+
+
+def test_the_defaults_the_command_line_copies_are_the_ones_it_describes():
+    """The commands keep a few defaults as literals (importing their source would load numba
+    for ``--help``); each must equal the default of the function it describes."""
+    import inspect
+
+    from pneumatic_ctrl.commands import identify, options
+    from pneumatic_ctrl.engines.simulate import simulate
+    from pneumatic_ctrl.identify.model import DEFAULT_SEGMENT
+    from pneumatic_ctrl.loop.scenario import Scenario
+    assert options.DEFAULT_DT == inspect.signature(simulate).parameters["dt"].default
+    assert options.DEFAULT_T_FINAL == Scenario().t_final
+    assert identify.DEFAULT_SEGMENT == DEFAULT_SEGMENT

@@ -14,11 +14,9 @@ from pneumatic_ctrl.engines.simulate import simulate
 
 
 def test_interrupt_is_one_line_and_130(monkeypatch, capsys):
-    import pneumatic_ctrl.cli as cli
-
     def interrupted(args):
         raise KeyboardInterrupt
-    monkeypatch.setattr(cli, "_cmd_params", interrupted)
+    monkeypatch.setattr("pneumatic_ctrl.commands.params.run", interrupted)
     assert main(["params"]) == 130
     err = capsys.readouterr().err
     assert err == "pneumatic-ctrl: interrupted\n"
