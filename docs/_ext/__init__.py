@@ -1,0 +1,1 @@
+"""Generators of the pages' numbers, called from conf.py when the docs are built."""
