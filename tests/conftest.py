@@ -1,4 +1,5 @@
 import os
+import pickle
 
 import pytest
 from hypothesis import settings
@@ -21,3 +22,28 @@ def bench():
 @pytest.fixture(scope="session")
 def const(bench):
     return pack(bench)
+
+
+_RUNS = {}
+
+
+def _run_once(bench, scenario, controller_bench=None, **kwargs):
+    """``simulate(bench, scenario, controller_bench, **kwargs)``, integrated once a session.
+
+    Several files check the same run (the paper's 10 s cases, a controller's engines
+    side by side): the first test to ask integrates it, the others read it. The result
+    is shared, so a test must not change it; a test that checks a warning or times a
+    run calls ``simulate`` itself.
+    """
+    from pneumatic_ctrl.engines.simulate import simulate
+    key = pickle.dumps((bench, scenario, controller_bench, sorted(kwargs.items())))
+    if key not in _RUNS:
+        _RUNS[key] = simulate(bench, scenario, controller_bench, **kwargs)
+    return _RUNS[key]
+
+
+@pytest.fixture(scope="session")
+def run_once():
+    """``run_once(bench, scenario, controller_bench=None, **simulate_kwargs)``: see
+    :func:`_run_once`."""
+    return _run_once

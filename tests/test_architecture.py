@@ -113,16 +113,43 @@ def test_recorded_columns_hold_the_signals_they_are_named_after(bench, name):
                     "q_supply": q_supply, "F_load": c.F_load,
                     **dict(zip((o.name for o in spec.outputs), outs))}
         for key, value in expected.items():
+            # measured: equal to the bit here (the same functions, compiled into the loop
+            # and on their own); 1e-12 leaves room for a compiler that fuses a multiply-add
+            # in one and not the other
             assert s[key][k] == pytest.approx(value, rel=1e-12, abs=1e-12), key
+
+
+#: The paper's controllers are checked over the paper's 10 s (Table 1's runs), the others
+#: over 3 s.
+PAPER_CONTROLLERS = ("pva", "fl-pd", "fl-df")
+
+#: (RMS relative, largest |y_fast - y_iosys| [m]) the two engines are held to. Measured,
+#: worst of filters on and off, over 10 s: fl-df 4.0e-6 and 4.0e-6 m, fl-pd 5.6e-9 and
+#: 2.6e-9 m, pva 5.4e-10 and 8.3e-9 m; over 3 s: smc 2.6e-5 and 9.6e-6 m, pva-scheduled
+#: 3.6e-8 and 2.4e-8 m. The friction observer's and the switching law's fast dynamics are
+#: where the adaptive solver and RK4 part most. fl-df's RMS bound is also what the README
+#: states (6.89 mm, "the same to 1e-4 mm"). A controller registered later is held to the
+#: loosest pair until its own is measured.
+ENGINE_TOLERANCE = {"fl-df": (1.4e-5, 2e-5), "smc": (1.5e-4, 5e-5), "fl-pd": (5e-8, 2e-8),
+                    "pva": (5e-9, 5e-8), "pva-scheduled": (3e-7, 2e-7)}
+
+
+def engine_tolerance(name):
+    return ENGINE_TOLERANCE.get(name, ENGINE_TOLERANCE["smc"])
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ALL)
-def test_engines_agree_for_every_registered_controller(bench, name):
+def test_engines_agree_for_every_registered_controller(bench, run_once, name):
+    rms_rel, y_abs = engine_tolerance(name)
     for filters in (True, False):
-        sc = Scenario(controller=name, filters=filters, t_final=3.0)
-        fast, slow = simulate(bench, sc), simulate(bench, sc, engine="iosys")
-        assert fast.rms_error_mm() == pytest.approx(slow.rms_error_mm(), rel=0.01)
+        sc = Scenario(controller=name, filters=filters,
+                      t_final=10.0 if name in PAPER_CONTROLLERS else 3.0)
+        fast, slow = run_once(bench, sc), run_once(bench, sc, engine="iosys")
+        assert np.array_equal(fast.t, slow.t)
+        assert fast.rms_error_mm() == pytest.approx(slow.rms_error_mm(), rel=rms_rel)
+        assert np.max(np.abs(fast.signals["y"] - slow.signals["y"])) < y_abs
+        assert fast.saturated == slow.saturated
         assert set(fast.signals) == set(slow.signals)
 
 
@@ -134,13 +161,14 @@ def test_same_bench_for_both_is_todays_run(bench):
         assert np.array_equal(alone.signals[key], both.signals[key])
 
 
-def test_controller_believes_its_own_model(bench):
+def test_controller_believes_its_own_model(bench, run_once):
     heavy = _heavier(bench, 10.0)
     # no filters: knowing the plant, FL-DF cancels everything after the start-up transient
     sc = Scenario(controller="fl-df", filters=False, t_final=10.0)
-    matched = simulate(bench, sc)
-    mismatched = simulate(heavy, sc, bench)
+    matched = run_once(bench, sc)
+    mismatched = run_once(heavy, sc, bench)
     assert mismatched.model_mismatch and not matched.model_mismatch
+    # measured: 3.6e-4 mm matched (RK4 across the velocity reversals), 1.15 mm mismatched
     assert matched.rms_error_mm(np.pi) < 1e-3
     assert mismatched.rms_error_mm(np.pi) > 0.5
     # the PVA rule designs for the model it is given: other gains for a 10 kg model

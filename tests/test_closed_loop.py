@@ -15,8 +15,6 @@ from pneumatic_ctrl.loop.references import MoveReference
 from pneumatic_ctrl.engines.simulate import simulate
 from pneumatic_ctrl.loop.prepared import time_grid
 
-CASES = [(c, f) for c in ("pva", "fl-pd", "fl-df") for f in (True, False)]
-
 
 def _frictionless(bench, scale=1e-9):
     fr = bench.friction
@@ -25,32 +23,30 @@ def _frictionless(bench, scale=1e-9):
         F_S=fr.F_S * scale))
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("controller, filters", CASES)
-def test_engines_agree_on_the_paper_cases(bench, controller, filters):
-    sc = Scenario(controller=controller, filters=filters, t_final=10.0)
-    fast = simulate(bench, sc, engine="fast")
-    slow = simulate(bench, sc, engine="iosys")
-    assert np.array_equal(fast.t, slow.t)
-    assert fast.rms_error_mm() == pytest.approx(slow.rms_error_mm(), rel=0.01)
-    assert np.max(np.abs(fast.signals["y"] - slow.signals["y"])) < 0.5e-3
-    assert fast.saturated == slow.saturated
-
-
-@pytest.mark.parametrize("controller", ["fl-df", "pva"])
-def test_fast_engine_has_converged_in_dt(bench, controller):
+@pytest.mark.parametrize("controller, y_tol, rms_tol", [
+    # RK4 is not 4th order across a velocity reversal (kv = 1e7 s/m switches within one
+    # step): FL-DF's observer meets that switch; measured 2.1e-6 m and 1.0e-5 of the RMS
+    ("fl-df", 1e-5, 1e-4),
+    # PVA's loop has no friction model: measured 1.7e-9 m and 9.6e-10
+    ("pva", 1e-8, 5e-9),
+])
+def test_fast_engine_has_converged_in_dt(bench, controller, y_tol, rms_tol):
     sc = Scenario(controller=controller, filters=True, t_final=4.0)
     coarse = simulate(bench, sc, dt=1e-4, decimate=10)
     fine = simulate(bench, sc, dt=5e-5, decimate=20)
     assert np.array_equal(coarse.t, fine.t)
-    # RK4 is not 4th order across a velocity reversal (kv = 1e7 s/m switches within
-    # one step), so "converged" is judged at 10 um, far below the 0.5 mm engine tolerance
-    assert np.max(np.abs(coarse.signals["y"] - fine.signals["y"])) < 1e-5
-    assert coarse.rms_error_mm() == pytest.approx(fine.rms_error_mm(), rel=1e-4)
+    assert np.max(np.abs(coarse.signals["y"] - fine.signals["y"])) < y_tol
+    assert coarse.rms_error_mm() == pytest.approx(fine.rms_error_mm(), rel=rms_tol)
 
 
-@pytest.mark.parametrize("controller", ["fl-df", "fl-pd"])
-def test_fl_error_follows_the_designed_linear_dynamics(bench, controller):
+@pytest.mark.parametrize("controller, tol", [
+    # exact to the integration error: a few um where RK4 steps across a velocity
+    # reversal of the observer's bristle (measured 3.7e-6 m)
+    ("fl-df", 1e-5),
+    # no friction, no reversal to step across: measured 1.5e-11 m
+    ("fl-pd", 1e-10),
+])
+def test_fl_error_follows_the_designed_linear_dynamics(bench, controller, tol):
     """Exact parameters, no filters: e''' = -k1 e - k2 e' - k3 e'' from e(0) = (0, -0.9, 0).
 
     FL-DF cancels the friction through its observer; FL-PD only where there is none.
@@ -63,8 +59,7 @@ def test_fl_error_follows_the_designed_linear_dynamics(bench, controller):
     lin = ct.ss(fl.Am, np.zeros((3, 1)), [[1.0, 0.0, 0.0]], 0)
     resp = ct.initial_response(lin, sim.t, [0.0, -0.9, 0.0])
     assert not sim.saturated
-    # exact to the integration error: a few um where RK4 steps across a velocity reversal
-    assert np.max(np.abs(sim.error - resp.outputs)) < 1e-5
+    assert np.max(np.abs(sim.error - resp.outputs)) < tol
     assert np.max(np.abs(sim.error)) > 0.03          # there was a transient to follow
 
 
@@ -91,7 +86,9 @@ def test_pva_small_move_matches_the_linear_design(bench):
     xd = np.array([move(t)[:3] for t in sim.t]).T
     resp = ct.forced_response(cl, sim.t, xd - np.array([[y0], [0], [0]]))
     dev = sim.signals["y"] - y0 - resp.outputs
-    assert np.max(np.abs(dev)) < 0.02 * 2e-3
+    # measured: 2.4e-4 of the move (the friction scaled to 1e-9 and the nonlinearity of
+    # Eqs. 1-4 over 2 mm)
+    assert np.max(np.abs(dev)) < 1e-3 * 2e-3
 
 
 def test_interconnection_has_named_blocks(bench):

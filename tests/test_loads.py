@@ -39,29 +39,41 @@ def test_bad_profiles_are_refused(t, F, message):
         LoadProfile(t, F)
 
 
-@pytest.mark.parametrize("filters", [False, True])
-def test_fl_df_told_the_load_cancels_it(bench, filters):
-    """Holding still under a 40 N, 0.5 Hz load: its rate fed forward or not.
+def _told_and_blind(run_once, bench, filters):
+    runs = [run_once(bench, Scenario(controller="fl-df", t_final=3.0, filters=filters,
+                                     reference=HOLD, load=_profile(), load_feedforward=ff))
+            for ff in (True, False)]
+    return tuple(runs)
 
-    Measured: told, 0 mm (the piston never moves); not told, 5.5 mm RMS without filters,
-    6.1 mm with.
-    """
-    told = simulate(bench, Scenario(controller="fl-df", t_final=3.0, filters=filters,
-                                    reference=HOLD, load=_profile(), load_feedforward=True))
-    blind = simulate(bench, Scenario(controller="fl-df", t_final=3.0, filters=filters,
-                                     reference=HOLD, load=_profile()))
-    assert told.rms_error_mm() < 1e-9
+
+@pytest.mark.parametrize("filters", [False, True])
+def test_fl_df_told_the_load_cancels_it(bench, run_once, filters):
+    """Holding still under a 40 N, 0.5 Hz load: its rate fed forward, the piston never
+    moves (measured: 0 mm, to the bit); not told, it does."""
+    told, blind = _told_and_blind(run_once, bench, filters)
+    # 1e-12 mm: ten ulps of the position
+    assert told.rms_error_mm() < 1e-12
     assert blind.rms_error_mm() > 1.0
     assert told.summary()["load_feedforward"] and not blind.summary()["load_feedforward"]
-    # the recorded load is the profile on top of the bench's constant load
+    # the recorded load is the profile on top of the bench's constant load (0 N here;
+    # measured: to the bit)
     assert told.signals["F_load"] == pytest.approx(
-        [_profile()(t)[0] for t in told.t], abs=1e-9)
+        [_profile()(t)[0] for t in told.t], rel=1e-14, abs=1e-12)
+
+
+@pytest.mark.parametrize("filters, rms_mm", [(False, 5.5), (True, 6.1)])
+def test_fl_df_not_told_of_the_load_rms_pinned_to_this_code(bench, run_once, filters, rms_mm):
+    """The figures docs/cylinders.rst quotes: not told, 5.5 mm RMS without filters, 6.1 mm
+    with them (pinned to this code, to the quoted digits; the cancellation beside it,
+    test_fl_df_told_the_load_cancels_it, is the check that needs no pinning)."""
+    _, blind = _told_and_blind(run_once, bench, filters)
+    assert round(blind.rms_error_mm(), 1) == rms_mm
 
 
 def test_pva_has_nothing_to_feed_forward(bench):
     runs = [simulate(bench, Scenario(controller="pva", t_final=2.0, reference=HOLD,
                                      load=_profile(), load_feedforward=ff)) for ff in (False, True)]
-    assert runs[0].rms_error_mm() > 0.1
+    assert runs[0].rms_error_mm() > 1.0          # measured 1.92 mm: a load it feels
     assert np.array_equal(runs[0].signals["y"], runs[1].signals["y"])
 
 
@@ -71,7 +83,8 @@ def test_the_run_starts_holding_the_load_at_t0(bench):
     steady = LoadProfile(t, np.full(t.size, 60.0))
     run = simulate(bench, Scenario(controller="fl-df", t_final=0.5, reference=HOLD,
                                    load=steady))
-    assert np.max(np.abs(run.error)) < 1e-9
+    # measured: not a bit of motion; 1e-15 m is ten ulps of the position
+    assert np.max(np.abs(run.error)) < 1e-15
     assert run.signals["p1"][0] < run.signals["p2"][0]      # 60 N towards +y: p2 pushes back
     with pytest.raises(ValueError, match=r"load profile at t = 0 \(400 N\): Load.F_ext = "):
         simulate(bench, Scenario(controller="fl-df", t_final=0.5, reference=HOLD,
@@ -79,11 +92,20 @@ def test_the_run_starts_holding_the_load_at_t0(bench):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("controller, feedforward", [("fl-df", False), ("fl-pd", True),
-                                                     ("pva", False)])
-def test_engines_agree_under_a_load_profile(bench, controller, feedforward):
-    sc = Scenario(controller=controller, t_final=3.0, load=_profile(10.0),
+@pytest.mark.parametrize("controller, feedforward, rms_rel, y_abs", [
+    # measured over 1.5 s (the load rising to 50 N and falling to -30 N): RMS 2.9e-6 and
+    # 2.0e-6 m apart for FL-DF, 4.5e-9 and 3.0e-9 m for FL-PD, 9.6e-9 and 2.7e-8 m for PVA
+    ("fl-df", False, 2e-5, 1e-5),
+    ("fl-pd", True, 3e-8, 2e-8),
+    ("pva", False, 5e-8, 1.5e-7),
+])
+def test_engines_agree_under_a_load_profile(bench, controller, feedforward, rms_rel, y_abs):
+    sc = Scenario(controller=controller, t_final=1.5, load=_profile(10.0),
                   load_feedforward=feedforward)
     fast, slow = simulate(bench, sc), simulate(bench, sc, engine="iosys")
-    assert fast.rms_error_mm() == pytest.approx(slow.rms_error_mm(), rel=0.01)
-    assert fast.signals["F_load"][-1] == pytest.approx(slow.signals["F_load"][-1], rel=1e-9)
+    assert fast.rms_error_mm() == pytest.approx(slow.rms_error_mm(), rel=rms_rel)
+    assert np.max(np.abs(fast.signals["y"] - slow.signals["y"])) < y_abs
+    # the same profile at the same times (the fast engine tabulates it beforehand):
+    # measured equal to the bit
+    assert np.max(np.abs(fast.signals["F_load"] - slow.signals["F_load"])) <= 1e-12
+    assert np.ptp(fast.signals["F_load"]) > 70.0            # and it did vary

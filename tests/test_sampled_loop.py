@@ -28,21 +28,24 @@ def _rel(a, b):
 
 
 # each controller's sampled loop compiles once (seconds): the default run keeps to FL-DF's
-@pytest.mark.parametrize("controller", ["fl-df", pytest.param("pva", marks=pytest.mark.slow)])
-def test_sampling_at_dt_with_the_filters_is_the_continuous_loop(bench, controller):
+@pytest.mark.parametrize("controller, tol", [
+    ("fl-df", 1e-3), pytest.param("pva", 3e-5, marks=pytest.mark.slow)])
+def test_sampling_at_dt_with_the_filters_is_the_continuous_loop(bench, controller, tol):
     # the analogue filters between plant and controller: holding their output for one
-    # step changes the RMS by far less than 0.1 % (measured: 0.015 % FL-DF, 0.0005 % PVA)
+    # step changes the RMS by little (measured over these 2 s: 0.032 % FL-DF, 0.00075 % PVA)
     cont = simulate(bench, Scenario(controller, filters=True, t_final=2.0))
     samp = simulate(bench, Scenario(controller, filters=True, t_final=2.0, sample_time=1e-4))
-    assert _rel(samp.rms_error_mm(), cont.rms_error_mm()) < 1e-3
+    assert _rel(samp.rms_error_mm(), cont.rms_error_mm()) < tol
 
 
-def test_sampling_at_dt_without_filters_differs_by_the_hold_alone(bench):
-    # without filters FL-DF's loop has no lag, and the hold's half step is what moves its
-    # RMS: 0.19 % at dt = 1e-4 s over 4 s (the slow test shows it halves with dt)
+def test_sampling_at_dt_without_filters_differs_by_the_hold_alone_pinned_to_this_code(bench):
+    """Without filters FL-DF's loop has no lag, and the hold's half step is what moves its
+    RMS: 0.19 % at dt = 1e-4 s over these 2 s (pinned to this code, to the digits quoted;
+    test_the_hold_effect_is_first_order_in_dt is the check beside it that needs no
+    pinning: the effect halves with dt)."""
     cont = simulate(bench, Scenario("fl-df", filters=False, t_final=2.0))
     samp = simulate(bench, Scenario("fl-df", filters=False, t_final=2.0, sample_time=1e-4))
-    assert _rel(samp.rms_error_mm(), cont.rms_error_mm()) < 4e-3
+    assert round(100 * _rel(samp.rms_error_mm(), cont.rms_error_mm()), 2) == 0.19
 
 
 @pytest.mark.slow
@@ -56,7 +59,8 @@ def test_the_hold_effect_is_first_order_in_dt(bench, controller):
         samp = simulate(bench, Scenario(controller, filters=False, t_final=2.0,
                                         sample_time=dt), dt=dt, decimate=dec)
         diffs.append(abs(samp.rms_error_mm() - cont.rms_error_mm()))
-    assert 1.7 < diffs[0] / diffs[1] < 2.3
+    # first order: halving dt halves it (measured 2.003 FL-DF, 1.961 SMC)
+    assert diffs[0] / diffs[1] == pytest.approx(2.0, abs=0.1)
 
 
 def test_voltage_is_held_between_samples_and_delayed(bench):
@@ -85,53 +89,70 @@ def test_same_seed_same_run_other_seed_other_run(noisy):
     assert not np.array_equal(a.signals["y"], c.signals["y"])
 
 
+# (controller, estimator, delay, mismatch, RMS relative tolerance), each tolerance a few
+# times the gap measured over the 0.3 s: with Levant's differentiator (its sign function)
+# the two integrations part at the first sample they round differently, and the RMS by
+# 0.14 % (FL-DF) and 0.31 % (SMC); otherwise by 1.7e-7 (Kalman), 5.3e-7 (differences),
+# 1.1e-6 (filters), 7.6e-7 (high-gain) and 1.2e-6 (ideal). Every case within the 1 %
+# docs/realistic_loop.rst states.
 CASES = [
-    ("fl-df", "kalman", 0.0, None),
-    ("fl-df", "levant", 1e-3, None),
+    ("fl-df", "kalman", 0.0, None, 1e-6),
+    ("fl-df", "levant", 1e-3, None, 7e-3),
 ]
 SLOW_CASES = [
-    ("smc", "levant", 1e-3, None),
-    ("pva", "differences", 1e-3, None),
-    ("fl-pd", "filters", 5e-4, None),
-    ("fl-df", "high-gain", 0.0, "mass=+0.2,friction=x1.5,q_max=-0.1"),
-    ("fl-df", "ideal", 0.0, None),
+    ("smc", "levant", 1e-3, None, 1e-2),
+    ("pva", "differences", 1e-3, None, 5e-6),
+    ("fl-pd", "filters", 5e-4, None, 1e-5),
+    ("fl-df", "high-gain", 0.0, "mass=+0.2,friction=x1.5,q_max=-0.1", 5e-6),
+    ("fl-df", "ideal", 0.0, None, 1e-5),
 ]
 
 
-def _engines_agree(noisy, controller, estimator, delay, mismatch):
+def _engines_agree(noisy, controller, estimator, delay, mismatch, tol):
     sc = Scenario(controller, estimator=estimator, t_final=0.3, sample_time=1e-3,
                   delay=delay, mismatch=mismatch)
     fast = simulate(noisy, sc)
     io = simulate(noisy, sc, engine="iosys")
     assert np.array_equal(fast.t, io.t)
-    assert _rel(io.rms_error_mm(), fast.rms_error_mm()) < 0.01
-    # the same readings reach both controllers: before the two trajectories drift apart
-    # (the adaptive and the RK4 integration differ by ~1e-9 m), the estimates agree
+    assert _rel(io.rms_error_mm(), fast.rms_error_mm()) < tol
+    # the same readings reach both controllers: before the two trajectories drift apart,
+    # the readings agree (measured: to the bit through the 5 um encoder, 2.4e-8 m where
+    # the estimator reads the true position)
     early = fast.t < 0.05
-    assert np.max(np.abs(io.signals["y_m"][early] - fast.signals["y_m"][early])) < 1e-6
+    assert np.max(np.abs(io.signals["y_m"][early] - fast.signals["y_m"][early])) < 1e-7
     return fast, io
 
 
-@pytest.mark.parametrize("controller, estimator, delay, mismatch", CASES)
-def test_both_engines_agree_on_a_sampled_run(noisy, controller, estimator, delay, mismatch):
-    _engines_agree(noisy, controller, estimator, delay, mismatch)
+@pytest.mark.parametrize("controller, estimator, delay, mismatch, tol", CASES)
+def test_both_engines_agree_on_a_sampled_run(noisy, controller, estimator, delay, mismatch,
+                                             tol):
+    _engines_agree(noisy, controller, estimator, delay, mismatch, tol)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("controller, estimator, delay, mismatch", SLOW_CASES)
-def test_both_engines_agree_on_more_sampled_runs(noisy, controller, estimator, delay, mismatch):
-    _engines_agree(noisy, controller, estimator, delay, mismatch)
+@pytest.mark.parametrize("controller, estimator, delay, mismatch, tol", SLOW_CASES)
+def test_both_engines_agree_on_more_sampled_runs(noisy, controller, estimator, delay, mismatch,
+                                                 tol):
+    _engines_agree(noisy, controller, estimator, delay, mismatch, tol)
 
 
 @pytest.mark.slow
-def test_every_controller_runs_with_every_estimator(noisy):
+def test_every_controller_runs_with_every_estimator(bench, noisy):
+    """Each pair runs its 0.5 s (a failed run raises) and tracks about as its continuous
+    loop does: measured, the RMS of the start-up transient is 0.52 (SMC, ideal) to 1.32
+    (FL-PD, high-gain) times the continuous loop's with the analogue filters."""
+    import warnings
+
     from pneumatic_ctrl.control.controllers import CONTROLLERS
     from pneumatic_ctrl.control.estimators import ESTIMATORS
     for controller in CONTROLLERS:
+        cont = simulate(bench, Scenario(controller, t_final=0.5)).rms_error_mm()
         for estimator in ESTIMATORS:
-            run = simulate(noisy, Scenario(controller, estimator=estimator, t_final=0.5,
-                                           sample_time=1e-3))
-            assert np.isfinite(run.rms_error_mm()), (controller, estimator)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)   # ideal, filters: no encoder
+                run = simulate(noisy, Scenario(controller, estimator=estimator, t_final=0.5,
+                                               sample_time=1e-3))
+            assert 0.4 < run.rms_error_mm() / cont < 1.6, (controller, estimator)
 
 
 def test_a_spool_and_a_load_in_the_sampled_loop(bench):
@@ -142,8 +163,11 @@ def test_a_spool_and_a_load_in_the_sampled_loop(bench):
     sc = Scenario("fl-df", filters=True, t_final=0.3, sample_time=1e-3, load=load)
     fast = simulate(b, sc)
     io = simulate(b, sc, engine="iosys")
-    assert _rel(io.rms_error_mm(), fast.rms_error_mm()) < 0.01
-    assert np.max(np.abs(fast.signals["u_valve"] - fast.signals["u"])) > 0.0
+    # measured: RMS 3.7e-9 apart, y 6.8e-9 m
+    assert _rel(io.rms_error_mm(), fast.rms_error_mm()) < 3e-8
+    assert np.max(np.abs(io.signals["y"] - fast.signals["y"])) < 5e-8
+    # the spool lags the voltage: up to 1.14 V behind it here
+    assert np.max(np.abs(fast.signals["u_valve"] - fast.signals["u"])) > 0.5
 
 
 def test_the_mismatch_is_the_plants(bench):

@@ -36,19 +36,21 @@ def test_equilibrium_balances_the_forces_and_eq33_generalises(bench, incline, pa
     cyl, c = b.cylinder, pack(b)
     for y in (0.1, 0.25, 0.4):
         op = operating_point(b, y)
-        # the force balance at rest, to 1e-9 of the pneumatic force
+        # the force balance at rest (measured: 1.6e-16 of the pneumatic force, 4.3e-14 m/s^2)
         net = cyl.A1 * op.p1 - cyl.A2 * op.p2 - b.supply.patm * (cyl.A1 - cyl.A2) \
             + b.load.force(cyl.M)
-        assert abs(net) <= 1e-9 * cyl.A1 * op.p1
-        assert acceleration(y, 0.0, op.p1, op.p2, 0.0, c) == pytest.approx(0.0, abs=1e-9)
+        assert abs(net) <= 2e-15 * cyl.A1 * op.p1
+        assert acceleration(y, 0.0, op.p1, op.p2, 0.0, c) == pytest.approx(0.0, abs=3e-13)
         # the convention of the sealed valve: the area-weighted mean pressure is p0
+        # (measured: to 2.2e-16)
         assert (cyl.A1 * op.p1 + cyl.A2 * op.p2) / (cyl.A1 + cyl.A2) == pytest.approx(
-            b.supply.p0, rel=1e-12)
+            b.supply.p0, rel=2e-15)
         # by hand: a1 = r (A1^2 p1 / V1 + A2^2 p2 / V2) / M at the computed equilibrium
         V1, V2 = chamber_volumes(y, c)
         a1 = cyl.r * (cyl.A1**2 * op.p1 / V1 + cyl.A2**2 * op.p2 / V2) / cyl.M
-        # measured: 1.5e-11 (the issue asks 0.5 %)
-        assert linear_model(b, y).a1 == pytest.approx(a1, rel=1e-8)
+        # measured: 1.5e-11 with the vertical payload (docs/cylinders.rst), 8.1e-11 at worst
+        # (inclined, y = 0.4 m); the issue asked 0.5 %
+        assert linear_model(b, y).a1 == pytest.approx(a1, rel=3e-10)
 
 
 def test_gravity_and_load_signs(bench):
@@ -85,29 +87,49 @@ def _move(L):
     return MoveReference(y0=0.1, y1=0.4, t0=0.3, T=1.0)
 
 
-@pytest.mark.parametrize("filters", [False, True])
-def test_vertical_axis_holds_and_tracks_with_the_payload_known(bench, filters):
-    """FL-DF lifts 5 kg on a vertical axis; told the payload (its mass) or not.
-
-    Measured: filters off, 3e-12 mm RMS known, 8.4 mm unknown; filters on, 2.0 mm known
-    (a +/-1.2 mm hunt after the move, the filters' lag), 28 mm unknown.
-    """
+def _vertical_runs(run_once, bench, filters):
+    """FL-DF lifting 5 kg on the vertical axis: told the payload (its mass), and not (a
+    controller that believes 1 kg moving horizontally)."""
     plant = dnci32(bench, incline_deg=90.0, payload=5.0)
     sc = Scenario(controller="fl-df", t_final=2.8, reference=_move(0.5), y0=0.1,
                   filters=filters)
-    known = simulate(plant, sc)
-    # the controller that does not know of the payload: 1 kg moving mass, horizontal
-    unknown = simulate(plant, sc, dnci32(bench))
-    # holding: at rest before the move it does not sag
-    assert abs(known.signals["y"][known.t <= 0.3] - 0.1).max() < 1e-6
+    return run_once(plant, sc), run_once(plant, sc, dnci32(bench))
+
+
+@pytest.mark.parametrize("filters", [False, True])
+def test_vertical_axis_holds_and_tracks_with_the_payload_known(bench, run_once, filters):
+    """FL-DF lifts 5 kg on a vertical axis; told the payload (its mass) or not."""
+    known, unknown = _vertical_runs(run_once, bench, filters)
+    # holding: at rest before the move it does not sag (measured: not a bit; 1e-15 m is
+    # seventy ulps of 0.1 m)
+    assert abs(known.signals["y"][known.t <= 0.3] - 0.1).max() < 1e-15
     if filters:
         assert known.rms_error_mm() < 3.0
         assert unknown.rms_error_mm() > 10.0 * known.rms_error_mm()
     else:
         # exact cancellation: gravity drops out of the jerk law, the mass does not
-        assert known.rms_error_mm() < 1e-6
+        # (measured 2.8e-12 mm: roundoff)
+        assert known.rms_error_mm() < 1e-11
         assert unknown.rms_error_mm() > 5.0
     assert unknown.model_mismatch and not known.model_mismatch
+
+
+@pytest.mark.parametrize("filters, known_mm, unknown_mm", [(False, None, 8.4),
+                                                            (True, 2.0, 28.0)])
+def test_vertical_axis_rms_pinned_to_this_code(bench, run_once, filters, known_mm,
+                                               unknown_mm):
+    """The figures docs/cylinders.rst quotes, to their digits (pinned to this code): the
+    payload unknown, 8.4 mm RMS without filters and 28 mm with them; known, 2.0 mm with
+    the filters (their lag: a hunt of 2.6 mm peak to peak after the move, from -1.0 to
+    +1.6 mm) and roundoff without them (test_vertical_axis_holds_and_tracks_..., the check
+    that needs no pinning)."""
+    known, unknown = _vertical_runs(run_once, bench, filters)
+    assert round(unknown.rms_error_mm(), 1 if unknown_mm < 10 else 0) == unknown_mm
+    if known_mm is not None:
+        assert round(known.rms_error_mm(), 1) == known_mm
+        after = known.error[known.t > 2.2] * 1e3
+        assert (round(after.min(), 1), round(after.max(), 1)) == (-1.0, 1.6)
+        assert round(np.ptp(after), 1) == 2.6
 
 
 def test_a_load_the_cylinder_cannot_hold_is_refused(bench):
@@ -131,24 +153,33 @@ def test_example_bench_file_reads_and_holds_its_load():
     assert abs(net) <= 1e-9 * b.cylinder.A1 * op.p1
     run = simulate(b, Scenario(controller="fl-df", t_final=1.5, reference=_move(b.cylinder.L),
                                y0=0.1))
-    assert np.all(np.abs(run.signals["y"][run.t <= 0.3] - 0.1) < 1e-6)
-    # the air drawn from the supply is the integral of the recorded supply flow
+    # measured: it holds to the bit
+    assert np.all(np.abs(run.signals["y"][run.t <= 0.3] - 0.1) < 1e-15)
+    # the air drawn from the supply is the integral of the recorded supply flow (the
+    # trapezoid rule on the 1 ms samples against RK4's integral: measured 7.4e-6 apart)
     m = np.trapezoid(run.signals["q_supply"], run.t)
-    assert run.signals["m_air"][-1] == pytest.approx(m, rel=1e-3)
-    assert run.air_consumption_nl() == pytest.approx(m / 1.185 * 1e3, rel=1e-3)
+    assert run.signals["m_air"][-1] == pytest.approx(m, rel=5e-5)
+    # in normal litres: ISO 8778's reference air, 1.185 kg/m^3
+    assert run.air_consumption_nl() == pytest.approx(m / 1.185 * 1e3, rel=5e-5)
     # holding still, the leaking valve draws its null leakage
     leak = run.signals["q_supply"][run.t <= 0.3]
     assert np.all(leak > 0)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("controller", ["fl-df", "pva"])
-def test_engines_agree_on_the_vertical_iso_axis(controller):
+@pytest.mark.parametrize("controller, rms_rel, air_rel, y_abs", [
+    # measured over the 2 s: RMS 4.5e-5 apart, air 2.0e-6, y 1.2e-6 m for FL-DF; 3.1e-9,
+    # 4.9e-7 and 1.2e-8 m for PVA
+    ("fl-df", 2e-4, 1e-5, 6e-6),
+    ("pva", 2e-8, 3e-6, 6e-8),
+])
+def test_engines_agree_on_the_vertical_iso_axis(controller, rms_rel, air_rel, y_abs):
     b = load_bench(EXAMPLE)
     sc = Scenario(controller=controller, t_final=2.0, reference=_move(b.cylinder.L), y0=0.1)
     fast, slow = simulate(b, sc), simulate(b, sc, engine="iosys")
-    assert fast.rms_error_mm() == pytest.approx(slow.rms_error_mm(), rel=0.01)
-    assert fast.air_consumption_nl() == pytest.approx(slow.air_consumption_nl(), rel=0.01)
+    assert fast.rms_error_mm() == pytest.approx(slow.rms_error_mm(), rel=rms_rel)
+    assert fast.air_consumption_nl() == pytest.approx(slow.air_consumption_nl(), rel=air_rel)
+    assert np.max(np.abs(fast.signals["y"] - slow.signals["y"])) < y_abs
 
 
 def test_eq33_a2_and_b0_by_hand_on_a_loaded_single_rod_bench(bench):
@@ -158,12 +189,13 @@ def test_eq33_a2_and_b0_by_hand_on_a_loaded_single_rod_bench(bench):
     cyl, c = b.cylinder, pack(b)
     y = 0.2
     m, op = linear_model(b, y), operating_point(b, y)
-    assert m.a2 == pytest.approx(b.friction.sigma2 / cyl.M, rel=1e-8)
+    # measured: a2 to 5.6e-16, b0 to 1.3e-11 (the linearization's difference step)
+    assert m.a2 == pytest.approx(b.friction.sigma2 / cyl.M, rel=1e-14)
     h = 1e-6        # the polynomial valve is linear in u near 0 (a linear spool)
     q1, q2 = valve_flows(h, op.p1, op.p2, c)
     V1, V2 = chamber_volumes(y, c)
     b0 = cyl.r * cyl.R * cyl.T / cyl.M * (cyl.A1 * q1 / h / V1 - cyl.A2 * q2 / h / V2)
-    assert m.b0 == pytest.approx(b0, rel=1e-6)
+    assert m.b0 == pytest.approx(b0, rel=1e-10)
 
 
 def test_a_leaking_valve_keeps_eq33_once_its_common_mode_pair_is_cancelled():

@@ -61,12 +61,16 @@ def test_switching_gain_covers_the_worst_case(bench):
 
 
 @pytest.mark.slow
-def test_engines_agree(bench):
+def test_engines_agree_on_the_sliding_variable(bench, run_once):
+    """The runs of test_architecture's engine check for SMC (its RMS bound there), read here
+    for ``s``. Measured: |s_fast - s_iosys| at most 1.8e-3 phi without filters, 4.9e-3 phi
+    with them."""
     for filters in (False, True):
         sc = Scenario(controller="smc", filters=filters, t_final=3.0)
-        fast, slow = simulate(bench, sc), simulate(bench, sc, engine="iosys")
-        assert fast.rms_error_mm() == pytest.approx(slow.rms_error_mm(), rel=0.01)
-        assert np.max(np.abs(fast.signals["s"] - slow.signals["s"])) < 0.05 * fast.gains[2]
+        fast, slow = run_once(bench, sc), run_once(bench, sc, engine="iosys")
+        # measured 4.3e-6 and 2.6e-5
+        assert fast.rms_error_mm() == pytest.approx(slow.rms_error_mm(), rel=1.5e-4)
+        assert np.max(np.abs(fast.signals["s"] - slow.signals["s"])) < 0.02 * fast.gains[2]
 
 
 @pytest.mark.parametrize("mass, friction", [(1.0, 1.0), (1.3, 1.5), (0.7, 0.5), (1.3, 0.5),

@@ -41,9 +41,26 @@ def gains_at(gains, y):
     while gains[i + 1] < y:
         i += 1
     w = (y - gains[i]) / (gains[i + 1] - gains[i])
-    return ((1.0 - w) * gains[n + i] + w * gains[n + i + 1],
-            (1.0 - w) * gains[2 * n + i] + w * gains[2 * n + i + 1],
-            (1.0 - w) * gains[3 * n + i] + w * gains[3 * n + i + 1])
+    return (_between(gains[n + i], gains[n + i + 1], w),
+            _between(gains[2 * n + i], gains[2 * n + i + 1], w),
+            _between(gains[3 * n + i], gains[3 * n + i + 1], w))
+
+
+@jit
+def _between(g0, g1, w):
+    """``g0 + w (g1 - g0)`` for ``0 <= w <= 1``, exact where it must be: ``g0`` at
+    ``w = 0``, ``g1`` at ``w = 1``, and ``g0`` wherever ``g0 == g1``.
+
+    ``(1 - w) g0 + w g1`` is not: with ``g0 == g1`` its two rounded products
+    sum to ``g0`` give or take an ulp (one ``w`` in six here), so a flat table
+    would not be the fixed PVA law. From the nearer end, the difference is 0
+    for a flat table and the step is exact at both ends (``1 - w`` is exact
+    for ``w >= 0.5``).
+    """
+    d = g1 - g0
+    if w < 0.5:
+        return g0 + w * d
+    return g1 - (1.0 - w) * d
 
 
 @jit
