@@ -14,8 +14,6 @@ from _ext.common import HERE, sci, sig, substitute
 
 #: The vertical single-rod axis of own_cylinder.rst.
 EXAMPLE = HERE / "examples" / "vertical_axis.toml"
-#: The load profile of the README and of this page: t [s], F [N].
-LOAD_EXAMPLE = HERE / "examples" / "load.csv"
 
 
 def _pct(new, old):
@@ -23,37 +21,62 @@ def _pct(new, old):
 
 
 def _load_text():
-    """FL-DF holding mid-stroke under the example load profile, told its rate or not."""
+    """FL-DF holding mid-stroke under a 40 N, 0.5 Hz load, told its rate or not.
+
+    The case of ``tests/test_loads.py``, which pins the figures not told to this code.
+    """
     from pneumatic_ctrl import paper_bench
-    from pneumatic_ctrl.plant.loads import LoadProfile
     from pneumatic_ctrl.engines.simulate import simulate
     from pneumatic_ctrl.loop.references import MoveReference
     from pneumatic_ctrl.loop.scenario import Scenario
+    from pneumatic_ctrl.plant.loads import LoadProfile
 
     bench = paper_bench()
-    data = np.loadtxt(LOAD_EXAMPLE, delimiter=",", skiprows=1)     # t [s], F [N], as --load
-    profile = LoadProfile(data[:, 0], data[:, 1])
-    t, F = profile.t, profile.F
-    # its frequency: the spectrum's peak over the samples (evenly spaced, whole periods)
-    spectrum = np.abs(np.fft.rfft(F[:-1]))
-    hz = float(np.fft.rfftfreq(F.size - 1, t[1] - t[0])[np.argmax(spectrum)])
+    amplitude, hz, T = 40.0, 0.5, 3.0
+    t = np.linspace(0.0, T, 31)
+    profile = LoadProfile(t, amplitude * np.sin(2 * np.pi * hz * t))
     hold = MoveReference(bench.cylinder.L / 2, bench.cylinder.L / 2, 0.0, 0.1)
     rms = {}
     for filters in (False, True):
         for told in (True, False):
-            run = simulate(bench, Scenario(controller="fl-df", t_final=float(t[-1]),
-                                           filters=filters, reference=hold, load=profile,
+            run = simulate(bench, Scenario(controller="fl-df", t_final=T, filters=filters,
+                                           reference=hold, load=profile,
                                            load_feedforward=told))
             rms[filters, told] = run.rms_error_mm()
     told = ("FL-DF told the load does not move at all" if max(rms[f, True] for f in (0, 1))
-            < 1e-6 else "FL-DF told the load errs by {:.2g} mm RMS without filters and {:.2g} "
+            < 1e-9 else "FL-DF told the load errs by {:.2g} mm RMS without filters and {:.2g} "
             "mm with them".format(rms[False, True], rms[True, True]))
     substitute("load_profile_hold",
-               f"Holding mid-stroke on the paper's bench against the profile of "
-               f"``docs/examples/load.csv`` ({np.max(np.abs(F)):.3g} N, {hz:.2g} Hz, "
-               f"{t[-1] - t[0]:g} s), {told}; not told, it errs by "
-               f"{rms[False, False]:.2g} mm RMS without filters and {rms[True, False]:.2g} mm "
-               "with them")
+               f"Holding mid-stroke on the paper's bench against a {amplitude:g} N, {hz:g} Hz "
+               f"load for {T:g} s, {told}; not told, it errs by {sig(rms[False, False], 2)} mm "
+               f"RMS without filters and {sig(rms[True, False], 2)} mm with them")
+
+
+def _payload_text():
+    """FL-DF lifting the figure's vertical axis, told its mass or believing 1 kg, level.
+
+    The case of ``tests/test_single_rod.py``, which pins these figures to this code.
+    """
+    from pneumatic_ctrl.engines.simulate import simulate
+    from pneumatic_ctrl.loop.references import MoveReference
+    from pneumatic_ctrl.loop.scenario import Scenario
+    from pneumatic_ctrl.plant.params import Load
+
+    plant = _figure_axes()[0]
+    believed = plant.replace(cylinder=dataclasses.replace(plant.cylinder, M=1.0), load=Load())
+    move = MoveReference(y0=0.1, y1=0.4, t0=0.3, T=1.0)
+    rms = {}
+    for filters in (False, True):
+        sc = Scenario(controller="fl-df", t_final=2.8, reference=move, y0=move.y0,
+                      filters=filters)
+        rms[filters] = (simulate(plant, sc).rms_error_mm(),
+                        simulate(plant, sc, believed).rms_error_mm())
+    substitute("cylinders_payload",
+               f"On the vertical single-rod axis of the figure below (the paper's valve, "
+               f"M = {plant.cylinder.M:g} kg with the payload), FL-DF believing 1 kg on a level "
+               f"axis tracks a {move.y1 - move.y0:g} m move with {sig(rms[False][1], 2)} mm RMS "
+               f"instead of {sci(rms[False][0])} mm without filters, {sig(rms[True][1], 2)} mm "
+               f"instead of {sig(rms[True][0], 2)} mm with them")
 
 
 def _leak_rest_ratio():
@@ -140,8 +163,8 @@ def _valve_in_the_loop(bench, iso):
         d[ctrl, filters] = _pct(simulate(iso, sc).rms_error_mm(),
                                 simulate(bench, sc).rms_error_mm())
 
-    def said(x):
-        return "not at all" if abs(x) < 5e-4 else f"by {x:+.2g} %"
+    def said(x):                 # to one decimal, as tests/test_valve_in_the_loop.py pins them
+        return "not at all" if abs(x) < 0.05 else f"by {x:+.1f} %"
 
     substitute("valve_law_loops",
                f"FL-DF differs {said(d['fl-df', True])} RMS with the filters and "
@@ -205,6 +228,7 @@ def _stroke_check():
 def cylinders_numbers():
     """Register the substitutions of cylinders.rst."""
     _load_text()
+    _payload_text()
     _leak_rest_ratio()
     _eq33_two_areas()
     bench, iso = _cubic_against_iso()

@@ -1,6 +1,6 @@
 """The numbers of own_cylinder.rst, from the example bench docs/examples/vertical_axis.toml."""
 
-from _ext.common import HERE, code_block, list_table, run_cli, sci, sig, substitute
+from _ext.common import HERE, code_block, list_table, run_cli, sig
 
 
 #: The example bench of own_cylinder.rst, and its name as a user types it (from the
@@ -356,14 +356,6 @@ def _own_payload_text(bench):
         ["filters", "the controller believes", "RMS error [mm]", "max error [mm]",
          "final error [mm]"], rows, widths=[10, 40, 16, 16, 18])
     rms = {key: run.rms_error_mm() for key, run in runs.items()}
-    # cylinders.rst quotes the same runs
-    move = f"{OWN_MOVE['y1'] - OWN_MOVE['y0']:g} m"
-    substitute("cylinders_payload",
-               f"On the vertical axis of :doc:`/own_cylinder` (``{EXAMPLE_NAME}``, M = {M:g} kg "
-               f"in all), FL-DF believing 1 kg on a level axis tracks a {move} move with "
-               f"{rms[False, 'unknown']:.2g} mm RMS instead of {sci(rms[False, 'known'])} mm "
-               f"without filters, {rms[True, 'unknown']:.2g} mm instead of "
-               f"{rms[True, 'known']:.2g} mm with them")
     notes = []
     if rms[False, "known"] < 1e-6:
         notes.append(f"Without the filters and told the mass, FL-DF cancels the plant: "
