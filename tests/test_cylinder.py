@@ -38,8 +38,9 @@ def test_eq5_split_into_h_and_u_hat(const):
         q1, q2 = valve_flows(u, p1, p2, const)
         p1d, p2d = pressure_rates(y, v, p1, p2, q1, q2, const)
         uh = u_hat(q1, q2, *chamber_volumes(y, const), const)
+        # measured: to 7e-16 (roundoff of a sum of terms of 1e7 Pa/s)
         assert p1d - p2d == pytest.approx(h_term(y, v, p1, p2, const) + uh,
-                                          rel=1e-12, abs=1e-6)
+                                          rel=1e-14, abs=1e-6)
 
 
 def test_directions(bench, const):
@@ -66,13 +67,16 @@ def test_closed_valve_motion_is_adiabatic(bench):
     assert np.ptp(y) > 3e-3          # it moved (the air springs and friction stop it)
     inv1 = p1 * (cyl.V10 + cyl.A1 * y) ** cyl.r
     inv2 = p2 * (cyl.V20 + cyl.A2 * (cyl.L - y)) ** cyl.r
-    assert np.ptp(inv1) / inv1[0] < 1e-6 and np.ptp(inv2) / inv2[0] < 1e-6
+    # LSODA at rtol 1e-10: measured 3.8e-13 and 3.2e-13
+    assert np.ptp(inv1) / inv1[0] < 2e-12 and np.ptp(inv2) / inv2[0] < 2e-12
 
 
 def test_original_and_continuous_plant_agree_when_sliding(const):
     p0 = 5e5
     out_c = plant_derivatives(0.3, 0.4, p0, p0, 1e-5, 2.0, 0.0, const, CONTINUOUS)
     out_o = plant_derivatives(0.3, 0.4, p0, p0, 1e-5, 2.0, 0.0, const, ORIGINAL)
+    # they differ by the switching functions' 1 - S(kv v), 2 / (pi kv v) = 1.6e-7 at
+    # 0.4 m/s (measured 3.5e-7 at worst, in the bristle's rate)
     assert out_c == pytest.approx(out_o, rel=1e-6)
 
 

@@ -48,8 +48,12 @@ def _piston(t):
     return y, v, a
 
 
-@pytest.mark.parametrize("name", ["kalman", "high-gain"])
-def test_model_observers_track_a_known_motion(bench, name):
+@pytest.mark.parametrize("name, y_tol", [
+    # measured after the first second: position 1.5e-12 m (Kalman) and 6.4e-10 m
+    # (high-gain), velocity 2.0e-6 m/s and acceleration 0.0116 m/s^2 for both (the force
+    # state's lag behind a = -1.2 sin 2t)
+    ("kalman", 1e-11), ("high-gain", 5e-9)])
+def test_model_observers_track_a_known_motion(bench, name, y_tol):
     # the plant of their model exactly (no friction: F = 0): pressures that give M a
     est, prm, xe, op = _design(bench, name)
     c = pack(bench)
@@ -64,7 +68,7 @@ def test_model_observers_track_a_known_motion(bench, name):
         if t > 1.0:
             errors.append((yh - y, vh - v, ah - a))
     e = np.abs(np.array(errors)).max(axis=0)
-    assert e[0] < 1e-5 and e[1] < 5e-3 and e[2] < 0.05
+    assert e[0] < y_tol and e[1] < 1e-5 and e[2] < 0.05
 
 
 def test_high_gain_poles_are_where_they_were_placed(bench):
@@ -74,7 +78,7 @@ def test_high_gain_poles_are_where_they_were_placed(bench):
     C = np.array([[1.0, 0.0, 0.0]])
     got = np.sort_complex(np.linalg.eigvals((np.eye(3) - K @ C) @ Ad))
     want = np.sort_complex(np.exp(observer_poles(300.0) * TS))
-    assert np.allclose(got, want, atol=1e-9)
+    assert np.allclose(got, want, rtol=0, atol=2e-10)           # measured 2.3e-11
 
 
 def test_kalman_gain_is_dlqe_current_form(bench):
@@ -87,8 +91,9 @@ def test_kalman_gain_is_dlqe_current_form(bench):
                            np.diag([2 * (4.19e-4 * 1e3) ** 2,
                                     (2 * bench.friction.F_S) ** 2 / 0.02 * TS]),
                            [[(5e-6) ** 2 / 12]])[0])
-    # the predictor gain of dlqe is Ad times the current-form gain
-    assert np.allclose(Ad @ prm[12:15], L.ravel(), rtol=1e-8)
+    # the predictor gain of dlqe is Ad times the current-form gain (measured: 1.8e-16
+    # apart; dlqe's gain against one recomputed from its covariance)
+    assert np.allclose(Ad @ prm[12:15], L.ravel(), rtol=1e-14, atol=0)
 
 
 def test_kalman_refuses_a_noiseless_reading():
@@ -99,9 +104,12 @@ def test_kalman_refuses_a_noiseless_reading():
 
 def test_differences_on_a_ramp(bench):
     est, prm, xe, op = _design(bench, "differences")
+    c = pack(bench)
     for k in range(2000):
-        yh, vh, ah = est.step(xe, prm, 0, 0, 0, 0, 0, 0, op.y + 0.1 * k * TS, 0, 0, pack(bench))
-    assert abs(vh - 0.1) < 1e-6 and abs(ah) < 1e-5
+        yh, vh, ah = est.step(xe, prm, 0, 0, 0, 0, 0, 0, op.y + 0.1 * k * TS, 0, 0, c)
+    # exact but for the readings' rounding: an ulp of y (1.1e-16 m) over TS is 1.1e-13
+    # m/s, over TS^2 1.1e-10 m/s^2 (measured 8e-17 and 6e-14)
+    assert abs(vh - 0.1) < 1e-12 and abs(ah) < 1e-9
 
 
 def test_levant_implicit_step_solves_its_equation():
@@ -110,7 +118,8 @@ def test_levant_implicit_step_solves_its_equation():
     b, c3, d3 = 0.03, 1e-4, 1.1e-6
     for w in rng.normal(scale=1e-4, size=200):
         e, s1, s2, s3 = implicit_error(w, b, c3, d3)
-        assert abs(e + b * s1 + c3 * s2 + d3 * s3 - w) < 1e-15 + 1e-12 * abs(w)
+        # measured: to 4.5e-16 of w
+        assert abs(e + b * s1 + c3 * s2 + d3 * s3 - w) < 5e-15 * abs(w)
         assert -1.0 <= s3 <= 1.0 and (e == 0.0 or s3 == math.copysign(1.0, e))
 
 
@@ -125,7 +134,7 @@ def test_levant_is_exact_on_a_smooth_signal_and_stays_bounded_on_noise():
         yh, vh, ah = est.step(xe, prm, 0, 0, 0, 0, 0, 0, y, 0, 0, None)
         if t > 1.0:
             errs.append((vh - v, ah - a))
-    assert np.abs(errs).max(axis=0)[0] < 1e-3
+    assert np.abs(errs).max(axis=0)[0] < 1e-3            # measured 6.0e-4 m/s
     # on a reading quantised to 5 um it stays bounded (explicit Euler would chatter more)
     xe = np.array([0.5, 0.6, 0.0])
     from pneumatic_ctrl.plant.sensors import quantize
@@ -133,7 +142,7 @@ def test_levant_is_exact_on_a_smooth_signal_and_stays_bounded_on_noise():
     for k in range(4000):
         y, v, a = _piston(k * TS)
         vs.append(est.step(xe, prm, 0, 0, 0, 0, 0, 0, quantize(y, 5e-6), 0, 0, None)[1] - v)
-    assert np.std(vs[1000:]) < 0.01
+    assert np.std(vs[1000:]) < 5e-3                      # measured 1.2e-3 m/s
 
 
 def test_sense_quantizes_adds_noise_and_bias():

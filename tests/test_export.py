@@ -47,6 +47,15 @@ def relative_gap(a, b, scale):
     return float(np.max(np.abs(a - b)) / scale)
 
 
+#: The C against the Python equations, relative: measured equal to the bit on this
+#: machine (gcc 12, -ffp-contract=off; docs/deploy.rst). Bit equality is not guaranteed
+#: with another compiler or libm (exp, pow, atan may differ by an ulp), and an ulp in the
+#: input moves the plant's outputs by at most 2.5e-14 here (the friction force, through
+#: the LuGre switch): 1e-12, the bound the issue set for the controller, leaves room for
+#: that and no more.
+C_GAP = 1e-12
+
+
 # -- the subset -----------------------------------------------------------------------------
 
 @pytest.mark.parametrize("controller", list(CONTROLLERS))
@@ -83,7 +92,7 @@ def test_iso_valve_bench_compiles_and_equals_python(tmp_path):
     bench = bench.replace(sensors=dataclasses.replace(bench.sensors, quantization=5e-6))
     u_c, u_py = c_against_python(tmp_path, bench, "fl-df", "kalman", 10_000, 5, dt=5e-5)
     assert np.all(np.isfinite(u_py))
-    assert relative_gap(u_c, u_py, bench.valve.u_max) <= 1e-12
+    assert relative_gap(u_c, u_py, bench.valve.u_max) <= C_GAP
 
 
 def _outside(x, c):
@@ -133,8 +142,7 @@ def test_generated_controller_equals_python_on_1e5_random_inputs(fl_df_export):
     # spread over the operating range, both signs, saturation included
     assert np.min(u_py) < -1.0 and np.max(u_py) > 1.0
     assert 0.001 < np.mean(np.abs(u_py) >= bench.valve.u_max) < 0.2
-    # the bound the issue sets; on this machine the two agree to the bit (docs/deploy.rst)
-    assert relative_gap(u_c, u_py, bench.valve.u_max) <= 1e-12
+    assert relative_gap(u_c, u_py, bench.valve.u_max) <= C_GAP
 
 
 @needs_cc
@@ -143,7 +151,7 @@ def test_generated_controller_with_observers_equals_python(tmp_path, estimator):
     bench = rig_bench()
     u_c, u_py = c_against_python(tmp_path, bench, "smc", estimator, 20_000, 3)
     assert np.all(np.isfinite(u_py))
-    assert relative_gap(u_c, u_py, bench.valve.u_max) <= 1e-12
+    assert relative_gap(u_c, u_py, bench.valve.u_max) <= C_GAP
 
 
 @needs_cc
@@ -167,7 +175,7 @@ def test_generated_controller_replays_a_recorded_closed_loop_run(fl_df_export):
                     for k, r in enumerate(rows)])
     recorded = s["u"][rows]
     assert np.ptp(recorded) > 1.0
-    assert relative_gap(u_c, recorded, bench.valve.u_max) <= 1e-12
+    assert relative_gap(u_c, recorded, bench.valve.u_max) <= C_GAP
 
 
 @needs_cc
@@ -182,7 +190,7 @@ def test_closed_loop_with_the_c_controller_reproduces_the_python_rms(fl_df_expor
     python_rms = simulate(bench, sc, decimate=1).rms_error_mm()
     c_rms = closed_loop_with(c_ctrl, bench, sc.reference_for(bench), 3.0, TS).rms_error_mm()
     assert python_rms > 1.0
-    assert abs(c_rms - python_rms) <= 1e-9 * python_rms
+    assert abs(c_rms - python_rms) <= C_GAP * python_rms      # measured: to the bit
 
 
 @needs_cc
@@ -194,7 +202,7 @@ def test_every_controller_compiles_and_equals_python(tmp_path, controller):
         u_c, u_py = c_against_python(tmp_path / estimator, bench, controller, estimator,
                                      10_000, 7)
         assert np.all(np.isfinite(u_py)), estimator
-        assert relative_gap(u_c, u_py, bench.valve.u_max) <= 1e-12, estimator
+        assert relative_gap(u_c, u_py, bench.valve.u_max) <= C_GAP, estimator
 
 
 @needs_cc
@@ -239,7 +247,7 @@ def test_plant_fmu_matches_the_fast_engine_under_a_voltage_sequence(plant_fmu):
     want = np.column_stack([run.signals[x] for x in ("y", "v", "p1", "p2", "F")])
     assert np.ptp(want[:, 0]) > 0.05          # the piston moved
     scale = np.max(np.abs(want), axis=0)
-    assert np.max(np.abs(got - want) / scale) <= 1e-6
+    assert np.max(np.abs(got - want) / scale) <= C_GAP
 
 
 def _step_fmu(path, u, h):
@@ -282,7 +290,7 @@ def test_iso_valve_plant_fmu_matches_the_fast_engine(tmp_path):
                              t_final=n * h)
     want = np.column_stack([run.signals[x] for x in ("y", "v", "p1", "p2", "F")])
     assert np.ptp(want[:, 0]) > 0.01
-    assert np.max(np.abs(got - want) / np.max(np.abs(want), axis=0)) <= 1e-6
+    assert np.max(np.abs(got - want) / np.max(np.abs(want), axis=0)) <= C_GAP
 
 
 def test_plant_fmu_runs_in_fmpy_simulate(plant_fmu):
@@ -291,8 +299,8 @@ def test_plant_fmu_runs_in_fmpy_simulate(plant_fmu):
     res = simulate_fmu(str(plant_fmu), stop_time=0.3, output_interval=1e-3,
                        start_values={"u": 0.3}, output=["y", "p1"])
     run = simulate_open_loop(paper_bench(), [0.0, 0.3], [0.3, 0.3], dt=1e-4, decimate=10)
-    assert np.max(np.abs(res["y"] - run.signals["y"])) <= 1e-6 * np.max(run.signals["y"])
-    assert np.max(np.abs(res["p1"] - run.signals["p1"])) <= 1e-6 * np.max(run.signals["p1"])
+    assert np.max(np.abs(res["y"] - run.signals["y"])) <= C_GAP * np.max(run.signals["y"])
+    assert np.max(np.abs(res["p1"] - run.signals["p1"])) <= C_GAP * np.max(run.signals["p1"])
 
 
 # -- the command line and its bad input ----------------------------------------------------
@@ -307,7 +315,8 @@ def test_cli_export_controller_writes_the_files_with_provenance(tmp_path, capsys
         "README", "example_main.c", "pva_high_gain.c", "pva_high_gain.h"]
     source = (out / "pva_high_gain.c").read_text()
     assert "static const double GAINS[3]" in source and "designed: pva" in source
-    assert "printed: Table" in source or "printed" in source      # the bench's provenance
+    # the bench's provenance, field by field
+    assert "/* [m] cylinder.L: stroke; printed: Sec. 5 */" in source
     assert info["substeps"] == 20
 
 

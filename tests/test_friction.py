@@ -42,7 +42,8 @@ def test_zddot_matches_finite_difference_along_the_motion(const, kv):
         # |a| is the size of the terms of Eq. 15 (S1 a, S1' v, ...): where they cancel, the
         # difference is judged against them rather than against their tiny sum
         worst = max(worst, abs(analytic - fd) / (abs(fd) + abs(ai)))
-    assert worst < 1e-5
+    # the central difference's own error: measured 4.1e-9 for each kv
+    assert worst < 3e-8
 
 
 @pytest.mark.parametrize("kv", [1e4, 1e7])
@@ -67,7 +68,8 @@ def test_friction_rate_integrates_to_friction_force(const, kv):
                     t_eval=t, max_step=2e-3)
     v = np.array([motion(ti)[0] for ti in t])
     F = np.array([friction_force(z, zdot_continuous(vi, z, c), c) for vi, z in zip(v, sol.y[0])])
-    assert np.max(np.abs(sol.y[1] - (F - F[0]))) < 1e-4 * c.F_S
+    # LSODA at rtol 1e-10: measured 1.1e-9 (kv = 1e4) and 2.1e-9 (kv = 1e7) of F_S
+    assert np.max(np.abs(sol.y[1] - (F - F[0]))) < 1e-8 * c.F_S
 
 
 @pytest.mark.parametrize("kv", [1e7, 1e9])
@@ -100,7 +102,9 @@ def test_continuous_model_approaches_original_as_kv_grows(const):
         c = const._replace(kv=kv)
         errors.append(max(abs(zdot_continuous(vi, zi, c) - zdot_original(vi, zi, c))
                           for vi, zi in zip(v, z)))
-    assert all(e2 < e1 / 5 for e1, e2 in zip(errors, errors[1:])), errors
+    # first order in 1/kv: ten times kv, a tenth of the gap (measured 0.1000002 and closer)
+    assert [e2 / e1 for e1, e2 in zip(errors, errors[1:])] == pytest.approx([0.1] * 3,
+                                                                          rel=1e-5), errors
 
 
 def test_continuous_trajectory_approaches_original(const):
@@ -114,8 +118,9 @@ def test_continuous_trajectory_approaches_original(const):
     reference = run(zdot_original, const)
     gaps = [np.max(np.abs(run(zdot_continuous, const._replace(kv=kv)) - reference))
             for kv in (1e3, 1e4, 1e5)]
-    assert gaps[0] > gaps[1] > gaps[2]
-    assert gaps[2] < 0.02 * const.F_S
+    # about first order in 1/kv here too: measured 0.176, 0.0203, 0.0021 F_S
+    assert gaps[1] < 0.15 * gaps[0] and gaps[2] < 0.15 * gaps[1]
+    assert gaps[2] < 0.01 * const.F_S
 
 
 def test_steady_map_is_the_stribeck_curve(const):
@@ -125,10 +130,12 @@ def test_steady_map_is_the_stribeck_curve(const):
         # original model: zdot = 0 gives z = sign(v) f(v)
         z_orig = math.copysign(lugre_f(vi, const), vi)
         assert zdot_original(vi, z_orig, const) == pytest.approx(0.0, abs=1e-15)
-        assert const.sigma0 * z_orig == pytest.approx(stribeck, rel=1e-12)
-        # continuous model: the steady force differs from it by the factor S0
-        assert steady_friction_continuous(vi, const) == pytest.approx(
-            stribeck, rel=1.001 * 2.0 / (math.pi * const.kv * abs(vi)))
+        assert const.sigma0 * z_orig == pytest.approx(stribeck, rel=1e-15)   # measured 1.1e-16
+        # continuous model: the steady force is the Stribeck curve times the switching
+        # function S0 = (2/pi) atan(kv v), about 1 - 2 / (pi kv |v|) here
+        s0 = 2.0 / math.pi * math.atan(const.kv * vi)
+        assert steady_friction_continuous(vi, const) == pytest.approx(abs(s0) * stribeck,
+                                                                      rel=1e-14)
 
 
 def test_steady_map_reached_by_integration(const):
@@ -138,7 +145,8 @@ def test_steady_map_reached_by_integration(const):
                         method="LSODA", rtol=1e-10, atol=1e-14)
         z_end = sol.y[0, -1]
         F = friction_force(z_end, zdot_continuous(vi, z_end, const), const)
-        assert F == pytest.approx(steady_friction_continuous(vi, const), rel=1e-6)
+        # measured: reached to 1.4e-11 (LSODA at rtol 1e-10)
+        assert F == pytest.approx(steady_friction_continuous(vi, const), rel=1e-10)
         assert F == pytest.approx(math.copysign(stribeck_force(vi, const), vi), rel=1e-4)
 
 

@@ -32,9 +32,10 @@ def test_plant_pushed_into_the_end_stop_stays_there(bench):
     y, v = resp.states[0], resp.states[1]
     cyl = bench.cylinder
     depth = y.max() - cyl.L
-    assert 0 < depth < 2e-4                              # stopped within 0.2 mm
+    assert 0 < depth < 2e-4                  # stopped within 0.2 mm (measured 0.032 mm)
     assert cyl.V20 + cyl.A2 * (cyl.L - y.max()) > 0.5 * cyl.V20
-    assert abs(v[-1]) < 1e-3 and y[-1] > cyl.L - 1e-4   # at rest on the stop
+    # at rest pressed into the stop (measured: 2.4e-5 m deep, 3e-14 m/s)
+    assert abs(v[-1]) < 1e-9 and 0 < y[-1] - cyl.L < 1e-4
     # chamber 2 exhausted; the model has no reverse flow through the exhaust port, so a
     # small rebound can leave it a little below patm (documented)
     assert 0.9 * bench.supply.patm < resp.states[3][-1] < 1.02 * bench.supply.patm
@@ -80,15 +81,30 @@ def test_rk4_bound_warns_and_a_stiff_bristle_run_fails(bench):
         simulate(bench, Scenario(controller="pva", t_final=0.1))
 
 
-def test_rk4_bound_formula(bench):
-    fr = bench.friction
-    assert rk4_bristle_dt_limit(fr, 0.9) == pytest.approx(2.785 * fr.F_C / (fr.sigma0 * 0.9))
+def test_rk4_bound_is_the_edge_of_rk4_stability_for_the_bristle(bench, const):
+    """At the step the bound gives, RK4's amplification of the bristle's local rate
+    ``|v| / f(v)`` (Eq. 10, linearised in z) is on the edge of its stability interval:
+    inside it at the bound, outside 0.1 % past it."""
+    from pneumatic_ctrl.plant.friction import lugre_f
+
+    def amplification(z):                     # RK4 on x' = lambda x, z = h lambda
+        return 1 + z + z ** 2 / 2 + z ** 3 / 6 + z ** 4 / 24
+    for v in (0.9, 1.35):
+        h = rk4_bristle_dt_limit(bench.friction, v)
+        rate = v / lugre_f(v, const)           # f(v) = F_C / sigma0 well above v_S
+        assert abs(amplification(-h * rate)) < 1 < abs(amplification(-1.001 * h * rate))
 
 
 def test_valve_speed_limit(bench):
-    # a chamber at p0 fed at full opening: v = q R T / (A p0)
+    # a chamber at p0 fed at full opening: v = q R T / (A p0), q of Eq. 3 from the cubics
+    # written out here; the slowest of the four processes (exhausting, 17.9 m/s)
+    P = np.polynomial.polynomial.polyval
+    cyl, valve, p0 = bench.cylinder, bench.valve, bench.supply.p0
+    q = min(valve.q_max * abs(P(p0 / bench.supply.ps, getattr(valve, f"fp_{k}")))
+            * abs(P(1.0, getattr(valve, f"fu_{k}"))) for k in ("fill1", "exh1", "fill2", "exh2"))
     lim = valve_speed_limit(bench)
-    assert 5.0 < lim < 50.0
+    assert lim == pytest.approx(q * cyl.R * cyl.T / (cyl.A1 * p0), rel=1e-12)
+    assert round(lim, 1) == 17.9
     slow = bench.replace(valve=dataclasses.replace(bench.valve, q_max=bench.valve.q_max / 2))
     assert valve_speed_limit(slow) == pytest.approx(lim / 2)
 
@@ -132,14 +148,26 @@ def test_atomic_write_keeps_the_old_file_on_failure(tmp_path, monkeypatch):
 
 @pytest.mark.parametrize("controller, filters", [("fl-df", False), ("fl-df", True),
                                                  ("fl-pd", False)])
-def test_eq31_bound_holds_on_the_paper_runs(bench, controller, filters):
-    run = simulate(bench, Scenario(controller=controller, filters=filters, t_final=10.0))
+def test_eq31_bound_holds_on_the_paper_runs(bench, run_once, controller, filters):
+    run = run_once(bench, Scenario(controller=controller, filters=filters, t_final=10.0))
     check = check_eq31(run, fl_gains())
     assert check.holds, check
-    assert check.max_norm > 0 and check.gamma > 0
+    # Gamma, independently: what the law leaves of the friction's rate, |dF/dt| / M from
+    # the recorded friction force (a central difference, as check_eq31's own jerk)
+    window = run.t >= np.pi
+    rate = np.max(np.abs(np.gradient(run.signals["F"], run.t)[window])) / bench.cylinder.M
     if controller == "fl-pd":
-        # the uncancelled friction rate: |Fdot| / M reaches sigma0 |v| F_C / (F_S M) ...
-        assert check.gamma > 100
+        # nothing cancels it: Gamma is that rate (measured 875.2 against 874.8 m/s^3)
+        assert check.gamma == pytest.approx(rate, rel=2e-3)
+    elif not filters:
+        # FL-DF's observer, exact here, cancels it to the differencing's noise (measured
+        # 0.98 against 1831 m/s^3)
+        assert np.array_equal(run.signals["F_hat"], run.signals["F"])
+        assert check.gamma < 2e-3 * rate
+    else:
+        # through the filters' lag the cancellation leaves about the rate (measured 970
+        # against 891 m/s^3)
+        assert check.gamma > 0.5 * rate
 
 
 def test_design_gamma_option(capsys):

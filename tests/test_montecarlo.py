@@ -2,7 +2,6 @@
 
 import json
 import os
-import time
 
 import numpy as np
 import pytest
@@ -40,6 +39,17 @@ def _spec(**tables):
     return spec_from_dict(data)
 
 
+def _streams(seed, runs):
+    """Each run's own stream, as the study documents it: ``default_rng(SeedSequence(seed,
+    spawn_key=(run,)))``, drawn here to check the rows against."""
+    return [np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(i,)))
+            for i in range(runs)]
+
+
+#: runs.csv keeps 10 significant digits.
+CSV = dict(rel=1e-9)
+
+
 def test_the_same_seed_gives_the_same_runs_and_a_run_its_own_values(spec_file, tmp_path):
     spec = load_spec(spec_file)
     a = run_montecarlo(spec, 6, tmp_path / "a", seed=3)
@@ -54,7 +64,10 @@ def test_the_same_seed_gives_the_same_runs_and_a_run_its_own_values(spec_file, t
     runs = read_runs(tmp_path / "a" / "runs.csv")
     assert list(runs) == ["run", "M", "F_C", "rms_error_mm", "max_error_mm", "saturated",
                           "end_stop", "outcome"]
-    assert np.all((runs["F_C"] >= 20) & (runs["F_C"] <= 40))
+    # the values are the spec's distributions drawn in its order from each run's stream
+    draws = [(rng.normal(3.66, 0.3), rng.uniform(20.0, 40.0)) for rng in _streams(3, 6)]
+    assert runs["M"].tolist() == pytest.approx([m for m, _ in draws], **CSV)
+    assert runs["F_C"].tolist() == pytest.approx([f for _, f in draws], **CSV)
     assert a["rms_error_mm"]["worst"] == pytest.approx(np.max(runs["rms_error_mm"]))
     assert a["worst_run"]["run"] == int(runs["run"][np.argmax(runs["rms_error_mm"])])
     for name in ("summary.json", "histogram.png", "worst_run.png"):
@@ -87,9 +100,11 @@ def test_the_controller_keeps_the_nominal_bench_unless_drawn(tmp_path):
     b = run_montecarlo(_spec(plant=plant, controller={"M": {
         "distribution": "uniform", "low": 3.0, "high": 3.1}}), 3, tmp_path / "b", seed=1)
     ra, rb = read_runs(tmp_path / "a" / "runs.csv"), read_runs(tmp_path / "b" / "runs.csv")
-    assert "controller.M" in rb and np.all(rb["controller.M"] <= 3.1)
+    # the controller's values come from the same stream, after the plant's
+    draws = [(rng.normal(3.66, 0.3), rng.uniform(3.0, 3.1)) for rng in _streams(1, 3)]
+    assert rb["controller.M"].tolist() == pytest.approx([c for _, c in draws], **CSV)
     assert a["rms_error_mm"]["mean"] != b["rms_error_mm"]["mean"]
-    assert ra["M"].tolist() == rb["M"].tolist()
+    assert ra["M"].tolist() == rb["M"].tolist() == pytest.approx([m for m, _ in draws], **CSV)
 
 
 @pytest.mark.parametrize("tables, message", [
@@ -120,7 +135,9 @@ def test_bounds_clip_a_distribution_that_would_draw_a_negative_mass(tmp_path):
                               "bounds": [1.0, 6.0]}})
     run_montecarlo(spec, 8, tmp_path, seed=0)
     m = read_runs(tmp_path / "runs.csv")["M"]
-    assert np.all((m >= 1.0) & (m <= 6.0))
+    drawn = np.array([rng.normal(3.66, 2.0) for rng in _streams(0, 8)])
+    assert m.tolist() == pytest.approx(np.clip(drawn, 1.0, 6.0).tolist(), **CSV)
+    assert np.sum(drawn > 6.0) == 2 and np.sum(m == 6.0) == 2     # two draws were clipped
 
 
 def test_relative_and_scale_draws(tmp_path):
@@ -130,8 +147,11 @@ def test_relative_and_scale_draws(tmp_path):
                                            "sigma": 0.2}})
     run_montecarlo(spec, 4, tmp_path, seed=0)
     runs = read_runs(tmp_path / "runs.csv")
-    assert np.all((runs["M"] > 0.9 * 3.66) & (runs["M"] < 1.1 * 3.66))
-    assert np.all(runs["friction_scale"] > 0)
+    # relative: a factor on the nominal 3.66 kg; lognormal: median x exp(sigma N(0, 1))
+    draws = [(3.66 * rng.uniform(0.9, 1.1), 1.0 * np.exp(0.2 * rng.standard_normal()))
+             for rng in _streams(0, 4)]
+    assert runs["M"].tolist() == pytest.approx([m for m, _ in draws], **CSV)
+    assert runs["friction_scale"].tolist() == pytest.approx([f for _, f in draws], **CSV)
 
 
 def test_the_command_line_and_its_bad_input(spec_file, tmp_path, capsys):
@@ -148,15 +168,17 @@ def test_the_command_line_and_its_bad_input(spec_file, tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_an_unreachable_scheduler_fails_in_seconds(spec_file, tmp_path, capsys):
+def test_an_unreachable_scheduler_is_refused_after_its_timeout(spec_file, tmp_path, capsys):
+    """No scheduler at the address: exit 2 once the connection's 5 s timeout has passed,
+    one line, no results folder (how long that takes is the timeout's, not a test's)."""
     pytest.importorskip("dask.distributed")
     out = tmp_path / "never"
-    start = time.perf_counter()
     assert main(["montecarlo", "--spec", str(spec_file), "--runs", "2", "--out",
                  str(out), "--scheduler", "tcp://127.0.0.1:9"]) == 2
-    assert time.perf_counter() - start < 15
     assert not out.exists()         # the folder it made for the results is gone again
-    assert "no Dask scheduler answered at tcp://127.0.0.1:9 within 5 s" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "no Dask scheduler answered at tcp://127.0.0.1:9 within 5 s" in err
+    assert err.count("\n") == 1 and "Traceback" not in err
 
 
 @pytest.mark.slow

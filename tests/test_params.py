@@ -74,7 +74,7 @@ def test_derived_values_follow_eq33(bench):
     V2 = cyl.V20 + cyl.A1 * cyl.L / 2
     a1 = cyl.r * cyl.A1**2 * bench.supply.p0 * (1 / V1 + 1 / V2) / cyl.M
     assert a1 == pytest.approx(325.54, rel=1e-12)
-    assert bench.supply.p0 == pytest.approx(5.161e5, rel=1e-3)
+    assert bench.supply.p0 == pytest.approx(516090.16, abs=0.01)
 
 
 def test_bench_rejects_wrong_section_type(bench):

@@ -48,10 +48,12 @@ def test_default_polynomials_follow_iso6358(bench):
     fitted_fill = P(p / ps, bench.valve.fp_fill1)
     fitted_exh = P(p / ps, bench.valve.fp_exh1)
     # a cubic cannot follow the choked corner: RMS 0.053 of q_max is the fit's real error
-    assert np.sqrt(np.mean((fitted_fill - fill) ** 2)) < 0.06
-    assert np.sqrt(np.mean((fitted_exh - exhaust) ** 2)) < 0.03
-    assert P(1.0, bench.valve.fp_fill1) == pytest.approx(0.0, abs=1e-12)
-    assert P(patm / ps, bench.valve.fp_exh1) == pytest.approx(0.0, abs=1e-12)
+    # (0.019 exhausting); asserted to those digits
+    assert round(np.sqrt(np.mean((fitted_fill - fill) ** 2)), 3) == 0.053
+    assert round(np.sqrt(np.mean((fitted_exh - exhaust) ** 2)), 3) == 0.019
+    # no flow at the no-flow pressures (measured: 4.4e-16 and 0)
+    assert P(1.0, bench.valve.fp_fill1) == pytest.approx(0.0, abs=5e-15)
+    assert P(patm / ps, bench.valve.fp_exh1) == pytest.approx(0.0, abs=5e-15)
 
 
 def test_iso6358_choked_and_subsonic():
@@ -66,9 +68,10 @@ def test_fit_cubic_recovers_known_coefficients():
     rng = np.random.default_rng(1)
     c = (0.3, -1.2, 2.5, -0.7)
     x = np.sort(rng.uniform(0.1, 1.0, 40))
-    assert fit_cubic(x, P(x, c)) == pytest.approx(c, abs=1e-10)
+    # least squares on exact values: measured 1.3e-15 and 2.7e-15
+    assert fit_cubic(x, P(x, c)) == pytest.approx(c, abs=2e-14)
     c_root = np.polynomial.polynomial.polymul([-0.8, 1.0], [1.0, 2.0, -3.0])
-    assert fit_cubic(x, P(x, c_root), root=0.8) == pytest.approx(tuple(c_root), abs=1e-10)
+    assert fit_cubic(x, P(x, c_root), root=0.8) == pytest.approx(tuple(c_root), abs=2e-14)
 
 
 def test_fit_valve_polynomials_recovers_synthetic_valve():
@@ -94,8 +97,9 @@ def test_fit_valve_polynomials_recovers_synthetic_valve():
     valve = fit_valve_polynomials(pressure_curves, opening_curves, ps=ps, patm=patm,
                                   u_max=u_max, q_max=q_max)
     for k in PROCESSES:
-        assert getattr(valve, f"fp_{k}") == pytest.approx(tuple(truth_p[k]), abs=1e-9)
-        assert getattr(valve, f"fu_{k}") == pytest.approx(tuple(truth_u[k]), abs=1e-9)
+        # measured: 2.8e-15 at worst
+        assert getattr(valve, f"fp_{k}") == pytest.approx(tuple(truth_p[k]), abs=3e-14)
+        assert getattr(valve, f"fu_{k}") == pytest.approx(tuple(truth_u[k]), abs=3e-14)
     assert valve.q_max == q_max and valve.u_max == u_max
 
 
@@ -128,11 +132,12 @@ def test_inversion_round_trip(bench, const):
         uh = u_hat(q1, q2, *chamber_volumes(y, const), const)
         u_back, saturated = invert_valve(uh, p1, p2, *chamber_volumes(y, const), const)
         if abs(u) < 1e-2:
-            assert abs(u_back - u) <= 1e-9 * bench.valve.u_max
+            # measured: 4.3e-21 of u_max
+            assert abs(u_back - u) <= 1e-15 * bench.valve.u_max
         else:
             worst_rel = max(worst_rel, abs(u_back - u) / abs(u))
         assert not saturated or abs(u) == bench.valve.u_max
-    assert worst_rel <= 1e-9
+    assert worst_rel <= 3e-15                        # measured 4.8e-16 (2 ulps)
 
 
 def test_inversion_saturates_and_says_so(bench, const):
@@ -169,7 +174,7 @@ def test_inversion_on_a_non_monotone_opening_curve_stays_on_the_rising_branch(be
     q1, q2 = valve_flows(0.3 * valve.u_max, p, p, c)
     V1, V2 = chamber_volumes(0.5, c)
     u, sat = invert_valve(u_hat(q1, q2, V1, V2, c), p, p, V1, V2, c)
-    assert u == pytest.approx(0.3 * valve.u_max, rel=1e-10) and not sat
+    assert u == pytest.approx(0.3 * valve.u_max, rel=2e-15) and not sat     # measured 1 ulp
 
 
 def test_inversion_is_monotone_for_tiny_targets(const):

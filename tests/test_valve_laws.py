@@ -2,6 +2,7 @@
 the registry and the packed record, and the ISO law against its cubic fit (Eq. 3)."""
 
 import dataclasses
+import functools
 import math
 
 import numba
@@ -9,6 +10,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from pneumatic_ctrl import paper_bench
 from pneumatic_ctrl.plant.cylinder import chamber_volumes
 from pneumatic_ctrl.plant.equilibrium import operating_point, rest_pressures
 from pneumatic_ctrl.plant.packed import PlantConst, pack
@@ -103,10 +105,11 @@ def test_iso_flows_match_hand_formula(bench, case):
         q1, q2, qs = valve_flows_and_supply(u, p1, p2, c)
         h1, h2, hs = _iso_flows(u, p1, p2, v, ps, patm, c.T)
         # leakage and the open port may nearly cancel: a floor of 1e-15 of the choked flow
+        # (measured: 2.9e-16 relative, 2.3e-16 of the choked flow)
         floor = 1e-15 * _choked(c) if v.C_leak else 0.0
-        assert q1 == pytest.approx(h1, rel=1e-12, abs=floor)
-        assert q2 == pytest.approx(h2, rel=1e-12, abs=floor)
-        assert qs == pytest.approx(hs, rel=1e-12, abs=floor)
+        assert q1 == pytest.approx(h1, rel=2e-15, abs=floor)
+        assert q2 == pytest.approx(h2, rel=2e-15, abs=floor)
+        assert qs == pytest.approx(hs, rel=2e-15, abs=floor)
         assert valve_flows(u, p1, p2, c) == (q1, q2)
         if abs(u) > v.u_dead:
             n_pos += u > 0
@@ -159,7 +162,8 @@ def test_flow_is_continuous_at_b_and_at_the_laminar_ratio(bench):
     # just past b the subsonic branch leaves 1 with zero slope: phi = 1 - m (dx/(1-b))^2
     dx = 1e-4
     q = valve_flows(v.u_max, (v.b + dx) * c.ps, 5e5, c)[0]
-    assert 1 - q / q_ch == pytest.approx(v.m * (dx / (1 - v.b)) ** 2, rel=1e-3)
+    # the next term is O(dx^4): measured 5.7e-9 relative
+    assert 1 - q / q_ch == pytest.approx(v.m * (dx / (1 - v.b)) ** 2, rel=5e-8)
     # exhaust side at b: patm / p2 = b
     lo = valve_flows(v.u_max, 3e5, c.patm / (v.b * (1 + h)), c)[1]
     hi = valve_flows(v.u_max, 3e5, c.patm / (v.b * (1 - h)), c)[1]
@@ -174,14 +178,16 @@ def test_laminar_chord_above_x_lam(bench):
     at_lam = _phi(0.999, v.b, v.m)
     for x in np.linspace(0.9991, 0.99999, 12).tolist():
         q = valve_flows(v.u_max, x * c.ps, 5e5, c)[0]
-        assert q == pytest.approx(q_ch * at_lam * (1 - x) / (1 - 0.999), rel=1e-9)
+        # measured: 4.4e-13 (1 - x cancels digits as x nears 1)
+        assert q == pytest.approx(q_ch * at_lam * (1 - x) / (1 - 0.999), rel=3e-12)
         # the chord of a concave curve lies below it
         assert q < q_ch * _phi(x, v.b, v.m)
     assert valve_flows(v.u_max, c.ps, 5e5, c)[0] == 0.0
     # exhaust side: patm / p2 above x_lam
     x = 0.9995
     q2 = valve_flows(v.u_max, 3e5, c.patm / x, c)[1]
-    assert q2 == pytest.approx(-v.C * c.rho0 * (c.patm / x) * at_lam * (1 - x) / 0.001, rel=1e-9)
+    assert q2 == pytest.approx(-v.C * c.rho0 * (c.patm / x) * at_lam * (1 - x) / 0.001,
+                               rel=1e-14)                      # measured 8.9e-16
 
 
 def test_reversed_flow_when_a_chamber_is_beyond_the_supply_or_exhaust(bench):
@@ -227,7 +233,8 @@ def test_dead_zone_then_linear_opening(bench, leak):
         for u in np.linspace(u_dead + 1e-6, v.u_max, 40).tolist():
             q = np.subtract(valve_flows_and_supply(sign * u, p1, p2, c), closed)
             s = (u - u_dead) / (v.u_max - u_dead)
-            np.testing.assert_allclose(q, s * full, rtol=1e-9, atol=1e-15 * _choked(c))
+            # measured: to the bit without leakage, 1.8e-11 with it (the leak subtracted)
+            np.testing.assert_allclose(q, s * full, rtol=1e-10, atol=1e-15 * _choked(c))
         # beyond u_max the spool stays fully open
         assert valve_flows_and_supply(sign * 1.3 * v.u_max, p1, p2, c) == \
             valve_flows_and_supply(sign * v.u_max, p1, p2, c)
@@ -254,23 +261,11 @@ ROUND_TRIP_CASES = ("polynomial", "polynomial-single-rod", "iso", "iso-dead", "i
                     "iso-dead-leak", "iso-single-rod-dead-leak")
 
 
-@pytest.mark.parametrize("case", ROUND_TRIP_CASES)
-def test_inversion_round_trip(bench, case):
-    """u, sat = invert_valve(uh); unless saturated, u_hat(valve_flows(u)) == uh.
-
-    Measured (this seed, 10^4 uniform uh per case): worst relative error 6.0e-16 (2.7 eps)
-    for the laws without dead zone and leakage, 3.4e-14 with them (4.4e-13 with another
-    seed), so the 1e-9 asked for holds with a wide margin. The relative error is
-    not the right measure there: u = u_dead + s (u_max - u_dead) is stored to an ulp of
-    the voltage, and with leakage u^ crosses zero inside the range (uh = uh_0 + s G), so
-    the error of u^ is absolute, about one voltage ulp times the flow gain. In units of
-    eps u_max G, with G = (uh(u_max) - uh(-u_max)) / (2 (u_max - u_dead)) the mean gain,
-    the worst over all cases, tiny targets included, is 3.1 (3.2 with another seed);
-    asserted below 4. For tiny targets (uh - uh_0 down to 1e-12 of full scale) with a
-    dead zone the relative error reaches 6e-6: the inverse cannot be finer than the
-    voltage's resolution at u_dead, so only the absolute bound is asserted for them.
-    """
-    b = _case_bench(bench, case)
+@functools.lru_cache(maxsize=None)
+def _round_trip(case):
+    """``(worst relative error, worst residual in eps u_max G)`` of ``case``'s round trips,
+    each checked on the way (see test_inversion_round_trip)."""
+    b = _case_bench(paper_bench(), case)
     c = pack(b)
     assert (c.area_ratio != 1.0) == ("single-rod" in case)
     u_dead = c.u_dead if c.valve_law == get_valve_law("iso6358").code else 0.0
@@ -314,12 +309,45 @@ def test_inversion_round_trip(bench, case):
         worst_res = max(worst_res, res)
         if i < n:
             rel = abs(back - uh) / abs(uh)
-            assert rel <= 1e-9, (p1, p2, y, uh, u)
+            assert rel <= 2e-13, (p1, p2, y, uh, u)
             worst_rel = max(worst_rel, rel)
     assert 2500 < n_sat < 4000                     # F < 0 or F > 1: a third of the draws
+    return worst_rel, worst_res, clean
+
+
+@pytest.mark.parametrize("case", ROUND_TRIP_CASES)
+def test_inversion_round_trip(case):
+    """u, sat = invert_valve(uh); unless saturated, u_hat(valve_flows(u)) == uh.
+
+    Measured (this seed, 10^4 uniform uh per case): worst relative error 6.0e-16 (2.7 eps)
+    for the laws without dead zone and leakage, 3.4e-14 with them (4.4e-13 with another
+    seed), so the 1e-9 asked for holds with a wide margin; asserted below 2e-13, and below
+    1e-15 without dead zone and leakage. The relative error is
+    not the right measure there: u = u_dead + s (u_max - u_dead) is stored to an ulp of
+    the voltage, and with leakage u^ crosses zero inside the range (uh = uh_0 + s G), so
+    the error of u^ is absolute, about one voltage ulp times the flow gain. In units of
+    eps u_max G, with G = (uh(u_max) - uh(-u_max)) / (2 (u_max - u_dead)) the mean gain,
+    the worst over all cases, tiny targets included, is 3.1 (3.2 with another seed);
+    asserted below 4. For tiny targets (uh - uh_0 down to 1e-12 of full scale) with a
+    dead zone the relative error reaches 6e-6: the inverse cannot be finer than the
+    voltage's resolution at u_dead, so only the absolute bound is asserted for them.
+    """
+    worst_rel, worst_res, clean = _round_trip(case)
     if clean:
         assert worst_rel <= 1e-15
     assert worst_res > 0.5                         # the measure is not vacuous
+
+
+def test_inversion_round_trip_figures_pinned_to_this_code():
+    """The worst cases test_inversion_round_trip's docstring quotes, to their digits
+    (pinned to this code and its seed): 6.0e-16 (2.7 eps) without dead zone and leakage,
+    3.4e-14 with them, and 3.1 eps u_max G over all cases."""
+    worst = {case: _round_trip(case) for case in ROUND_TRIP_CASES}
+    clean = max(rel for rel, _, c in worst.values() if c)
+    other = max(rel for rel, _, c in worst.values() if not c)
+    assert (f"{clean:.1e}", round(clean / EPS, 1)) == ("6.0e-16", 2.7)
+    assert f"{other:.1e}" == "3.4e-14"
+    assert round(max(res for _, res, _ in worst.values()), 1) == 3.1
 
 
 def test_iso_inversion_of_the_closed_valve(bench):
@@ -371,7 +399,7 @@ def test_leak_rest_pressure_balances_the_leaks(bench):
     """With equal leaks to supply and exhaust the rest pressure solves ps phi(p/ps) = p
     phi(patm/p): C_leak cancels. While the exhaust leak is choked (patm/p <= b) it is
     p = x ps with phi(x) = x, so p/ps depends on b and m only (not on C_leak, ps, patm).
-    Measured: 530050.885 Pa = 0.757215 ps for b = 0.3, the same for C_leak from 1e-3 C
+    Measured: 530050.885 Pa = 0.757216 ps for b = 0.3, the same for C_leak from 1e-3 C
     to C, to the root finder's last digits."""
     rests = []
     for frac in (1e-3, 1e-2, 1e-1, 1.0):
@@ -390,6 +418,7 @@ def test_leak_rest_pressure_balances_the_leaks(bench):
     assert max(rests) - min(rests) <= 1e-12 * rests[0]
     assert rests[0] == pytest.approx(_rest_ratio(0.3) * bench.supply.ps, rel=1e-12)
     assert rests[0] == pytest.approx(530050.885, abs=1e-3)
+    assert round(rests[0] / bench.supply.ps, 6) == 0.757216
     assert rests[0] == pytest.approx(_hand_rest(c.ps, c.patm, 0.3, 0.5), rel=1e-12)
 
     # p / ps depends on b ...
@@ -400,7 +429,8 @@ def test_leak_rest_pressure_balances_the_leaks(bench):
     # ... and on m
     p_m = _balance(_leaky_const(bench, m=0.6))[0]
     assert p_m == pytest.approx(_hand_rest(c.ps, c.patm, 0.3, 0.6), rel=1e-12)
-    assert p_m < 0.99 * rests[0]                      # measured 517885.5 Pa
+    assert p_m < 0.99 * rests[0]
+    assert round(p_m, 1) == 517885.5
     # not on ps while the exhaust leak stays choked
     sup = dataclasses.replace(bench.supply, ps=5e5, p0=None)
     p1, _ = _balance(_leaky_const(bench, supply=sup))
@@ -411,7 +441,8 @@ def test_leak_rest_pressure_balances_the_leaks(bench):
     p1, _ = _balance(c)
     assert c.patm / p1 > c.b
     assert p1 == pytest.approx(_hand_rest(4e5, c.patm, 0.2, 0.5), rel=1e-12)
-    assert p1 / 4e5 > 1.005 * _rest_ratio(0.2)       # measured 0.74435 against 0.73898
+    assert p1 / 4e5 > 1.005 * _rest_ratio(0.2)
+    assert (round(p1 / 4e5, 5), round(_rest_ratio(0.2), 5)) == (0.74435, 0.73898)
 
 
 def test_rest_pressures_of_a_leaking_valve(bench):
@@ -429,9 +460,10 @@ def test_operating_point_of_a_leaking_valve(bench):
     leaky = _bench_with(bench, _iso(bench, C_leak=1.5e-9))
     op = operating_point(leaky)
     expected = _balance(pack(leaky))
-    # equal areas, no load: the rest pressures hold the piston at u = 0
-    assert (op.p1, op.p2) == pytest.approx(expected, rel=1e-9)
-    assert abs(op.u) <= 1e-9 * leaky.valve.u_max
+    # equal areas, no load: the rest pressures hold the piston at u = 0 (measured: the
+    # same root to the bit, u = 0 exactly)
+    assert (op.p1, op.p2) == pytest.approx(expected, rel=1e-12)
+    assert abs(op.u) <= 1e-12 * leaky.valve.u_max
 
 
 # --- the registry and the packed record ----------------------------------------------
@@ -501,7 +533,7 @@ def test_pack_fills_own_fields_and_other_laws_placeholders(bench):
 
 # --- the ISO law against its cubic fit (the paper's Eq. 3) -------------------------------
 
-def test_iso_law_and_its_cubic_fit_agree_within_the_fit_error(bench):
+def test_iso_law_and_its_cubic_fit_differ_by_the_fit_error_pinned_to_this_code(bench):
     """paper_bench's cubics are a fit to this ISO valve (b = 0.3, linear spool), with
     q_max = C rho0 ps. Measured over p1 = p2 in [patm, ps], 2001 points, in units of the
     choked flow C rho0 ps: filling 0.1449 at most (at p/ps = 0.968, where the subsonic
@@ -522,12 +554,16 @@ def test_iso_law_and_its_cubic_fit_agree_within_the_fit_error(bench):
         fill, exh = (d[:, 0], d[:, 1]) if u > 0 else (d[:, 1], d[:, 0])
         worst[u] = (np.max(np.abs(fill)), np.max(np.abs(exh)))
         scale = abs(u) / iso.u_max
-        assert worst[u][0] <= 0.147 * scale
-        assert worst[u][1] <= 0.054 * scale
-        assert np.sqrt(np.mean(fill ** 2)) <= 0.055 * scale
-        assert np.sqrt(np.mean(exh ** 2)) <= 0.020 * scale
+        # the figures quoted, to their digits, where they are quoted
+        assert (round(worst[u][0] / scale, 4), round(p[np.argmax(np.abs(fill))] / ps, 3)) \
+            == (0.1449, 0.968)
+        assert (round(worst[u][1] / scale, 4), round(p[np.argmax(np.abs(exh))] / ps, 3)) \
+            == (0.0526, 0.176)
+        assert round(np.sqrt(np.mean(fill ** 2)) / scale, 3) == 0.053
+        assert round(np.sqrt(np.mean(exh ** 2)) / scale, 3) == 0.019
     for u in (iso.u_max, -iso.u_max):
-        assert worst[u][0] > 0.14 and worst[u][1] > 0.05       # the measure is the fit's
-        assert worst[0.5 * u] == pytest.approx(tuple(0.5 * w for w in worst[u]), rel=1e-9)
+        # both laws linear in the opening: half the gap at half opening (measured: to
+        # the bit)
+        assert worst[0.5 * u] == pytest.approx(tuple(0.5 * w for w in worst[u]), rel=1e-14)
     # same process, same chamber: the two chambers' polynomials are the same fit
-    assert worst[iso.u_max] == pytest.approx(worst[-iso.u_max], rel=1e-12)
+    assert worst[iso.u_max] == pytest.approx(worst[-iso.u_max], rel=1e-14)
