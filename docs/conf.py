@@ -68,6 +68,7 @@ def _generate(app):
     write(GENERATED / "limits_numbers.rst", hardening.limits_numbers())
     hardening.hardening_numbers()
     reference.model_numbers()
+    reference.smc_and_design_numbers()
     cylinders.cylinders_numbers()
     deploy.deploy_numbers()
     for name, text in own_cylinder.own_cylinder_numbers().items():

@@ -105,3 +105,30 @@ def model_numbers():
     for name, gains in (("printed", printed), ("rule", rule)):
         rms = pva_sine_error_rms(model, gains, ref.amplitude, ref.omega)
         substitute(f"pva_eq33_{name}", f"{1e3 * rms:.0f} mm")
+
+
+def smc_and_design_numbers():
+    """The substitutions of smc.rst (what its defaults give) and design.rst (the FL poles)."""
+    from pneumatic_ctrl import paper_bench
+    from pneumatic_ctrl.control.controllers.smc import SMCSpec, lambda_for
+    from pneumatic_ctrl.control.design import fl_gains
+    from pneumatic_ctrl.loop.references import paper_sine
+    from pneumatic_ctrl.plant.paper import PAPER_DESIGN_SPEC
+
+    fl = fl_gains()
+    pair = max(fl.poles, key=lambda p: p.imag)
+    real = min((p for p in fl.poles if abs(p.imag) < 1e-9), key=lambda p: p.real)
+    substitute("fl_pole_pair", f":math:`{pair.real:.3g} \\pm {abs(pair.imag):.3g}j`")
+    substitute("fl_pole_real", f":math:`{real.real:.3g}`")
+    spec = SMCSpec()
+    lam = lambda_for(spec.settling_time)
+    substitute("smc_critical", f"{lambda_for(1.0):.4g}")
+    substitute("smc_lambda", f"{lam:.3g}")
+    substitute("smc_settling", f"{spec.settling_time:g} s")
+    v0 = abs(paper_sine(paper_bench().cylinder.L)(0.0)[1])
+    substitute("smc_start_speed", f"{v0:g}")
+    reach = (1 + spec.mass_uncertainty) * 2 * lam * v0 / spec.reaching_margin
+    substitute("smc_reaching_time", f"{reach:.2g} s")
+    substitute("smc_layer_rate", f"{spec.reaching_margin / spec.boundary_layer:g} rad/s")
+    substitute("fl_third_pole_short",
+               f"{PAPER_DESIGN_SPEC['third_pole_factor'] * fl.zeta * fl.wn:.2g} rad/s")
