@@ -4,7 +4,7 @@ It calls the same compiled functions as the python-control blocks
 (:func:`~pneumatic_ctrl.plant.cylinder.mechanics`, :func:`~pneumatic_ctrl.plant.cylinder.pneumatics`,
 the registered controller's law, the reference functions) and the filters'
 own state-space matrices; no equation is written again here. The state
-vector is :func:`~pneumatic_ctrl.loop.closed_loop.loop_layout` with the filters
+vector is :func:`~pneumatic_ctrl.loop.signals.loop_layout` with the filters
 and the spool (at rest when they are off): every index below is read from it.
 
 The loop is compiled once per controller (its name is a literal argument, see
@@ -47,8 +47,8 @@ def _loop_rhs(x, dx, ref, load, name, gains, filters_on, filt, c, cm, friction_m
     rate the controller is told of [N/s]. ``c`` is the plant's packed bench,
     ``cm`` the controller's. Returns
     ``(saturated, recorded)``: ``recorded`` holds the values of
-    :data:`~pneumatic_ctrl.loop.closed_loop.LOOP_SIGNALS`, then the controller's
-    outputs and states, in :func:`~pneumatic_ctrl.loop.closed_loop.recorded_signals` order.
+    :data:`~pneumatic_ctrl.loop.signals.LOOP_SIGNALS`, then the controller's
+    outputs and states, in :func:`~pneumatic_ctrl.loop.signals.recorded_signals` order.
     """
     F_var, load_rate = load
     a, z_dot, F = plant_mechanics(x, F_var, c, friction_model)
@@ -211,7 +211,7 @@ def run(loop, progress=None) -> SimulationResult:
 
     ``progress`` is called with the fraction of ``t_final`` done after each
     chunk of :data:`CHUNK_STEPS` steps. Raises
-    :class:`~pneumatic_ctrl.plant.limits.SimulationError` (with the run so
+    :class:`~pneumatic_ctrl.core.errors.SimulationError` (with the run so
     far) when the state fails, :class:`~pneumatic_ctrl.core.errors.SimulationInterrupted`
     on Ctrl-C.
     """

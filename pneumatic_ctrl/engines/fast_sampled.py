@@ -188,7 +188,7 @@ def run(loop, progress=None) -> SimulationResult:
 
     ``progress`` is called with the fraction done after each chunk of
     :data:`CHUNK_SAMPLES` samples. Raises
-    :class:`~pneumatic_ctrl.plant.limits.SimulationError` with the run so far
+    :class:`~pneumatic_ctrl.core.errors.SimulationError` with the run so far
     when the state fails.
     """
     import dataclasses

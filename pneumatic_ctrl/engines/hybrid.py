@@ -264,7 +264,7 @@ def run(loop, method="LSODA", rtol=1e-7, atol=None, max_step=None,
         progress=None) -> SimulationResult:
     """Run a prepared sampled loop in python-control: the hybrid loop of :func:`run_hybrid`.
 
-    Raises :class:`~pneumatic_ctrl.plant.limits.SimulationError` with the run so far
+    Raises :class:`~pneumatic_ctrl.core.errors.SimulationError` with the run so far
     when the state fails.
     """
     check_solver(method, rtol, max_step)

@@ -2,7 +2,7 @@
 
 Both compiled loops (the continuous one of :mod:`~pneumatic_ctrl.engines.fast`
 and the sampled one of :mod:`~pneumatic_ctrl.engines.fast_sampled`) carry the same
-plant-side states, :func:`~pneumatic_ctrl.loop.closed_loop.plant_side_blocks` with
+plant-side states, :func:`~pneumatic_ctrl.loop.signals.plant_side_blocks` with
 the filters and the spool (at rest when they are off), and compute their
 rates here: the indices below are read from the blocks' declarations.
 """

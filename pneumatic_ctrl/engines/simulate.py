@@ -65,7 +65,7 @@ def simulate(bench, scenario: Scenario, controller_bench=None, *, engine: str = 
         decimate``.
     gains : sequence of float, optional
         The controller's gains (as many as it declares), instead of those
-        designed by :func:`~pneumatic_ctrl.loop.closed_loop.controller_gains`.
+        designed by :func:`~pneumatic_ctrl.loop.prepared.controller_gains`.
     progress : callable, optional
         Called with the fraction of ``t_final`` done: by the iosys engine at
         most four times a second, by the fast engine after each chunk of

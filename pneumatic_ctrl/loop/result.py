@@ -22,7 +22,7 @@ class SimulationResult:
     """Signals of one run on the recorded time grid, with how it was obtained.
 
     ``signals`` maps each name of
-    :func:`~pneumatic_ctrl.loop.closed_loop.recorded_signals` to an array over
+    :func:`~pneumatic_ctrl.loop.signals.recorded_signals` to an array over
     ``t``. ``saturated_steps`` counts the steps (fast
     engine: integration steps, any RK4 stage; iosys: recorded samples) at which
     the controller clipped the voltage, and ``end_stop_steps`` those that

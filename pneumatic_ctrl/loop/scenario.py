@@ -46,7 +46,7 @@ class Scenario:
         LuGre version in the plant (the observers always use the continuous one).
     spec : object, optional
         The controller's design specification (its ``spec_type``, e.g.
-        :class:`~pneumatic_ctrl.control.controllers.FLSpec`); default its defaults.
+        :class:`~pneumatic_ctrl.control.controllers.spec.FLSpec`); default its defaults.
     y0 : float, optional
         Initial piston position [m], at rest; default mid-stroke ``L/2`` (assumed:
         the paper does not say).

@@ -29,7 +29,7 @@ def _save(fig, path):
 def plot_run(run, path, *, title=None):
     """One run on one page: position and reference, error, voltage, both chamber pressures.
 
-    ``run`` is a :class:`~pneumatic_ctrl.engines.simulate.SimulationResult`; ``path`` ends in
+    ``run`` is a :class:`~pneumatic_ctrl.loop.result.SimulationResult`; ``path`` ends in
     ``.png``, ``.pdf`` or ``.svg``.
     """
     spec = get_controller(run.scenario.controller)
@@ -113,7 +113,7 @@ def _tracking(base, path, t_final, signal, ref, scale, unit, title, symbol):
 def plot_fig3(base, path, t_final):
     """Fig. 3: position tracking of the controllers, and errors with and without filters.
 
-    ``base[row][controller]`` holds a :class:`~pneumatic_ctrl.engines.simulate.SimulationResult`;
+    ``base[row][controller]`` holds a :class:`~pneumatic_ctrl.loop.result.SimulationResult`;
     the controllers are drawn in that order, in the colours they declare.
     """
     _tracking(base, path, t_final, "y", "yd", 1e3, "mm", "position", "$y - y_d$")

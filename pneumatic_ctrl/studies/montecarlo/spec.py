@@ -243,7 +243,7 @@ def spec_from_dict(data: dict, *, folder=".", source: str = "<spec>") -> MonteCa
 
 
 def build_scenario(scenario: dict):
-    """The :class:`~pneumatic_ctrl.loop.closed_loop.Scenario` of a spec's [scenario] table."""
+    """The :class:`~pneumatic_ctrl.loop.scenario.Scenario` of a spec's [scenario] table."""
     from pneumatic_ctrl.loop.scenario import Scenario
     from pneumatic_ctrl.loop.references import MoveReference, SineReference
     kw = dict(scenario)
