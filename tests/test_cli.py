@@ -180,3 +180,12 @@ def test_reproduce_writes_its_files(capsys, tmp_path, monkeypatch, bench, run_on
     for i, (claim, ok) in enumerate(zip(CLAIMS, judged), start=1):
         assert f"{i}. {claim}: **{'PASS' if ok else 'FAIL'}**" in report
     assert "[24/24]" in err
+
+
+def test_the_full_parser_builds_every_command_with_the_summary_it_is_listed_with():
+    """``build_parser()`` (what the docs print) builds each command; a summary in the table that
+    differs from the module's raises there."""
+    from pneumatic_ctrl.cli import COMMANDS, build_parser
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
+    assert set(sub.choices) == set(COMMANDS)

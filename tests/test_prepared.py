@@ -101,3 +101,31 @@ def test_one_bench_for_both_is_one_packed_record(bench):
     assert mismatched.model_mismatch
     assert mismatched.plant.M == pytest.approx(1.5 * bench.cylinder.M, rel=1e-15)
     assert mismatched.controller_plant.M == bench.cylinder.M
+
+
+@pytest.mark.parametrize("prepared_for, runner", [
+    (("fast", {}), ("fast", True)), (("fast", SAMPLED), ("fast", False)),
+    (("iosys", {}), ("iosys", True)), (("iosys", SAMPLED), ("iosys", False)),
+    (("iosys", {}), ("fast", False)), (("fast", SAMPLED), ("iosys", True))])
+def test_an_engine_refuses_a_loop_prepared_for_another(bench, prepared_for, runner):
+    engine, extra = prepared_for
+    loop = prepare(bench, Scenario(controller="fl-df", t_final=0.05, **extra), engine=engine)
+    with pytest.raises(ValueError, match="cannot run in the"):
+        RUNNERS[runner](loop)
+
+
+def test_the_stroke_is_checked_before_the_load_profile(bench):
+    from pneumatic_ctrl.plant.loads import LoadProfile
+    unholdable = LoadProfile([0.0, 1.0, 2.0, 3.0], [1e6] * 4)
+    with pytest.raises(ValueError, match="load profile at t = 0"):
+        prepare(bench, Scenario(controller="fl-df", t_final=0.1, load=unholdable))
+    with pytest.raises(ValueError, match=r"y0 = 5.0: must lie inside the stroke"):
+        prepare(bench, Scenario(controller="fl-df", t_final=0.1, load=unholdable, y0=5.0))
+
+
+def test_a_sampled_scenario_is_no_single_interconnection(bench):
+    from pneumatic_ctrl.loop.closed_loop import closed_loop_system
+    with pytest.raises(ValueError, match="no single interconnection"):
+        closed_loop_system(bench, Scenario(controller="fl-df", **SAMPLED))
+    sys_, x0 = closed_loop_system(bench, Scenario(controller="fl-df", t_final=5e-5))
+    assert x0.size == sys_.nstates

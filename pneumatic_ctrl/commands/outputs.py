@@ -15,8 +15,19 @@ from pathlib import Path
 
 from pneumatic_ctrl.commands.usage import UsageError
 
-__all__ = ["print_json", "can_create_in", "check_out_file", "check_out_dir", "progress_stream",
-           "progress_bar"]
+__all__ = ["print_json", "save_failed_run", "can_create_in", "check_out_file", "check_out_dir",
+           "progress_stream", "progress_bar"]
+
+
+def save_failed_run(exc, out) -> None:
+    """Save the trajectory a failed run carries to ``out`` (if given) and say so in ``exc``.
+
+    ``exc`` is the :class:`~pneumatic_ctrl.core.errors.SimulationError`; its
+    message, printed by the command line, gains "trajectory up to then saved to OUT".
+    """
+    if out:
+        exc.result.save(out)
+        exc.args = (f"{exc.args[0]}; trajectory up to then saved to {out}",)
 
 
 def print_json(data):

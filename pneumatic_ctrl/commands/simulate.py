@@ -15,7 +15,7 @@ from pneumatic_ctrl.commands.declared_names import controller_names
 from pneumatic_ctrl.commands.options import (DEFAULT_T_FINAL, FORMAT_HELP, add_config, add_dt,
                                              add_format, add_quiet, add_realistic_loop, add_spec)
 from pneumatic_ctrl.commands.outputs import (check_out_file, print_json, progress_bar,
-                                             progress_stream)
+                                             progress_stream, save_failed_run)
 from pneumatic_ctrl.commands.scenario_args import (bench_from_args, flag_message,
                                                    scenario_from_args, sensor_bench)
 from pneumatic_ctrl.commands.usage import Parser, UsageError
@@ -167,9 +167,7 @@ def _run_voltage(args):
                                     decimate=args.decimate, y0=args.y0,
                                     t_final=args.t_final)
     except SimulationError as exc:
-        if args.out:
-            exc.result.save(args.out)
-            exc.args = (f"{exc.args[0]}; trajectory up to then saved to {args.out}",)
+        save_failed_run(exc, args.out)
         raise
     except ValueError as exc:
         raise UsageError(f"--voltage {args.voltage}: {exc}") from None
@@ -248,9 +246,7 @@ def run(args) -> int:
     except ValueError as exc:
         raise UsageError(flag_message(str(exc))) from None
     except SimulationError as exc:
-        if args.out:
-            exc.result.save(args.out)
-            exc.args = (f"{exc.args[0]}; trajectory up to then saved to {args.out}",)
+        save_failed_run(exc, args.out)
         raise
     except SimulationInterrupted as exc:
         saved = ""

@@ -217,17 +217,12 @@ def run(loop, progress=None) -> SimulationResult:
     """
     import time
 
+    loop.require("fast", sampled=False)
     name, dt, n_steps = loop.scenario.controller, loop.dt, loop.n_steps
-    signals = loop.signals
 
     def _result(recorded, saturated_steps, wall, contact_steps):
-        return SimulationResult(
-            scenario=loop.scenario, engine="fast", dt=dt, n_steps=n_steps,
-            decimate=loop.decimate, t=recorded[:, 0].copy(),
-            signals={s: recorded[:, i + 1].copy() for i, s in enumerate(signals)},
-            saturated_steps=int(saturated_steps), sim_wall_s=wall,
-            end_stop_steps=int(contact_steps), reference=loop.reference,
-            model_mismatch=loop.model_mismatch, gains=loop.gains)
+        return SimulationResult.from_recorded(loop, recorded, saturated_steps=saturated_steps,
+                                              end_stop_steps=contact_steps, sim_wall_s=wall)
 
     columns = n_columns(name)
     out = np.empty((loop.times.size, columns))

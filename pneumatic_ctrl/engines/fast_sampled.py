@@ -26,7 +26,6 @@ from pneumatic_ctrl.core.errors import SimulationInterrupted
 from pneumatic_ctrl.core.jit import jit, jit_inline
 from pneumatic_ctrl.loop.prepared import HOLD_FIELDS
 from pneumatic_ctrl.loop.result import SimulationResult
-from pneumatic_ctrl.loop.signals import recorded_signals
 from pneumatic_ctrl.plant.cylinder import PLANT_STATES
 from pneumatic_ctrl.plant.limits import VIOLATIONS, SimulationError
 from pneumatic_ctrl.control.controllers import get_controller
@@ -191,16 +190,16 @@ def run(loop, progress=None) -> SimulationResult:
     :class:`~pneumatic_ctrl.core.errors.SimulationError` with the run so far
     when the state fails.
     """
-    import dataclasses
     import time
 
+    loop.require("fast", sampled=True)
     scenario, setup, dt, n_steps = loop.scenario, loop.sampled, loop.dt, loop.n_steps
     name = scenario.controller
     spec = get_controller(name)
     columns = n_columns(name)
     out = np.empty((loop.times.size, columns))
     ref_prm, ref_table, load_table = loop.inputs
-    x = loop.x0[:loop.x0.size - len(spec.states)].copy()
+    x = loop.x0[:N_PLANT_SIDE].copy()
     xc, xe, hold = setup.xc0.copy(), setup.xe0.copy(), setup.hold0.copy()
     ends = [np.empty(a.size) for a in (x, xc, xe, hold)]
     key = engine_key(name)
@@ -217,16 +216,10 @@ def run(loop, progress=None) -> SimulationResult:
     call(0, 1, min(setup.ns, n_steps), np.empty((setup.ns + 2, columns)), 0)
     rows = saturated = contact = 0
     failed, code, k, wall = -1, 0, 0, 0.0
-    signals = recorded_signals(name)
 
     def _partial():
-        return SimulationResult(
-            scenario=scenario, engine="fast", dt=dt, n_steps=n_steps, decimate=loop.decimate,
-            t=out[:rows, 0].copy(),
-            signals={s: out[:rows, i + 1].copy() for i, s in enumerate(signals)},
-            saturated_steps=int(saturated), sim_wall_s=wall, end_stop_steps=int(contact),
-            reference=loop.reference, model_mismatch=loop.model_mismatch, gains=loop.gains,
-            sensors=dataclasses.asdict(loop.bench.sensors))
+        return SimulationResult.from_recorded(loop, out[:rows], saturated_steps=saturated,
+                                              end_stop_steps=contact, sim_wall_s=wall)
 
     try:
         while k < setup.n_samples and failed < 0:

@@ -16,18 +16,16 @@ the same noise.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 
 import numpy as np
 
 from pneumatic_ctrl.control.controllers import get_controller
 from pneumatic_ctrl.control.controllers.dispatch import engine_key
-from pneumatic_ctrl.core.layout import LoopLayout
 from pneumatic_ctrl.engines.iosys import check_solver
 from pneumatic_ctrl.loop.prepared import HOLD_FIELDS
 from pneumatic_ctrl.loop.result import SimulationResult
-from pneumatic_ctrl.loop.signals import column_label, plant_side_blocks, recorded_signals
+from pneumatic_ctrl.loop.signals import column_label
 from pneumatic_ctrl.plant.limits import VIOLATIONS, SimulationError, state_violation
 from pneumatic_ctrl.plant.sensors import sense
 
@@ -123,7 +121,7 @@ def plant_side_system(loop):
                           inputs=["u"],
                           outlist=outlist, outputs=list(PLANT_SIDE_OUTPUTS),
                           name="plant_side", check_unused=False)
-    layout = LoopLayout(plant_side_blocks(filters, spool))
+    layout = loop.plant_side_layout
     return sys, layout
 
 
@@ -149,8 +147,7 @@ def run_hybrid(loop, method, rtol, atol, max_step, progress=None):
     xd = np.concatenate([setup.xe0[:ne], setup.xc0])
     c = loop.plant
     idx = {s: labels.index(f"plant_{s}") for s in ("y", "v", "p1", "p2", "z", "m_air")}
-    out_index = {n: i for i, n in enumerate(PLANT_SIDE_OUTPUTS)}
-    columns = recorded_signals(name)
+    columns = loop.signals
     record = {n: np.empty(times.size) for n in columns}
     ns, n_delay = setup.ns, setup.n_delay
     u_applied = u_next = float(setup.hold0[HOLD_FIELDS.index("u")])
@@ -267,17 +264,11 @@ def run(loop, method="LSODA", rtol=1e-7, atol=None, max_step=None,
     Raises :class:`~pneumatic_ctrl.core.errors.SimulationError` with the run so far
     when the state fails.
     """
+    loop.require("iosys", sampled=True)
     check_solver(method, rtol, max_step)
     max_step = loop.dt * loop.decimate if max_step is None else max_step
     signals, t, wall, solver, failure = run_hybrid(loop, method, rtol, atol, max_step, progress)
-    y = signals["y"]
-    res = SimulationResult(
-        scenario=loop.scenario, engine="iosys", dt=loop.dt, n_steps=loop.n_steps,
-        decimate=loop.decimate, t=t, signals=signals,
-        saturated_steps=int(np.count_nonzero(signals["saturated"] > 0.5)), sim_wall_s=wall,
-        solver=solver, end_stop_steps=int(np.count_nonzero((y < 0) | (y > loop.bench.cylinder.L))),
-        reference=loop.reference, model_mismatch=loop.model_mismatch, gains=loop.gains,
-        sensors=dataclasses.asdict(loop.bench.sensors))
+    res = SimulationResult.from_loop(loop, "iosys", t, signals, sim_wall_s=wall, solver=solver)
     if failure is not None:
         raise SimulationError(failure[1], failure[0], failure[2], res)
     return res

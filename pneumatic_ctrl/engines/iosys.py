@@ -44,8 +44,9 @@ def run(loop, method: str = "LSODA", rtol: float = 1e-7, atol=None, max_step=Non
     """
     import control as ct
 
+    loop.require("iosys", sampled=False)
     check_solver(method, rtol, max_step)
-    bench, scenario, dt, decimate = loop.bench, loop.scenario, loop.dt, loop.decimate
+    scenario, dt, decimate = loop.scenario, loop.dt, loop.decimate
     sys, x0 = interconnect(loop)
     layout = loop_layout(scenario.controller, scenario.analog_filters, loop.spool)
     labels = [column_label(label) for label in sys.state_labels]
@@ -96,16 +97,8 @@ def run(loop, method: str = "LSODA", rtol: float = 1e-7, atol=None, max_step=Non
         if block in ("plant", "controller"):
             out.setdefault(name, np.asarray(resp.states[i]))
     signals = {name: out[name] for name in recorded_signals(scenario.controller)}
-    sat = signals["saturated"] > 0.5
-    y = signals["y"]
-    result = SimulationResult(scenario=scenario, engine="iosys", dt=dt, n_steps=loop.n_steps,
-                              decimate=decimate, t=np.asarray(resp.time), signals=signals,
-                              saturated_steps=int(np.count_nonzero(sat)), sim_wall_s=wall,
-                              solver=solver,
-                              end_stop_steps=int(np.count_nonzero(
-                                  (y < 0) | (y > bench.cylinder.L))),
-                              reference=loop.reference, model_mismatch=loop.model_mismatch,
-                              gains=loop.gains)
+    result = SimulationResult.from_loop(loop, "iosys", np.asarray(resp.time), signals,
+                                        sim_wall_s=wall, solver=solver)
     if failure or not resp.success:
         if failure:
             t_fail, x_fail, reason = failure["t"], failure["x"], VIOLATIONS[failure["code"]]

@@ -156,7 +156,7 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
     _check_sampling_of_poles(ctrl, bench, spec, gains, sample_time)
     # the estimator's design and the states at rest as a sampled simulation sets them up
     try:
-        setup = sampled_setup(scenario, bench, op, op, dt, ns, bench.sensors)
+        setup = sampled_setup(scenario, bench, op, op, dt, ns, ns, bench.sensors)
     except ValueError as exc:
         raise ValueError(f"{exc} (designed at sample_time = {sample_time!r} s)") from None
     settings = est.check_settings(estimator_settings)

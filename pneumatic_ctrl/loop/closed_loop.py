@@ -14,7 +14,7 @@ import numpy as np
 
 from pneumatic_ctrl.control.controllers import get_controller
 from pneumatic_ctrl.control.controllers.block import controller_block
-from pneumatic_ctrl.loop.prepared import prepare
+from pneumatic_ctrl.loop.prepared import prepare, step_count
 from pneumatic_ctrl.loop.references import REFERENCE_SIGNALS, reference_block
 from pneumatic_ctrl.loop.signals import column_label, recorded_signals
 from pneumatic_ctrl.plant.cylinder import PLANT_OUTPUTS, PLANT_STATES, cylinder_block
@@ -44,9 +44,25 @@ def closed_loop_system(bench, scenario, *, controller_bench=None, gains=None):
         but the states.
     x0 : ndarray
         Initial state in the order of ``sys.state_labels``.
+
+    Raises
+    ------
+    ValueError
+        As :func:`~pneumatic_ctrl.loop.prepared.prepare` (the scenario's mismatch
+        is applied to the plant, sensors that are not ideal need a sampled
+        controller), or for a sampled scenario: a discrete controller is not one
+        interconnection with the continuous plant (python-control refuses
+        "incompatible timebases"); :mod:`pneumatic_ctrl.engines.hybrid` steps that
+        loop.
     """
-    return interconnect(prepare(bench, scenario, controller_bench, engine="iosys",
-                                gains=gains))
+    if scenario.sampled:
+        raise ValueError(f"sample_time = {scenario.sample_time!r}: a sampled controller and the "
+                         "plant are no single interconnection (pneumatic_ctrl.engines.hybrid "
+                         "steps them in turn)")
+    # the loop is only assembled, not run: a step and a grid that record next to nothing
+    dt = min(1e-4, scenario.t_final)
+    return interconnect(prepare(bench, scenario, controller_bench, engine="iosys", dt=dt,
+                                decimate=step_count(scenario.t_final, dt, 1), gains=gains))
 
 
 def interconnect(loop):

@@ -23,7 +23,7 @@ from pneumatic_ctrl.control.controllers import get_controller
 from pneumatic_ctrl.control.estimators import MAX_STATES, get_estimator
 from pneumatic_ctrl.loop.references import TABLE, MoveReference
 from pneumatic_ctrl.loop.scenario import Scenario
-from pneumatic_ctrl.loop.signals import loop_layout, recorded_signals
+from pneumatic_ctrl.loop.signals import loop_layout, plant_side_blocks, recorded_signals
 from pneumatic_ctrl.plant.cylinder import PLANT_STATES, friction_model_code, rest_state
 from pneumatic_ctrl.plant.equilibrium import OperatingPoint, operating_point
 from pneumatic_ctrl.plant.filters import (FILTERED_SIGNALS, butterworth2_matrices, cutoffs,
@@ -228,7 +228,9 @@ class PreparedLoop:
     spool always present, at rest when off); ``op`` the plant's rest state at
     the start. ``sampled`` is None for a continuous controller. ``warnings``
     are the messages a caller should show (:func:`pneumatic_ctrl.engines.simulate.simulate`
-    issues them as :class:`RuntimeWarning`).
+    issues them as :class:`RuntimeWarning`). The engines read the arrays and never write
+    into them (they advance copies), so one loop can be run any number of times; the
+    arrays stay writable because numba compiles a read-only array as another type.
     """
 
     scenario: Scenario
@@ -252,6 +254,19 @@ class PreparedLoop:
     warnings: tuple
     model_mismatch: bool
 
+    def require(self, engine: str, sampled: bool) -> None:
+        """Refuse to be run by an engine other than the one prepared for (ValueError).
+
+        ``prepare`` checks the step for the fast engine and the memory for the
+        engine it is given; a continuous engine would ignore a sampled
+        controller's sampling.
+        """
+        if self.engine != engine or self.scenario.sampled != sampled:
+            kind = "sampled" if self.scenario.sampled else "continuous"
+            raise ValueError(f"a {kind} loop prepared for engine {self.engine!r} cannot run in "
+                             f"the {'sampled' if sampled else 'continuous'} {engine} engine: "
+                             "run it with pneumatic_ctrl.engines.simulate.run")
+
     @property
     def layout(self):
         """The compiled engines' state layout (:func:`~pneumatic_ctrl.loop.signals.loop_layout`)."""
@@ -263,19 +278,25 @@ class PreparedLoop:
         return recorded_signals(self.scenario.controller)
 
     @property
+    def plant_side_layout(self):
+        """The states of the plant side as it is interconnected: filters and spool only if on."""
+        from pneumatic_ctrl.core.layout import LoopLayout
+        return LoopLayout(plant_side_blocks(self.scenario.analog_filters, self.spool))
+
+    @property
     def spool(self) -> bool:
         """Whether the plant has a spool model."""
         return self.bench.valve.spool_order > 0
 
 
-def sampled_setup(scenario, model, plant_op, model_op, dt, n_steps, sensors) -> SampledSetup:
+def sampled_setup(scenario, model, plant_op, model_op, dt, ns, n_steps, sensors) -> SampledSetup:
     """The sample counts, the estimator's design and initial state, the noise.
 
     The estimator is designed on ``model`` (the controller's bench and its
     declared sensors) and starts from what the controller believes of the
-    rest state (``model_op``); the held voltage starts at the plant's.
+    rest state (``model_op``); the held voltage starts at the plant's. ``ns`` is
+    :func:`sample_steps` of the scenario's sample time.
     """
-    ns = sample_steps(scenario.sample_time, dt)
     n_delay = delay_steps(scenario.delay, dt)
     n_samples = -(-n_steps // ns)
     est = get_estimator(scenario.estimator_name)
@@ -388,13 +409,12 @@ def prepare(bench, scenario: Scenario, controller_bench=None, *, engine: str = "
     mismatch = model != bench
     plant = pack(bench)
     controller_plant = pack(model) if mismatch else plant
-    start = bench_at_start(bench, scenario.load)
-    y0 = start.cylinder.L / 2 if scenario.y0 is None else float(scenario.y0)
-    op = operating_point(start, y0, inside=False) if 0.0 < y0 < start.cylinder.L else None
-    # the valve's speed limit is taken at mid-stroke on the bench's own load: op when that is
-    # where the run starts
-    at_mid = op if scenario.y0 is None and scenario.load is None else None
-    reference = scenario.reference_for(bench, c=plant, op=at_mid)
+    reference = scenario.reference_in_stroke(bench)      # y0 and the stroke before the rest
+    # the valve's speed limit is taken at rest at mid-stroke on the bench's own load: where the
+    # run starts, unless y0 or a load profile says otherwise
+    starts_mid = scenario.y0 is None and scenario.load is None
+    op = operating_point(bench, bench.cylinder.L / 2, inside=False) if starts_mid else None
+    scenario.check_speed(reference, bench, c=plant, op=op)
     found = []
     _check_step(bench, model, scenario, reference, engine, dt, found)
     if isinstance(reference, MoveReference) and reference.t0 + reference.T > scenario.t_final:
@@ -405,18 +425,23 @@ def prepare(bench, scenario: Scenario, controller_bench=None, *, engine: str = "
                      f"t_final = {scenario.t_final:g} s: it holds {float(reference.y[-1]):g} m "
                      "at rest from there on")
     gains = controller_gains(model, scenario) if gains is None else spec.check_gains(gains)
+    ns = sample_steps(scenario.sample_time, dt) if scenario.sampled else None
+    start = bench_at_start(bench, scenario.load)
+    y0 = start.cylinder.L / 2 if scenario.y0 is None else float(scenario.y0)
+    if op is None:
+        op = operating_point(start, y0, inside=False)
     sampled = None
     if scenario.sampled:
-        sample_steps(scenario.sample_time, dt)
         model_start = bench_at_start(model, scenario.load) if mismatch else start
         model_op = operating_point(model_start, y0, inside=False) if mismatch else op
-        sampled = sampled_setup(scenario, model, op, model_op, dt, n_steps, bench.sensors)
+        sampled = sampled_setup(scenario, model, op, model_op, dt, ns, n_steps, bench.sensors)
     x0 = initial_state(start, name, y0=y0, op=op)
+    inputs = input_tables(reference, scenario.load, dt, n_steps)
     return PreparedLoop(
         scenario=scenario, engine=engine, bench=bench, model=model, plant=plant,
         controller_plant=controller_plant, dt=dt, decimate=decimate, n_steps=n_steps,
         times=times, reference=reference, gains=gains, op=op, x0=x0,
-        inputs=input_tables(reference, scenario.load, dt, n_steps),
+        inputs=inputs,
         filter_coefficients=filter_coefficients(model),
         friction_code=friction_model_code(scenario.friction), sampled=sampled,
         warnings=tuple(found), model_mismatch=mismatch)

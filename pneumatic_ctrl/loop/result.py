@@ -47,6 +47,36 @@ class SimulationResult:
     gains: tuple = ()
     sensors: dict = field(default_factory=dict)
 
+    @classmethod
+    def from_loop(cls, loop, engine: str, t, signals: dict, *, saturated_steps=None,
+                  end_stop_steps=None, sim_wall_s: float, solver=None) -> "SimulationResult":
+        """The result of running ``loop`` (a :class:`~pneumatic_ctrl.loop.prepared.PreparedLoop`).
+
+        The counts default to those read off the recorded samples (the
+        ``saturated`` column, positions outside the stroke): what the iosys
+        engines report; the compiled engines count every step instead.
+        """
+        import dataclasses
+        if saturated_steps is None:
+            saturated_steps = np.count_nonzero(signals["saturated"] > 0.5)
+        if end_stop_steps is None:
+            y = signals["y"]
+            end_stop_steps = np.count_nonzero((y < 0) | (y > loop.bench.cylinder.L))
+        return cls(scenario=loop.scenario, engine=engine, dt=loop.dt, n_steps=loop.n_steps,
+                   decimate=loop.decimate, t=t, signals=signals,
+                   saturated_steps=int(saturated_steps), sim_wall_s=sim_wall_s,
+                   solver=solver or {}, end_stop_steps=int(end_stop_steps),
+                   reference=loop.reference, model_mismatch=loop.model_mismatch,
+                   gains=loop.gains,
+                   sensors=dataclasses.asdict(loop.bench.sensors) if loop.scenario.sampled
+                   else {})
+
+    @classmethod
+    def from_recorded(cls, loop, recorded, **counts) -> "SimulationResult":
+        """The result of a compiled engine: ``recorded`` holds ``t`` and the signals, by column."""
+        signals = {s: recorded[:, i + 1].copy() for i, s in enumerate(loop.signals)}
+        return cls.from_loop(loop, "fast", recorded[:, 0].copy(), signals, **counts)
+
     @property
     def saturated(self) -> bool:
         return self.saturated_steps > 0

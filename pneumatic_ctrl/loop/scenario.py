@@ -190,8 +190,8 @@ class Scenario:
     def reference_for(self, bench, *, c=None, op=None):
         """The reference, checked against the stroke and the valve of ``bench``.
 
-        ``c`` and ``op``, the bench packed and at rest at mid-stroke, spare
-        :func:`~pneumatic_ctrl.plant.limits.valve_speed_limit` deriving them again.
+        :meth:`reference_in_stroke`, then :meth:`check_speed`; ``c`` and ``op``
+        are passed on to the latter.
 
         Raises
         ------
@@ -199,8 +199,18 @@ class Scenario:
             If it leaves the stroke, or asks for more speed than the valve can
             feed (:func:`~pneumatic_ctrl.plant.limits.valve_speed_limit`).
         """
-        from pneumatic_ctrl.plant.limits import valve_speed_limit
+        ref = self.reference_in_stroke(bench)
+        self.check_speed(ref, bench, c=c, op=op)
+        return ref
 
+    def reference_in_stroke(self, bench):
+        """The reference (the paper's sine by default), with ``y0`` and it checked against the stroke.
+
+        Raises
+        ------
+        ValueError
+            If ``y0`` or the reference leaves the stroke of ``bench``.
+        """
         L = bench.cylinder.L
         if self.y0 is not None and not 0.0 < self.y0 < L:
             raise ValueError(f"y0 = {self.y0!r}: must lie inside the stroke (0, {L:.6g}) m")
@@ -216,6 +226,16 @@ class Scenario:
         else:
             ref = self.reference
         ref.check_stroke(L, self.t_final)
+        return ref
+
+    def check_speed(self, ref, bench, *, c=None, op=None) -> None:
+        """Refuse a reference faster than the valve of ``bench`` can feed.
+
+        ``c`` and ``op``, the bench packed and at rest at mid-stroke, spare
+        :func:`~pneumatic_ctrl.plant.limits.valve_speed_limit` deriving them again.
+        """
+        from pneumatic_ctrl.plant.limits import valve_speed_limit
+
         peak, limit = ref.peak_speed(self.t_final), valve_speed_limit(bench, c=c, op=op)
         if peak > 0.0 and limit == 0.0:
             raise ValueError(f"{type(ref).__name__}: the valve cannot move this piston: holding "
@@ -225,5 +245,4 @@ class Scenario:
             raise ValueError(f"{type(ref).__name__}: peak speed {peak:.4g} m/s exceeds the "
                              f"{limit:.4g} m/s the valve can feed (full opening, chambers "
                              "at their rest pressures)")
-        return ref
 
