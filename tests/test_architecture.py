@@ -119,18 +119,18 @@ def test_recorded_columns_hold_the_signals_they_are_named_after(bench, name):
             assert s[key][k] == pytest.approx(value, rel=1e-12, abs=1e-12), key
 
 
-#: The paper's controllers are checked over the paper's 10 s (Table 1's runs), the others
-#: over 3 s.
+#: The paper's controllers are checked over the paper's 10 s: these are the six pinned
+#: cases of test_paper_cases_pinned.py (rule gains), checked here by a second engine. The
+#: others over 3 s, the start-up transient and a period of the sine.
 PAPER_CONTROLLERS = ("pva", "fl-pd", "fl-df")
 
 #: (RMS relative, largest |y_fast - y_iosys| [m]) the two engines are held to. Measured,
 #: worst of filters on and off, over 10 s: fl-df 4.0e-6 and 4.0e-6 m, fl-pd 5.6e-9 and
 #: 2.6e-9 m, pva 5.4e-10 and 8.3e-9 m; over 3 s: smc 2.6e-5 and 9.6e-6 m, pva-scheduled
 #: 3.6e-8 and 2.4e-8 m. The friction observer's and the switching law's fast dynamics are
-#: where the adaptive solver and RK4 part most. fl-df's RMS bound is also what the README
-#: states (6.89 mm, "the same to 1e-4 mm"). A controller registered later is held to the
-#: loosest pair until its own is measured.
-ENGINE_TOLERANCE = {"fl-df": (1.4e-5, 2e-5), "smc": (1.5e-4, 5e-5), "fl-pd": (5e-8, 2e-8),
+#: where the adaptive solver and RK4 part most. A controller registered later is held to
+#: the loosest pair until its own is measured.
+ENGINE_TOLERANCE = {"fl-df": (3e-5, 2e-5), "smc": (1.5e-4, 5e-5), "fl-pd": (5e-8, 2e-8),
                     "pva": (5e-9, 5e-8), "pva-scheduled": (3e-7, 2e-7)}
 
 

@@ -24,6 +24,8 @@ def test_readme_figure_is_current():
     now = module.numbers(module.runs())
     for row in now:
         for ctrl in now[row]:
-            assert now[row][ctrl] == pytest.approx(recorded[row][ctrl], rel=1e-6), \
+            # the recorded figures are the paper's pinned cases (measured: equal to the bit;
+            # held as tests/test_paper_cases_pinned.py holds them)
+            assert now[row][ctrl] == pytest.approx(recorded[row][ctrl], rel=1e-9), \
                 "docs/_static/readme_fig3.png is stale: run python docs/make_readme_figure.py"
     assert module.FIGURE.stat().st_size > 10_000

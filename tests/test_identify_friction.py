@@ -33,14 +33,22 @@ def test_experiment_and_identify_from_the_command_line(tmp_path, capsys, rig):
     assert "95 % interval" in text and fig.stat().st_size > 0
     identified = load_bench(out)
     for name, true in TRUE.items():
-        # the goal: within 3 % of the true values at the documented default noise
-        assert abs(getattr(identified.friction, name) / true - 1) < 0.03, name
+        # the goal: within 3 % of the true values at the documented default noise;
+        # measured within 0.08 % (sigma2), held to 0.5 %
+        assert abs(getattr(identified.friction, name) / true - 1) < 5e-3, name
     assert "identified from" in out.read_text() and "standard error" in out.read_text()
     # everything else is the starting bench's (the paper's)
     assert identified.cylinder == paper_bench().cylinder
     assert main(["identify", "friction", "--data", str(data), "--format", "json"]) == 0
     report = json.loads(capsys.readouterr().out)
-    assert report["fits"]["both"]["parameters"]["F_S"]["stderr"] > 0
+    # the JSON reports the fit the bench file was written from, with its standard error
+    # and the interval from it (measured: 0.0093 N, the truth 0.69 of it away)
+    fs = report["fits"]["both"]["parameters"]["F_S"]
+    assert fs["value"] == identified.friction.F_S
+    assert 3e-3 < fs["stderr"] < 3e-2
+    assert fs["interval_95"] == pytest.approx([fs["value"] - 1.96 * fs["stderr"],
+                                               fs["value"] + 1.96 * fs["stderr"]], rel=1e-3)
+    assert fs["interval_95"][0] < TRUE["F_S"] < fs["interval_95"][1]
 
 
 def test_the_fit_does_not_start_from_the_answer(tmp_path, rig):
@@ -51,7 +59,8 @@ def test_the_fit_does_not_start_from_the_answer(tmp_path, rig):
     assert any(abs(x / t - 1) > 0.02 for x, t in zip(x0, TRUE.values()))
     write_columns(tmp_path / "s.csv", {"v": v, "F": F})
     fit = identify_friction(tmp_path / "s.csv").fits["both"]
-    assert all(abs(fit.value(k) / t - 1) < 0.03 for k, t in TRUE.items())
+    # measured within 0.09 % (sigma2)
+    assert all(abs(fit.value(k) / t - 1) < 5e-3 for k, t in TRUE.items())
 
 
 def test_asymmetric_seals_give_two_maps(tmp_path, rig):
@@ -62,9 +71,10 @@ def test_asymmetric_seals_give_two_maps(tmp_path, rig):
     F = np.concatenate([F_neg[v_neg < 0], F_pos[v_pos > 0]])
     write_columns(tmp_path / "a.csv", {"v": v, "F": F})
     fit = identify_friction(tmp_path / "a.csv", asymmetric=True)
-    assert fit.fits["positive"].value("F_C") == pytest.approx(20.0, rel=0.03)
-    assert fit.fits["negative"].value("F_C") == pytest.approx(26.0, rel=0.03)
-    assert fit.fits["negative"].value("F_S") == pytest.approx(35.0, rel=0.03)
+    # measured within 0.05 %
+    assert fit.fits["positive"].value("F_C") == pytest.approx(20.0, rel=3e-3)
+    assert fit.fits["negative"].value("F_C") == pytest.approx(26.0, rel=3e-3)
+    assert fit.fits["negative"].value("F_S") == pytest.approx(35.0, rel=3e-3)
     with pytest.raises(ValueError, match="one map for both directions"):
         identified_bench(fit, rig)
 
@@ -81,7 +91,8 @@ def test_pressure_columns_give_the_same_fit(tmp_path, rig):
     write_columns(tmp_path / "p.csv", {"v": v, "p1": p1, "p2": p2})
     a = identify_friction(tmp_path / "f.csv").fits["both"]
     b = identify_friction(tmp_path / "p.csv", bench=rig).fits["both"]
-    assert np.allclose(a.values, b.values, rtol=1e-6)
+    # measured 8.9e-10 apart: the force recovered from the pressures to its roundoff
+    assert np.allclose(a.values, b.values, rtol=5e-9, atol=0)
 
 
 @pytest.mark.slow
@@ -107,7 +118,8 @@ def test_a_single_rod_vertical_axis_is_identified_too(tmp_path):
     write_columns(tmp_path / "s.csv", {"v": v, "F": F})
     fit = identify_friction(tmp_path / "s.csv", bench=bench).fits["both"]
     for name in TRUE:
-        assert fit.value(name) == pytest.approx(getattr(bench.friction, name), rel=0.03)
+        # measured within 0.16 % (sigma2)
+        assert fit.value(name) == pytest.approx(getattr(bench.friction, name), rel=8e-3)
 
 
 def test_chained_identifications_keep_where_each_value_came_from(tmp_path, rig):
@@ -123,6 +135,7 @@ def test_chained_identifications_keep_where_each_value_came_from(tmp_path, rig):
     prov = load_bench(second).provenance
     assert "identified from" in prov["friction.F_C"] and str(steady) in prov["friction.F_C"]
     assert "identify valve" in prov["valve.q_max"]
-    # the values the fits did not touch keep the rig's provenance in the first file
-    assert "example rig" in load_bench(first).provenance["friction.sigma0"] or \
-        "read from" in load_bench(first).provenance["friction.sigma0"]
+    # the values the fits did not touch keep the rig's provenance in the first file (read
+    # back, every value of a file is "read from" it: the file's comment is what tells)
+    line = next(l for l in first.read_text().splitlines() if l.startswith("sigma0 ="))
+    assert line.endswith(f"read from {RIG}")

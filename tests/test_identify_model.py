@@ -34,6 +34,23 @@ def logged(rig, tmp_path_factory):
     return path, data
 
 
+@pytest.fixture(scope="module")
+def three_value_fit(rig, logged, tmp_path_factory):
+    """``fit(seed)``: M, q_max and sigma2 fitted from START to the 4 s run of ``seed``, once
+    a module (seed 0 is ``logged``'s run; the coverage test fits it too)."""
+    from pneumatic_ctrl.studies.logged_runs import excitation_run
+    fits, folder = {}, tmp_path_factory.mktemp("runs")
+
+    def fit(seed):
+        if seed not in fits:
+            path = logged[0] if seed == 0 else folder / f"run{seed}.csv"
+            if seed != 0:
+                write_columns(path, excitation_run(rig, duration=4.0, seed=seed))
+            fits[seed] = identify_model(path, apply_mismatch(rig, START), "M,q_max,sigma2")
+        return fits[seed]
+    return fit
+
+
 def test_the_voltage_is_held_between_its_samples():
     steps = voltage_steps([0.0, 0.001, 0.0025], [1.0, 2.0, 3.0], 5e-4)
     # a sample acts from the step that starts at or after it; the last sample ends the run
@@ -45,10 +62,13 @@ def test_the_voltage_is_held_between_its_samples():
 
 
 def test_an_open_loop_replay_of_a_sampled_loop_reproduces_it_exactly(rig):
-    """The sampled loop's held voltage, replayed open loop: the same plant, the same steps."""
+    """The sampled loop's held voltage, replayed open loop: the same plant, the same steps.
+
+    (Any controller will do: FL-DF's sampled loop is the one the other tests compile.)
+    """
     from pneumatic_ctrl.loop.scenario import Scenario
     from pneumatic_ctrl.engines.simulate import simulate
-    loop = simulate(rig, Scenario("fl-pd", estimator="ideal", sample_time=1e-3, t_final=1.0),
+    loop = simulate(rig, Scenario("fl-df", estimator="ideal", sample_time=1e-3, t_final=1.0),
                     decimate=10)
     t, u = loop.t[:-1], loop.signals["u"][:-1]
     replay = simulate_open_loop(rig, t, u, t_final=loop.t[-1], decimate=10)
@@ -63,15 +83,17 @@ def test_a_constant_voltage_drives_the_piston_into_its_end_stop(rig):
 
 
 @pytest.mark.slow
-def test_three_values_are_found_from_a_start_that_differs(logged, rig):
-    path, _ = logged
-    fit = identify_model(path, apply_mismatch(rig, START), "M,q_max,sigma2")
+def test_three_values_are_found_from_a_start_that_differs(three_value_fit, rig):
+    fit = three_value_fit(0)
     true = {"M": rig.cylinder.M, "q_max": rig.valve.q_max, "sigma2": rig.friction.sigma2}
     for p in fit.free:
         (value,), (err,) = fit.value(p)
-        assert value == pytest.approx(true[p.name], rel=1e-3), p.name
-        assert 0 < err < 1e-2 * value
-    assert fit.nrmse["y"] < 1e-3 < fit.nrmse_start["y"]
+        # measured: M +0.009 %, q_max +0.003 %, sigma2 -0.009 %, each within 0.92 of its
+        # standard error, the errors 1.7e-4, 3.1e-5 and 2.1e-4 of the values
+        assert value == pytest.approx(true[p.name], rel=5e-4), p.name
+        assert abs(value - true[p.name]) < 3 * err < 3e-3 * value, p.name
+    # measured: the position's NRMSE 1.2e-5 after, 0.072 from the start
+    assert fit.nrmse["y"] < 1e-4 and fit.nrmse_start["y"] > 0.03
     # the correlation matrix of the three is symmetric with a unit diagonal
     c = fit.result.correlation[:3, :3]
     assert np.allclose(c, c.T) and np.allclose(np.diag(c), 1.0)
@@ -83,7 +105,7 @@ def test_an_alias_is_fitted_as_one_factor(logged, rig):
     start = apply_mismatch(rig, "friction=x1.4")
     fit = identify_model(path, start, "friction")
     (factor,), _ = fit.value(fit.free[0])
-    assert factor == pytest.approx(1 / 1.4, rel=2e-3)
+    assert factor == pytest.approx(1 / 1.4, rel=2e-4)          # measured 2.1e-5 off
 
 
 def test_free_names_are_checked(rig):
@@ -108,9 +130,10 @@ def test_presliding_parameters_are_found_within_the_goal(tmp_path, rig):
                          segment=None)
     (s0,), _ = fit.value(fit.free[0])
     (s1,), _ = fit.value(fit.free[1])
-    # the goal is 10 %; the quantisation of the 0.1 um sensor leaves about 0.02 %
-    assert s0 == pytest.approx(rig.friction.sigma0, rel=1e-3)
-    assert s1 == pytest.approx(rig.friction.sigma1, rel=1e-3)
+    # the goal is 10 %; the quantisation of the 0.1 um sensor leaves about 0.01 %
+    # (measured: sigma0 -0.011 %, sigma1 +0.002 %)
+    assert s0 == pytest.approx(rig.friction.sigma0, rel=5e-4)
+    assert s1 == pytest.approx(rig.friction.sigma1, rel=5e-4)
 
 
 def test_the_command_line_path_from_experiment_to_bench_file(tmp_path, capsys, rig):
@@ -124,7 +147,7 @@ def test_the_command_line_path_from_experiment_to_bench_file(tmp_path, capsys, r
     text = capsys.readouterr().out
     assert "sigma0" in text and "NRMSE" in text and fig.stat().st_size > 10_000
     found = load_bench(out)
-    assert found.friction.sigma0 == pytest.approx(rig.friction.sigma0, rel=0.01)
+    assert found.friction.sigma0 == pytest.approx(rig.friction.sigma0, rel=1e-3)   # -0.010 %
     assert "identified from" in out.read_text()
 
 
@@ -173,15 +196,12 @@ def test_values_in_another_unit_are_refused(tmp_path, logged):
 
 
 @pytest.mark.slow
-def test_model_standard_errors_cover_the_truth(tmp_path, rig):
+def test_model_standard_errors_cover_the_truth(three_value_fit, rig):
     """Over 20 seeded 4 s runs, each true value inside its 95 % interval in 17 or more."""
-    from pneumatic_ctrl.studies.logged_runs import excitation_run
-    start = apply_mismatch(rig, START)
     true = {"M": rig.cylinder.M, "q_max": rig.valve.q_max, "sigma2": rig.friction.sigma2}
     hits = dict.fromkeys(true, 0)
     for seed in range(20):
-        write_columns(tmp_path / "r.csv", excitation_run(rig, duration=4.0, seed=seed))
-        fit = identify_model(tmp_path / "r.csv", start, "M,q_max,sigma2")
+        fit = three_value_fit(seed)
         for p in fit.free:
             (v,), (e,) = fit.value(p)
             hits[p.name] += abs(v - true[p.name]) <= 1.96 * e

@@ -26,7 +26,7 @@ def test_experiment_and_identify_from_the_command_line(tmp_path, capsys, rig):
                  str(out)]) == 0
     assert "q_max" in capsys.readouterr().out
     found = load_bench(out)
-    # the goal: q_max within 2 % at the documented default noise (seed 0)
+    # the goal: q_max within 2 % at the documented default noise (seed 0); measured -0.57 %
     assert found.valve.q_max == pytest.approx(rig.valve.q_max, rel=0.02)
     assert "identified from" in out.read_text()
 
@@ -39,14 +39,14 @@ def test_fl_df_designed_on_the_identified_valve_tracks_as_on_the_true_one(tmp_pa
     true = simulate(rig, Scenario("fl-df", t_final=10.0))
     model = simulate(rig, Scenario("fl-df", t_final=10.0), controller_bench=identified)
     assert model.model_mismatch
-    assert abs(model.rms_error_mm() / true.rms_error_mm() - 1) < 0.05
+    assert abs(model.rms_error_mm() / true.rms_error_mm() - 1) < 0.05      # measured +2.2 %
 
 
 def test_a_stronger_valve_is_found_stronger(tmp_path, rig):
     strong = rig.replace(valve=dataclasses.replace(rig.valve, q_max=1.3 * rig.valve.q_max))
     write_table(tmp_path / "s.csv", valve_flow_tests(strong, seed=1))
     fit = identify_valve(tmp_path / "s.csv", rig)      # started from the weaker rig
-    assert fit.q_max == pytest.approx(strong.valve.q_max, rel=0.03)
+    assert fit.q_max == pytest.approx(strong.valve.q_max, rel=0.01)       # measured +0.22 %
 
 
 @pytest.mark.slow
@@ -92,9 +92,10 @@ def test_iso_ratings_are_found_from_a_bench_that_differs(tmp_path, iso_rig):
     start, truth = iso_rig
     write_table(tmp_path / "iso.csv", valve_flow_tests(truth, seed=0))
     fit = identify_iso_valve(tmp_path / "iso.csv", start)
+    # measured: C +0.15 %, b -0.0034, m +0.0004
     assert fit.valve.C == pytest.approx(3.2e-8, rel=0.01)
     assert fit.valve.b == pytest.approx(0.38, abs=0.015)
-    assert fit.valve.m == pytest.approx(0.6, abs=0.015)
+    assert fit.valve.m == pytest.approx(0.6, abs=3e-3)
     # the starting bench's dead zone and leakage are kept
     assert fit.valve.C_leak == start.valve.C_leak and fit.valve.u_dead == start.valve.u_dead
 
@@ -108,7 +109,7 @@ def test_iso_fit_from_the_command_line_writes_its_provenance(tmp_path, capsys, i
     assert "l/(s bar)" in capsys.readouterr().out
     found = load_bench(out)
     assert found.valve.law == "iso6358"
-    assert found.valve.C == pytest.approx(3.2e-8, rel=0.01)
+    assert found.valve.C == pytest.approx(3.2e-8, rel=2e-3)                # measured +0.04 %
     text = out.read_text()
     assert text.count("by identify valve --law iso6358 (standard error") == 3
 

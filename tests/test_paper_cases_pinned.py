@@ -1,14 +1,20 @@
-"""The paper's six cases (and PVA with the printed gains), pinned at full precision.
+"""The paper's six cases (and PVA with the printed gains), pinned to this code at full precision.
 
 Recorded before the open-architecture refactor; a change of any equation, of the
 order of an operation in the compiled loop or of a default moves them. They may
 change only when an issue says so.
+
+The independent check beside these pins is a second engine:
+test_architecture.py::test_engines_agree_for_every_registered_controller integrates the
+six cases with the rule's gains over the same 10 s with python-control's adaptive solver
+and finds the same RMS to 4e-6 (FL-DF) and better. PVA with the printed gains has no such
+check: with the filters it is a growing oscillation that takes the adaptive solver over a
+minute.
 """
 
 import pytest
 
 from pneumatic_ctrl.loop.scenario import Scenario
-from pneumatic_ctrl.engines.simulate import simulate
 
 #: RMS position error [mm] over 10 s, fast engine, dt = 1e-4 s, every 10th step.
 PINNED = {
@@ -24,7 +30,7 @@ PINNED = {
 
 
 @pytest.mark.parametrize("controller, filters, gains", list(PINNED))
-def test_paper_case_unchanged(bench, controller, filters, gains):
-    run = simulate(bench, Scenario(controller=controller, filters=filters, t_final=10.0,
+def test_paper_case_unchanged_pinned_to_this_code(bench, run_once, controller, filters, gains):
+    run = run_once(bench, Scenario(controller=controller, filters=filters, t_final=10.0,
                                    pva_gains=gains))
     assert run.rms_error_mm() == pytest.approx(PINNED[(controller, filters, gains)], rel=1e-9)

@@ -18,18 +18,20 @@ def _fd_check(ref, times, tol):
 
 def test_paper_sine():
     ref = paper_sine(1.0)
-    assert ref(0.0) == pytest.approx((0.5, 0.9, 0.0, -3.6))
-    _fd_check(ref, np.linspace(0.1, 5, 17), 1e-6)
+    assert ref(0.0) == pytest.approx((0.5, 0.9, 0.0, -3.6), rel=1e-15, abs=1e-15)
+    # the central difference's own error: measured 1.0e-10
+    _fd_check(ref, np.linspace(0.1, 5, 17), 1e-9)
 
 
 def test_move_is_rest_to_rest_and_smooth():
     ref = MoveReference(0.2, 0.7, t0=0.5, T=1.5)
     assert ref(0.0) == (0.2, 0.0, 0.0, 0.0)
     assert ref(3.0) == (0.7, 0.0, 0.0, 0.0)
-    assert ref(1.25)[0] == pytest.approx(0.45)          # symmetric profile
+    assert ref(1.25)[0] == pytest.approx(0.45, rel=1e-14)          # symmetric profile
     for edge in (0.5 + 1e-9, 2.0 - 1e-9):
+        # 1 ns inside: the jerk is 8.3e-8 m/s^3 there, the rest below 1e-13
         assert np.abs(ref(edge)[1:]) == pytest.approx([0, 0, 0], abs=1e-6)
-    _fd_check(ref, np.linspace(0.6, 1.9, 11), 1e-6)
+    _fd_check(ref, np.linspace(0.6, 1.9, 11), 1e-8)          # measured 1.4e-9
 
 
 def test_sampled_reference_recovers_a_smooth_trajectory():
@@ -38,10 +40,11 @@ def test_sampled_reference_recovers_a_smooth_trajectory():
     ref = SampledReference(t, y)
     for tt in (0.7, 1.3, 2.2):
         yd, vd, ad, jd = ref(tt)
-        assert yd == pytest.approx(0.5 + 0.2 * math.sin(1.5 * tt), abs=1e-9)
-        assert vd == pytest.approx(0.3 * math.cos(1.5 * tt), abs=1e-6)
-        assert ad == pytest.approx(-0.45 * math.sin(1.5 * tt), abs=1e-4)
-        assert jd == pytest.approx(-0.675 * math.cos(1.5 * tt), abs=1e-2)
+        # measured (samples every 10 ms): 1.1e-16 m, 3.5e-14 m/s, 3.1e-11 m/s^2, 1.4e-9 m/s^3
+        assert yd == pytest.approx(0.5 + 0.2 * math.sin(1.5 * tt), abs=1e-15)
+        assert vd == pytest.approx(0.3 * math.cos(1.5 * tt), abs=2e-13)
+        assert ad == pytest.approx(-0.45 * math.sin(1.5 * tt), abs=2e-10)
+        assert jd == pytest.approx(-0.675 * math.cos(1.5 * tt), abs=1e-8)
     table = ref.table(np.array([0.7, 5.0]))
     assert table[0] == pytest.approx(ref(0.7))
     assert table[1] == pytest.approx([ref(3.0)[0], 0, 0, 0])

@@ -52,11 +52,13 @@ def test_sampled_paper_sine_gives_the_paper_sine_result(bench):
     ref = paper_sine(bench.cylinder.L)
     t = np.linspace(0.0, 10.0, 10001)
     sampled = SampledReference(t, [ref(ti)[0] for ti in t])
-    assert sampled(0.0)[1] == pytest.approx(ref(0.0)[1], rel=1e-3)   # not at rest at t[0]
+    # not at rest at t[0]: the spline's slope there is the sine's (measured 2.7e-12 off)
+    assert sampled(0.0)[1] == pytest.approx(ref(0.0)[1], rel=2e-11)
     assert sampled(10.5)[1:] == (0.0, 0.0, 0.0)                       # at rest after the samples
     runs = [simulate(bench, Scenario(controller="fl-df", t_final=10.0, reference=r))
             for r in (ref, sampled)]
-    assert runs[1].rms_error_mm() == pytest.approx(runs[0].rms_error_mm(), abs=2e-4)
+    # measured: 9.8e-10 mm apart (the spline's error in the reference's derivatives)
+    assert runs[1].rms_error_mm() == pytest.approx(runs[0].rms_error_mm(), abs=5e-9)
 
 
 def test_move_that_ends_after_the_run_warns(bench):
@@ -113,14 +115,19 @@ def test_move_reports_final_error_overshoot_and_settling(bench, capsys, tmp_path
     assert path.read_bytes()[:4] == b"\x89PNG"
 
 
-def test_sine_and_initial_position_from_the_cli(capsys):
+def test_sine_and_initial_position_from_the_cli(capsys, bench):
     import json
+
+    from pneumatic_ctrl.loop.references import SineReference
     assert main(["simulate", "--controller", "pva", "--sine", "0.6,0.1,3", "--y0", "0.6",
                  "--t-final", "1", "--format", "json", "--out", "/dev/null/x.csv"]) == 2
     assert "does not exist" in capsys.readouterr().err          # checked before running
     assert main(["simulate", "--controller", "pva", "--sine", "0.6,0.1,3", "--y0", "0.6",
                  "--t-final", "1", "--format", "json"]) == 0
-    assert json.loads(capsys.readouterr().out)["rms_error_mm"] > 0
+    # the run the flags describe: the sine centred at 0.6 m, 0.1 m at 3 rad/s, from 0.6 m
+    same = simulate(bench, Scenario(controller="pva", t_final=1.0, y0=0.6,
+                                    reference=SineReference(0.6, 0.1, 3.0)))
+    assert json.loads(capsys.readouterr().out)["rms_error_mm"] == same.rms_error_mm()
     assert main(["simulate", "--controller", "pva", "--y0", "1.5"]) == 2
     assert "--y0 1.5: must lie inside the stroke (0, 1) m" in capsys.readouterr().err
 
