@@ -5,10 +5,11 @@ the rest state, checks the reference against the stroke and the valve,
 designs the gains, tabulates the reference and the load, lays out the states
 and their initial values, builds the time grid, and, for a sampled
 controller, designs the estimator and draws the noise. Every check of a run's
-validity is made here, and the warnings are returned, not printed. The result,
-a frozen :class:`PreparedLoop`, is what every engine runs
-(:mod:`pneumatic_ctrl.engines`); studies that vary one thing prepare once and
-replace only that.
+validity is made here (the iosys engines check their own solver options), and
+the warnings are returned, not printed. The result, a frozen
+:class:`PreparedLoop`, is what every engine runs (:mod:`pneumatic_ctrl.engines`):
+the engines derive nothing again, and a loop can be run any number of times
+(:func:`pneumatic_ctrl.engines.simulate.run`).
 """
 
 from __future__ import annotations
