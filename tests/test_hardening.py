@@ -13,7 +13,7 @@ from pneumatic_ctrl import cylinder_block
 from pneumatic_ctrl.plant.bench_io import write_text_atomic
 from pneumatic_ctrl.cli import main
 from pneumatic_ctrl.loop.scenario import Scenario
-from pneumatic_ctrl.control.design import fl_gains
+from pneumatic_ctrl.control.design import fl_gains, lyapunov_bound
 from pneumatic_ctrl.control.error_bound import check_eq31
 from pneumatic_ctrl.plant.limits import SimulationError, rk4_bristle_dt_limit, valve_speed_limit
 from pneumatic_ctrl.loop.references import MoveReference
@@ -174,4 +174,7 @@ def test_design_gamma_option(capsys):
     code = main(["design", "--format", "json", "--gamma", "2.0"])
     d = json.loads(capsys.readouterr().out)
     assert code == 0
-    assert d["lyapunov"]["bound"] == pytest.approx(2.0 * d["lyapunov"]["factor"])
+    # the bound of Eq. 31 at the Gamma given, as lyapunov_bound gives it for the FL design
+    ly = lyapunov_bound(fl_gains())
+    assert d["lyapunov"]["factor"] == ly.factor
+    assert d["lyapunov"]["bound"] == ly.bound(2.0) != ly.bound(1.0)

@@ -94,7 +94,10 @@ def test_continuous_lugre_is_not_strictly_passive(const):
                          z0, T=math.pi)
     deficit = (z[-1] ** 2 - z0 ** 2) / 2 - w[-1]
     assert deficit > 0                          # the dissipation inequality fails ...
-    assert deficit == pytest.approx(2 * A * z0, rel=1e-3)    # ... by int |v| z0 dt
+    # ... by about int |v| z0 dt = 2 A z0 (measured 2.76 % less: the bristle still moves a
+    # little, S1 is not quite 0). abs=0: the deficit is 8e-13, below pytest's default
+    # absolute tolerance of 1e-12, which made the check always true
+    assert deficit == pytest.approx(2 * A * z0, rel=0.03, abs=0)
     assert deficit <= 4 / math.pi * (c.F_S / c.sigma0) * math.pi / c.kv   # within the bound
     # the original model, same input: passive
     _, z, w = _integrate(lambda v, z: zdot_original(v, z, c), lambda t: -A * math.sin(t),
@@ -146,7 +149,8 @@ def test_inversion_round_trip(const, u, p1, p2, y):
     # saturated only at full opening, to the roundoff of the flows' round trip (hypothesis
     # found u = 9.999999999999998 V reported saturated)
     assert not saturated or abs(u) >= const.u_max * (1 - 1e-12)
-    assert u_back == pytest.approx(u, rel=1e-9, abs=1e-9 * const.u_max)
+    # measured on 4e4 random draws: within 2.7e-16 of |u| + u_max
+    assert u_back == pytest.approx(u, rel=1e-14, abs=1e-14 * const.u_max)
 
 
 # --- FL error dynamics ----------------------------------------------------------

@@ -124,8 +124,10 @@ def test_iso_flow_agrees_with_valve_fit_formula(bench):
     k = c.C * c.rho0
     for p in np.linspace(c.patm / 0.999, 0.999 * c.ps, 97).tolist():
         q1, q2 = valve_flows(v.u_max, p, p, c)
-        assert q1 == pytest.approx(k * float(iso6358_flow(c.ps, p, v.b)), rel=1e-13)
-        assert q2 == pytest.approx(-k * float(iso6358_flow(p, c.patm, v.b)), rel=1e-13)
+        # measured: to 1.1e-13 (the exhaust's flow near the laminar end, 5e-4 kg/s, where
+        # 1 - x cancels digits); abs=0, or pytest's default 1e-12 kg/s would decide there
+        assert q1 == pytest.approx(k * float(iso6358_flow(c.ps, p, v.b)), rel=5e-13, abs=0)
+        assert q2 == pytest.approx(-k * float(iso6358_flow(p, c.patm, v.b)), rel=5e-13, abs=0)
 
 
 # --- choked, subsonic, laminar and reversed flow ---------------------------------
