@@ -28,8 +28,21 @@ _RUN = """
 import json, sys
 import pneumatic_ctrl
 from pneumatic_ctrl import paper_bench
-from pneumatic_ctrl.loop.closed_loop import Scenario
-from pneumatic_ctrl.engines.simulate import simulate
+import importlib, pathlib
+def _first(names, attr):
+    # the module holding attr in this revision's layout (the package was reorganised); a
+    # module is looked for in this revision's files only (an editable install of another
+    # checkout would otherwise supply the modules this one lacks)
+    root = pathlib.Path(pneumatic_ctrl.__file__).parent
+    for name in names:
+        if (root.joinpath(*name.split(".")[1:]).with_suffix(".py")).exists():
+            module = importlib.import_module(name)
+            if hasattr(module, attr):
+                return getattr(module, attr)
+    raise ImportError(f"{attr} in none of {names}")
+Scenario = _first(["pneumatic_ctrl.loop.scenario", "pneumatic_ctrl.loop.closed_loop",
+                   "pneumatic_ctrl.closed_loop"], "Scenario")
+simulate = _first(["pneumatic_ctrl.engines.simulate", "pneumatic_ctrl.simulate"], "simulate")
 bench = paper_bench()
 out = {}
 for c, f in %r:
@@ -41,10 +54,10 @@ print(json.dumps({"package": pneumatic_ctrl.__file__, "cases": out}))
 """
 
 
-def _run(source: Path, cwd: Path) -> dict:
+def _run(source: Path, cwd: Path, cases=CASES) -> dict:
     # PYTHONPATH first: the worktree's package shadows the installed one. The process
     # starts in an empty folder: "python -c" puts its working directory first on the path.
-    done = subprocess.run([sys.executable, "-c", _RUN % (CASES,)], capture_output=True,
+    done = subprocess.run([sys.executable, "-c", _RUN % (cases,)], capture_output=True,
                           text=True, check=True, cwd=cwd,
                           env={"PYTHONPATH": str(source), "PATH": "/usr/bin:/bin"})
     report = json.loads(done.stdout)
@@ -57,7 +70,16 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--baseline", required=True, help="git revision to compare with")
     parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--cases", nargs="+", metavar="CONTROLLER,on|off",
+                        help="only these cases (e.g. fl-df,on pva,off); default all six")
     args = parser.parse_args(argv)
+    cases = CASES
+    if args.cases:
+        known = {f"{c},{'on' if f else 'off'}": (c, f) for c, f in CASES}
+        unknown = [c for c in args.cases if c not in known]
+        if unknown:
+            parser.error(f"unknown cases {unknown}: choose from {sorted(known)}")
+        cases = [known[c] for c in args.cases]
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp) / "baseline"
         subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(base),
@@ -66,7 +88,7 @@ def main(argv=None) -> int:
             times = {"baseline": {}, "current": {}}
             for i in range(args.rounds):
                 for label, source in (("baseline", base), ("current", ROOT)):
-                    for case, (wall, rms) in _run(source, Path(tmp)).items():
+                    for case, (wall, rms) in _run(source, Path(tmp), cases).items():
                         times[label].setdefault(case, []).append((wall, rms))
                 print(f"[{i + 1}/{args.rounds}] done", file=sys.stderr, flush=True)
         finally:

@@ -7,8 +7,15 @@ own state-space matrices; no equation is written again here. The state
 vector is :func:`~pneumatic_ctrl.loop.signals.loop_layout` with the filters
 and the spool (at rest when they are off): every index below is read from it.
 
-The loop is compiled once per controller (its name is a literal argument, see
-:mod:`pneumatic_ctrl.control.controllers.dispatch`) and cached on disk.
+The loop is compiled per controller (its name is a literal argument, see
+:mod:`pneumatic_ctrl.control.controllers.dispatch`), per
+:func:`~pneumatic_ctrl.engines.plant_side.loop_variant` (a run without filters,
+spool, load profile or sampled reference does none of their work) and per
+valve law (:func:`~pneumatic_ctrl.plant.valve.law_specialised`), and cached on
+disk. Within a step the state is a tuple and the four RK4 stages are one loop
+over a right-hand side compiled once: no array crosses a call (each crossing
+would cost atomic reference counts), and the step's code stays small enough for
+the instruction cache.
 """
 
 from __future__ import annotations
@@ -16,21 +23,32 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from pneumatic_ctrl.control.controllers.dispatch import (controller_law, engine_key, load_states,
-                                                         state_count, store_states)
+from pneumatic_ctrl.control.controllers.dispatch import controller_law, engine_key, load_states
 from pneumatic_ctrl.core.errors import SimulationInterrupted
 from pneumatic_ctrl.core.jit import jit, jit_inline
 from pneumatic_ctrl.loop.result import SimulationResult, failed_state
 from pneumatic_ctrl.loop.signals import recorded_signals
 from pneumatic_ctrl.plant.limits import VIOLATIONS, SimulationError
-from pneumatic_ctrl.engines.plant_side import (AF, AIR, N_PLANT_SIDE, P1, P2, V, VF, Y, YF, Z, plant_mechanics,
-                         plant_side_rates, rk4_stage, rk4_update, step_outcome)
+from pneumatic_ctrl.plant.valve import law_specialised
+from pneumatic_ctrl.engines.plant_side import (AF, AIR, N_PLANT_SIDE, P1, P2, V, VF, Y, YF, Z,
+                                               loop_variant, plant_mechanics,
+                                               plant_side_derivatives, plant_side_state,
+                                               rk4_sum, stage_state, state_finite,
+                                               step_outcome, store_row, store_tuple,
+                                               unloaded_mechanics, variant_flags, weighted_sum)
 from pneumatic_ctrl.loop.references import TABLE, reference_at
 
-__all__ = ["run", "run_rk4", "n_columns", "reference_sample", "load_sample", "CHUNK_STEPS"]
+__all__ = ["run", "run_rk4", "n_columns", "reference_sample", "load_sample", "variant_of",
+           "CHUNK_STEPS"]
 
 #: Index of the controller's first state: after the plant, the filters and the spool.
 _CONTROLLER = N_PLANT_SIDE
+
+
+def variant_of(loop):
+    """The :func:`~pneumatic_ctrl.engines.plant_side.loop_variant` of a prepared loop."""
+    return loop_variant(loop.scenario.analog_filters, loop.spool, loop.scenario.load is not None,
+                        loop.reference.kind == TABLE)
 
 
 def n_columns(controller: str) -> int:
@@ -38,20 +56,24 @@ def n_columns(controller: str) -> int:
     return 1 + len(recorded_signals(controller))
 
 
-
 @jit_inline
-def _loop_rhs(x, dx, ref, load, name, gains, filters_on, filt, c, cm, friction_model):
-    """Closed-loop derivatives into ``dx`` for reference values ``ref = (yd, vd, ad, jd)``.
+def _loop_rhs(x, ref, load, name, variant, gains, filt, c, cm, friction_model):
+    """Closed-loop derivatives at the state ``x`` (a tuple) for ``ref = (yd, vd, ad, jd)``.
 
     ``load = (F_var, load_rate)``: the time-varying external force [N] and the
     rate the controller is told of [N/s]. ``c`` is the plant's packed bench,
-    ``cm`` the controller's. Returns
-    ``(saturated, recorded)``: ``recorded`` holds the values of
+    ``cm`` the controller's; ``variant`` the :func:`~pneumatic_ctrl.engines.plant_side.loop_variant`.
+    Returns ``(rates, saturated, recorded)``: ``rates`` in the state's order;
+    ``recorded`` holds the values of
     :data:`~pneumatic_ctrl.loop.signals.LOOP_SIGNALS`, then the controller's
     outputs and states, in :func:`~pneumatic_ctrl.loop.signals.recorded_signals` order.
     """
+    filters_on, spool_on, load_on, _ = variant_flags(variant)
     F_var, load_rate = load
-    a, z_dot, F = plant_mechanics(x, F_var, c, friction_model)
+    if load_on:
+        a, z_dot, F = plant_mechanics(x, F_var, c, friction_model)
+    else:
+        a, z_dot, F = unloaded_mechanics(x, c, friction_model)
     if filters_on:
         ym, vm, am = x[YF], x[VF], x[AF]
     else:
@@ -60,13 +82,13 @@ def _loop_rhs(x, dx, ref, load, name, gains, filters_on, filt, c, cm, friction_m
     xc = load_states(x, _CONTROLLER, name)
     u, saturated, dxc, outs = controller_law(name, xc, ym, vm, am, x[P1], x[P2], yd, vd, ad, jd,
                                              load_rate, gains, cm)
-    u_valve, q_supply = plant_side_rates(x, dx, a, z_dot, u, filters_on, filt, c)
-    store_states(dx, _CONTROLLER, dxc)
+    rates, u_valve, q_supply = plant_side_derivatives(x, a, z_dot, u, filters_on, spool_on,
+                                                      filt, c)
     # in LOOP_SIGNALS order
     recorded = (x[Y], x[V], a, x[P1], x[P2], x[Z], F, yd, vd, ym, vm, am, u,
                 1.0 if saturated else 0.0, u_valve, q_supply, x[AIR], c.F_load + F_var) \
         + outs + xc
-    return saturated, recorded
+    return rates + dxc, saturated, recorded
 
 
 @jit_inline
@@ -95,14 +117,22 @@ def load_sample(half_index, load_table, feedforward):
 
 
 @jit_inline
-def _record(out, row, t, recorded):
-    out[row, 0] = t
-    for i in range(len(recorded)):
-        out[row, i + 1] = recorded[i]
+def _inputs_at(t, half_index, variant, ref_kind, ref_prm, ref_table, load_table, feedforward):
+    """``(reference, load)`` at ``t = half_index * dt / 2``; a table only if the variant has it."""
+    _, _, load_on, table_on = variant_flags(variant)
+    if table_on:
+        ref = reference_sample(t, half_index, ref_kind, ref_prm, ref_table)
+    else:
+        ref = reference_at(t, ref_kind, ref_prm)
+    if load_on:
+        load = load_sample(half_index, load_table, feedforward)
+    else:
+        load = (0.0, 0.0)
+    return ref, load
 
 
 @jit
-def run_rk4(name, x0, dt, first_step, n_steps, total_steps, decimate, gains, filters_on, filt,
+def run_rk4(name, variant, x0, dt, first_step, n_steps, total_steps, decimate, gains, filt,
             ref_kind, ref_prm, ref_table, load_table, feedforward, c, cm, friction_model, out,
             first_row, x_end):
     """Integrate steps ``first_step`` to ``first_step + n_steps`` of ``dt`` [s] from ``x0``.
@@ -112,15 +142,17 @@ def run_rk4(name, x0, dt, first_step, n_steps, total_steps, decimate, gains, fil
     arithmetic is the same, bit for bit.
 
     ``name`` is the controller's
-    :func:`~pneumatic_ctrl.control.controllers.dispatch.engine_key`, ``gains`` its gains
-    tuple; ``c`` and ``cm`` are the packed benches of the plant and of the
-    controller's model. ``filt`` holds, for the position, velocity and
-    acceleration filters, ``(A00, A01, A10, A11, B0, B1)`` of
+    :func:`~pneumatic_ctrl.control.controllers.dispatch.engine_key`, ``variant``
+    the loop's :func:`~pneumatic_ctrl.engines.plant_side.loop_variant` (the loop
+    is compiled for each: what the run lacks costs nothing), ``gains`` the
+    controller's gains tuple; ``c`` and ``cm`` are the packed benches of the
+    plant and of the controller's model. ``filt`` holds, for the position,
+    velocity and acceleration filters, ``(A00, A01, A10, A11, B0, B1)`` of
     :func:`~pneumatic_ctrl.plant.filters.butterworth2_matrices`. Tuples rather
     than arrays: they cross the many small calls per step without reference
-    counting. ``load_table`` holds ``(F_var, dF_var/dt)`` at every half step
-    (one row of zeros: no load profile); ``feedforward`` tells the controller
-    the rate.
+    counting (the state, too, is a tuple within the step). ``load_table``
+    holds ``(F_var, dF_var/dt)`` at every half step (one row of zeros: no
+    load profile); ``feedforward`` tells the controller the rate.
 
     The state at the start of every ``decimate``-th step of the run is
     written to ``out`` from row ``first_row`` on, and the final state after
@@ -142,62 +174,64 @@ def run_rk4(name, x0, dt, first_step, n_steps, total_steps, decimate, gains, fil
         The code of that failure (0 if none).
     """
     numba.literally(name)
-    # a constant when the loop compiles: the stage loops below have a fixed trip count
-    n = _CONTROLLER + state_count(name)
-    x = x0.copy()
-    rate1 = np.empty(n)
-    rate2 = np.empty(n)
-    rate3 = np.empty(n)
-    rate4 = np.empty(n)
-    xt = np.empty(n)
+    numba.literally(variant)
+    x = plant_side_state(x0) + load_states(x0, _CONTROLLER, name)
     rows = first_row
     saturated_steps = 0
     contact_steps = 0
     # as the previous call computed it, (step - 1) dt + dt, which can differ from
     # step dt in the last bit
     t_start = 0.0 if first_step == 0 else (first_step - 1) * dt + dt
-    ref_start = reference_sample(t_start, 2 * first_step, ref_kind, ref_prm, ref_table)
-    load_start = load_sample(2 * first_step, load_table, feedforward)
+    ref_start, load_start = _inputs_at(t_start, 2 * first_step, variant, ref_kind, ref_prm,
+                                       ref_table, load_table, feedforward)
     for step in range(first_step, first_step + n_steps):
         t = step * dt
         # the reference at t + dt is the next step's start: each time is evaluated once
-        ref_mid = reference_sample(t + 0.5 * dt, 2 * step + 1, ref_kind, ref_prm, ref_table)
-        ref_end = reference_sample(t + dt, 2 * step + 2, ref_kind, ref_prm, ref_table)
-        load_mid = load_sample(2 * step + 1, load_table, feedforward)
-        load_end = load_sample(2 * step + 2, load_table, feedforward)
-        sat1, recorded = _loop_rhs(x, rate1, ref_start, load_start, name, gains, filters_on,
-                                   filt, c, cm, friction_model)
-        if step % decimate == 0:
-            _record(out, rows, t, recorded)
-            rows += 1
-        rk4_stage(xt, x, 0.5 * dt, rate1, n)
-        sat2 = _loop_rhs(xt, rate2, ref_mid, load_mid, name, gains, filters_on, filt, c, cm,
-                         friction_model)[0]
-        rk4_stage(xt, x, 0.5 * dt, rate2, n)
-        sat3 = _loop_rhs(xt, rate3, ref_mid, load_mid, name, gains, filters_on, filt, c, cm,
-                         friction_model)[0]
-        rk4_stage(xt, x, dt, rate3, n)
-        sat4 = _loop_rhs(xt, rate4, ref_end, load_end, name, gains, filters_on, filt, c, cm,
-                         friction_model)[0]
-        finite = rk4_update(x, dt, rate1, rate2, rate3, rate4, n)
-        if sat1 or sat2 or sat3 or sat4:
+        ref_mid, load_mid = _inputs_at(t + 0.5 * dt, 2 * step + 1, variant, ref_kind, ref_prm,
+                                       ref_table, load_table, feedforward)
+        ref_end, load_end = _inputs_at(t + dt, 2 * step + 2, variant, ref_kind, ref_prm,
+                                       ref_table, load_table, feedforward)
+        # the four stages in one loop: the right-hand side is compiled once, not four times
+        # (a quarter of the code to keep in the instruction cache); the sum of the rates
+        # is accumulated in the order of k1 + 2 k2 + 2 k3 + k4
+        xs, ref, load, total, saturated = x, ref_start, load_start, x, False
+        for stage in range(4):
+            rates, sat, recorded = _loop_rhs(xs, ref, load, name, variant, gains, filt, c, cm,
+                                             friction_model)
+            saturated = saturated or sat
+            if stage == 0:
+                if step % decimate == 0:
+                    store_row(out, rows, (t,) + recorded)
+                    rows += 1
+                total = rates
+                xs = stage_state(x, 0.5 * dt, rates, variant)
+                ref, load = ref_mid, load_mid
+            elif stage == 1:
+                total = weighted_sum(total, 2.0, rates, variant)
+                xs = stage_state(x, 0.5 * dt, rates, variant)
+            elif stage == 2:
+                total = weighted_sum(total, 2.0, rates, variant)
+                xs = stage_state(x, dt, rates, variant)
+                ref, load = ref_end, load_end
+            else:
+                total = weighted_sum(total, 1.0, rates, variant)
+        x = rk4_sum(x, dt, total, variant)
+        if saturated:
             saturated_steps += 1
-        contact, code = step_outcome(x, finite, c)
+        contact, code = step_outcome(x, state_finite(x, variant), c)
         if contact:
             contact_steps += 1
         if code != 0:
-            for i in range(n):
-                x_end[i] = x[i]
+            store_tuple(x_end, x)
             return rows, saturated_steps, contact_steps, step, code
         ref_start = ref_end
         load_start = load_end
     if first_step + n_steps == total_steps:
-        recorded = _loop_rhs(x, rate1, ref_start, load_start, name, gains, filters_on, filt, c,
-                             cm, friction_model)[1]
-        _record(out, rows, total_steps * dt, recorded)
+        recorded = _loop_rhs(x, ref_start, load_start, name, variant, gains, filt, c, cm,
+                             friction_model)[2]
+        store_row(out, rows, (total_steps * dt,) + recorded)
         rows += 1
-    for i in range(n):
-        x_end[i] = x[i]
+    store_tuple(x_end, x)
     return rows, saturated_steps, contact_steps, -1, 0
 
 
@@ -230,12 +264,13 @@ def run(loop, progress=None) -> SimulationResult:
     x_end = np.empty(x0.size)
     key = engine_key(name)
     ref_prm, ref_table, load_table = loop.inputs
-    fixed = (loop.decimate, loop.gains, loop.scenario.analog_filters, loop.filter_coefficients,
+    fixed = (loop.decimate, loop.gains, loop.filter_coefficients,
              loop.reference.kind, ref_prm, ref_table, load_table,
-             loop.scenario.load_feedforward, loop.plant, loop.controller_plant,
-             loop.friction_code)
+             loop.scenario.load_feedforward, law_specialised(loop.plant),
+             law_specialised(loop.controller_plant), loop.friction_code)
     # One step first, so that compiling (or loading from the disk cache) is not timed.
-    run_rk4(key, x0, dt, 0, 1, 1, *fixed, np.empty((2, columns)), 0, np.empty(x0.size))
+    run_rk4(key, variant_of(loop), x0, dt, 0, 1, 1, *fixed, np.empty((2, columns)), 0,
+            np.empty(x0.size))
     # In chunks of simulated time: between two, Python sees a Ctrl-C, and the run so far
     # is kept; the arithmetic is the same as in one call.
     rows, saturated_steps, contact_steps, failed, code = 0, 0, 0, -1, 0
@@ -244,8 +279,8 @@ def run(loop, progress=None) -> SimulationResult:
         while step < n_steps and failed < 0:
             chunk = min(CHUNK_STEPS, n_steps - step)
             start = time.perf_counter()
-            rows, sat, contact, failed, code = run_rk4(key, x, dt, step, chunk, n_steps, *fixed,
-                                                       out, rows, x_end)
+            rows, sat, contact, failed, code = run_rk4(key, variant_of(loop), x, dt, step, chunk,
+                                                       n_steps, *fixed, out, rows, x_end)
             wall += time.perf_counter() - start
             saturated_steps += sat
             contact_steps += contact

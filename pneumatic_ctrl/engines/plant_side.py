@@ -5,12 +5,27 @@ and the sampled one of :mod:`~pneumatic_ctrl.engines.fast_sampled`) carry the sa
 plant-side states, :func:`~pneumatic_ctrl.loop.signals.plant_side_blocks` with
 the filters and the spool (at rest when they are off), and compute their
 rates here: the indices below are read from the blocks' declarations.
+
+A run pays only for what its scenario has: the continuous loop is specialised
+on a :func:`loop_variant`, a literal naming which of the filters, the spool, a
+load profile and a sampled reference it has (:func:`variant_flags` reads it
+when the loop compiles, so an absent block is no branch, no state to
+integrate and no table to read). Its state is a tuple
+(:func:`plant_side_derivatives`, :func:`stage_state`, :func:`weighted_sum`,
+:func:`rk4_sum`): an array handed to a function of the step costs an atomic
+reference count each time, a tuple nothing. The array versions
+(:func:`plant_side_rates`, :func:`rk4_stage`, :func:`rk4_update`) serve the
+sampled loop and the open-loop plant (which the export translates to C).
 """
 
 from __future__ import annotations
 
 import math
 
+from numba import types
+from numba.extending import overload
+
+from pneumatic_ctrl.control.controllers.dispatch import EngineKey
 from pneumatic_ctrl.core.jit import jit, jit_inline
 from pneumatic_ctrl.loop.signals import plant_side_blocks
 from pneumatic_ctrl.plant.cylinder import mechanics, pneumatics, with_varying_load
@@ -20,7 +35,9 @@ from pneumatic_ctrl.plant.limits import state_violation
 from pneumatic_ctrl.plant.spool import spool_output, spool_rates
 
 __all__ = ["plant_mechanics", "plant_side_rates", "N_PLANT_SIDE", "rk4_stage", "rk4_update",
-           "step_outcome"]
+           "step_outcome", "loop_variant", "variant_flags", "unloaded_mechanics",
+           "plant_side_derivatives", "stage_state", "weighted_sum", "rk4_sum", "state_finite",
+           "plant_side_state", "store_tuple", "store_row"]
 
 _BASE = LoopLayout(plant_side_blocks(filters=True, spool=True))
 Y, V, P1, P2, Z, AIR = (_BASE.index("plant", s) for s in ("y", "v", "p1", "p2", "z", "m_air"))
@@ -29,6 +46,178 @@ XS = _BASE.offset("spool")
 _FILTERS_END = max(YF, VF, AF) + 2
 #: Plant-side states: the controller's (continuous engine) follow.
 N_PLANT_SIDE = _BASE.n_states
+_FILTER_STATES = tuple(range(min(YF, VF, AF), _FILTERS_END))
+_SPOOL_STATES = (XS, XS + 1)
+# plant_side_derivatives writes the rates in this order: the plant's states, then each
+# filter's two, then the spool's two
+if (Y, V, P1, P2, Z, AIR, YF, VF, AF, XS, N_PLANT_SIDE) != (0, 1, 2, 3, 4, 5, 6, 8, 10, 12, 14):
+    raise RuntimeError(f"plant_side_derivatives does not know the layout {_BASE.labels}")
+
+#: What a loop variant may name: the blocks and inputs a run may lack.
+VARIANT_FLAGS = ("filters", "spool", "load", "table")
+
+
+def loop_variant(filters: bool, spool: bool, load: bool, table: bool) -> EngineKey:
+    """The literal a compiled loop is specialised on: which of the optional pieces it has.
+
+    ``filters``: the analogue filters in the loop; ``spool``: the bench has a
+    spool model; ``load``: a load profile; ``table``: a sampled reference
+    (tabulated). Without one, the loop neither integrates its states nor reads
+    its table.
+    """
+    present = [name for name, on in zip(VARIANT_FLAGS, (filters, spool, load, table)) if on]
+    return EngineKey("plant-side:" + ",".join(present))
+
+
+def _variant_names(variant):
+    """The pieces a variant's numba type names (at typing time), or None if it names none."""
+    if not (isinstance(variant, types.StringLiteral)
+            and variant.literal_value.startswith("plant-side:")):
+        return None
+    names = tuple(n for n in variant.literal_value.partition(":")[2].split(",") if n)
+    unknown = set(names) - set(VARIANT_FLAGS)
+    if unknown:
+        raise ValueError(f"loop variant {variant.literal_value!r}: unknown {sorted(unknown)}")
+    return names
+
+
+def variant_flags(variant):
+    """In compiled code: ``(filters, spool, load, table)`` of a :func:`loop_variant`, constants."""
+    raise NotImplementedError("variant_flags is for compiled code only")
+
+
+@overload(variant_flags, inline="always")
+def _variant_flags(variant):
+    names = _variant_names(variant)
+    if names is None:
+        return None
+    flags = tuple(name in names for name in VARIANT_FLAGS)
+    return lambda variant: flags
+
+
+def _moving(variant, n):
+    """Indices of the states that move in a loop of ``n`` states of ``variant`` (typing time)."""
+    names = _variant_names(variant)
+    still = set()
+    if "filters" not in names:
+        still.update(_FILTER_STATES)
+    if "spool" not in names:
+        still.update(_SPOOL_STATES)
+    return [i for i in range(n) if i not in still]
+
+
+def _tuple_function(args, items):
+    # a tuple expression written out from ints: no loop, no array, nothing to count
+    return eval(f"lambda {args}: ({''.join(f'{item}, ' for item in items)})")  # noqa: S307
+
+
+def stage_state(x, h, rate, variant):
+    """In compiled code: ``x + h rate``, the state an RK4 stage is taken at, as a tuple.
+
+    The states ``variant`` lacks (filters, spool) do not move: they keep their value.
+    """
+    raise NotImplementedError("stage_state is for compiled code only")
+
+
+@overload(stage_state, inline="always")
+def _stage_state(x, h, rate, variant):
+    if _variant_names(variant) is None:
+        return None
+    moving = _moving(variant, len(x))
+    return _tuple_function("x, h, rate, variant",
+                           [f"x[{i}] + h * rate[{i}]" if i in moving else f"x[{i}]"
+                            for i in range(len(x))])
+
+
+def weighted_sum(total, weight, rate, variant):
+    """In compiled code: ``total + weight rate`` over the states that move, as a tuple.
+
+    With ``weight`` 2.0 and 1.0 it sums RK4's ``k1 + 2 k2 + 2 k3 + k4`` in that
+    order (a product by 1.0 is exact).
+    """
+    raise NotImplementedError("weighted_sum is for compiled code only")
+
+
+@overload(weighted_sum, inline="always")
+def _weighted_sum(total, weight, rate, variant):
+    if _variant_names(variant) is None:
+        return None
+    moving = _moving(variant, len(total))
+    return _tuple_function("total, weight, rate, variant",
+                           [f"total[{i}] + weight * rate[{i}]" if i in moving else f"total[{i}]"
+                            for i in range(len(total))])
+
+
+def rk4_sum(x, dt, total, variant):
+    """In compiled code: ``x + dt/6 total``, the RK4 step from the :func:`weighted_sum` of the rates.
+
+    As :func:`rk4_update` computes it, as a tuple; the states ``variant`` lacks keep their value.
+    """
+    raise NotImplementedError("rk4_sum is for compiled code only")
+
+
+@overload(rk4_sum, inline="always")
+def _rk4_sum(x, dt, total, variant):
+    if _variant_names(variant) is None:
+        return None
+    moving = _moving(variant, len(x))
+    return _tuple_function("x, dt, total, variant",
+                           [f"x[{i}] + dt / 6.0 * total[{i}]" if i in moving else f"x[{i}]"
+                            for i in range(len(x))])
+
+
+def state_finite(x, variant):
+    """In compiled code: True if every state that moves is finite (the others keep their start)."""
+    raise NotImplementedError("state_finite is for compiled code only")
+
+
+@overload(state_finite, inline="always")
+def _state_finite(x, variant):
+    if _variant_names(variant) is None:
+        return None
+    checks = " and ".join(f"math.isfinite(x[{i}])" for i in _moving(variant, len(x))) or "True"
+    return eval(f"lambda x, variant: {checks}", {"math": math})   # noqa: S307
+
+
+def plant_side_state(x):
+    """In compiled code: the plant side's states ``x[0], ..., x[N_PLANT_SIDE - 1]`` as a tuple."""
+    raise NotImplementedError("plant_side_state is for compiled code only")
+
+
+@overload(plant_side_state, inline="always")
+def _plant_side_state(x):
+    return _tuple_function("x", [f"x[{i}]" for i in range(N_PLANT_SIDE)])
+
+
+def store_tuple(a, values):
+    """In compiled code: ``a[i] = values[i]`` for every item of the tuple ``values``."""
+    raise NotImplementedError("store_tuple is for compiled code only")
+
+
+@overload(store_tuple, inline="always")
+def _store_tuple(a, values):
+    return _statements("a, values", [f"a[{i}] = values[{i}]" for i in range(len(values))])
+
+
+def store_row(out, row, values):
+    """In compiled code: ``out[row, i] = values[i]`` for every item of the tuple ``values``."""
+    raise NotImplementedError("store_row is for compiled code only")
+
+
+@overload(store_row, inline="always")
+def _store_row(out, row, values):
+    return _statements("out, row, values",
+                       [f"out[row, {i}] = values[{i}]" for i in range(len(values))])
+
+
+def _statements(args, lines):
+    # statements written out from ints: one basic block, so that the reference count of the
+    # array the call takes is dropped again within it
+    namespace = {}
+    source = "\n".join([f"def impl({args}):"] + [f"    {line}" for line in lines]
+                       + ["    return None"])
+    exec(source, namespace)     # noqa: S102
+    return namespace["impl"]
 
 
 @jit
@@ -41,9 +230,15 @@ def _filter_rate(s0, s1, m, signal):
 
 
 @jit_inline
+def unloaded_mechanics(x, c, friction_model):
+    """``(a, z_dot, F)`` at the plant-side state ``x`` (array or tuple) without a load profile."""
+    return mechanics(x[Y], x[V], x[P1], x[P2], x[Z], c, friction_model)
+
+
+@jit_inline
 def plant_mechanics(x, F_var, c, friction_model):
     """``(a, z_dot, F)`` at the plant-side state ``x`` with the varying load ``F_var`` [N]."""
-    a, z_dot, F = mechanics(x[Y], x[V], x[P1], x[P2], x[Z], c, friction_model)
+    a, z_dot, F = unloaded_mechanics(x, c, friction_model)
     return with_varying_load(a, F_var, c), z_dot, F
 
 
@@ -75,7 +270,30 @@ def plant_side_rates(x, dx, a, z_dot, u, filters_on, filt, c):
     return u_valve, q_supply
 
 
-# The pieces of one RK4 step that both compiled loops share (their right-hand sides differ).
+@jit_inline
+def plant_side_derivatives(x, a, z_dot, u, filters_on, spool_on, filt, c):
+    """:func:`plant_side_rates` on a tuple: ``(rates, u_valve, q_supply)``, ``rates`` a tuple.
+
+    ``x`` is the plant side's state (a tuple, or an array); ``rates`` are in its
+    order. Without filters (``filters_on`` false) or spool (``spool_on``) their
+    rates are zeros: the states stay at rest, and the valve law sees ``u``.
+    """
+    y, v, p1, p2 = x[Y], x[V], x[P1], x[P2]
+    u_valve = spool_output(x[XS], u, c) if spool_on else u
+    p1_dot, p2_dot, _, _, q_supply = pneumatics(y, v, p1, p2, u_valve, c)
+    if filters_on:
+        y_rates = _filter_rate(x[YF], x[YF + 1], filt[0], y)
+        v_rates = _filter_rate(x[VF], x[VF + 1], filt[1], v)
+        a_rates = _filter_rate(x[AF], x[AF + 1], filt[2], a)
+    else:
+        y_rates = v_rates = a_rates = (0.0, 0.0)
+    spool = spool_rates(x[XS], x[XS + 1], u, c) if spool_on else (0.0, 0.0)
+    rates = (v, a, p1_dot, p2_dot, z_dot, q_supply) + y_rates + v_rates + a_rates + spool
+    return rates, u_valve, q_supply
+
+
+# The RK4 step on arrays: the sampled loop's and the open-loop plant's (the continuous
+# loop's, on tuples, is above).
 
 @jit_inline
 def rk4_stage(xt, x, h, rate, n):

@@ -1,28 +1,38 @@
 """The compiled engine's dispatch to a registered controller, resolved when it compiles.
 
-The fast engine is compiled once per controller: it receives the controller's
+The compiled engines are compiled once per controller: they receive the controller's
 :func:`engine_key` as a literal string, and these overloads pick that
 controller's law and state count from the registry at typing time. The choice
 costs nothing per step (the law is called directly) and, unlike a compiled
 function passed as an argument, the specialisation has a stable key, so
 numba's disk cache keeps it across processes.
 
-The key also carries a digest of the package's sources. Numba checks a cached
-loop only against its own file (``fast_engine.py``), not against the law it
-inlined; with the digest in the key, editing any equation of the package
-compiles the loop anew instead of running the old one.
+The key also carries a digest of the sources the compiled loop is made of.
+Numba checks a cached loop only against its own file (``engines/fast.py``),
+not against the law it inlined or the equations it calls; with the digest in
+the key, editing one of those compiles the loop anew instead of running the
+old one. The digest covers :data:`ENGINE_MODULES` and the controller's own
+module, with every module of the package they import (transitively; imports
+inside functions too, for the overloads choose code there), and every module
+of a registry the loop dispatches over at run time (the estimators, the
+valve laws). An edit anywhere else (the command line, a study, the export,
+another controller) leaves the key, and the cached loop, as they were.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import re
+import sys
 from pathlib import Path
 
 from numba import types
 from numba.extending import overload, typeof_impl
 
 __all__ = ["EngineKey", "engine_key", "controller_law", "state_count", "load_states",
-           "store_states", "SOURCE_DIGEST"]
+           "store_states", "SOURCE_DIGEST", "ENGINE_MODULES", "engine_sources",
+           "source_files", "sources_digest"]
 
 
 class EngineKey(str):
@@ -40,22 +50,129 @@ def _typeof_engine_key(value, context):
     return types.literal(str(value))
 
 
-def _source_digest() -> str:
-    package = Path(__file__).resolve().parents[2]
+#: The package's folder: the sources below are read from it.
+PACKAGE_ROOT = Path(__file__).resolve().parents[2]
+
+#: The modules of the compiled engines, besides the controller's (their imports follow).
+ENGINE_MODULES = (
+    "pneumatic_ctrl.engines.fast",
+    "pneumatic_ctrl.engines.fast_sampled",
+    "pneumatic_ctrl.engines.plant_side",
+    "pneumatic_ctrl.control.sampled_controller",
+    "pneumatic_ctrl.control.controllers.dispatch",
+    "pneumatic_ctrl.control.estimators.dispatch",
+)
+
+#: A registry's package: the loop dispatches over its members at run time, so each counts.
+_REGISTRY = re.compile(r"\bdiscover\(\s*__name__\s*,\s*__path__")
+#: ... except the controllers': a key names its one controller (its module is added).
+_CONTROLLERS = "pneumatic_ctrl.control.controllers"
+# an import statement at the start of a line: "from X import a, (b, c)" or "import X, Y"
+_IMPORT = re.compile(r"^[ \t]*(?:from[ \t]+(\.*[\w.]*)[ \t]+import[ \t]+(\([^)]*\)|[^\n]*)"
+                     r"|import[ \t]+([^\n]*))", re.MULTILINE)
+
+
+def _module_file(module: str, root: Path):
+    """The source of ``pneumatic_ctrl.<...>`` under ``root``, or None (not a module of it)."""
+    parts = module.split(".")
+    if parts[0] != "pneumatic_ctrl":
+        return None
+    base = root.joinpath(*parts[1:])
+    for path in (base / "__init__.py", base.with_suffix(".py")):
+        if path.is_file():
+            return path
+    return None
+
+
+def _imports(module: str, path: Path, root: Path) -> set:
+    """The package's modules that ``module`` (its source ``path``) imports anywhere in it."""
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    found = set()
+    for source, names, plain in _IMPORT.findall(path.read_text()):
+        if plain:
+            targets = [n.split()[0] for n in plain.split("#")[0].split(",") if n.strip()]
+        else:
+            if source.startswith("."):
+                dots = len(source) - len(source.lstrip("."))
+                base = package.split(".")[:len(package.split(".")) - dots + 1]
+                source = ".".join(base + [source.lstrip(".")] if source.lstrip(".") else base)
+            listed = re.sub(r"#[^\n]*", "", names).strip("() \t\n")
+            targets = [source] + [f"{source}.{n.split()[0]}" for n in listed.split(",")
+                                  if n.strip()]
+        found.update(t for t in targets if _module_file(t, root) is not None)
+    return found
+
+
+def source_files(modules, root: Path = PACKAGE_ROOT) -> tuple:
+    """The sources of ``modules`` and of every module of the package they import, transitively.
+
+    Imports are read from the text (an import statement at the start of a
+    line), so nothing is imported. A registry's package (its ``__init__``
+    calls ``discover(__name__, __path__, ...)``) brings every module of it,
+    but the controllers' registry. Sorted paths under ``root``.
+    """
+    seen, todo = {}, list(modules)
+    while todo:
+        module = todo.pop()
+        path = _module_file(module, root)
+        if module in seen or path is None:
+            continue
+        seen[module] = path
+        todo.extend(_imports(module, path, root))
+        if (path.name == "__init__.py" and module != _CONTROLLERS
+                and _REGISTRY.search(path.read_text())):
+            todo.extend(f"{module}.{p.stem}" for p in path.parent.glob("*.py")
+                        if p.name != "__init__.py")
+    return tuple(sorted(set(seen.values())))
+
+
+def sources_digest(files, root: Path = PACKAGE_ROOT) -> str:
+    """A digest of the files' paths (relative to ``root``) and contents."""
     h = hashlib.sha1()
-    for path in sorted(package.rglob("*.py")):
-        h.update(path.relative_to(package).as_posix().encode())
+    for path in sorted(files):
+        h.update(path.relative_to(root).as_posix().encode())
         h.update(path.read_bytes())
     return h.hexdigest()[:12]
 
 
-#: Digest of every source file of the package, read once at import.
-SOURCE_DIGEST = _source_digest()
+_ENGINE_FILES = source_files(ENGINE_MODULES)
+
+#: Digest of the sources every compiled engine is made of (:data:`ENGINE_MODULES` and what
+#: they import), read once at import; a key adds its controller's (:func:`engine_key`).
+SOURCE_DIGEST = sources_digest(_ENGINE_FILES)
+
+
+def _controller_modules(name: str) -> tuple:
+    """The modules that declare controller ``name`` and define its law."""
+    from pneumatic_ctrl.control.controllers import get_controller
+    spec = get_controller(name)
+    declaring = [m for m, module in list(sys.modules.items())
+                 if m.startswith(_CONTROLLERS + ".") and getattr(module, "CONTROLLER", None) is spec]
+    law = getattr(spec.law, "py_func", spec.law)
+    return tuple(sorted(set(declaring) | {law.__module__}))
+
+
+def engine_sources(name: str, root: Path = PACKAGE_ROOT) -> tuple:
+    """The source files the compiled engines of controller ``name`` are made of (under ``root``)."""
+    modules = _controller_modules(name)
+    if root == PACKAGE_ROOT:
+        return tuple(sorted(set(_ENGINE_FILES) | set(source_files(modules))))
+    return source_files(ENGINE_MODULES + modules, root)
+
+
+@functools.lru_cache(maxsize=None)
+def _engine_digest(name: str) -> str:
+    return sources_digest(engine_sources(name))
 
 
 def engine_key(name: str) -> EngineKey:
-    """The literal the compiled engine is specialised on: the name and :data:`SOURCE_DIGEST`."""
-    return EngineKey(f"{name}@{SOURCE_DIGEST}")
+    """The literal the compiled engine is specialised on: the name and its sources' digest.
+
+    The digest is :func:`sources_digest` of :func:`engine_sources`: the engine's
+    modules, the controller's, and what they import; computed once per
+    controller in a process.
+    """
+    return EngineKey(f"{name}@{_engine_digest(name)}")
 
 
 def _spec(key):
@@ -63,7 +180,9 @@ def _spec(key):
     if not isinstance(key, types.StringLiteral):
         return None
     name, _, digest = key.literal_value.partition("@")
-    if digest != SOURCE_DIGEST:
+    if name not in CONTROLLERS:
+        raise ValueError(f"engine key {key.literal_value!r}: no controller {name!r}")
+    if digest != _engine_digest(name):
         raise ValueError(f"engine key {key.literal_value!r}: made from other sources")
     return CONTROLLERS[name]
 
