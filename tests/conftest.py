@@ -43,6 +43,23 @@ def _run_once(bench, scenario, controller_bench=None, **kwargs):
 
 
 @pytest.fixture(scope="session")
+def reproduction_runs_shared():
+    """The reproduction's simulations through :func:`_run_once` for the rest of the session.
+
+    ``pneumatic-ctrl reproduce`` (tests/test_cli.py) and ``reproduce()``
+    (tests/test_readme_figures.py) run the same 24 cases; each is integrated once. The
+    reproduction itself (its tables, claims, report, figures and progress) runs in full
+    every time.
+    """
+    import pneumatic_ctrl.studies.reproduce as reproduce
+    patch = pytest.MonkeyPatch()
+    patch.setattr(reproduce, "simulate", lambda bench, scenario, engine="fast":
+                  _run_once(bench, scenario, engine=engine))
+    yield
+    patch.undo()
+
+
+@pytest.fixture(scope="session")
 def run_once():
     """``run_once(bench, scenario, controller_bench=None, **simulate_kwargs)``: see
     :func:`_run_once`."""

@@ -26,6 +26,12 @@ from pneumatic_ctrl.engines.simulate import simulate
 
 ALL = list(CONTROLLERS)
 
+#: The paper's controllers, whose compiled loops the quick suite compiles anyway. A check
+#: that compiles another controller's loop (about 5 s each on a cold cache) is slow for it.
+PAPER_CONTROLLERS = ("pva", "fl-pd", "fl-df")
+LOOPS = [name if name in PAPER_CONTROLLERS else pytest.param(name, marks=pytest.mark.slow)
+         for name in ALL]
+
 
 def _heavier(bench, kg):
     return bench.replace(cylinder=dataclasses.replace(bench.cylinder, M=kg))
@@ -84,7 +90,7 @@ def test_layout_is_the_blocks_declarations(bench, name):
     assert np.all(layout.atol() > 0)
 
 
-@pytest.mark.parametrize("name", ALL)
+@pytest.mark.parametrize("name", LOOPS)
 def test_recorded_columns_hold_the_signals_they_are_named_after(bench, name):
     """Each column of the fast engine, recomputed from the recorded state by the block functions.
 
@@ -122,7 +128,6 @@ def test_recorded_columns_hold_the_signals_they_are_named_after(bench, name):
 #: The paper's controllers are checked over the paper's 10 s: these are the six pinned
 #: cases of test_paper_cases_pinned.py (rule gains), checked here by a second engine. The
 #: others over 3 s, the start-up transient and a period of the sine.
-PAPER_CONTROLLERS = ("pva", "fl-pd", "fl-df")
 
 #: (RMS relative, largest |y_fast - y_iosys| [m]) the two engines are held to. Measured,
 #: worst of filters on and off, over 10 s: fl-df 4.0e-6 and 4.0e-6 m, fl-pd 5.6e-9 and

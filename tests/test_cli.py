@@ -142,7 +142,9 @@ def test_progress_on_a_terminal_and_quiet(monkeypatch, capsys):
     assert code == 0 and err == ""
 
 
-def test_reproduce_writes_its_files(capsys, tmp_path, monkeypatch, bench, run_once):
+@pytest.mark.slow
+def test_reproduce_writes_its_files(capsys, tmp_path, monkeypatch, bench, run_once,
+                                    reproduction_runs_shared):
     import csv
 
     from pneumatic_ctrl.loop.scenario import Scenario

@@ -132,6 +132,7 @@ def fl_df_export(tmp_path_factory):
 
 
 @needs_cc
+@pytest.mark.slow
 def test_generated_controller_equals_python_on_1e5_random_inputs(fl_df_export):
     from pneumatic_ctrl.export.check import PythonController, compare_controllers, random_inputs
     ex, c_ctrl = fl_df_export

@@ -126,7 +126,8 @@ def test_cli_simulation_failure_exits_3_and_keeps_the_trajectory(capsys, tmp_pat
 
 @pytest.mark.parametrize("engine", ["fast", "iosys"])
 def test_same_inputs_give_bit_identical_results(bench, engine):
-    sc = Scenario(controller="fl-df", filters=True, t_final=1.0)
+    # 0.3 s of the start-up transient: the same bits need no longer run
+    sc = Scenario(controller="fl-df", filters=True, t_final=0.3)
     a, b = simulate(bench, sc, engine=engine), simulate(bench, sc, engine=engine)
     for name in a.signals:
         assert np.array_equal(a.signals[name], b.signals[name]), name

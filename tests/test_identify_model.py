@@ -136,6 +136,7 @@ def test_presliding_parameters_are_found_within_the_goal(tmp_path, rig):
     assert s1 == pytest.approx(rig.friction.sigma1, rel=5e-4)
 
 
+@pytest.mark.slow
 def test_the_command_line_path_from_experiment_to_bench_file(tmp_path, capsys, rig):
     run, start, out, fig = (tmp_path / n for n in ("run.csv", "start.toml", "fit.toml",
                                                     "fit.png"))
@@ -197,12 +198,21 @@ def test_values_in_another_unit_are_refused(tmp_path, logged):
 
 @pytest.mark.slow
 def test_model_standard_errors_cover_the_truth(three_value_fit, rig):
-    """Over 20 seeded 4 s runs, each true value inside its 95 % interval in 17 or more."""
+    """Over 20 seeded 4 s runs, each true value inside its 95 % interval in 17 or more.
+
+    The seeds are fitted in order until the count decides (a fit takes seconds): once each
+    value has 17 hits the remaining seeds cannot fail it, and once one value has missed 4
+    they cannot save it. The verdict is the one all 20 fits give.
+    """
     true = {"M": rig.cylinder.M, "q_max": rig.valve.q_max, "sigma2": rig.friction.sigma2}
-    hits = dict.fromkeys(true, 0)
-    for seed in range(20):
+    seeds, needed = 20, 17
+    hits, fitted = dict.fromkeys(true, 0), 0
+    for seed in range(seeds):
         fit = three_value_fit(seed)
+        fitted += 1
         for p in fit.free:
             (v,), (e,) = fit.value(p)
             hits[p.name] += abs(v - true[p.name]) <= 1.96 * e
-    assert min(hits.values()) >= 17, hits
+        if min(hits.values()) >= needed or min(hits.values()) + seeds - fitted < needed:
+            break
+    assert min(hits.values()) >= needed, (hits, f"after {fitted} of {seeds} seeds")

@@ -70,6 +70,8 @@ def test_fl_df_not_told_of_the_load_rms_pinned_to_this_code(bench, run_once, fil
     assert round(blind.rms_error_mm(), 1) == rms_mm
 
 
+# PVA's loop with a load profile is compiled for this alone (about 5 s on a cold cache)
+@pytest.mark.slow
 def test_pva_has_nothing_to_feed_forward(bench):
     runs = [simulate(bench, Scenario(controller="pva", t_final=2.0, reference=HOLD,
                                      load=_profile(), load_feedforward=ff)) for ff in (False, True)]

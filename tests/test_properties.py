@@ -46,6 +46,9 @@ def _integrate(zdot, v, z0, T=1.0):
     return sol.t, sol.y[0], sol.y[1]
 
 
+# The three properties below integrate 60 random inputs each (about 3 s a property):
+# slow, run by CI with the rest.
+@pytest.mark.slow
 @SETTINGS
 @given(spec=velocity_inputs, z_frac=st.floats(-1, 1), log_kv=st.floats(2, 6))
 def test_continuous_lugre_keeps_z_bounded(const, spec, z_frac, log_kv):
@@ -56,6 +59,7 @@ def test_continuous_lugre_keeps_z_bounded(const, spec, z_frac, log_kv):
     assert np.max(np.abs(z)) <= z_max * (1 + 1e-9)
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(spec=velocity_inputs, z_frac=st.floats(-1, 1))
 def test_original_lugre_is_passive_v_to_z(const, spec, z_frac):
@@ -65,6 +69,7 @@ def test_original_lugre_is_passive_v_to_z(const, spec, z_frac):
     assert w[-1] >= (z[-1] ** 2 - z0 ** 2) / 2 - 1e-16
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(spec=velocity_inputs, z_frac=st.floats(-1, 1), log_kv=st.floats(2, 6))
 def test_continuous_lugre_passivity_deficit_is_bounded(const, spec, z_frac, log_kv):

@@ -50,6 +50,9 @@ def test_a_flat_table_interpolates_to_the_fixed_gains_exactly(bench):
         assert gains_at(flat, y) == tuple(fixed), y
 
 
+# The scheduled PVA's compiled loop is compiled for the runs below alone (about 5 s on a
+# cold cache): they are slow, the design's and the interpolation's checks are not.
+@pytest.mark.slow
 def test_a_flat_table_is_the_fixed_pva(bench):
     _, flat = _flat_table(bench)
     a = simulate(bench, Scenario(controller="pva", t_final=2.0))
@@ -58,7 +61,7 @@ def test_a_flat_table_is_the_fixed_pva(bench):
     assert np.array_equal(a.signals["u"], b.signals["u"])
 
 
-def test_scheduling_keeps_the_poles_but_slows_the_sine_near_the_ends(bench, run_once):
+def test_scheduling_keeps_the_poles_but_slows_the_sine_near_the_ends(bench):
     """Why the scheduled PVA tracks the paper's sine worse.
 
     The same poles at every position leave the error's numerator ``s (s^2 + a2 s + a1)``,
@@ -74,14 +77,15 @@ def test_scheduling_keeps_the_poles_but_slows_the_sine_near_the_ends(bench, run_
         own = PVAGains(*g[N + i::N][:3], "")
         assert pva_sine_error_rms(model, own, 0.05, 2.0) > 3.0 * pva_sine_error_rms(
             model, fixed, 0.05, 2.0)
-    fixed_run = run_once(bench, Scenario(controller="pva")).rms_error_mm()
-    sched_run = run_once(bench, Scenario(controller="pva-scheduled")).rms_error_mm()
-    assert sched_run > 2.0 * fixed_run
 
 
+@pytest.mark.slow
 def test_scheduled_and_fixed_pva_rms_pinned_to_this_code(bench, run_once):
     """The paper's sine over 10 s with the filters: 151 mm RMS scheduled against 64 mm
-    fixed (pinned to this code, to the digits quoted; the linear-model reason is
+    fixed, the scheduled design the worse as the linear model says (pinned to this code,
+    to the digits quoted; the linear-model reason is
     test_scheduling_keeps_the_poles_but_slows_the_sine_near_the_ends)."""
-    assert round(run_once(bench, Scenario(controller="pva")).rms_error_mm()) == 64
-    assert round(run_once(bench, Scenario(controller="pva-scheduled")).rms_error_mm()) == 151
+    fixed = run_once(bench, Scenario(controller="pva")).rms_error_mm()
+    scheduled = run_once(bench, Scenario(controller="pva-scheduled")).rms_error_mm()
+    assert scheduled > 2.0 * fixed
+    assert (round(fixed), round(scheduled)) == (64, 151)

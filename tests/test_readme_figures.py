@@ -23,7 +23,7 @@ def _section(title):
 
 
 @pytest.fixture(scope="module")
-def reproduction(tmp_path_factory):
+def reproduction(tmp_path_factory, reproduction_runs_shared):
     from pneumatic_ctrl.studies.reproduce import reproduce
     return reproduce(tmp_path_factory.mktemp("reproduction"), progress=None)
 
@@ -108,15 +108,15 @@ def test_the_python_example_prints_what_its_comments_say():
 
 
 @pytest.mark.slow
-def test_the_iosys_engine_gives_the_example_s_rms_to_its_stated_digits():
+def test_the_iosys_engine_gives_the_example_s_rms_to_its_stated_digits(run_once):
     from pneumatic_ctrl import paper_bench
-    from pneumatic_ctrl.engines.simulate import simulate
     from pneumatic_ctrl.loop.scenario import Scenario
     text = README.read_text(encoding="utf-8")
     said = re.search(r'engine="iosys" gives the same to ([0-9.e-]+) mm', text)
     assert said
     sc = Scenario(controller="fl-df", filters=True, t_final=10.0)
-    fast, slow = (simulate(paper_bench(), sc, engine=e).rms_error_mm() for e in ("fast", "iosys"))
+    # the runs test_architecture's engine check integrates too, once a session
+    fast, slow = (run_once(paper_bench(), sc, engine=e).rms_error_mm() for e in ("fast", "iosys"))
     assert abs(fast - slow) <= float(said.group(1))
 
 

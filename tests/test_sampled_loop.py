@@ -155,6 +155,7 @@ def test_every_controller_runs_with_every_estimator(bench, noisy):
             assert 0.4 < run.rms_error_mm() / cont < 1.6, (controller, estimator)
 
 
+@pytest.mark.slow
 def test_a_spool_and_a_load_in_the_sampled_loop(bench):
     from pneumatic_ctrl.plant.loads import LoadProfile
     valve = dataclasses.replace(bench.valve, bandwidth_hz=80.0, damping=0.7)

@@ -12,7 +12,6 @@ from pneumatic_ctrl.loop.prepared import controller_gains
 from pneumatic_ctrl.control.controllers import get_controller
 from pneumatic_ctrl.control.controllers.smc import SMCSpec, lambda_for, switching_gain
 from pneumatic_ctrl.plant.packed import pack
-from pneumatic_ctrl.engines.simulate import simulate
 
 
 def _perturbed(bench, mass, friction):
@@ -73,11 +72,17 @@ def test_engines_agree_on_the_sliding_variable(bench, run_once):
         assert np.max(np.abs(fast.signals["s"] - slow.signals["s"])) < 0.02 * fast.gains[2]
 
 
+# SMC's compiled loop is compiled for these tests alone (about 5 s on a cold cache): the
+# runs of its loop are slow, the design's checks are not.
+@pytest.mark.slow
 @pytest.mark.parametrize("mass, friction", [(1.0, 1.0), (1.3, 1.5), (0.7, 0.5), (1.3, 0.5),
                                             (0.7, 1.5)])
-def test_inside_the_bound_s_stays_in_the_layer(bench, mass, friction):
-    """Plant within the declared +/-30 % mass, +/-50 % friction; the controller believes the nominal bench."""
-    run = simulate(_perturbed(bench, mass, friction),
+def test_inside_the_bound_s_stays_in_the_layer(bench, run_once, mass, friction):
+    """Plant within the declared +/-30 % mass, +/-50 % friction; the controller believes the nominal bench.
+
+    Measured: in the layer after 0.009 to 0.108 s, |s| at most 0.96 phi after it.
+    """
+    run = run_once(_perturbed(bench, mass, friction),
                    Scenario(controller="smc", filters=False, t_final=10.0), bench)
     assert run.model_mismatch == ((mass, friction) != (1.0, 1.0))
     assert not run.saturated
@@ -86,10 +91,12 @@ def test_inside_the_bound_s_stays_in_the_layer(bench, mass, friction):
     assert worst <= 1.0
 
 
-def test_smc_beats_fl_df_under_mismatch(bench):
+@pytest.mark.slow
+def test_smc_beats_fl_df_under_mismatch(bench, run_once):
     plant = _perturbed(bench, 1.3, 1.5)
-    runs = {name: simulate(plant, Scenario(controller=name, filters=False, t_final=10.0), bench)
+    runs = {name: run_once(plant, Scenario(controller=name, filters=False, t_final=10.0), bench)
             for name in ("smc", "fl-df")}
+    # measured: 1.64 against 5.28 mm after the first second
     assert runs["smc"].rms_error_mm(1.0) < 0.5 * runs["fl-df"].rms_error_mm(1.0)
 
 
@@ -98,6 +105,10 @@ def test_design_prints_the_smc_gains(bench, capsys):
     out = capsys.readouterr().out
     lam = controller_gains(bench, Scenario(controller="smc"))[0]
     assert f"lambda = {lam:.6g} rad/s" in out and "phi = 1 m/s^2" in out
+
+
+@pytest.mark.slow
+def test_simulate_prints_the_smc_gains_its_spec_gives(capsys):
     assert main(["simulate", "--controller", "smc", "--filters", "off", "--t-final", "1",
                  "--spec", "boundary_layer=0.5"]) == 0
     assert "phi = 0.5" in capsys.readouterr().out

@@ -70,10 +70,12 @@ def test_move_that_ends_after_the_run_warns(bench):
 
 
 def test_reference_ending_early_warns_and_holds(bench):
+    # any controller will do: FL-DF's loop with a tabulated reference is the one
+    # test_sampled_paper_sine_gives_the_paper_sine_result compiles too
     t = np.linspace(0.0, 1.0, 101)
     ref = SampledReference(t, 0.5 + 0.05 * np.sin(2 * t))
     with pytest.warns(RuntimeWarning, match="ends at t = 1 s, before t_final = 2 s"):
-        run = simulate(bench, Scenario(controller="pva", t_final=2.0, reference=ref))
+        run = simulate(bench, Scenario(controller="fl-df", t_final=2.0, reference=ref))
     assert np.all(run.signals["yd"][run.t > 1.0] == ref(1.0)[0])
 
 

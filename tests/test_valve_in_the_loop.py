@@ -132,7 +132,12 @@ def _vertical_laws(run_once, controller):
     return run_once(cubic, sc).rms_error_mm(), run_once(iso, sc).rms_error_mm()
 
 
-@pytest.mark.parametrize("controller", list(VERTICAL_PERCENT))
+#: SMC's compiled loop is compiled for these alone in the quick suite: slow for SMC.
+VERTICAL_CASES = [c if c != "smc" else pytest.param(c, marks=pytest.mark.slow)
+                  for c in VERTICAL_PERCENT]
+
+
+@pytest.mark.parametrize("controller", VERTICAL_CASES)
 def test_both_laws_agree_on_the_vertical_single_rod_axis(run_once, controller):
     """The example's ISO valve (sealed) against the cubics fitted to it: within 1 % RMS
     (measured 0.97 % at worst, FL-DF)."""
@@ -140,7 +145,7 @@ def test_both_laws_agree_on_the_vertical_single_rod_axis(run_once, controller):
     assert cubic == pytest.approx(iso, rel=0.01)
 
 
-@pytest.mark.parametrize("controller", list(VERTICAL_PERCENT))
+@pytest.mark.parametrize("controller", VERTICAL_CASES)
 def test_both_laws_on_the_vertical_axis_pinned_to_this_code(run_once, controller):
     """The cubics' RMS against the ISO law's (pinned to this code, to the digits quoted):
     FL-DF +1.0 %, FL-PD +0.7 %, PVA +0.3 %, SMC -0.1 %."""
