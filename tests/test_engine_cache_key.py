@@ -105,7 +105,8 @@ def test_an_import_added_brings_its_module_in(package_copy):
     assert relative not in _relative(engine_sources("fl-df", package_copy), package_copy)
     law = package_copy / "control/controllers/fl_df.py"
     before = law.read_text()
-    law.write_text(before + "\n\ndef _probe():\n    from pneumatic_ctrl.studies import reproduce\n")
+    law.write_text(before + "\n\ndef _probe():\n"
+                   "    from pneumatic_ctrl.studies import reproduce\n")
     try:
         files = _relative(engine_sources("fl-df", package_copy), package_copy)
     finally:

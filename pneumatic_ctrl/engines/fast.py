@@ -62,7 +62,8 @@ def _loop_rhs(x, ref, load, name, variant, gains, filt, c, cm, friction_model):
 
     ``load = (F_var, load_rate)``: the time-varying external force [N] and the
     rate the controller is told of [N/s]. ``c`` is the plant's packed bench,
-    ``cm`` the controller's; ``variant`` the :func:`~pneumatic_ctrl.engines.plant_side.loop_variant`.
+    ``cm`` the controller's; ``variant`` the loop's
+    :func:`~pneumatic_ctrl.engines.plant_side.loop_variant`.
     Returns ``(rates, saturated, recorded)``: ``rates`` in the state's order;
     ``recorded`` holds the values of
     :data:`~pneumatic_ctrl.loop.signals.LOOP_SIGNALS`, then the controller's

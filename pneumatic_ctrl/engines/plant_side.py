@@ -149,7 +149,7 @@ def _weighted_sum(total, weight, rate, variant):
 
 
 def rk4_sum(x, dt, total, variant):
-    """In compiled code: ``x + dt/6 total``, the RK4 step from the :func:`weighted_sum` of the rates.
+    """In compiled code: ``x + dt/6 total``, the RK4 step from the rates' :func:`weighted_sum`.
 
     As :func:`rk4_update` computes it, as a tuple; the states ``variant`` lacks keep their value.
     """

@@ -147,13 +147,14 @@ def _controller_modules(name: str) -> tuple:
     from pneumatic_ctrl.control.controllers import get_controller
     spec = get_controller(name)
     declaring = [m for m, module in list(sys.modules.items())
-                 if m.startswith(_CONTROLLERS + ".") and getattr(module, "CONTROLLER", None) is spec]
+                 if m.startswith(_CONTROLLERS + ".")
+                 and getattr(module, "CONTROLLER", None) is spec]
     law = getattr(spec.law, "py_func", spec.law)
     return tuple(sorted(set(declaring) | {law.__module__}))
 
 
 def engine_sources(name: str, root: Path = PACKAGE_ROOT) -> tuple:
-    """The source files the compiled engines of controller ``name`` are made of (under ``root``)."""
+    """The source files the compiled engines of controller ``name`` are made of, under ``root``."""
     modules = _controller_modules(name)
     if root == PACKAGE_ROOT:
         return tuple(sorted(set(_ENGINE_FILES) | set(source_files(modules))))

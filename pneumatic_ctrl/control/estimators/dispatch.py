@@ -1,21 +1,39 @@
 """The compiled call of the estimator chosen at run time, by its code.
 
-One loop serves every estimator: the engines carry :data:`MAX_STATES
+One function serves every estimator: the engines carry :data:`MAX_STATES
 <pneumatic_ctrl.control.estimators.MAX_STATES>` estimator states and pass the
-estimator's code; the test of the code is written from the registry when the
-caller compiles (as the valve laws'), and costs an integer comparison per
-sample, not a compilation per estimator.
+estimator's code. Given a plain int, the test of the code is written from the
+registry when the caller compiles (as the valve laws'), and costs an integer
+comparison per sample, not a compilation per estimator; but the caller then
+holds every estimator's code. Given an :func:`estimator_code` (a literal, as
+the compiled engine passes it), the caller is compiled for that estimator and
+calls its step alone.
 """
 
 from __future__ import annotations
 
-from numba.extending import overload
+from numba import types
+from numba.extending import overload, typeof_impl
 
 from pneumatic_ctrl.control.estimators.spec import STEP_ARGUMENTS
 
-__all__ = ["estimator_step"]
+__all__ = ["estimator_step", "EstimatorCode", "estimator_code"]
 
 _ARGS = ", ".join(STEP_ARGUMENTS)
+
+
+class EstimatorCode(int):
+    """An estimator's code that numba types as its own literal (one specialisation per code)."""
+
+
+@typeof_impl.register(EstimatorCode)
+def _typeof_estimator_code(value, context):
+    return types.IntegerLiteral(int(value))
+
+
+def estimator_code(code: int) -> EstimatorCode:
+    """``code`` as a literal: compiled code given it is specialised on that estimator."""
+    return EstimatorCode(code)
 
 
 def estimator_step(code, xe, prm, y, v, a, y_f, v_f, a_f, y_m, p1_m, p2_m, c):
@@ -23,15 +41,23 @@ def estimator_step(code, xe, prm, y, v, a, y_f, v_f, a_f, y_m, p1_m, p2_m, c):
     raise NotImplementedError("estimator_step is for compiled code only")
 
 
-@overload(estimator_step, inline="always")
+@overload(estimator_step, inline="always", prefer_literal=True)
 def _estimator_step(code, xe, prm, y, v, a, y_f, v_f, a_f, y_m, p1_m, p2_m, c):
     from pneumatic_ctrl.control.estimators import ESTIMATORS
     namespace = {}
-    lines = [f"def impl(code, {_ARGS}):"]
-    for est in ESTIMATORS.values():
-        namespace[f"step{est.code}"] = est.step
-        lines += [f"    if code == {est.code}:", f"        return step{est.code}({_ARGS})"]
-    # never reached (the engines pass a registered code); numba needs a value of the same type
-    lines.append("    return y, v, a")
+    if isinstance(code, types.IntegerLiteral):
+        est = next((e for e in ESTIMATORS.values() if e.code == code.literal_value), None)
+        if est is None:
+            raise ValueError(f"estimator code {code.literal_value}: none is registered")
+        namespace["step"] = est.step
+        lines = [f"def impl(code, {_ARGS}):", f"    return step({_ARGS})"]
+    else:
+        lines = [f"def impl(code, {_ARGS}):"]
+        for est in ESTIMATORS.values():
+            namespace[f"step{est.code}"] = est.step
+            lines += [f"    if code == {est.code}:", f"        return step{est.code}({_ARGS})"]
+        # never reached (the engines pass a registered code); numba needs a value of the
+        # same type
+        lines.append("    return y, v, a")
     exec("\n".join(lines), namespace)       # noqa: S102 - built from the registry's ints
     return namespace["impl"]
