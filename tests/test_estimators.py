@@ -199,10 +199,10 @@ def test_study_records_what_could_not_run(tmp_path):
     from pneumatic_ctrl.studies.estimator_study import STUDY_COLUMNS, study_estimators, with_settings
     settings = with_settings(quantization=0.0, t_final=1.0)
     result = study_estimators(tmp_path, settings=settings, controllers=["fl-df"],
-                              estimators=["ideal", "kalman"])
+                              estimators=["filters", "kalman"])
     rows = {r["estimator"]: r for r in result["rows"]}
     assert rows["kalman"]["outcome"].startswith("not run: estimator = 'kalman'")
-    assert math.isnan(rows["ideal"]["rms_after_first_period_mm"])    # shorter than a period
+    assert math.isnan(rows["filters"]["rms_after_first_period_mm"])  # shorter than a period
     header = (tmp_path / "estimators.csv").read_text().splitlines()[0].split(",")
     assert tuple(header) == STUDY_COLUMNS
     report = (tmp_path / "report.md").read_text()

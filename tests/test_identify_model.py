@@ -64,11 +64,12 @@ def test_the_voltage_is_held_between_its_samples():
 def test_an_open_loop_replay_of_a_sampled_loop_reproduces_it_exactly(rig):
     """The sampled loop's held voltage, replayed open loop: the same plant, the same steps.
 
-    (Any controller will do: FL-DF's sampled loop is the one the other tests compile.)
+    (Any controller and estimator will do: FL-DF's sampled loop with the analogue filters
+    is one the other tests compile.)
     """
     from pneumatic_ctrl.loop.scenario import Scenario
     from pneumatic_ctrl.engines.simulate import simulate
-    loop = simulate(rig, Scenario("fl-df", estimator="ideal", sample_time=1e-3, t_final=1.0),
+    loop = simulate(rig, Scenario("fl-df", estimator="filters", sample_time=1e-3, t_final=1.0),
                     decimate=10)
     t, u = loop.t[:-1], loop.signals["u"][:-1]
     replay = simulate_open_loop(rig, t, u, t_final=loop.t[-1], decimate=10)

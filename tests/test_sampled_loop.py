@@ -215,11 +215,12 @@ def test_estimator_and_filters_must_agree():
 
 
 def test_summary_records_the_estimator_settings(noisy):
-    from pneumatic_ctrl.control.estimators.high_gain import HighGainSettings
-    run = simulate(noisy, Scenario("fl-df", estimator="high-gain", t_final=0.1,
+    # one estimator for both (each estimator's sampled loop is a compile of its own)
+    from pneumatic_ctrl.control.estimators.levant import LevantSettings
+    run = simulate(noisy, Scenario("fl-df", estimator="levant", t_final=0.1,
                                    sample_time=1e-3,
-                                   estimator_settings=HighGainSettings(bandwidth=200.0)))
-    assert run.summary()["estimator_settings"] == {"bandwidth": 200.0}
+                                   estimator_settings=LevantSettings(lipschitz=2000.0)))
+    assert run.summary()["estimator_settings"] == {"lipschitz": 2000.0}
     default = simulate(noisy, Scenario("fl-df", estimator="levant", t_final=0.1,
                                        sample_time=1e-3))
     assert default.summary()["estimator_settings"] == {"lipschitz": 1000.0}
