@@ -46,7 +46,12 @@ def _told_and_blind(run_once, bench, filters):
     return tuple(runs)
 
 
-@pytest.mark.parametrize("filters", [False, True])
+#: FL-DF's loop with a load profile and no filters is compiled for these alone (about 5 s
+#: on a cold cache): slow without filters.
+FILTERS = [pytest.param(False, marks=pytest.mark.slow), True]
+
+
+@pytest.mark.parametrize("filters", FILTERS)
 def test_fl_df_told_the_load_cancels_it(bench, run_once, filters):
     """Holding still under a 40 N, 0.5 Hz load: its rate fed forward, the piston never
     moves (measured: 0 mm, to the bit); not told, it does."""
@@ -61,7 +66,8 @@ def test_fl_df_told_the_load_cancels_it(bench, run_once, filters):
         [_profile()(t)[0] for t in told.t], rel=1e-14, abs=1e-12)
 
 
-@pytest.mark.parametrize("filters, rms_mm", [(False, 5.5), (True, 6.1)])
+@pytest.mark.parametrize("filters, rms_mm", [pytest.param(False, 5.5, marks=pytest.mark.slow),
+                                             (True, 6.1)])
 def test_fl_df_not_told_of_the_load_rms_pinned_to_this_code(bench, run_once, filters, rms_mm):
     """The figures docs/cylinders.rst quotes: not told, 5.5 mm RMS without filters, 6.1 mm
     with them (pinned to this code, to the quoted digits; the cancellation beside it,

@@ -21,6 +21,10 @@ def _spooled(bench, hz, damping=None):
 #: The ISO law's RMS against its cubics', in per cent over 10 s (docs/cylinders.rst).
 ISO_PERCENT = {("fl-df", True): 0.5, ("fl-df", False): 0.0, ("fl-pd", True): 0.6,
                ("pva", True): -0.9}
+#: FL-DF's loop without filters on the ISO law is compiled for its case alone (about 5 s on
+#: a cold cache): slow.
+ISO_CASES = [case if case != ("fl-df", False) else pytest.param(*case, marks=pytest.mark.slow)
+             for case in ISO_PERCENT]
 
 
 def _cubic_and_iso(run_once, bench, controller, filters):
@@ -29,7 +33,7 @@ def _cubic_and_iso(run_once, bench, controller, filters):
     return run_once(bench, sc).rms_error_mm(), run_once(iso, sc).rms_error_mm()
 
 
-@pytest.mark.parametrize("controller, filters", list(ISO_PERCENT))
+@pytest.mark.parametrize("controller, filters", ISO_CASES)
 def test_iso_law_and_its_cubic_fit_give_close_closed_loops(bench, run_once, controller,
                                                            filters):
     """The paper's cubics are a fit of this ISO 6358 valve; the loops differ by the fit."""
@@ -41,7 +45,7 @@ def test_iso_law_and_its_cubic_fit_give_close_closed_loops(bench, run_once, cont
         assert exact == pytest.approx(cubic, rel=1e-13)
 
 
-@pytest.mark.parametrize("controller, filters", list(ISO_PERCENT))
+@pytest.mark.parametrize("controller, filters", ISO_CASES)
 def test_iso_law_against_its_cubic_fit_in_the_loop_pinned_to_this_code(bench, run_once,
                                                                        controller, filters):
     """The figures docs/cylinders.rst quotes, over 10 s (pinned to this code, to their
