@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 from pneumatic_ctrl.commands.options import add_config
+from pneumatic_ctrl.commands.options import add_force
 from pneumatic_ctrl.commands.outputs import check_out_file
 from pneumatic_ctrl.commands.scenario_args import bench_from_args
 from pneumatic_ctrl.commands.usage import Parser, UsageError
@@ -23,6 +24,7 @@ SUMMARY = "simulated bench tests, the data identify reads"
 
 def _add_out(q):
     q.add_argument("--out", required=True, metavar="FILE.csv", help="the data file to write")
+    add_force(q)
 
 
 def _add_noise(q, defaults, sensor="encoder"):
@@ -128,7 +130,7 @@ def _steady(args):
 
     from pneumatic_ctrl.studies.experiments import (EXPERIMENT_DEFAULTS, steady_velocity,
                                                     write_columns)
-    check_out_file("--out", args.out, (".csv",))
+    check_out_file("--out", args.out, (".csv",), args.force)
     _check_noise(args)
     bench = bench_from_args(args)
     v, F = steady_velocity(bench, noise_pressure=args.noise_pressure,
@@ -145,7 +147,7 @@ def _steady(args):
 
 def _valve(args):
     from pneumatic_ctrl.studies.experiments import valve_flow_tests, write_table
-    check_out_file("--out", args.out, (".csv",))
+    check_out_file("--out", args.out, (".csv",), args.force)
     if not (math.isfinite(args.noise_flow) and 0 <= args.noise_flow < 1):
         raise UsageError(f"--noise-flow {args.noise_flow!r}: must lie in [0, 1) (a fraction "
                          "of the reading)")
@@ -174,7 +176,7 @@ def _write_logged_run(args, data, what):
 
 def _open_loop(args):
     from pneumatic_ctrl.studies.logged_runs import excitation_run
-    check_out_file("--out", args.out, (".csv",))
+    check_out_file("--out", args.out, (".csv",), args.force)
     _check_noise(args)
     if not (math.isfinite(args.duration) and args.duration > 0):
         raise UsageError(f"--duration {args.duration!r}: must be positive and finite")
@@ -185,7 +187,7 @@ def _open_loop(args):
 
 def _presliding(args):
     from pneumatic_ctrl.studies.logged_runs import presliding_run
-    check_out_file("--out", args.out, (".csv",))
+    check_out_file("--out", args.out, (".csv",), args.force)
     _check_noise(args)
     try:
         data = presliding_run(bench_from_args(args), seed=args.seed,

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import sys
 
-from pneumatic_ctrl.commands.options import add_config, add_dt, add_format, add_quiet
+from pneumatic_ctrl.commands.options import add_config, add_dt, add_force, add_format, add_quiet
 from pneumatic_ctrl.commands.outputs import check_out_file, print_json, progress_stream
 from pneumatic_ctrl.commands.scenario_args import bench_from_args
 from pneumatic_ctrl.commands.usage import Parser, UsageError
@@ -61,6 +61,7 @@ def add_parser(sub):
                    help="draw the tests, the fitted map and the residuals (.png, .pdf, .svg)")
     add_format(q)
     add_config(q)
+    add_force(q, "--out and --plot")
 
     q = targets.add_parser(
         "valve", help="the eight cubics and q_max of Eq. 3, or ISO 6358's C, b, m, from "
@@ -80,6 +81,7 @@ def add_parser(sub):
                         "data and each fitted value's standard error)")
     add_format(q)
     add_config(q)
+    add_force(q, "--out and --plot")
 
     q = targets.add_parser(
         "model", help="refine named bench values by an output-error fit of a logged run",
@@ -108,6 +110,7 @@ def add_parser(sub):
                         "residuals (.png, .pdf, .svg)")
     add_format(q)
     add_config(q)
+    add_force(q, "--out and --plot")
     add_quiet(q)
 
     q = targets.add_parser(
@@ -126,6 +129,7 @@ def add_parser(sub):
                    help="draw measured against simulated position and pressures")
     add_format(q)
     add_config(q)
+    add_force(q, "--out and --plot")
     add_quiet(q)
 
 
@@ -167,7 +171,7 @@ def _valve(args):
     from pneumatic_ctrl.identify import DataError, FitError
     from pneumatic_ctrl.identify.valve import identified_valve_bench, identify_valve, valve_table
     if args.out:
-        check_out_file("--out", args.out, (".toml",))
+        check_out_file("--out", args.out, (".toml",), args.force)
     base = bench_from_args(args)
     if args.law == "iso6358":
         from pneumatic_ctrl.identify.iso_valve import (identified_iso_bench, identify_iso_valve,
@@ -190,13 +194,13 @@ def _friction(args):
     from pneumatic_ctrl.identify.friction import (friction_table, identified_bench,
                                                   identify_friction)
     if args.out:
-        check_out_file("--out", args.out, (".toml",))
+        check_out_file("--out", args.out, (".toml",), args.force)
         if args.asymmetric:
             raise UsageError("--out with --asymmetric: the bench's friction is one map for "
                              "both directions; write the symmetric fit (leave out "
                              "--asymmetric)")
     if args.plot:
-        check_out_file("--plot", args.plot, (".png", ".pdf", ".svg"))
+        check_out_file("--plot", args.plot, (".png", ".pdf", ".svg"), args.force)
     base = bench_from_args(args)
     try:
         # a bench only with --config: its areas and mass turn p1, p2 columns into forces
@@ -229,9 +233,9 @@ def _run_model_fit(args, free, segment=None, command="identify model"):
     from pneumatic_ctrl.identify import DataError, FitError
     from pneumatic_ctrl.identify.model import identified_model_bench, identify_model, model_table
     if args.out:
-        check_out_file("--out", args.out, (".toml",))
+        check_out_file("--out", args.out, (".toml",), args.force)
     if args.plot:
-        check_out_file("--plot", args.plot, (".png", ".pdf", ".svg"))
+        check_out_file("--plot", args.plot, (".png", ".pdf", ".svg"), args.force)
     if not (math.isfinite(args.dt) and args.dt > 0):
         raise UsageError(f"--dt {args.dt!r}: must be positive and finite")
     if segment is not None and not (math.isfinite(segment) and segment >= 0):

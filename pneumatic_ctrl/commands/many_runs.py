@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pneumatic_ctrl.commands.options import add_format, add_quiet
+from pneumatic_ctrl.commands.options import add_force, add_format, add_quiet
 from pneumatic_ctrl.commands.outputs import check_out_dir, print_json
 from pneumatic_ctrl.commands.usage import UsageError
 from pneumatic_ctrl.plant.bench_io import BenchFileError
@@ -41,6 +41,7 @@ def add_run_options(p):
                    help="runs per task (default: 4 tasks per worker at least, at most 25 "
                         "runs each)")
     p.add_argument("--out", required=True, metavar="DIR", help="folder for the results")
+    add_force(p, "the files in --out")
     add_format(p)
     add_quiet(p)
 
@@ -94,7 +95,7 @@ def run_in_out(args, call):
     """
     out = Path(args.out)
     existed = out.exists()
-    check_out_dir("--out", args.out)
+    check_out_dir("--out", args.out, args.force)
     try:
         return _run(args, call)
     except UsageError:

@@ -22,7 +22,7 @@ from pneumatic_ctrl.plant.params import Sensors
 
 __all__ = ["DEFAULT_DT", "DEFAULT_T_FINAL", "FORMAT_HELP", "FL_SPEC_OPTIONS", "add_config",
            "add_spec", "add_sampling", "add_sensors", "add_estimator_setting",
-           "add_realistic_loop", "add_dt", "add_format", "add_quiet"]
+           "add_realistic_loop", "add_dt", "add_format", "add_quiet", "add_force"]
 
 #: Every ``--dt``'s default [s]: the RK4 step of the simulations (the engines' own default,
 #: ``pneumatic_ctrl.engines.simulate.simulate``; written here because importing an engine
@@ -212,3 +212,16 @@ def add_quiet(p):
     """
     p.add_argument("--quiet", action="store_true",
                    help="no progress on stderr (it is shown only when stderr is a terminal)")
+
+
+def add_force(p, what="--out"):
+    """Add ``--force``: replace an existing output (refused without it).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+    what : str, optional
+        The outputs it applies to, for the help text.
+    """
+    p.add_argument("--force", action="store_true",
+                   help=f"replace {what} if it exists (refused without it, before any work)")

@@ -65,8 +65,12 @@ def can_create_in(folder) -> bool:
         return False
 
 
-def check_out_file(option, path, suffixes):
-    """Refuse an output file that could not be written, before any work starts.
+def check_out_file(option, path, suffixes, force=False):
+    """Refuse an output file that could not be written or would be replaced unasked.
+
+    Checked before any work starts: a long run is not lost to a path it
+    could not write, and a user's earlier result is not replaced without
+    ``--force``.
 
     Parameters
     ----------
@@ -76,18 +80,23 @@ def check_out_file(option, path, suffixes):
         The file.
     suffixes : tuple of str
         The endings it may have, e.g. ``(".csv", ".npz")``.
+    force : bool, optional
+        Whether an existing file may be replaced (``--force``).
 
     Raises
     ------
     UsageError
-        If ``path`` has another ending, is a folder, or its folder does not
-        exist or cannot be written.
+        If ``path`` has another ending, is a folder, exists and ``force`` is
+        false, or its folder does not exist or cannot be written.
     """
     p = Path(path)
     if p.suffix not in suffixes:
         raise UsageError(f"{option} {path!r}: must end in {' or '.join(suffixes)}")
     if p.is_dir():
         raise UsageError(f"{option} {path!r}: is a directory")
+    if p.exists() and not force:
+        raise UsageError(f"{option} {path!r}: exists; choose another name or give --force "
+                         "to replace it")
     folder = p.parent if str(p.parent) else Path(".")
     if not folder.is_dir():
         raise UsageError(f"{option} {path!r}: the folder {str(folder)!r} does not exist")
@@ -95,7 +104,7 @@ def check_out_file(option, path, suffixes):
         raise UsageError(f"{option} {path!r}: cannot write in {str(folder)!r}")
 
 
-def check_out_dir(option, path):
+def check_out_dir(option, path, force=False):
     """Create the output folder now, or refuse it, before any work starts.
 
     Parameters
@@ -104,15 +113,22 @@ def check_out_dir(option, path):
         The flag that named the folder, for the message.
     path : str
         The folder; created with its parents if missing.
+    force : bool, optional
+        Whether a folder that already holds files may be written into, its
+        files of the same names replaced (``--force``).
 
     Raises
     ------
     UsageError
-        If ``path`` is a file, cannot be created, or cannot be written in.
+        If ``path`` is a file, holds files and ``force`` is false, cannot be
+        created, or cannot be written in.
     """
     p = Path(path)
     if p.exists() and not p.is_dir():
         raise UsageError(f"{option} {path!r}: exists and is not a folder")
+    if p.is_dir() and not force and any(p.iterdir()):
+        raise UsageError(f"{option} {path!r}: the folder holds files already; choose another "
+                         "or give --force to write over them")
     try:
         p.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

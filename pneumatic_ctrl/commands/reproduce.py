@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pneumatic_ctrl.commands.options import add_quiet
+from pneumatic_ctrl.commands.options import add_force, add_quiet
 from pneumatic_ctrl.commands.outputs import check_out_dir, progress_stream
 
 __all__ = ["SUMMARY", "add_parser", "run"]
@@ -30,6 +30,7 @@ def add_parser(sub):
     p.add_argument("--engine", choices=("fast", "iosys"), default="fast",
                    help="fast (default, seconds) or iosys (minutes)")
     add_quiet(p)
+    add_force(p, "the files in --out")
 
 
 def run(args) -> int:
@@ -45,7 +46,7 @@ def run(args) -> int:
     int
         0.
     """
-    check_out_dir("--out", args.out)
+    check_out_dir("--out", args.out, args.force)
     from pneumatic_ctrl.studies.reproduce import reproduce
     result = reproduce(args.out, engine=args.engine, progress=progress_stream(args))
     print(f"wrote {args.out}/report.md, table1.csv, table1.md and the figures "

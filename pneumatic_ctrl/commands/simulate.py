@@ -13,7 +13,8 @@ import warnings
 
 from pneumatic_ctrl.commands.declared_names import controller_names
 from pneumatic_ctrl.commands.options import (DEFAULT_T_FINAL, FORMAT_HELP, add_config, add_dt,
-                                             add_format, add_quiet, add_realistic_loop, add_spec)
+                                             add_force, add_format, add_quiet, add_realistic_loop,
+                                             add_spec)
 from pneumatic_ctrl.commands.outputs import (check_out_file, print_json, progress_bar,
                                              progress_stream, save_failed_run)
 from pneumatic_ctrl.commands.scenario_args import (bench_from_args, flag_message,
@@ -126,6 +127,7 @@ def _add_options(p):
                         "(.png, .pdf or .svg)")
     add_format(p, FORMAT_HELP)
     add_quiet(p)
+    add_force(p, "--out and --plot")
 
 
 def _option_defaults() -> dict:
@@ -149,9 +151,9 @@ def _run_voltage(args):
                          "reference, estimator, sensors or mismatch (it takes --config, "
                          "--t-final, --dt, --decimate, --y0, --out, --plot, --format)")
     if args.out:
-        check_out_file("--out", args.out, (".csv", ".npz"))
+        check_out_file("--out", args.out, (".csv", ".npz"), args.force)
     if args.plot:
-        check_out_file("--plot", args.plot, (".png", ".pdf", ".svg"))
+        check_out_file("--plot", args.plot, (".png", ".pdf", ".svg"), args.force)
     try:
         data = read_columns(args.voltage, required=("t", "u"), min_rows=2, increasing="t",
                             alternatives="t [s], u [V]")
@@ -230,9 +232,9 @@ def run(args) -> int:
     model = (sensor_bench(args, load_bench(args.controller_config)) if args.controller_config
              else None)
     if args.out:
-        check_out_file("--out", args.out, (".csv", ".npz"))
+        check_out_file("--out", args.out, (".csv", ".npz"), args.force)
     if args.plot:
-        check_out_file("--plot", args.plot, (".png", ".pdf", ".svg"))
+        check_out_file("--plot", args.plot, (".png", ".pdf", ".svg"), args.force)
     try:
         stream = progress_stream(args)
         bar = progress_bar(stream, f"{args.engine} engine")

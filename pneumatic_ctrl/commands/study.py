@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from pneumatic_ctrl.commands.options import (DEFAULT_DT, add_config, add_quiet, add_sampling,
+from pneumatic_ctrl.commands.options import (DEFAULT_DT, add_config, add_force, add_quiet, add_sampling,
                                              add_sensors)
 from pneumatic_ctrl.commands.outputs import check_out_dir, progress_stream
 from pneumatic_ctrl.commands.scenario_args import bench_from_args, flag_message
@@ -58,11 +58,12 @@ def add_parser(sub):
                    help="comma-separated controllers (default all)")
     add_config(q)
     add_quiet(q)
+    add_force(q, "the files in --out")
 
 
 def _estimators(args):
     from pneumatic_ctrl.studies.estimator_study import study_estimators, with_settings
-    check_out_dir("--out", args.out)
+    check_out_dir("--out", args.out, args.force)
     for option in ("sample_time", "delay", "quantization", "noise_position", "noise_pressure",
                    "t_final"):
         value = getattr(args, option)
