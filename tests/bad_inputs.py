@@ -323,7 +323,6 @@ PYTHON_CASES = [
     ("unknown estimator", _scenario(estimator="luenberger"), ValueError, "estimator = 'luenberger': must be one of ideal, filters, differences, kalman, high-gain, levant"),
     ("sampled estimator without a sample time", _scenario(estimator="kalman"), ValueError, "estimator = 'kalman': it runs at the controller's samples: give a sample time"),
     ("Kalman filter with a noiseless encoder", _sampled_run(sample_time=1e-3, estimator="kalman"), ValueError, "estimator = 'kalman': the position reading has no noise"),
-    ("sensor noise on a continuous controller", _sampled_run({"noise_p1": 100.0}), ValueError, "sensors.noise_p1 = 100.0: the sensors are read at the controller's samples"),
     ("filters and an estimator that disagree", _scenario(filters=True, estimator="kalman", sample_time=1e-3), ValueError, "filters = True and estimator = 'kalman': give one"),
     ("a mismatch the plant cannot have", _mismatch("ps=-0.5"), ValueError, "mismatch ps=-0.5: the plant would have Supply.p0 = 516090.1614549524: must lie in [patm, ps]"),
     ("sample time longer than the run", _sampled_run(sample_time=0.02), ValueError, "sample_time = 0.02: exceeds t_final = 0.01 s"),

@@ -228,7 +228,13 @@ def run(args) -> int:
         raise UsageError("--controller is required (or --voltage FILE.csv for an open-loop "
                          f"run); choose from {', '.join(controller_names())}")
 
-    bench = sensor_bench(args, bench_from_args(args))
+    from_file = bench_from_args(args)
+    bench = sensor_bench(args, from_file)
+    if bench.sensors != from_file.sensors and args.sample_time is None:
+        # a sensor option is asked for explicitly: without samples it would change nothing
+        raise UsageError(f"{_first_sensor_change(from_file.sensors, bench.sensors)}: the "
+                         "sensors are read at the controller's samples: give --sample-time, "
+                         "or leave the sensor options out")
     model = (sensor_bench(args, load_bench(args.controller_config)) if args.controller_config
              else None)
     if args.out:
@@ -267,6 +273,14 @@ def run(args) -> int:
         return 0
     _print_summary(summary, args)
     return 0
+
+
+def _first_sensor_change(before, after) -> str:
+    """``sensors.FIELD = VALUE`` of the first sensor field an option changed."""
+    import dataclasses
+    name = next(f.name for f in dataclasses.fields(after)
+                if getattr(after, f.name) != getattr(before, f.name))
+    return f"sensors.{name} = {getattr(after, name)!r}"
 
 
 def _print_summary(summary, args):

@@ -395,13 +395,6 @@ def prepare(bench, scenario: Scenario, controller_bench=None, *, engine: str = "
     if scenario.mismatch is not None:
         from pneumatic_ctrl.plant.mismatch import apply_mismatch
         bench = apply_mismatch(bench, scenario.mismatch)
-    if not scenario.sampled and not bench.sensors.ideal:
-        name, value = next((f.name, getattr(bench.sensors, f.name))
-                           for f in dataclasses.fields(bench.sensors)
-                           if getattr(bench.sensors, f.name) != 0.0)
-        raise ValueError(f"sensors.{name} = {value!r}: the sensors are read at the "
-                         "controller's samples: give a sample time (sample_time, "
-                         "--sample-time), or leave the sensors ideal")
     spec = get_controller(scenario.controller)
     name = spec.name
     check_memory(engine, loop_layout(name).n_states, 1 + len(recorded_signals(name)),
@@ -417,6 +410,15 @@ def prepare(bench, scenario: Scenario, controller_bench=None, *, engine: str = "
     op = operating_point(bench, bench.cylinder.L / 2, inside=False) if starts_mid else None
     scenario.check_speed(reference, bench, c=plant, op=op)
     found = []
+    if not scenario.sampled and not bench.sensors.ideal:
+        # a bench file's [sensors] describe the rig; a continuous run has no samples to read
+        # them at, so it runs on the true states rather than refusing the bench
+        field, value = next((f.name, getattr(bench.sensors, f.name))
+                            for f in dataclasses.fields(bench.sensors)
+                            if getattr(bench.sensors, f.name) != 0.0)
+        found.append(f"sensors.{field} = {value!r}: the sensors are read at a sampled "
+                     "controller's samples; this continuous run closes the loop on the true "
+                     "states (give a sample time, sample_time or --sample-time, to read them)")
     _check_step(bench, model, scenario, reference, engine, dt, found)
     if isinstance(reference, MoveReference) and reference.t0 + reference.T > scenario.t_final:
         found.append(f"the move ends at t = {reference.t0 + reference.T:g} s, after t_final = "
