@@ -13,6 +13,8 @@ import shutil
 import subprocess
 from pathlib import Path
 
+from pneumatic_ctrl.plant.bench_io import write_bytes_atomic, write_text_atomic
+
 __all__ = ["write_files", "check_out_dir", "check_out_file", "find_compiler", "compile_shared",
            "CompilerMissing", "C_FLAGS"]
 
@@ -65,10 +67,11 @@ def write_files(out_dir, files: dict, force: bool = False) -> list:
     for name, content in files.items():
         path = out / name
         path.parent.mkdir(parents=True, exist_ok=True)
+        # atomically, as every result: a killed export leaves the old file or the new one
         if isinstance(content, bytes):
-            path.write_bytes(content)
+            write_bytes_atomic(path, content)
         else:
-            path.write_text(content, encoding="utf-8")
+            write_text_atomic(path, content)
         written.append(path)
     return written
 

@@ -28,6 +28,7 @@ from xml.sax.saxutils import escape
 from pneumatic_ctrl import __version__
 from pneumatic_ctrl.export.constants import BakedBench, constant_lines
 from pneumatic_ctrl.export.translate import BENCH, NotTranslatable, Translator, array, c_literal, const, scalar
+from pneumatic_ctrl.plant.bench_io import write_bytes_atomic
 
 __all__ = ["PlantFMU", "export_plant", "MODEL_IDENTIFIER", "FMU_OUTPUTS", "fmi_headers"]
 
@@ -91,7 +92,7 @@ class PlantFMU:
                     zf.writestr(name, text)
                 zf.write(binary, f"binaries/{fmpy.platform}/{binary.name}")
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_bytes(data.getvalue())
+        write_bytes_atomic(path, data.getvalue())
         return path
 
 
