@@ -30,7 +30,8 @@ from pneumatic_ctrl.export.constants import BakedBench, constant_lines
 from pneumatic_ctrl.export.translate import BENCH, NotTranslatable, Translator, array, c_literal, const, scalar
 from pneumatic_ctrl.plant.bench_io import write_bytes_atomic
 
-__all__ = ["PlantFMU", "export_plant", "MODEL_IDENTIFIER", "FMU_OUTPUTS", "fmi_headers"]
+__all__ = ["PlantFMU", "export_plant", "MODEL_IDENTIFIER", "FMU_OUTPUTS", "SI_BASE_UNITS",
+           "fmi_headers"]
 
 MODEL_IDENTIFIER = "pneumatic_plant"
 
@@ -42,6 +43,12 @@ FMU_OUTPUTS = (("y", "m", "piston position from the cap end"),
                ("F", "N", "LuGre friction force"))
 
 _HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+
+#: Each unit the FMU declares -> its exponents of the SI base units (FMI 2.0 ``BaseUnit``), so
+#: that a tool can convert and check them rather than compare names.
+SI_BASE_UNITS = {"m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "s": {"s": 1},
+                 "Pa": {"kg": 1, "m": -1, "s": -2}, "N": {"kg": 1, "m": 1, "s": -2},
+                 "V": {"kg": 1, "m": 2, "s": -3, "A": -1}}
 
 
 def fmi_headers() -> dict:
@@ -197,7 +204,7 @@ typedef struct {{
     double time;
     int failed;
     fmi2CallbackFunctions cb;
-    fmi2String name;
+    char *name;  /* a copy: the host may free its string after fmi2Instantiate */
 }} Instance;
 
 static const char *violation(int code) {{
@@ -239,7 +246,9 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
     s = (Instance *)cb->allocateMemory(1, sizeof(Instance));
     if (!s) return NULL;
     s->cb = *cb;
-    s->name = name;
+    s->name = (char *)cb->allocateMemory(strlen(name ? name : "") + 1, 1);
+    if (!s->name) {{ cb->freeMemory(s); return NULL; }}
+    strcpy(s->name, name ? name : "");
     memcpy(s->x, X0, sizeof X0);
     s->u = {c_literal(u0)};
     s->time = 0.0;
@@ -249,7 +258,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
 
 void fmi2FreeInstance(fmi2Component c) {{
     Instance *s = (Instance *)c;
-    if (s) s->cb.freeMemory(s);
+    if (s) {{ s->cb.freeMemory(s->name); s->cb.freeMemory(s); }}
 }}
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_defined, fmi2Real tol,
@@ -296,23 +305,39 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     return fmi2OK;
 }}
 
+/* Any communication step h > 0: whole RK4 steps of DT, then one shorter step for what is left
+ * (none when h is a multiple of DT to 1e-9 relative, so that such steps keep the fixed grid
+ * of the toolbox's engines bit for bit). A step that is not finite and positive, or that
+ * would take more than MAX_STEPS RK4 steps, is refused before anything changes. */
+#define MAX_STEPS 1000000000L
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean discard) {{
     Instance *s = (Instance *)c;
-    double steps = h / DT;
-    long n = (long)floor(steps + 0.5), k;
+    double steps, rest;
+    long n, k;
     (void)discard;
     if (s->failed) return fmi2Error;
-    if (n < 1 || fabs(n * DT - h) > 1e-9 * h) {{
-        char text[160];
-        snprintf(text, sizeof text, "communication step %.9g s: must be a multiple of the "
-                 "FMU's RK4 step %.9g s", h, DT);
+    if (!isfinite(t) || !isfinite(h) || !(h > 0.0) || !(h / DT < (double)MAX_STEPS)) {{
+        char text[200];
+        snprintf(text, sizeof text, "communication step h = %.9g s at t = %.9g s: must be "
+                 "finite and positive, and at most %ld RK4 steps of %.9g s", h, t, MAX_STEPS, DT);
         logf_(s, fmi2Error, text);
         return fmi2Error;
     }}
+    steps = h / DT;
+    n = (long)floor(steps + 0.5);
+    if (fabs((double)n * DT - h) <= 1e-9 * h) {{
+        rest = 0.0;
+    }} else {{
+        n = (long)floor(steps);
+        rest = h - (double)n * DT;
+    }}
     s->time = t;
-    for (k = 0; k < n; k++) {{
-        {step.name}_ret r = {step.name}(s->x, s->u, DT, s->rate1, s->rate2, s->rate3, s->rate4, s->xt);
-        s->time = t + (k + 1) * DT;
+    for (k = 0; k <= n; k++) {{
+        double dt = k < n ? DT : rest;
+        {step.name}_ret r;
+        if (dt <= 0.0) break;
+        r = {step.name}(s->x, s->u, dt, s->rate1, s->rate2, s->rate3, s->rate4, s->xt);
+        s->time = k < n ? t + (double)(k + 1) * DT : t + h;
         if (r.r1 != 0) {{
             s->failed = 1;
             log_failure(s, violation(r.r1));
@@ -366,13 +391,16 @@ def _model_description(guid, baked, u0, dt, y0) -> str:
                     f'description="{escape(doc)} [{escape(unit)}]">\n      <Real unit="{unit}"/>'
                     f'\n    </ScalarVariable>')
     units = sorted({"V", "s", *(u for _, u, _ in FMU_OUTPUTS)})
-    unit_defs = "\n".join(f'    <Unit name="{escape(u)}"/>' for u in units)
+    unit_defs = "\n".join(
+        f'    <Unit name="{escape(u)}"><BaseUnit '
+        + " ".join(f'{b}="{e}"' for b, e in SI_BASE_UNITS[u].items()) + '/></Unit>'
+        for u in units)
     n_out = len(FMU_OUTPUTS)
     outputs = "\n".join(f'      <Unknown index="{i + 2}" dependencies=""/>' for i in range(n_out))
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="pneumatic positioner plant"
   guid="{guid}" generationTool="pneumatic-ctrl {__version__}"
-  description="Cylinder, servovalve and LuGre friction of pneumatic-ctrl, at rest at y = {y0!r} m at t = 0; RK4 steps of {dt!r} s inside (communication steps must be multiples)"
+  description="Cylinder, servovalve and LuGre friction of pneumatic-ctrl, at rest at y = {y0!r} m at t = 0; RK4 steps of {dt!r} s inside (a communication step that is not a multiple ends with one shorter step)"
   variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="{MODEL_IDENTIFIER}" canHandleVariableCommunicationStepSize="true"
     canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="false">
