@@ -229,3 +229,22 @@ def test_log_bytes_bound_the_measured_peak_memory(kind, small, large, samples):
                            capture_output=True, text=True, check=True, timeout=300)
     per = float(grown.stdout.split()[-1]) / samples
     assert 0 < per < LOG_BYTES[kind][0]
+
+
+def test_the_docs_numbers_are_the_codes(capsys, tmp_path, short_rig_file):
+    """identify.rst's section on the stroke quotes these: each is computed here."""
+    from pneumatic_ctrl.studies.logged_runs import RUN_DEFAULTS
+    page = (RIG.parents[1] / "identify.rst").read_text()
+    text = " ".join(page[page.index("The simulated tests and the stroke"):].split())
+    status, err = _error(capsys, ["experiment", "steady-velocity", "--config",
+                                  str(short_rig_file), "--speeds", "0.5", "--out",
+                                  str(tmp_path / "s.csv")])
+    assert status == 2
+    for number in ("0.75 m", "0.27 m", "0.18 m/s"):
+        assert number in err and number in text, number
+    lo, hi = RUN_DEFAULTS["span"][0]
+    limit = (MAX_RECORD_BYTES // LOG_BYTES["open-loop"][0] - 1) * 1e-3
+    for said in (f"less {100 * MARGIN:g} % at each end", f"keeps all {len(STEADY_SPEEDS)}",
+                 f"within {lo:g} to {hi:g} of the stroke",
+                 f"the {MAX_RECORD_BYTES / 2**30:g} GiB budget", f"at most {limit:g} s"):
+        assert said in text, said

@@ -56,14 +56,19 @@ def add_parser(sub):
     sub : argparse._SubParsersAction
         The top-level parser's commands.
     """
+    # light modules (numpy only): their defaults are the help's
+    from pneumatic_ctrl.studies.experiments import EXPERIMENT_DEFAULTS as e
     p = sub.add_parser("experiment", help=SUMMARY,
                        description="Simulate a bench test on a bench whose values are known "
                                    "(--config, default the paper's) and write the data a "
                                    "user would log, with sensor noise: to try the "
-                                   "identification, test it, or plan the real test.")
+                                   "identification, test it, or plan the real test. Each "
+                                   "kind's travel is checked against the stroke "
+                                   "(cylinder.L) less "
+                                   f"{100 * e['stop_margin'][0]:g} % at each end, and its "
+                                   "size against a memory budget, before it runs: a plan "
+                                   "that does not fit is refused with its numbers.")
     kinds = p.add_subparsers(dest="kind", required=True, metavar="KIND", parser_class=Parser)
-    # light modules (numpy only): their defaults are the help's
-    from pneumatic_ctrl.studies.experiments import EXPERIMENT_DEFAULTS as e
     from pneumatic_ctrl.studies.experiments import STEADY_SPEEDS
     margin = 100 * e["stop_margin"][0]
     q = kinds.add_parser(
@@ -83,7 +88,8 @@ def add_parser(sub):
                         f"{STEADY_SPEEDS[-1]:g} m/s, those whose test does not fit the stroke "
                         "replaced by the fastest that does; the summary line says which)")
     q.add_argument("--plateau", type=float, default=e["plateau"][0], metavar="S",
-                   help="logged time at each speed [s] (default %(default)g)")
+                   help="logged time at each speed [s] (default %(default)g); the tests' "
+                        "samples are bounded by the memory budget")
     _add_noise(q, e)
     _add_seed(q)
     add_config(q)
@@ -99,8 +105,8 @@ def add_parser(sub):
     q.add_argument("--noise-flow", type=float, default=e["noise_flow"][0], metavar="FRACTION",
                    help="flow meter error, a fraction of the reading (default %(default)g)")
     q.add_argument("--points", type=int, default=15, metavar="N",
-                   help="points of each sweep (default %(default)s; at most the memory "
-                        "budget allows, about a million)")
+                   help="points of each sweep (default %(default)s; more than the memory "
+                        "budget allows are refused, with the limit)")
     _add_seed(q, "the meter's noise")
     add_config(q)
 
@@ -119,8 +125,8 @@ def add_parser(sub):
                     "refused, not written.")
     _add_out(q)
     q.add_argument("--duration", type=float, default=run_defaults["duration"][0], metavar="S",
-                   help="logged time [s] (default %(default)g; at most what the memory "
-                        "budget allows, about 1000 s)")
+                   help="logged time [s] (default %(default)g; more than the memory "
+                        "budget allows is refused, with the limit)")
     _add_noise(q, run_defaults)
     _add_seed(q, "the moves and of the sensor noise")
     add_config(q)
