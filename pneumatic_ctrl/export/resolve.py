@@ -59,6 +59,16 @@ def resolve(body, func, args, node):
     """The call ``func(*args)`` as the engines resolve it, or None for an ordinary function."""
     if func is controller_dispatch.controller_law:
         return body.call_function(_controller(body, args[0], node).law, args[1:], node)
+    if func is controller_dispatch.controller_rate_terms:
+        spec = _controller(body, args[0], node)
+        if spec.rate_terms is None:
+            return Val("tuple", items=())
+        return body.call_function(spec.rate_terms, args[1:], node)
+    if func is controller_dispatch.controller_rates:
+        spec = _controller(body, args[0], node)
+        if spec.rates is None:
+            return Val("tuple", items=())
+        return body.call_function(spec.rates, args[1:], node)
     if func is controller_dispatch.state_count:
         return const(len(_controller(body, args[0], node).states))
     if func is controller_dispatch.load_states:

@@ -22,6 +22,8 @@ __all__ = [
     "lugre_f",
     "zdot_original",
     "switching_functions",
+    "zdot_linear",
+    "zdot_coefficients",
     "zdot_continuous",
     "friction_force",
     "zddot_continuous",
@@ -80,15 +82,34 @@ def switching_functions(v, c):
 
 
 @jit
+def zdot_linear(z, drive, decay_rate):
+    """Eq. 12 at a fixed velocity: ``drive - decay_rate z`` [m/s], linear in the bristle ``z``.
+
+    ``drive = v S1(v)`` [m/s] and ``decay_rate = S2(v) / f(v)`` [1/s] (from
+    :func:`zdot_coefficients`) depend on the velocity alone: a sampled observer,
+    whose velocity is held over the sample, computes them once and integrates
+    this many times.
+    """
+    return drive - decay_rate * z
+
+
+@jit
+def zdot_coefficients(v, c):
+    """``(v S1(v), S2(v) / f(v))`` of Eq. 12: the terms of :func:`zdot_linear` at ``v``."""
+    s0, s1, s2 = switching_functions(v, c)
+    return v * s1, s2 / lugre_f(v, c)
+
+
+@jit
 def _zdot_from_terms(v, z, s1, s2, f):
-    return v * s1 - s2 / f * z
+    return zdot_linear(z, v * s1, s2 / f)
 
 
 @jit
 def zdot_continuous(v, z, c):
     """Eq. 12: bristle rate of the continuous LuGre version [m/s]."""
-    s0, s1, s2 = switching_functions(v, c)
-    return _zdot_from_terms(v, z, s1, s2, lugre_f(v, c))
+    drive, decay_rate = zdot_coefficients(v, c)
+    return zdot_linear(z, drive, decay_rate)
 
 
 @jit

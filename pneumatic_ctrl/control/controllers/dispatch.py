@@ -30,7 +30,8 @@ from pathlib import Path
 from numba import types
 from numba.extending import overload, typeof_impl
 
-__all__ = ["EngineKey", "engine_key", "controller_law", "state_count", "load_states",
+__all__ = ["EngineKey", "engine_key", "controller_law", "controller_rate_terms",
+           "controller_rates", "state_count", "load_states",
            "store_states", "SOURCE_DIGEST", "ENGINE_MODULES", "engine_sources",
            "source_files", "sources_digest"]
 
@@ -202,6 +203,44 @@ def _controller_law(name, xc, y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains,
 
     def impl(name, xc, y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c):
         return law(xc, y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c)
+    return impl
+
+
+def controller_rate_terms(name, y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c):
+    """In compiled code: controller ``name``'s ``rate_terms`` (once per sample)."""
+    raise NotImplementedError("controller_rate_terms is for compiled code only")
+
+
+@overload(controller_rate_terms, inline="always")
+def _controller_rate_terms(name, y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c):
+    spec = _spec(name)
+    if spec is None:
+        return None
+    if spec.rate_terms is None:     # no states: nothing to integrate
+        return lambda name, y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c: ()
+    rate_terms = spec.rate_terms
+
+    def impl(name, y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c):
+        return rate_terms(y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c)
+    return impl
+
+
+def controller_rates(name, xc, terms, c):
+    """In compiled code: controller ``name``'s state rates from its ``rate_terms``."""
+    raise NotImplementedError("controller_rates is for compiled code only")
+
+
+@overload(controller_rates, inline="always")
+def _controller_rates(name, xc, terms, c):
+    spec = _spec(name)
+    if spec is None:
+        return None
+    if spec.rates is None:
+        return lambda name, xc, terms, c: ()
+    rates = spec.rates
+
+    def impl(name, xc, terms, c):
+        return rates(xc, terms, c)
     return impl
 
 

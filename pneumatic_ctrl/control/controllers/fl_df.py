@@ -6,7 +6,8 @@ import numpy as np
 
 from pneumatic_ctrl.core.jit import jit
 from pneumatic_ctrl.core.layout import Signal
-from pneumatic_ctrl.control.controllers.fl_law import fl_u_hat, friction_observer, valve_voltage
+from pneumatic_ctrl.control.controllers.fl_law import (fl_u_hat, friction_observer, observer_rate_terms,
+                                                     observer_rates, valve_voltage)
 from pneumatic_ctrl.control.controllers.spec import ControllerSpec, FLSpec, Gain
 
 __all__ = ["CONTROLLER", "law", "FL_GAINS", "design_fl", "fl_error_poles"]
@@ -53,6 +54,8 @@ CONTROLLER = ControllerSpec(
     states=(Signal("z_hat", "m", "bristle deflection of the friction observer", 0.0, 1e-13),),
     outputs=(Signal("F_hat", "N", "friction estimate of the observer"),),
     law=law,
+    rate_terms=observer_rate_terms,
+    rates=observer_rates,
     design=design_fl,
     spec_type=FLSpec,
     linear_poles=fl_error_poles,

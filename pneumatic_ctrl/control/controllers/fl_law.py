@@ -19,10 +19,12 @@ from __future__ import annotations
 
 from pneumatic_ctrl.core.jit import jit
 from pneumatic_ctrl.plant.cylinder import chamber_volumes, h_term
-from pneumatic_ctrl.plant.friction import continuous_rates, friction_force, friction_rate
+from pneumatic_ctrl.plant.friction import (continuous_rates, friction_force, friction_rate,
+                                           zdot_coefficients, zdot_linear)
 from pneumatic_ctrl.plant.valve import invert_valve
 
-__all__ = ["friction_observer", "fl_u_hat_for", "fl_u_hat", "valve_voltage", "clip_voltage"]
+__all__ = ["friction_observer", "observer_rate_terms", "observer_rates", "fl_u_hat_for",
+           "fl_u_hat", "valve_voltage", "clip_voltage"]
 
 
 @jit
@@ -31,6 +33,24 @@ def friction_observer(v, a, z_hat, c):
     z_hat_dot, z_hat_ddot = continuous_rates(v, a, z_hat, c)
     return (z_hat_dot, friction_force(z_hat, z_hat_dot, c),
             friction_rate(z_hat_dot, z_hat_ddot, c))
+
+
+@jit
+def observer_rate_terms(y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c):
+    """What the observer's rate needs from a sample: Eq. 12's terms at the measured ``v``.
+
+    Between two samples the estimates are held, so ``dz^/dt`` is linear in
+    ``z^`` with these coefficients (:func:`~pneumatic_ctrl.plant.friction.zdot_linear`):
+    a sampled controller computes them once and integrates the observer
+    without the law (the voltage, the valve inversion) at every substep.
+    """
+    return zdot_coefficients(v, c)
+
+
+@jit
+def observer_rates(xc, terms, c):
+    """``(dz^/dt,)`` [m/s] from :func:`observer_rate_terms`: the law's rate, to the bit."""
+    return (zdot_linear(xc[0], terms[0], terms[1]),)
 
 
 @jit

@@ -26,7 +26,9 @@ import numpy as np
 
 from pneumatic_ctrl.core.jit import jit
 from pneumatic_ctrl.core.layout import Signal
-from pneumatic_ctrl.control.controllers.fl_law import fl_u_hat_for, friction_observer, valve_voltage
+from pneumatic_ctrl.control.controllers.fl_law import (fl_u_hat_for, friction_observer,
+                                                     observer_rate_terms, observer_rates,
+                                                     valve_voltage)
 from pneumatic_ctrl.plant.paper import PAPER_DESIGN_SPEC
 from pneumatic_ctrl.control.controllers.spec import ControllerSpec, Gain, check_spec, spec_field
 
@@ -130,6 +132,8 @@ CONTROLLER = ControllerSpec(
              Signal("s", "m/s^2", "sliding variable e'' + 2 lambda e' + lambda^2 e"),
              Signal("K", "m/s^3", "switching gain")),
     law=law,
+    rate_terms=observer_rate_terms,
+    rates=observer_rates,
     design=design_smc,
     spec_type=SMCSpec,
     linear_poles=smc_poles,

@@ -108,6 +108,14 @@ class ControllerSpec:
         [V] lies in ``[-u_max, u_max]``; ``saturated`` says it had to be
         clipped; ``dxc`` and ``outputs`` are tuples matching :attr:`states`
         and :attr:`outputs`.
+    rate_terms, rates : compiled functions, optional
+        The states' rates alone, for a sampled controller, which holds its
+        inputs over a sample and integrates its states in substeps:
+        ``rate_terms(y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c) ->
+        terms`` once per sample, then ``rates(xc, terms, c) -> dxc`` at each
+        substep stage, equal to the law's ``dxc`` to the bit (a test holds
+        them to it) without the voltage. Required when :attr:`states` is not
+        empty.
     design : callable
         ``design(bench, spec, gain_set, y) -> tuple of float``: the gains for
         the bench the controller believes, linearized (where the design needs
@@ -135,11 +143,19 @@ class ControllerSpec:
     outputs: tuple
     law: Callable = field(repr=False)
     design: Callable = field(repr=False)
+    rate_terms: Callable | None = field(default=None, repr=False)
+    rates: Callable | None = field(default=None, repr=False)
     spec_type: type = FLSpec
     gain_sets: tuple = ("rule",)
     linear_poles: Callable | None = field(default=None, repr=False)
     filtered_poles: Callable | None = field(default=None, repr=False)
     color: str = "tab:gray"
+
+    def __post_init__(self):
+        if self.states and (self.rate_terms is None or self.rates is None):
+            raise ValueError(f"controller {self.name!r} declares states "
+                             f"({', '.join(s.name for s in self.states)}) but not their "
+                             "rate_terms and rates")
 
     @property
     def gain_names(self) -> tuple:
