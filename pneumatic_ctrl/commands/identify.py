@@ -29,6 +29,10 @@ DEFAULT_SEGMENT = 1.0
 
 _DT_HELP = "RK4 step of the simulations [s]"
 
+#: Most samples --estimate-delay tries without a number (assumed: 5, 5 ms at 1 kHz: a
+#: valve driver's and a logger's latencies are a sample or two; more is a clock problem).
+_MAX_DELAY = 5
+
 
 def add_parser(sub):
     """Add the ``identify`` command, its targets and their options.
@@ -102,6 +106,14 @@ def add_parser(sub):
                         "data give at its start, so that a small model error drifts the "
                         "position for one piece only (default %(default)g); 0: in one piece "
                         "from the rest at t = 0 (pure output error)")
+    q.add_argument("--delay", type=float, default=0.0, metavar="S",
+                   help="the logged voltage reaches the valve S seconds late: the plant is "
+                        "driven by u(t - S) (default 0)")
+    q.add_argument("--estimate-delay", type=int, nargs="?", const=_MAX_DELAY, default=None,
+                   metavar="N", dest="estimate_delay",
+                   help="estimate the delay in whole samples from 0 to N (default "
+                        f"{_MAX_DELAY}) by the fit's cost, linearised about the fit at "
+                        "--delay, then fit again at the best; reported with the fit")
     q.add_argument("--out", metavar="BENCH.toml",
                    help="write the starting bench with the fitted values (provenance names "
                         "the data and each standard error)")
@@ -229,7 +241,8 @@ def _fit_progress(args):
     return show
 
 
-def _run_model_fit(args, free, segment=None, command="identify model"):
+def _run_model_fit(args, free, segment=None, command="identify model", delay=0.0,
+                   max_delay=None):
     from pneumatic_ctrl.identify import DataError, FitError
     from pneumatic_ctrl.identify.model import identified_model_bench, identify_model, model_table
     if args.out:
@@ -240,16 +253,24 @@ def _run_model_fit(args, free, segment=None, command="identify model"):
         raise UsageError(f"--dt {args.dt!r}: must be positive and finite")
     if segment is not None and not (math.isfinite(segment) and segment >= 0):
         raise UsageError(f"--segment {segment!r}: must be >= 0 seconds (0: in one piece)")
+    if not (math.isfinite(delay) and delay >= 0):
+        raise UsageError(f"--delay {delay!r}: must be >= 0 seconds")
+    if max_delay is not None and not 1 <= max_delay <= 100:
+        raise UsageError(f"--estimate-delay {max_delay!r}: the most samples to try, from 1 "
+                         "to 100")
     base = bench_from_args(args)
     progress = _fit_progress(args)
     try:
         fit = identify_model(args.data, base, free, dt=args.dt, segment=segment,
-                             progress=progress)
-    except (DataError, FitError) as exc:
+                             progress=progress, delay=delay, max_delay=max_delay)
+    except DataError as exc:
         raise UsageError(f"--data {exc}") from None
+    except FitError as exc:
+        # the fit, not the file: the message says what ran to a bound and what to try
+        raise UsageError(f"{command}: {exc}") from None
     except ValueError as exc:
         message = str(exc)
-        if message.startswith(("free", "segment")):
+        if message.startswith(("free", "segment", "delay", "estimate-delay")):
             raise UsageError("--" + message) from None
         raise UsageError(f"--data {args.data}: {message}") from None
     finally:
@@ -267,7 +288,8 @@ def _run_model_fit(args, free, segment=None, command="identify model"):
 
 def _model(args):
     # --segment 0 is one piece: the fit's segment=None
-    _run_model_fit(args, args.free, args.segment or None)
+    _run_model_fit(args, args.free, args.segment or None, delay=args.delay,
+                   max_delay=args.estimate_delay)
 
 
 def _presliding(args):

@@ -19,7 +19,15 @@ __all__ = ["FitError", "FitResult", "fit_least_squares"]
 
 
 class FitError(ValueError):
-    """A fit that did not converge, or cannot be made: the message says why."""
+    """A fit that did not converge, or cannot be made: the message says why.
+
+    ``x`` is where a fit that did not converge stopped (None when none ran), so
+    that the caller can say what ran to a bound there.
+    """
+
+    def __init__(self, message, x=None):
+        super().__init__(message)
+        self.x = None if x is None else np.array(x, dtype=float)
 
 
 @dataclass(frozen=True)
@@ -80,7 +88,7 @@ def fit_least_squares(residual, x0, names, *, lower=None, upper=None,
                         xtol=tol, ftol=tol, gtol=tol, jac=jac)
     if not sol.success or not np.all(np.isfinite(sol.x)):
         raise FitError(f"the fit did not converge: cost {sol.cost:.6g} after {sol.nfev} "
-                       f"evaluations ({sol.message})")
+                       f"evaluations ({sol.message})", x=sol.x)
     J = sol.jac
     s2 = 2.0 * sol.cost / (n - p)
     try:

@@ -44,6 +44,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pneumatic_ctrl.identify.data import DataError, read_columns
+from pneumatic_ctrl.identify.diagnose import (CANDIDATES, advice, delayed_voltage,
+                                              judge_residuals, rank_candidates)
+from pneumatic_ctrl.identify.diagnose import check_signs as check_signs_of
 from pneumatic_ctrl.identify.fit import FitError, fit_least_squares
 
 __all__ = ["REST_WINDOW", "DEFAULT_SEGMENT", "MODEL_SIGNALS", "FreeParameter", "ModelFit", "free_parameters",
@@ -130,17 +133,39 @@ def free_parameters(bench, names) -> tuple:
     return tuple(out)
 
 
+#: The words a provenance of ``cylinder.c_stop`` starts with when it was derived from the
+#: mass (the paper's bench, :mod:`pneumatic_ctrl.plant.paper`): such a ``c_stop`` follows a
+#: fitted ``M`` or ``k_stop``.
+C_STOP_DERIVED = "derived: critical damping 2 sqrt(k_stop M)"
+
+
+def _follows_mass(bench, free) -> bool:
+    paths = {path for p in free for path in p.paths}
+    return (bool(paths & {"cylinder.M", "cylinder.k_stop"})
+            and "cylinder.c_stop" not in paths
+            and str(bench.provenance.get("cylinder.c_stop", "")).startswith(C_STOP_DERIVED))
+
+
 def bench_with(bench, free, factors):
-    """``bench`` with each free value at its starting value times its factor."""
+    """``bench`` with each free value at its starting value times its factor.
+
+    A ``c_stop`` whose provenance says it was derived from the mass
+    (:data:`C_STOP_DERIVED`) is derived again from the new ``M`` and ``k_stop``.
+    """
     from pneumatic_ctrl.plant.mismatch import with_fields
-    return with_fields(bench, {path: start * float(k) for p, k in zip(free, factors)
-                               for path, start in zip(p.paths, p.start)})
+    new = with_fields(bench, {path: start * float(k) for p, k in zip(free, factors)
+                              for path, start in zip(p.paths, p.start)})
+    if _follows_mass(bench, free):
+        cyl = new.cylinder
+        new = new.replace(cylinder=dataclasses.replace(
+            cyl, c_stop=2.0 * float(np.sqrt(cyl.k_stop * cyl.M))))
+    return new
 
 
-#: NRMSE of a signal above which a fit is said to explain the run poorly (assumed: 20 %;
-#: the docs' fits leave 0.001 % to 8 %, the last being the sensor noise on a pressure that
-#: barely moves).
-_POOR_FIT = 0.2
+#: Relative change of a fixed value whose effect on the residual is compared with it when a
+#: fit is suspect (assumed: 1e-4, large against the simulation's rounding and small against
+#: the errors of a catalogue value, so that the column is the first-order sensitivity).
+_CANDIDATE_STEP = 1e-4
 
 #: Longest median sample interval [s] of a logged run: 100 Hz (assumed: the pneumatic
 #: modes are tens of hertz; a slower log is more likely times in ms).
@@ -211,6 +236,11 @@ class ModelFit:
     starting_pressures: tuple = ()   # the fitted p1, p2 at t = 0 [Pa]
     segments: int = 1                # pieces the run was simulated in
     piece_starts: tuple = ()         # the time [s] each piece starts at
+    diagnosis: object = None         # the residuals against the noise floor (Diagnosis)
+    delay: float = 0.0               # the time [s] the voltage took to reach the valve
+    sample_time: float = 1e-3        # the log's median sample interval [s]
+    delay_scan: dict = field(default_factory=dict)   # samples -> linearised cost, if scanned
+    signs: dict = field(default_factory=dict)        # the sign checks' correlations
 
     def value(self, p: FreeParameter) -> tuple:
         """``(values, stderrs)`` of ``p``'s fields (a group: its factor and the factor's error)."""
@@ -235,7 +265,14 @@ class ModelFit:
                 "nrmse": self.nrmse, "nrmse_start": self.nrmse_start,
                 "cost": self.result.cost, "simulations": self.simulations,
                 "wall_s": self.wall_s, "dt": self.dt, "points": self.result.n,
-                "segments": self.segments}
+                "segments": self.segments,
+                "delay": {"value": self.delay, "unit": "s",
+                          "samples": self.delay / self.sample_time,
+                          "estimated": bool(self.delay_scan),
+                          "scan_cost": {str(n): c for n, c in self.delay_scan.items()}},
+                "sign_checks": self.signs,
+                "intervals": self.diagnosis.intervals() if self.diagnosis else None,
+                "residuals": self.diagnosis.as_dict() if self.diagnosis else None}
 
 
 def _rest_state(run):
@@ -309,7 +346,8 @@ def _local_state(run, i0):
 
 
 def identify_model(path, bench, free, *, dt: float = 1e-4, segment=DEFAULT_SEGMENT,
-                   progress=None) -> ModelFit:
+                   progress=None, delay: float = 0.0, max_delay=None,
+                   check_signs: bool = True) -> ModelFit:
     """Fit the ``free`` values of ``bench`` to the logged run in ``path``.
 
     Parameters
@@ -336,12 +374,31 @@ def identify_model(path, bench, free, *, dt: float = 1e-4, segment=DEFAULT_SEGME
         speed.
     progress : callable, optional
         Called after each simulation with ``(count, cost)``.
+    delay : float
+        Time [s] the logged voltage takes to reach the valve (default 0): the
+        plant is driven by ``u(t - delay)``.
+    max_delay : int, optional
+        Estimate the delay instead, in whole samples of the log from 0 to
+        ``max_delay`` (starting from ``delay``): by the cost each delay leaves
+        once the fitted values' own effect is projected out (the fit's cost,
+        linearised about the fit at ``delay``), then the fit again at the best.
+    check_signs : bool
+        Check the signs of ``u`` and ``y`` first
+        (:func:`~pneumatic_ctrl.identify.diagnose.check_signs`).
+
+    After the fit each signal's residual is judged against the noise floor its
+    data show (:func:`~pneumatic_ctrl.identify.diagnose.judge_residuals`); a fit
+    that exceeds it by more than :data:`~pneumatic_ctrl.identify.diagnose.MARGIN`
+    warns (``RuntimeWarning``), naming the fixed values whose sensitivity best
+    matches the residual, and its intervals are conditional on the fixed values.
 
     Raises
     ------
     DataError, FitError, ValueError
-        Bad data, a fit that does not converge (with its cost and count), bad names.
+        Bad data (a reversed ``u`` or ``y`` among them), a fit that does not
+        converge or runs to a bound (saying what to try), bad names or delay.
     """
+    import math
     from pneumatic_ctrl.plant.friction import steady_friction_continuous
     from pneumatic_ctrl.engines.open_loop import simulate_open_loop
     from pneumatic_ctrl.plant.packed import pack
@@ -349,6 +406,14 @@ def identify_model(path, bench, free, *, dt: float = 1e-4, segment=DEFAULT_SEGME
     free = free_parameters(bench, free)
     run = read_run(path, bench)
     t, u = run["t"], run["u"]
+    if not (math.isfinite(delay) and 0.0 <= delay < 0.5 * t[-1]):
+        raise ValueError(f"delay = {delay!r}: must be >= 0 seconds and below half the run "
+                         f"({0.5 * t[-1]:g} s)")
+    if max_delay is not None and not (isinstance(max_delay, int) and 1 <= max_delay <= 100):
+        raise ValueError(f"estimate-delay = {max_delay!r}: the most samples to try, an "
+                         "integer from 1 to 100")
+    signs = check_signs_of(run, bench, path) if check_signs else {}
+    sample = float(np.median(np.diff(t)))
     bounds = segment_bounds(t, segment, run["y"], 2.0 * bench.friction.v_S)
     y_rest, p1_rest, p2_rest = _rest_state(run)
     starts = [(y_rest, 0.0, p1_rest, p2_rest)] + [_local_state(run, a) for a, _ in bounds[1:]]
@@ -358,10 +423,12 @@ def identify_model(path, bench, free, *, dt: float = 1e-4, segment=DEFAULT_SEGME
     # (segment, state) of each nuisance value, after the k free ones: the run starts at rest
     nuisance = [(0, "p1"), (0, "p2")] + [(j, s) for j in range(1, n_seg) for s in _NUISANCE]
     count = [0]
+    lag = [float(delay)]           # the delay the fit uses; the scan may change it
 
-    def simulate(x):
+    def simulate(x, base=None, late=None):
+        late = lag[0] if late is None else late
         try:
-            b = bench_with(bench, free, x[:k])
+            b = bench_with(bench if base is None else base, free, x[:k])
         except ValueError:
             return None                      # a factor the bench refuses: no simulation
         c = pack(b)
@@ -375,8 +442,10 @@ def identify_model(path, bench, free, *, dt: float = 1e-4, segment=DEFAULT_SEGME
             # are at their steady deflection, 0 at rest
             z0 = steady_friction_continuous(v0, c) / b.friction.sigma0 if v0 != 0.0 else 0.0
             ts = t[a:e] - t[a]
-            r = simulate_open_loop(b, ts, u[a:e], dt=dt, y0=y0 + d["y"], v0=v0, z0=z0,
-                                   p1=p10 + d["p1"], p2=p20 + d["p2"], raise_on_failure=False)
+            tu, uu = delayed_voltage(t, u, late, a, e)
+            r = simulate_open_loop(b, tu, uu, dt=dt, y0=y0 + d["y"], v0=v0, z0=z0,
+                                   p1=p10 + d["p1"], p2=p20 + d["p2"], t_final=ts[-1],
+                                   raise_on_failure=False)
             for n in names:
                 s = r.signals[n]
                 # a run that failed holds its last value: the residual stays finite and large
@@ -384,8 +453,8 @@ def identify_model(path, bench, free, *, dt: float = 1e-4, segment=DEFAULT_SEGME
         return out
 
     def residual_for(scales):
-        def residual(factors):
-            sim = simulate(factors)
+        def residual(factors, base=None, late=None):
+            sim = simulate(factors, base, late)
             count[0] += 1
             if sim is None:
                 r = np.concatenate([np.full(t.size, 1e3) for _ in names])
@@ -427,6 +496,62 @@ def identify_model(path, bench, free, *, dt: float = 1e-4, segment=DEFAULT_SEGME
             return J
         return jac
 
+    def diagnosed(x, residual):
+        """The residuals at ``x`` judged; when suspect, with the fixed values that match."""
+        sim = simulate(x)
+        if sim is None:
+            return None
+        diag = judge_residuals(measured, sim, dict(MODEL_SIGNALS))
+        if not diag.suspect:
+            return diag
+        J, r0 = jacobian_for(residual)(x), residual(x)
+        taken = {path for p in free for path in p.paths}
+        columns, tried = {}, []
+        for name in CANDIDATES:
+            if name == "delay":
+                columns[name] = residual(x, late=lag[0] + sample) - r0
+                tried.append(name)
+                continue
+            try:
+                (c,) = free_parameters(bench, [name])
+                if taken & set(c.paths):
+                    continue
+                base = bench_with(bench, (c,), (1.0 + _CANDIDATE_STEP,))
+            except ValueError:
+                continue                     # not a field of this bench, or 0 on it
+            label = c.paths[0].split(".")[1]
+            columns[label] = (residual(x, base=base) - r0) / _CANDIDATE_STEP
+            tried.append(label)
+        return dataclasses.replace(diag, candidates=rank_candidates(r0, J, columns),
+                                   searched=tuple(tried))
+
+    def failure(what, x, residual):
+        """A FitError saying what failed and, from the point it stopped at, what to try."""
+        said = [what]
+        if x is not None and np.all(np.isfinite(x)):
+            low = [p.name for p, f in zip(free, x) if f <= _FACTOR_BOUNDS[0] * 1.0001]
+            high = [p.name for p, f in zip(free, x) if f >= _FACTOR_BOUNDS[1] * 0.9999]
+            for group, bound in ((low, _FACTOR_BOUNDS[0]), (high, _FACTOR_BOUNDS[1])):
+                if group:
+                    said.append(f"{', '.join(group)} ran to {bound:g} times {'its' if len(group) == 1 else 'their'} "
+                                "starting value.")
+            lim = np.array([_NUISANCE[s][1] for _, s in nuisance])
+            stuck = int(np.count_nonzero(np.abs(x[k:]) >= 0.9999 * lim)) if m else 0
+            if stuck:
+                said.append(f"{stuck} of the {m} starting states of the pieces ran to their "
+                            "bounds: the model drifts from the run within a piece; shorten "
+                            "--segment" + (f" (now {segment:g} s)" if segment else "") + ".")
+            diag = diagnosed(x, residual)
+            if diag is not None:
+                said.append(f"Where it stopped the residuals are {diag.excess:.3g}x the noise "
+                            "floor.")
+                if diag.suspect:
+                    said.append(advice(diag.named, [p.name for p in free], diag.candidates[:1]))
+                    return FitError(" ".join(said))
+        said.append("Try: identify friction (and valve) first, free friction, or check the "
+                    "starting bench and the names freed.")
+        return FitError(" ".join(said))
+
     start = time.perf_counter()
     spread = {n: float(np.std(measured[n])) or 1.0 for n in names}
     lo = np.concatenate([np.full(k, _FACTOR_BOUNDS[0]),
@@ -447,75 +572,118 @@ def identify_model(path, bench, free, *, dt: float = 1e-4, segment=DEFAULT_SEGME
                 # in one piece a model a little off drifts: the pieces' fit is the one judged
                 warnings.simplefilter("ignore", RuntimeWarning)
                 whole = identify_model(path, bench, [p.name for p in free], dt=dt,
-                                       segment=None, progress=progress)
+                                       segment=None, progress=progress, delay=delay,
+                                       check_signs=False)
             guess[:k] = whole.factors
             count[0] += whole.simulations
         except FitError:
             pass
-    r1 = residual_for(spread)
-    first = fit_least_squares(r1, guess, label, lower=lo, upper=hi, jac=jacobian_for(r1),
-                              max_nfev=_MAX_EVALUATIONS, tol=_TOLERANCE)
-    sim = simulate(first.values)
-    noise = {n: float(np.sqrt(np.mean((sim[n] - measured[n]) ** 2))) or spread[n]
-             for n in names}
-    r2 = residual_for(noise)
-    second = fit_least_squares(r2, first.values, label, lower=lo, upper=hi,
-                               jac=jacobian_for(r2), max_nfev=_MAX_EVALUATIONS,
-                               tol=_TOLERANCE)
+
+    def fit_twice(guess):
+        """The fit weighted by the signals' spreads, then by the first fit's residuals."""
+        r1 = residual_for(spread)
+        try:
+            first = fit_least_squares(r1, guess, label, lower=lo, upper=hi,
+                                      jac=jacobian_for(r1), max_nfev=_MAX_EVALUATIONS,
+                                      tol=_TOLERANCE)
+        except FitError as exc:
+            raise failure(str(exc), exc.x, r1) from None
+        sim = simulate(first.values)
+        noise = {n: float(np.sqrt(np.mean((sim[n] - measured[n]) ** 2))) or spread[n]
+                 for n in names}
+        r2 = residual_for(noise)
+        try:
+            second = fit_least_squares(r2, first.values, label, lower=lo, upper=hi,
+                                       jac=jacobian_for(r2), max_nfev=_MAX_EVALUATIONS,
+                                       tol=_TOLERANCE)
+        except FitError as exc:
+            raise failure(str(exc), exc.x, r2) from None
+        return second, r2
+
+    second, r2 = fit_twice(guess)
+    scan = {}
+    if max_delay is not None:
+        # each delay's cost once the fitted values and states have taken up what they can
+        # (the fit's cost to first order): one simulation a delay, not one fit
+        J = jacobian_for(r2)(second.values)
+        Q, _ = np.linalg.qr(J, mode="reduced")
+        for n in range(max_delay + 1):
+            r = r2(second.values, late=n * sample)
+            r = r - Q @ (Q.T @ r)
+            scan[n] = 0.5 * float(r @ r)
+        chosen = min(scan, key=scan.get) * sample
+        if abs(chosen - lag[0]) > 1e-9 * sample:
+            lag[0] = chosen
+            second, r2 = fit_twice(second.values)
     wall = time.perf_counter() - start
     at_bound = [p.name for p, f in zip(free, second.values)
                 if not (lo[0] * 1.0001 < f < hi[0] * 0.9999)]
     if at_bound:
-        raise FitError(f"the fit ran to a bound: {', '.join(at_bound)} at "
-                       f"{_FACTOR_BOUNDS[0]:g} or {_FACTOR_BOUNDS[1]:g} times its starting "
-                       f"value (cost {second.cost:.6g} after {count[0]} simulations); the run "
-                       "does not determine it, or the starting bench is far from the rig")
+        raise failure(f"the fit ran to a bound (cost {second.cost:.6g} after {count[0]} "
+                      "simulations): the run does not determine a value, or the starting "
+                      "bench is far from the rig.", second.values, r2)
     best = simulate(second.values)
     at_start = simulate(x0)
+    diag = diagnosed(second.values, r2)
+    if diag.suspect:
+        import warnings
+        warnings.warn(diag.warning([p.name for p in free]), RuntimeWarning, stacklevel=2)
 
     def nrmse(s):
         return {n: float(np.sqrt(np.mean((s[n] - measured[n]) ** 2)) / spread[n])
                 for n in names}
-    poor = {n: v for n, v in nrmse(best).items() if v > _POOR_FIT}
-    if poor:
-        import warnings
-        warnings.warn("the fitted plant explains the run poorly (NRMSE " + ", ".join(
-            f"{n} {100 * v:.0f} %" for n, v in poor.items()) + "): the values are those of a "
-            "wrong model; check the units, the starting bench and the names freed",
-            RuntimeWarning, stacklevel=2)
     return ModelFit(str(path), free, second.values[:k].copy(), second, nrmse(best),
                     nrmse(at_start) if at_start is not None else {}, t, measured, best,
                     count[0], wall, float(dt),
                     tuple(float(v) for v in (p1_rest + _NUISANCE["p1"][0] * second.values[k],
                                              p2_rest + _NUISANCE["p2"][0] * second.values[k + 1])),
-                    segments=n_seg, piece_starts=tuple(float(t[a]) for a, _ in bounds))
+                    segments=n_seg, piece_starts=tuple(float(t[a]) for a, _ in bounds),
+                    diagnosis=diag, delay=lag[0], sample_time=sample,
+                    delay_scan=scan, signs=signs)
 
 
 def identified_model_bench(fit: ModelFit, bench, command: str = "identify model"):
     """``bench`` with the fitted values; each one's provenance names the data, the command
-    and the value's standard error."""
+    and the value's standard error, and says when the intervals are conditional on the
+    fixed values. A ``c_stop`` derived from the mass (:data:`C_STOP_DERIVED`) is derived
+    again from the fitted one, and its provenance says so."""
     new = bench_with(bench, fit.free, fit.factors)
     prov = dict(bench.provenance)
+    note = ""
+    if fit.diagnosis is not None and fit.diagnosis.suspect:
+        note = f"; {fit.diagnosis.intervals()}"
+    late = f", the voltage {fit.delay:g} s late" if fit.delay else ""
     for p in fit.free:
         i = fit.free.index(p)
         k, e = float(fit.factors[i]), float(fit.result.stderr[i])
         for path, s in zip(p.paths, p.start):
-            section, fname = path.split(".")
             if p.is_group:
                 said = f"{p.name} factor {k:.4g}, standard error {e:.3g}"
             else:
                 said = f"standard error {abs(s) * e:.3g} {p.unit}"
-            prov[path] = f"identified from {fit.source} by {command} ({said})"
+            prov[path] = f"identified from {fit.source} by {command} ({said}{late}{note})"
+    if _follows_mass(bench, fit.free):
+        prov["cylinder.c_stop"] = (f"{C_STOP_DERIVED}, derived again from the M identified "
+                                   f"from {fit.source} by {command} (was "
+                                   f"{bench.cylinder.c_stop:.6g} N s/m)")
     return dataclasses.replace(new, provenance=prov)
 
 
 def model_table(fit: ModelFit) -> str:
-    """The fit as text: each value with its error and interval, the correlations, the NRMSE."""
+    """The fit as text: each value with its error and interval, the correlations, the NRMSE,
+    the residuals against the noise floor and, when they exceed it, the warning."""
     pieces = (f", simulated in {fit.segments} pieces" if fit.segments > 1 else
               ", simulated in one piece")
     lines = [f"Model fitted to {fit.source} ({fit.t[-1]:g} s, {fit.t.size} samples{pieces}): "
-             f"{fit.simulations} simulations in {fit.wall_s:.1f} s",
-             f"  {'value':10} {'start':>12} {'fitted':>12} {'std error':>11}  95 % interval"]
+             f"{fit.simulations} simulations in {fit.wall_s:.1f} s"]
+    if fit.delay or fit.delay_scan:
+        how = ""
+        if fit.delay_scan:
+            how = (" (estimated: the linearised cost of each delay, " + ", ".join(
+                f"{n} {c:.4g}" for n, c in fit.delay_scan.items()) + " by samples)")
+        lines.append(f"  the voltage reaches the valve {fit.delay:g} s late "
+                     f"({fit.delay / fit.sample_time:.3g} samples){how}")
+    lines.append(f"  {'value':10} {'start':>12} {'fitted':>12} {'std error':>11}  95 % interval")
     for p in fit.free:
         (v,), (e,) = fit.value(p)
         s = 1.0 if p.is_group else p.start[0]
@@ -530,4 +698,11 @@ def model_table(fit: ModelFit) -> str:
         f"{n} {100 * fit.nrmse[n]:.3g} %" + (f" (start {100 * fit.nrmse_start[n]:.3g} %)"
                                              if fit.nrmse_start else "")
         for n, _ in MODEL_SIGNALS))
+    d = fit.diagnosis
+    if d is not None:
+        lines.append("  residuals against the noise floor the data show:")
+        lines.append(d.summary())
+        lines.append(f"  intervals: {d.intervals()}")
+        if d.suspect:
+            lines.append("  WARNING: " + d.warning([p.name for p in fit.free]))
     return "\n".join(lines)

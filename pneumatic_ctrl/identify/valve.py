@@ -39,6 +39,56 @@ __all__ = ["ValveFit", "identify_valve", "identified_valve_bench", "valve_table"
 
 _PROCESSES = ("fill1", "exh1", "fill2", "exh2")
 
+#: Each process's sign of ``u`` (``u > 0`` fills chamber 1 and empties chamber 2,
+#: :mod:`pneumatic_ctrl.plant.valve`) and of the flow into its chamber.
+_SIGNS = {"fill1": (1.0, 1.0), "exh1": (-1.0, -1.0), "fill2": (-1.0, 1.0), "exh2": (1.0, -1.0)}
+
+#: How the data's flows were signed -> what the reports say of it.
+METERS = {"signed": "signed, positive into the chamber",
+          "one-way": "one-way (magnitudes only): compared as magnitudes",
+          "reversed": "signed, positive out of the chamber: compared as magnitudes"}
+
+
+def _signed(path, process, u, q) -> tuple:
+    """``(u, q, voltage, meter)``: the voltages and flows with the convention's signs.
+
+    The fits use magnitudes, so the tests may give ``|u|`` and a one-way or
+    reversed flow meter's ``q``: both are signed here by the process, and every
+    residual is then of magnitudes. A voltage whose sign is the opposite of the
+    convention's in every process is refused as reversed (the processes would
+    otherwise be another valve's), and so is one signed otherwise than by the
+    convention or as magnitudes.
+    """
+    su = np.array([_SIGNS[p][0] for p in process])
+    sq = np.array([_SIGNS[p][1] for p in process])
+    if np.all(u * su < 0):
+        raise DataError(f"{path}: u appears reversed: every test has the opposite sign of the "
+                        "convention (u > 0 fills chamber 1 and empties chamber 2: fill1 and "
+                        "exh2 at u > 0, exh1 and fill2 at u < 0); try --data with u negated")
+    if np.all(u > 0):
+        voltage = "magnitudes"
+    elif np.all(u * su > 0):
+        voltage = "signed"
+    else:
+        wrong = sorted({p for p, ok in zip(process, u * su > 0) if not ok})
+        raise DataError(f"{path}: u has the sign of the convention (u > 0 fills chamber 1) "
+                        f"in some tests and not in others ({', '.join(wrong)} partly or "
+                        "wholly the other way): give every u with its sign, or every u as "
+                        "|u|")
+    if np.all(q * sq > 0):
+        meter = "signed"
+    elif np.all(q > 0):
+        meter = "one-way"
+    elif np.all(q * sq < 0):
+        meter = "reversed"
+    else:
+        n = int(np.count_nonzero(q * sq <= 0))
+        raise DataError(f"{path}: q has the sign of a flow into the chamber in "
+                        f"{q.size - n} tests and not in {n} (zero or the other way): give "
+                        "every q signed (positive into the chamber) or every q as its "
+                        "magnitude")
+    return su * np.abs(u), sq * np.abs(q), voltage, meter
+
 
 @dataclass(frozen=True)
 class ValveFit:
@@ -50,6 +100,7 @@ class ValveFit:
     q_max_stderr: float
     rms_relative: dict
     data: dict = field(repr=False)
+    meter: str = "signed"          # how the data's flows were signed (METERS)
 
     def as_dict(self) -> dict:
         import dataclasses
@@ -59,6 +110,8 @@ class ValveFit:
                                                                self.q_max + z * self.q_max_stderr],
                                                "unit": "kg/s"},
                 "rms_relative_residual": self.rms_relative,
+                "rms_relative_of": "magnitudes of the flows",
+                "flow_meter": self.meter,
                 "polynomials": {f.name: list(getattr(self.valve, f.name))
                                 for f in dataclasses.fields(self.valve)
                                 if f.name.startswith(("fp_", "fu_"))}}
@@ -99,7 +152,9 @@ def fill1_normalisation(bench) -> float:
 def read_flow_tests(path, bench) -> dict:
     """The flow tests in ``path``: ``process`` (array of str), ``u``, ``p``, ``q``, and ``full``.
 
-    ``full`` marks the points at full opening. Each process must have a
+    ``full`` marks the points at full opening. ``u`` and ``q`` are signed by the
+    convention whatever the data's signs (:func:`_signed`): ``meter`` and
+    ``voltage`` say how the data gave them. Each process must have a
     pressure sweep at full opening (4 points or more) and an opening sweep (3
     or more); the values are checked against the rig ``bench``'s ``u_max``,
     ``ps`` and ``patm`` for a unit slip.
@@ -108,7 +163,7 @@ def read_flow_tests(path, bench) -> dict:
     ------
     DataError
         Missing columns, an unknown process, a process without both sweeps,
-        values in another unit.
+        values in another unit, a reversed ``u``, signs that follow no convention.
     """
     cols = read_columns(path, required=("u", "p", "q"), words=("process",),
                         alternatives="process,u,p,q (process one of fill1, exh1, fill2, exh2)")
@@ -132,6 +187,7 @@ def read_flow_tests(path, bench) -> dict:
         raise DataError(f"{path}: flows up to {np.max(np.abs(q)):g} kg/s: are they in g/s or "
                         "l/min? The column q is a mass flow in kg/s")
     full = np.abs(u) >= u_max * (1 - 1e-9)
+    u, q, voltage, meter = _signed(path, process, u, q)
     for name in _PROCESSES:
         mine = process == name
         n_p, n_u = np.count_nonzero(mine & full), np.count_nonzero(mine & ~full)
@@ -140,13 +196,16 @@ def read_flow_tests(path, bench) -> dict:
                             f"full opening and {n_u} below it: each "
                             "process needs a pressure sweep at full opening (4 or more) and an "
                             "opening sweep (3 or more)")
-    return {"process": process, "u": u, "p": p, "q": q, "full": full}
+    return {"process": process, "u": u, "p": p, "q": q, "full": full, "meter": meter,
+            "voltage": voltage}
 
 
 def law_residuals(rig, data) -> dict:
     """RMS residual of ``rig``'s valve law on each process, relative to its largest flow.
 
-    The other chamber is held at the mid pressure, as in the tests.
+    The other chamber is held at the mid pressure, as in the tests. Of the
+    flows' magnitudes: the data's flows are signed by the convention
+    (:func:`read_flow_tests`), so a one-way meter's are compared alike.
     """
     from pneumatic_ctrl.plant.packed import pack
     from pneumatic_ctrl.plant.valve import valve_flows
@@ -160,7 +219,8 @@ def law_residuals(rig, data) -> dict:
         model = np.array([valve_flows(ui, pi if chamber == 1 else mid,
                                       mid if chamber == 1 else pi, c)[chamber - 1]
                           for ui, pi in zip(data["u"][mine], data["p"][mine])])
-        rms[name] = float(np.sqrt(np.mean(((model - q) / np.max(np.abs(q))) ** 2)))
+        rms[name] = float(np.sqrt(np.mean(((np.abs(model) - np.abs(q))
+                                           / np.max(np.abs(q))) ** 2)))
     return rms
 
 
@@ -202,7 +262,7 @@ def identify_valve(path, bench) -> ValveFit:
                                     damping=bench.valve.damping)
     rms = law_residuals(_with_valve(bench, valve)[0], data)
     return ValveFit(str(path), valve, q_max, q_max_err, rms,
-                    {"process": process, "u": u, "p": p, "q": q})
+                    {"process": process, "u": u, "p": p, "q": q}, data["meter"])
 
 
 def _with_valve(bench, valve) -> tuple:
@@ -245,6 +305,8 @@ def valve_table(fit: ValveFit) -> str:
     lines = [f"Valve of Eq. 3 fitted to the flow tests of {fit.source}",
              f"  q_max  {fit.q_max:.6g} kg/s, standard error {fit.q_max_stderr:.3g} kg/s, "
              f"95 % interval [{lo:.6g}, {hi:.6g}]",
-             "  RMS residual of the fitted law, relative to each process's largest flow:"]
+             f"  flow meter: {METERS[fit.meter]}",
+             "  RMS residual of the fitted law's flow magnitudes, relative to each process's "
+             "largest flow:"]
     lines += [f"    {name:6} {100 * r:.2f} %" for name, r in fit.rms_relative.items()]
     return "\n".join(lines)
