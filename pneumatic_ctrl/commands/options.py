@@ -1,6 +1,6 @@
 """The options several commands take, each written once: functions that add them to a parser.
 
-The bench file (:func:`add_config`), the design specification
+The bench file (:func:`add_config`, with ``--i-mean-it``), the design specification
 (:func:`add_spec`), the sampled controller (:func:`add_sampling`), the sensors
 (:func:`add_sensors`), the realistic loop of ``simulate``
 (:func:`add_realistic_loop`), ``--estimator-setting``, ``--dt``, ``--format``
@@ -14,6 +14,7 @@ these, ``params``'s too, which loads nothing of numba.
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 
 from pneumatic_ctrl.commands.declared_names import estimator_names
@@ -22,7 +23,8 @@ from pneumatic_ctrl.plant.params import Sensors
 
 __all__ = ["DEFAULT_DT", "DEFAULT_T_FINAL", "FORMAT_HELP", "FL_SPEC_OPTIONS", "add_config",
            "add_spec", "add_sampling", "add_sensors", "add_estimator_setting",
-           "add_realistic_loop", "add_dt", "add_format", "add_quiet", "add_force"]
+           "add_realistic_loop", "add_dt", "add_format", "add_quiet", "add_force",
+           "add_i_mean_it"]
 
 #: Every ``--dt``'s default [s]: the RK4 step of the simulations (the engines' own default,
 #: ``pneumatic_ctrl.engines.simulate.simulate``; written here because importing an engine
@@ -54,6 +56,28 @@ def add_config(p):
     """
     p.add_argument("--config", metavar="BENCH.toml",
                    help="bench file (default: the paper's bench; see 'pneumatic-ctrl params')")
+    add_i_mean_it(p)
+
+
+def add_i_mean_it(p):
+    """Add ``--i-mean-it``: take values outside their plausible bands as meant.
+
+    Every option that reads a bench or sensor values adds it (once: a second
+    call on the same parser does nothing), so each such command has it.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    """
+    try:
+        p.add_argument("--i-mean-it", action="store_true",
+                       help="take a value outside its plausible band (a stroke of 300 m, a "
+                            "supply of 6e5 Pa that reads as 6 bar gauge, a sample time of "
+                            "1 s, ...) as meant instead of refusing it as a likely unit slip "
+                            "(the bands: docs/own_cylinder.rst)")
+    except argparse.ArgumentError:          # already added by another shared option
+        pass
 
 
 def add_spec(p):
@@ -98,6 +122,7 @@ def add_sampling(p, default_ts=None, default_delay=0.0):
                         f"[s], a multiple of {step}, at most one sample (default "
                         f"{default_delay:g}; one sample is typical of a target that sends "
                         "the voltage at the next sample)")
+    add_i_mean_it(p)
 
 
 def add_sensors(p, defaults=None):
@@ -126,6 +151,7 @@ def add_sensors(p, defaults=None):
     p.add_argument("--noise-pressure", type=float, default=d.get("noise_pressure"),
                    metavar="SD", help="standard deviation of the noise on each pressure [Pa] "
                                       f"(default {shown('noise_pressure')})")
+    add_i_mean_it(p)
     if defaults is not None:
         return
     p.add_argument("--pressure-bias", type=float, default=None, metavar="PA",

@@ -12,14 +12,16 @@ from __future__ import annotations
 
 import dataclasses
 
-from pneumatic_ctrl.commands.options import DEFAULT_T_FINAL, FL_SPEC_OPTIONS
+from pneumatic_ctrl.commands.options import DEFAULT_DT, DEFAULT_T_FINAL, FL_SPEC_OPTIONS
 from pneumatic_ctrl.commands.usage import UsageError
-from pneumatic_ctrl.plant.bench_io import load_bench
+from pneumatic_ctrl.plant.bench_io import BenchFileError, load_bench
 from pneumatic_ctrl.plant.paper import paper_bench
+from pneumatic_ctrl.plant.plausibility import (check_run_length, check_sample_time,
+                                               implausible_cause)
 
-__all__ = ["bench_from_args", "sensor_bench", "estimator_settings", "spec_values", "spec_for",
+__all__ = ["bench_from_args", "meant_or_refused", "sensor_bench", "estimator_settings", "spec_values", "spec_for",
            "read_two_columns", "read_trajectory", "read_load", "numbers", "reference_from_args",
-           "scenario_from_args", "SCENARIO_FLAGS", "flag_message"]
+           "scenario_from_args", "check_durations", "SCENARIO_FLAGS", "flag_message"]
 
 #: Each sensor option -> the [sensors] fields it sets (a pressure option sets both chambers').
 _SENSOR_FIELDS = (("quantization", ("quantization",)),
@@ -33,19 +35,66 @@ SCENARIO_FLAGS = {"sample_time": "--sample-time", "delay": "--delay",
                   "estimator": "--estimator", "t_final": "--t-final", "y0": "--y0"}
 
 
-def bench_from_args(args):
-    """The bench of ``--config``, or the paper's without it.
+#: What the command line says after a refused implausible value.
+_MEANT_HINT = "give --i-mean-it if the value is meant"
+
+
+def meant_or_refused(args, exc, where):
+    """The bench behind an implausible-value refusal if ``--i-mean-it``, else its UsageError.
 
     Parameters
     ----------
     args : argparse.Namespace
-        With ``config``.
+        With ``i_mean_it`` (missing: False).
+    exc : Exception
+        The error a bench's construction raised.
+    where : str
+        What the message starts with (the option or file of the values).
+
+    Returns
+    -------
+    pneumatic_ctrl.plant.params.Bench
+        The bench with the refused values taken as meant.
+
+    Raises
+    ------
+    UsageError
+        ``WHERE: field = value: ...; did you mean ...?; give --i-mean-it if the
+        value is meant``, without ``--i-mean-it``.
+    Exception
+        ``exc`` itself when it is no implausible-value refusal.
+    """
+    cause = implausible_cause(exc)
+    if cause is None:
+        raise exc
+    if getattr(args, "i_mean_it", False):
+        try:
+            return cause.as_meant()
+        except ValueError as again:            # a rule the values meant still break
+            raise UsageError(f"{where}: {again}") from None
+    raise UsageError(f"{where}: {cause.text}; {_MEANT_HINT}") from None
+
+
+def bench_from_args(args):
+    """The bench of ``--config``, or the paper's without it.
+
+    Values outside their plausible bands are refused unless ``--i-mean-it``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        With ``config`` and ``i_mean_it`` (missing: False).
 
     Returns
     -------
     pneumatic_ctrl.plant.params.Bench
     """
-    return load_bench(args.config) if args.config else paper_bench()
+    if not args.config:
+        return paper_bench()
+    try:
+        return load_bench(args.config)
+    except BenchFileError as exc:
+        return meant_or_refused(args, exc, str(args.config))
 
 
 def sensor_bench(args, bench):
@@ -77,6 +126,12 @@ def sensor_bench(args, bench):
     try:
         return bench.replace(sensors=dataclasses.replace(bench.sensors, **values))
     except ValueError as exc:
+        if implausible_cause(exc) is not None:
+            key = implausible_cause(exc).keys[0].split(".")[1]
+            option = next((o for o, fs in _SENSOR_FIELDS if key in fs), None)
+            where = (f"--{option.replace('_', '-')} {getattr(args, option):g}" if option
+                     else "--config")
+            return meant_or_refused(args, exc, where)
         # the option of the first field the message names
         flag = next(f"--{o.replace('_', '-')}" for o, fs in (
             ("quantization", ("quantization",)), ("noise_position", ("noise_position",)),
@@ -386,6 +441,7 @@ def scenario_from_args(args):
                          "ideal)")
     estimator = args.estimator or ("ideal" if args.filters == "off" else "filters")
     settings = estimator_settings(estimator, args.estimator_setting)
+    check_durations(args)
     try:
         return Scenario(controller=controller, estimator=estimator,
                         t_final=DEFAULT_T_FINAL if args.t_final is None else args.t_final,
@@ -399,6 +455,36 @@ def scenario_from_args(args):
                                   else args.mismatch))
     except (ValueError, TypeError) as exc:
         raise UsageError(flag_message(str(exc))) from None
+
+
+def check_durations(args):
+    """Refuse a run too long to start, or a sample time in ms, unless ``--i-mean-it``.
+
+    Reads ``t_final`` (None: the default), ``dt`` and ``sample_time`` where the
+    options have them; checked before anything of the run's size is allocated.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Raises
+    ------
+    UsageError
+        Naming the option, the value and the bound.
+    """
+    import math
+    meant = getattr(args, "i_mean_it", False)
+    t_final = getattr(args, "t_final", None)
+    t_final = DEFAULT_T_FINAL if t_final is None else t_final
+    dt = getattr(args, "dt", DEFAULT_DT)
+    try:
+        check_sample_time("--sample-time", getattr(args, "sample_time", None), meant)
+        # a duration or step the Scenario or the run refuses is named there
+        if all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0
+               for v in (t_final, dt)):
+            check_run_length("--t-final", t_final, dt, meant)
+    except ValueError as exc:
+        raise UsageError(f"{exc}; {_MEANT_HINT}") from None
 
 
 def flag_message(message: str) -> str:

@@ -4,6 +4,10 @@ Each field of a section of the bench (:mod:`pneumatic_ctrl.plant.params`, and ea
 valve law's table in :mod:`pneumatic_ctrl.plant.valve_laws`) declares its unit, its
 one-line meaning and a rule; :class:`Validated` checks the rules once, at
 construction, and refuses a value with ``Class.field = value: rule``.
+
+A field whose unit is commonly confused also declares a plausible band and the
+slips that would put a value outside it (``plausible=``, ``slips=``, ``band=``);
+:mod:`pneumatic_ctrl.plant.plausibility` checks them on a whole bench.
 """
 
 from __future__ import annotations
@@ -12,7 +16,7 @@ import dataclasses
 import math
 from dataclasses import field
 
-__all__ = ["declare", "fail", "Validated", "is_real", "RULES"]
+__all__ = ["declare", "fail", "Validated", "is_real", "RULES", "SLIPS"]
 
 #: Rule name -> what it demands, in the words of the error message.
 RULES = {
@@ -25,15 +29,46 @@ RULES = {
     "cubic": "must be 4 finite coefficients (c0, c1, c2, c3)",
 }
 
+#: Unit slips a field may declare: name -> (the unit the value may have been meant in,
+#: the SI value it then stands for, from the value and the supply's ``patm`` [Pa]).
+SLIPS = {
+    "mm": ("mm", lambda v, patm: v * 1e-3),
+    "mm^2": ("mm^2", lambda v, patm: v * 1e-6),
+    "cm^2": ("cm^2", lambda v, patm: v * 1e-4),
+    "cm^3": ("cm^3", lambda v, patm: v * 1e-6),
+    "l": ("l", lambda v, patm: v * 1e-3),
+    "g": ("g", lambda v, patm: v * 1e-3),
+    "g/s": ("g/s", lambda v, patm: v * 1e-3),
+    "bar": ("bar", lambda v, patm: v * 1e5),
+    "kPa": ("kPa", lambda v, patm: v * 1e3),
+    "MPa": ("MPa", lambda v, patm: v * 1e6),
+    # 1 l/(s bar) = 1e-3 m^3/s per 1e5 Pa
+    "l/(s bar)": ("l/(s bar)", lambda v, patm: v * 1e-8),
+    "ms": ("ms", lambda v, patm: v * 1e-3),
+    "degC": ("degC", lambda v, patm: v + 273.15),
+    "gauge": ("Pa gauge", lambda v, patm: v + patm),
+    # a spool time constant tau [s] typed as its bandwidth: 1 / (2 pi tau) Hz
+    "time constant": ("s, a time constant", lambda v, patm: 1.0 / (2.0 * math.pi * v)),
+}
+
 
 def declare(unit: str, doc: str, rule: str = "positive", *, provenance: str | None = None,
-         **default):
+            plausible: tuple | None = None, slips: tuple = (), band: str | None = None,
+            **default):
     """Field metadata: unit, one-line meaning, validation rule and, for a default, its provenance.
 
     ``default=`` (or ``default=None`` for an optional field) is passed on to
     :func:`dataclasses.field`; an optional field left at None is not checked.
     A field with a default must say where the default comes from
     (``provenance``): a bench file that leaves it out gets that sentence.
+
+    ``plausible=(lo, hi)`` is the band outside which a value is more likely a
+    unit slip than a bench, each bound a number, None (no bound) or
+    ``(factor, "L")`` / ``(factor, "ps - patm")`` (a fraction of the stroke or
+    of the pressure range); ``band`` says why those limits (required with it);
+    ``slips`` names the :data:`SLIPS` a value outside it is checked against.
+    A value of 0 of a field whose rule allows it (an ideal sensor, no leakage)
+    is not checked against the band.
     """
     if rule not in RULES:
         raise ValueError(f"unknown rule {rule!r}")
@@ -42,6 +77,14 @@ def declare(unit: str, doc: str, rule: str = "positive", *, provenance: str | No
     meta = {"unit": unit, "doc": doc, "rule": rule}
     if provenance is not None:
         meta["provenance"] = provenance
+    if plausible is not None:
+        if band is None:
+            raise ValueError(f"a plausible band needs its provenance, band= ({doc})")
+        unknown = [s for s in slips if s not in SLIPS]
+        if len(plausible) != 2 or unknown:
+            raise ValueError(f"plausible = {plausible!r}, slips = {slips!r}: a (lo, hi) band "
+                             f"and slips among {', '.join(SLIPS)} ({doc})")
+        meta.update(plausible=tuple(plausible), slips=tuple(slips), band=band)
     return field(metadata=meta, **default)
 
 

@@ -15,6 +15,7 @@ from types import MappingProxyType
 from typing import Mapping
 
 from pneumatic_ctrl.core.fields import Validated as _Validated, declare as _declare, fail as _fail
+from pneumatic_ctrl.plant.plausibility import ImplausibleValue, bench_issues
 from pneumatic_ctrl.plant.valve_laws import ValveBase, law_of
 from pneumatic_ctrl.plant.valve_laws.polynomial import VALVE_POLYNOMIALS, ServoValve
 
@@ -34,6 +35,14 @@ __all__ = [
 #: Standard acceleration of gravity [m/s^2] (ISO 80000-3).
 STANDARD_GRAVITY = 9.80665
 
+# the plausible bands shared by two fields (see pneumatic_ctrl.plant.plausibility)
+_AREA_BAND = dict(plausible=(1e-6, 0.1), slips=("mm^2", "cm^2"),
+                  band="1 mm^2 (the rod side of a 2.5 mm micro cylinder) to 0.1 m^2 (the "
+                       "largest ISO 15552 bore, 320 mm, is 0.080 m^2)")
+_VOLUME_BAND = dict(plausible=(1e-8, 1e-2), slips=("cm^3", "l"),
+                    band="0.01 cm^3 (a valve on the end cap of a small bore) to 10 l (tens "
+                         "of metres of wide tubing); the paper's are 2 and 5 cm^3")
+
 
 @dataclass(frozen=True, kw_only=True)
 class Cylinder(_Validated):
@@ -44,16 +53,25 @@ class Cylinder(_Validated):
     rodless or double-rod cylinder, as the paper's).
     """
 
-    A1: float = _declare("m^2", "piston area on the cap side (chamber 1)", default=None)
+    A1: float = _declare("m^2", "piston area on the cap side (chamber 1)", default=None,
+                         **_AREA_BAND)
     A2: float = _declare("m^2", "piston area on the rod side (chamber 2): bore less rod",
-                      default=None)
-    L: float = _declare("m", "stroke")
-    V10: float = _declare("m^3", "dead volume of chamber 1 (lines and end cap)")
-    V20: float = _declare("m^3", "dead volume of chamber 2 (lines and end cap)")
-    M: float = _declare("kg", "moving mass: piston, rod and payload")
+                         default=None, **_AREA_BAND)
+    L: float = _declare("m", "stroke", plausible=(5e-3, 5.0), slips=("mm",),
+                        band="5 mm (short-stroke compact cylinders) to 5 m (long rodless "
+                             "cylinders)")
+    V10: float = _declare("m^3", "dead volume of chamber 1 (lines and end cap)", **_VOLUME_BAND)
+    V20: float = _declare("m^3", "dead volume of chamber 2 (lines and end cap)", **_VOLUME_BAND)
+    M: float = _declare("kg", "moving mass: piston, rod and payload", plausible=(1e-3, 1e3),
+                        slips=("g",),
+                        band="1 g (the piston of a micro cylinder) to 1000 kg (beyond the "
+                             "payloads of pneumatic positioning axes, tens to a few hundred kg)")
     r: float = _declare("1", "ratio of specific heats of air", rule="gt1")
     R: float = _declare("J/(kg K)", "gas constant of air")
-    T: float = _declare("K", "supply air temperature")
+    T: float = _declare("K", "supply air temperature", plausible=(200.0, 400.0),
+                        slips=("degC",),
+                        band="-73 C to 127 C, from air in a freezer to a hot compressor "
+                             "outlet: a temperature in degrees Celsius is below it")
     k_stop: float = _declare("N/m", "stiffness of the end stops at y = 0 and y = L")
     c_stop: float = _declare("N s/m", "damping of the end stops", rule="nonnegative")
     A: InitVar[float | None] = None
@@ -93,14 +111,22 @@ class Supply(_Validated):
     ``p0`` must be left out (see :mod:`pneumatic_ctrl.plant.equilibrium`).
     """
 
-    ps: float = _declare("Pa", "supply pressure")
-    patm: float = _declare("Pa", "atmospheric (exhaust) pressure")
+    ps: float = _declare("Pa", "supply pressure", plausible=(1.5e5, 2e6),
+                         slips=("bar", "MPa", "gauge"),
+                         band="absolute: 0.5 bar above the standard atmosphere (below it an "
+                              "axis hardly moves) to 20 bar (above the 10-16 bar gauge that "
+                              "pneumatic cylinders and valves are rated for)")
+    patm: float = _declare("Pa", "atmospheric (exhaust) pressure", plausible=(7e4, 1.1e5),
+                           slips=("bar", "kPa"),
+                           band="70 kPa (3000 m above sea level) to 110 kPa (sea level on "
+                                "the highest-pressure days, 105 kPa, with a margin)")
     p0: float | None = _declare("Pa", "rest chamber pressure (area-weighted mean of the two); "
                              "only for a valve without leakage", default=None)
 
     def _check_relations(self):
         if not self.ps > self.patm:
-            _fail(self, "ps", self.ps, f"must be greater than patm = {self.patm!r}")
+            _fail(self, "ps", self.ps, f"must be greater than patm = {self.patm!r} (pressures "
+                  "are absolute: a gauge reading g is patm + g)")
         if self.p0 is not None and not self.patm <= self.p0 <= self.ps:
             _fail(self, "p0", self.p0,
                   f"must lie in [patm, ps] = [{self.patm!r}, {self.ps!r}]")
@@ -152,6 +178,17 @@ class Load(_Validated):
         return self.F_ext - M * STANDARD_GRAVITY * math.sin(math.radians(self.incline_deg))
 
 
+_PRESSURE_NOISE_BAND = dict(
+    plausible=(1.0, (0.05, "ps - patm")), slips=("bar", "kPa"),
+    band="1 Pa (quieter than any transducer: the best are within 0.01 % of a 10 bar range, "
+         "100 Pa) to 5 % of the working range ps - patm (transducers are within 0.1-2 % of "
+         "their full scale)")
+_BIAS_BAND = dict(
+    plausible=((-0.1, "ps - patm"), (0.1, "ps - patm")),
+    band="within 10 % of the working range ps - patm (transducers' offsets are 0.1-2 % of "
+         "their full scale; a sensor reading gauge pressure is patm off, not a bias)")
+
+
 @dataclass(frozen=True, kw_only=True)
 class Sensors(_Validated):
     """What the controller's sensors add to the true signals, read at each sample.
@@ -163,19 +200,27 @@ class Sensors(_Validated):
     continuous one reads the true signals.
     """
 
-    quantization: float = _declare("m", "encoder resolution (0: not quantised)", "nonnegative",
-                                   default=0.0, provenance="default: ideal encoder")
-    noise_position: float = _declare("m", "standard deviation of the position noise",
-                                     "nonnegative", default=0.0,
-                                     provenance="default: no position noise")
+    quantization: float = _declare(
+        "m", "encoder resolution (0: not quantised)", "nonnegative", default=0.0,
+        provenance="default: ideal encoder", plausible=(1e-9, (0.01, "L")), slips=("mm",),
+        band="1 nm (interferometric encoders) to 1 % of the stroke L: fewer than 100 counts "
+             "on the stroke cannot position (a potentiometer read by a 12-bit converter "
+             "gives L/4096, a magnetostrictive sensor 1-10 um)")
+    noise_position: float = _declare(
+        "m", "standard deviation of the position noise", "nonnegative", default=0.0,
+        provenance="default: no position noise", plausible=(None, (0.01, "L")), slips=("mm",),
+        band="up to 1 % of the stroke L: the worst analogue position sensors are within "
+             "0.1 % of their range")
     noise_p1: float = _declare("Pa", "standard deviation of the noise on p1", "nonnegative",
-                               default=0.0, provenance="default: no pressure noise")
+                               default=0.0, provenance="default: no pressure noise",
+                               **_PRESSURE_NOISE_BAND)
     noise_p2: float = _declare("Pa", "standard deviation of the noise on p2", "nonnegative",
-                               default=0.0, provenance="default: no pressure noise")
+                               default=0.0, provenance="default: no pressure noise",
+                               **_PRESSURE_NOISE_BAND)
     bias_p1: float = _declare("Pa", "offset of the p1 sensor (it reads p1 + bias_p1)", "real",
-                              default=0.0, provenance="default: no offset")
+                              default=0.0, provenance="default: no offset", **_BIAS_BAND)
     bias_p2: float = _declare("Pa", "offset of the p2 sensor", "real", default=0.0,
-                              provenance="default: no offset")
+                              provenance="default: no offset", **_BIAS_BAND)
 
     @property
     def ideal(self) -> bool:
@@ -193,6 +238,13 @@ class Bench:
     saying where the value comes from (printed in the paper, derived from an
     equation, or assumed and why). It is informative only and takes no part
     in equality.
+
+    A value outside the plausible band its field declares (a stroke of 300 m, a
+    supply of 6e5 Pa that is 6 bar gauge, an ISO conductance in l/(s bar)) is
+    refused with :class:`~pneumatic_ctrl.plant.plausibility.ImplausibleValue`
+    naming the likely slip, unless ``intended`` holds its ``"section.field"``
+    (e.g. ``intended={"cylinder.L"}``): the values the user says are meant. It
+    takes no part in equality either, and :meth:`replace` keeps it.
     """
 
     cylinder: Cylinder
@@ -203,6 +255,7 @@ class Bench:
     load: "Load" = field(default_factory=lambda: Load())
     sensors: "Sensors" = field(default_factory=lambda: Sensors())
     provenance: Mapping[str, str] = field(default_factory=dict, compare=False, repr=False)
+    intended: frozenset = field(default=frozenset(), compare=False, repr=False)
 
     def __post_init__(self):
         for name, kind in SECTIONS.items():
@@ -211,9 +264,27 @@ class Bench:
                 raise TypeError(
                     f"Bench.{name} must be a {kind.__name__}, got {type(value).__name__}")
         law_of(self.valve)
+        object.__setattr__(self, "provenance", MappingProxyType(dict(self.provenance)))
+        self._check_plausible()
         self._check_rest_pressure()
         self._check_load()
-        object.__setattr__(self, "provenance", MappingProxyType(dict(self.provenance)))
+
+    def _check_plausible(self):
+        intended = self.intended
+        if isinstance(intended, str) or not all(isinstance(k, str) for k in intended):
+            raise TypeError(f"Bench.intended = {intended!r}: must be a set of "
+                            "'section.field' names")
+        keys = {f"{name}.{f.name}" for name in SECTIONS
+                for f in dataclasses.fields(getattr(self, name))}
+        unknown = sorted(set(intended) - keys)
+        if unknown:
+            raise ValueError(f"Bench.intended: {unknown[0]!r} is not a field of the bench "
+                             "('section.field', e.g. 'cylinder.L')")
+        object.__setattr__(self, "intended", frozenset(intended))
+        issues = [i for i in bench_issues({name: getattr(self, name) for name in SECTIONS})
+                  if i.key not in self.intended]
+        if issues:
+            raise ImplausibleValue(issues, self)
 
     def _check_rest_pressure(self):
         p0, leaks = self.supply.p0, self.valve.leaks()
@@ -246,7 +317,7 @@ class Bench:
     def __reduce__(self):
         # the read-only provenance view does not pickle; rebuild it from a plain dict
         return (type(self), tuple(getattr(self, name) for name in SECTIONS)
-                + (dict(self.provenance),))
+                + (dict(self.provenance), self.intended))
 
     def replace(self, **sections) -> "Bench":
         """A copy with whole sections replaced; provenance of replaced sections is dropped."""

@@ -13,7 +13,12 @@ import numpy as np
 
 from pneumatic_ctrl.core.jit import jit
 
-__all__ = ["quantize", "sense", "pack_sensors", "noise_table"]
+__all__ = ["quantize", "sense", "pack_sensors", "noise_table", "MAX_NOISE_BYTES"]
+
+#: Largest noise table [bytes] a run may draw: 2 GiB, the budget of a run's recording
+#: (``pneumatic_ctrl.loop.prepared.MAX_RECORD_BYTES``, a test keeps them equal; that layer
+#: is above this one), so a long sampled run is refused before the draw, not by the system.
+MAX_NOISE_BYTES = 2 * 2**30
 
 
 @jit
@@ -47,5 +52,15 @@ def noise_table(seed: int, n_samples: int) -> np.ndarray:
 
     Drawn from :func:`numpy.random.default_rng` with ``seed``: a run and its
     repetition, in either engine, read the same noise.
+
+    Raises
+    ------
+    ValueError
+        If the table would exceed :data:`MAX_NOISE_BYTES`, before drawing it.
     """
+    need = 3 * 8 * n_samples
+    if need > MAX_NOISE_BYTES:
+        raise ValueError(f"the sensor noise of {n_samples} samples takes {need / 2**30:.3g} "
+                         f"GiB, above the {MAX_NOISE_BYTES / 2**30:g} GiB a run may take: a "
+                         "longer sample_time (--sample-time) or a shorter run (t_final)")
     return np.random.default_rng(seed).standard_normal((n_samples, 3))

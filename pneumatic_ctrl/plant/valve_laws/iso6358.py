@@ -36,10 +36,6 @@ __all__ = ["VALVE_LAW", "ISO6358Valve", "equations", "X_LAMINAR"]
 #: the "ANR" of catalogues' normal litres.
 ANR_DENSITY = 1.185
 
-#: Sonic conductances [m^3/(s Pa)] outside which a value is more likely a unit slip than a
-#: valve: 0.01 to 1000 l/(s bar).
-_PLAUSIBLE_C = (1e-10, 1e-5)
-
 #: Pressure ratio above which the flow is taken laminar (linear in the pressure drop).
 #: Assumed: Simscape Fluids' default for its pneumatic orifices.
 X_LAMINAR = 0.999
@@ -54,7 +50,12 @@ class ISO6358Valve(ValveBase):
 
     law = "iso6358"
 
-    C: float = declare("m^3/(s Pa)", "sonic conductance of a port at full opening")
+    C: float = declare("m^3/(s Pa)", "sonic conductance of a port at full opening",
+                       plausible=(1e-10, 1e-5), slips=("l/(s bar)",),
+                       band="0.01 to 1000 l/(s bar) (1 l/(s bar) = 1e-3 m^3/s per 1e5 Pa "
+                            "= 1e-8 m^3/(s Pa)): proportional and spool valves have from "
+                            "below 1 to tens of l/(s bar); a decade or more of margin each "
+                            "side")
     b: float = declare("1", "critical pressure ratio", "open_fraction")
     m: float = declare("1", "subsonic index", default=0.5,
                     provenance="default: 0.5, ISO 6358's index when none is measured")
@@ -63,7 +64,11 @@ class ISO6358Valve(ValveBase):
                          provenance="default: a critically centred spool (no overlap)")
     C_leak: float = declare("m^3/(s Pa)", "null leakage conductance of each chamber to supply "
                          "and to exhaust", "nonnegative", default=0.0,
-                         provenance="default: no leakage")
+                         provenance="default: no leakage", plausible=(None, 1e-7),
+                         slips=("l/(s bar)",),
+                         band="up to 10 l/(s bar), the conductance of a whole small valve: "
+                              "catalogues' null leakages of 1-100 l/min (ANR) from a 7 bar "
+                              "absolute supply are 2.4e-11 to 2.4e-9 m^3/(s Pa) (Q = C p)")
     rho0: float = declare("kg/m^3", "density of air at the ISO 8778 reference conditions",
                        default=ANR_DENSITY,
                        provenance="printed: ISO 8778 (20 C, 100 kPa, 65 % RH)")
@@ -76,12 +81,7 @@ class ISO6358Valve(ValveBase):
             fail(self, "b", self.b, f"must be below {X_LAMINAR} (where the flow turns laminar)")
         if not self.u_dead < self.u_max:
             fail(self, "u_dead", self.u_dead, f"must be below u_max = {self.u_max!r}")
-        if not _PLAUSIBLE_C[0] <= self.C <= _PLAUSIBLE_C[1]:
-            import warnings
-            warnings.warn(f"ISO6358Valve.C = {self.C!r} m^3/(s Pa) is {self.C / 1e-8:.4g} "
-                          "l/(s bar), outside what proportional valves have (0.01 to 1000 "
-                          "l/(s bar)): a catalogue's l/(s bar) times 1e-8 gives m^3/(s Pa)",
-                          RuntimeWarning, stacklevel=3)
+        # a C in l/(s bar) (2.75 for 2.75e-8) is refused by the bench's plausible band
 
     def leaks(self) -> bool:
         return self.C_leak > 0.0

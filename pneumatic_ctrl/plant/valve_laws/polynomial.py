@@ -39,7 +39,10 @@ class ServoValve(ValveBase):
 
     law = "polynomial"
 
-    q_max: float = declare("kg/s", "largest mass flow through the valve")
+    q_max: float = declare("kg/s", "largest mass flow through the valve",
+                           plausible=(1e-6, 10.0), slips=("g/s",),
+                           band="1 mg/s (a micro valve) to 10 kg/s, far beyond a 1-inch "
+                                "valve's 0.2 kg/s")
     fp_fill1: tuple = declare("1", "chamber 1 filling, pressure factor", "cubic")
     fp_exh1: tuple = declare("1", "chamber 1 exhausting, pressure factor", "cubic")
     fp_fill2: tuple = declare("1", "chamber 2 filling, pressure factor", "cubic")

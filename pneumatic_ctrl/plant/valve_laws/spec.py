@@ -49,7 +49,11 @@ class ValveBase(Validated):
     u_max: float = declare("V", "largest control voltage (|u| <= u_max)")
     bandwidth_hz: float | None = declare(
         "Hz", "spool bandwidth (optional; none: the spool follows u at once)", default=None,
-        provenance="default: none, the spool follows u at once")
+        provenance="default: none, the spool follows u at once", plausible=(1.0, 1e4),
+        slips=("time constant",),
+        band="1 Hz to 10 kHz: proportional valves have 10-300 Hz, servo and piezo valves up "
+             "to a few kHz; a spool slower than 1 Hz is slower than the loop it serves (a time "
+             "constant in s typed as the bandwidth is below it)")
     damping: float | None = declare(
         "1", "spool damping ratio (optional; given: a second-order spool)", default=None,
         provenance="default: none (a first-order spool if bandwidth_hz is given)")
