@@ -324,3 +324,17 @@ def test_a_value_changed_in_python_says_so(axis_text):
     # an unchanged value whose provenance replace() dropped keeps the file's
     line = next(l for l in bench_to_toml(heavier).splitlines() if l.startswith("L = "))
     assert line.endswith("# m; stroke. read from axis.toml")
+
+
+def test_the_worked_example_on_the_bench_file_page_is_what_the_helpers_give():
+    page = (ROOT / "docs" / "own_cylinder.rst").read_text(encoding="utf-8")
+    A1, A2 = piston_areas("40 mm", "16 mm")
+    assert f":math:`A_1 =` {A1 * 1e3:.4f}e-3 m² and :math:`A_2 =` {A2 * 1e3:.4f}e-3 m²" in page
+    rating = sonic_conductance("700 l/min", "7 bar abs", "6 bar abs")
+    phi = 700 * LITRE_PER_MINUTE / (rating.C * 7e5)                     # Q = C p1 phi
+    assert f"11.67 l/s / (7 bar × {phi:.4f}) = {rating.C / 1e-8:.4g} l/(s bar)" in page
+    assert f"{700 / 60:.4g}" == "11.67"
+    row = "".join(f"     - {sonic_conductance('700 l/min', 7e5, 6e5, b=b).C / 1e-8:.4g}\n"
+                  for b in (0.2, 0.3, 0.4, 0.5))
+    assert "   * - :math:`C` [l/(s bar)]\n" + row in page
+    assert ":math:`b = 0.3` (the low end" in page and ASSUMED_B == 0.3

@@ -63,7 +63,7 @@ class BenchFileError(ValueError):
     """A bench file that cannot be read: missing, malformed or invalid."""
 
 
-def bench_from_toml(text: str, *, source: str = "<string>") -> Bench:
+def bench_from_toml(text: str, *, source: str = "<string>", intended=frozenset()) -> Bench:
     """Parse a bench from TOML text.
 
     A value is a number in the field's SI unit, or a string with its unit
@@ -73,6 +73,8 @@ def bench_from_toml(text: str, *, source: str = "<string>") -> Bench:
     out) followed by ``read from SOURCE`` and, for a string, ``as 'TEXT'``; a
     comment that already says where the value was read from is kept as it is,
     so a value keeps its first file through any number of write cycles.
+    ``intended`` is passed on to :class:`~pneumatic_ctrl.plant.params.Bench`:
+    the ``"section.field"`` values meant although outside their plausible band.
 
     Raises
     ------
@@ -136,7 +138,7 @@ def bench_from_toml(text: str, *, source: str = "<string>") -> Bench:
                      if k not in table and "provenance" in f.metadata})
     prov[SOURCE_NAME_KEY], prov[SOURCE_TEXT_KEY] = source, text
     try:
-        return Bench(**sections, provenance=prov)
+        return Bench(**sections, provenance=prov, intended=intended)
     except ValueError as exc:
         raise BenchFileError(f"{source}: {exc}") from None
 
@@ -430,7 +432,7 @@ class _Source:
         text = bench.provenance[SOURCE_TEXT_KEY]
         self.layout = _layout(text)
         try:
-            self.read = bench_from_toml(text, source=name)
+            self.read = bench_from_toml(text, source=name, intended=bench.intended)
         except BenchFileError:      # e.g. pint since uninstalled: keep the comments only
             self.read = None
 
