@@ -152,7 +152,8 @@ def _shipped_bench_files():
     files = [p for p in sorted((DOCS / "examples").glob("*.toml"))
              if "[cylinder]" in p.read_text()]
     # present once the docs are built
-    files += [p for p in sorted((DOCS / "generated").rglob("*.toml")) if "[cylinder]" in p.read_text()]
+    files += [p for p in sorted((DOCS / "generated").rglob("*.toml"))
+              if "[cylinder]" in p.read_text()]
     files += [p for p in sorted((ROOT / "tests" / "data").rglob("*.toml"))
               if "[cylinder]" in p.read_text()]
     return files
@@ -172,23 +173,24 @@ def test_every_shipped_bench_is_plausible(bench):
 
 # -- the command line ----------------------------------------------------------------------
 
-@pytest.mark.parametrize("old, new, message", [
+@pytest.mark.parametrize("old, new, message, printed", [
     ("L = 0.5 ", "L = 500.0 ", "cylinder.L = 500 m: outside the plausible 0.005-5 m; did you "
-                               "mean 500 mm (0.5 m)?"),
-    ("ps = 7.0e5 ", "ps = 6.0e5 ", "supply.ps = 600000 Pa: 6 bar, the usual gauge setting"),
+                               "mean 500 mm (0.5 m)?", "L = 500.0  #"),
+    ("ps = 7.0e5 ", "ps = 6.0e5 ", "supply.ps = 600000 Pa: 6 bar, the usual gauge setting",
+     "ps = 600000.0  #"),
     ("C = 2.75e-8 ", "C = 2.75 ", "valve.C = 2.75 m^3/(s Pa): outside the plausible "
-                                  "1e-10-1e-05 m^3/(s Pa); did you mean 2.75 l/(s bar)"),
+                                  "1e-10-1e-05 m^3/(s Pa); did you mean 2.75 l/(s bar)",
+     "C = 2.75  #"),
 ])
 def test_cli_refuses_a_bench_file_slip_in_one_line_unless_meant(tmp_path, capsys, old, new,
-                                                                message):
+                                                                message, printed):
     path = _example_with(tmp_path, old, new)
     assert main(["params", "--config", str(path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err
     assert err.rstrip().endswith("give --i-mean-it if the value is meant")
     assert main(["params", "--config", str(path), "--i-mean-it"]) == 0
-    assert new.strip() in capsys.readouterr().out.replace("600000.0", "6.0e5").replace(
-        "500.0", "500.0").replace("2.75 ", "2.75 ")
+    assert printed in capsys.readouterr().out
 
 
 def test_bench_file_refusal_is_found_behind_the_loader_error(tmp_path):
@@ -301,3 +303,25 @@ def test_band_table_is_current_and_on_the_bench_file_page(bench):
     with pytest.raises(ImplausibleValue) as info:
         _with(bench, "cylinder", L=300.0)
     assert f"   {info.value.text}\n" in page
+
+
+def test_any_bench_file_option_refuses_or_takes_as_meant(tmp_path):
+    from pneumatic_ctrl.commands.scenario_args import bench_file
+    from pneumatic_ctrl.commands.usage import UsageError
+    path = _example_with(tmp_path, "L = 0.5 ", "L = 500.0 ")
+    with pytest.raises(UsageError, match=r"bench.toml: cylinder.L = 500 m: .*; give --i-mean-it"):
+        bench_file(argparse.Namespace(i_mean_it=False), path)
+    meant = bench_file(argparse.Namespace(i_mean_it=True), path)
+    assert meant.cylinder.L == 500.0 and meant.intended == frozenset({"cylinder.L"})
+    # a rule the meant values still break is reported, as one line
+    broken = _example_with(tmp_path, "L = 0.5 ", "L = 500.0 ")
+    broken.write_text(broken.read_text().replace("F_ext = 0.0 ", "F_ext = -1e6 "))
+    with pytest.raises(UsageError, match="F_ext = -1000000.0 N, .*cannot hold this load"):
+        bench_file(argparse.Namespace(i_mean_it=True), broken)
+
+
+def test_a_supply_below_the_atmosphere_says_pressures_are_absolute(bench):
+    with pytest.raises(ValueError, match=r"Supply.ps = 50000.0: must be greater than patm = "
+                                         r"101325.0 \(pressures are absolute: a gauge reading g "
+                                         r"is patm \+ g\)"):
+        _with(bench, "supply", ps=5e4, p0=None)

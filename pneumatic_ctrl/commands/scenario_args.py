@@ -19,8 +19,8 @@ from pneumatic_ctrl.plant.paper import paper_bench
 from pneumatic_ctrl.plant.plausibility import (check_run_length, check_sample_time,
                                                implausible_cause)
 
-__all__ = ["bench_from_args", "meant_or_refused", "sensor_bench", "estimator_settings", "spec_values", "spec_for",
-           "read_two_columns", "read_trajectory", "read_load", "numbers", "reference_from_args",
+__all__ = ["bench_from_args", "bench_file", "meant_or_refused", "sensor_bench",
+           "estimator_settings", "spec_values", "spec_for", "read_two_columns", "read_trajectory", "read_load", "numbers", "reference_from_args",
            "scenario_from_args", "check_durations", "SCENARIO_FLAGS", "flag_message"]
 
 #: Each sensor option -> the [sensors] fields it sets (a pressure option sets both chambers').
@@ -89,12 +89,35 @@ def bench_from_args(args):
     -------
     pneumatic_ctrl.plant.params.Bench
     """
-    if not args.config:
-        return paper_bench()
+    return bench_file(args, args.config) if args.config else paper_bench()
+
+
+def bench_file(args, path):
+    """The bench of the file ``path``, its implausible values refused unless ``--i-mean-it``.
+
+    For any option naming a bench file (``--config``, ``--controller-config``).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        With ``i_mean_it`` (missing: False).
+    path : str or pathlib.Path
+
+    Returns
+    -------
+    pneumatic_ctrl.plant.params.Bench
+
+    Raises
+    ------
+    UsageError
+        For a value outside its plausible band, without ``--i-mean-it``.
+    BenchFileError
+        For a file the loader refuses otherwise.
+    """
     try:
-        return load_bench(args.config)
+        return load_bench(path)
     except BenchFileError as exc:
-        return meant_or_refused(args, exc, str(args.config))
+        return meant_or_refused(args, exc, str(path))
 
 
 def sensor_bench(args, bench):
