@@ -3,7 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from pneumatic_ctrl.loop.references import MoveReference, SampledReference, SineReference, paper_sine
+from pneumatic_ctrl.loop.references import (MoveReference, SampledReference, SCurveReference,
+                                            SineReference, paper_sine)
 
 
 def _fd_check(ref, times, tol):
@@ -71,3 +72,16 @@ def test_reference_leaving_the_stroke_is_refused():
         SampledReference(t, 0.5 + 0.7 * np.sin(t)).check_stroke(1.0, 2.0)
     with pytest.raises(ValueError, match="amplitude = -0.1"):
         SineReference(0.5, -0.1, 2.0)
+
+
+def test_scurve_is_checked_against_the_stroke_and_smooth():
+    ref = SCurveReference.from_limits(0.2, 1.2, 0.5, 2.0, 20.0)
+    with pytest.raises(ValueError, match=r"SCurveReference: the reference spans \[0.2, 1.2\] m, "
+                                         r"which leaves the stroke \(0, 1\) m"):
+        ref.check_stroke(1.0, 5.0)
+    ref.check_stroke(1.5, 5.0)
+    # yd' = vd, vd' = ad inside its segments (ad' = jd jumps at the knots; measured 1.9e-10)
+    h = 1e-6
+    for t in np.linspace(0.05, ref.T - 0.05, 23):
+        d = (np.array(ref(t + h)) - np.array(ref(t - h))) / (2 * h)
+        assert d[:2] == pytest.approx(ref(t)[1:3], rel=1e-8, abs=1e-8)
