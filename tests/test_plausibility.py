@@ -325,3 +325,15 @@ def test_a_supply_below_the_atmosphere_says_pressures_are_absolute(bench):
                                          r"101325.0 \(pressures are absolute: a gauge reading g "
                                          r"is patm \+ g\)"):
         _with(bench, "supply", ps=5e4, p0=None)
+
+
+@pytest.mark.parametrize("option, value, message", [
+    ("--quantization", "2", "--quantization 2: sensors.quantization = 2 m: outside"),
+    ("--sample-time", "1", "--sample-time 1: above the plausible 0.1 s"),
+])
+def test_study_refuses_a_slip_before_its_first_run(tmp_path, capsys, option, value, message):
+    out = tmp_path / "study"
+    assert main(["study", "estimators", "--out", str(out), option, value, "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err
+    assert not out.exists() or not any(out.iterdir())       # nothing written

@@ -11,7 +11,8 @@ import math
 from pneumatic_ctrl.commands.options import (DEFAULT_DT, add_config, add_force, add_quiet, add_sampling,
                                              add_sensors)
 from pneumatic_ctrl.commands.outputs import check_out_dir, progress_stream
-from pneumatic_ctrl.commands.scenario_args import bench_from_args, flag_message
+from pneumatic_ctrl.commands.scenario_args import (bench_from_args, check_durations,
+                                                   flag_message, sensor_bench)
 from pneumatic_ctrl.commands.usage import Parser, UsageError
 
 __all__ = ["SUMMARY", "add_parser", "run", "STUDIES"]
@@ -82,7 +83,10 @@ def _estimators(args):
         if unknown:
             raise UsageError(f"--controllers {unknown[0]!r}: must be among "
                              f"{', '.join(CONTROLLERS)}")
-    # every value checked now, by the code that will use it, before the first of many runs
+    # every value checked now, by the code that will use it, before the first of many runs;
+    # the sensors and durations against their plausible bands first (--i-mean-it: as meant)
+    bench = sensor_bench(args, bench_from_args(args))
+    check_durations(args)
     try:
         if mismatch:
             from pneumatic_ctrl.plant.mismatch import apply_mismatch
@@ -100,7 +104,8 @@ def _estimators(args):
         delay_steps(settings.delay, DEFAULT_DT)
     except ValueError as exc:
         raise UsageError(flag_message(str(exc))) from None
-    result = study_estimators(args.out, bench=bench_from_args(args) if args.config else None,
+    # a bench whose values are meant carries them to the study's own sensors
+    result = study_estimators(args.out, bench=bench if args.config or bench.intended else None,
                               settings=settings, controllers=controllers,
                               progress=progress_stream(args))
     fl = result["verdicts"].get("fl-df", {})
