@@ -317,10 +317,15 @@ def test_a_value_changed_in_python_says_so(axis_text):
     import dataclasses
     bench = bench_from_toml(axis_text, source="axis.toml")
     heavier = bench.replace(cylinder=dataclasses.replace(bench.cylinder, M=8.0))
+    said = ("M = 8.0  # kg; moving mass: piston, rod and payload. changed after the file was "
+            "read (no provenance given); previously: 6 kg, assumed: 1 kg piston, rod and slide "
+            "+ the 5 kg payload; read from axis.toml")
     line = next(l for l in bench_to_toml(heavier).splitlines() if l.startswith("M = "))
-    assert line == ("M = 8.0  # kg; moving mass: piston, rod and payload. set after the file "
-                    "was read (no provenance given); previously: 6 kg, assumed: 1 kg piston, "
-                    "rod and slide + the 5 kg payload; read from axis.toml")
+    assert line == said
+    # the same when the file's provenance was kept (it is about the old value, not this one)
+    kept = dataclasses.replace(bench, cylinder=dataclasses.replace(bench.cylinder, M=8.0))
+    assert kept.provenance["cylinder.M"] == bench.provenance["cylinder.M"]
+    assert said in bench_to_toml(kept).splitlines()
     # an unchanged value whose provenance replace() dropped keeps the file's
     line = next(l for l in bench_to_toml(heavier).splitlines() if l.startswith("L = "))
     assert line.endswith("# m; stroke. read from axis.toml")
@@ -338,3 +343,13 @@ def test_the_worked_example_on_the_bench_file_page_is_what_the_helpers_give():
                   for b in (0.2, 0.3, 0.4, 0.5))
     assert "   * - :math:`C` [l/(s bar)]\n" + row in page
     assert ":math:`b = 0.3` (the low end" in page and ASSUMED_B == 0.3
+
+
+def test_one_area_with_a_unit_gives_both(bench):
+    text = bench_to_toml(bench, keep_comments=False)
+    text = _edit(text, "A1 = 0.000419 ", 'A = "4.19 cm^2" ')
+    text = "\n".join(l for l in text.splitlines() if not l.startswith("A2 = "))
+    read = bench_from_toml(text, source="a.toml")
+    assert read.cylinder.A1 == read.cylinder.A2 == pytest.approx(4.19e-4, rel=1e-15)
+    for side in ("A1", "A2"):
+        assert read.provenance[f"cylinder.{side}"].endswith("read from a.toml as '4.19 cm^2'")

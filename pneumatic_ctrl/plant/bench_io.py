@@ -447,7 +447,9 @@ class _Source:
         old, said = getattr(read, key), self.read.provenance.get(path, "")
         if value == old and now in (said, ""):
             return said
-        return _previously(now or "set after the file was read (no provenance given)",
+        if now == said:     # the file's words, about the value it had, not about this one
+            now = ""
+        return _previously(now or "changed after the file was read (no provenance given)",
                            _said(old, unit), said)
 
 
