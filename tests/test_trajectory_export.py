@@ -118,7 +118,9 @@ def test_prefix_names_the_files_struct_and_functions(tmp_path):
     for text in ("axis1_ref_reference;", "void axis1_ref_init(axis1_ref_reference *r);",
                  "void axis1_ref_sample(const axis1_ref_reference *r, double t,",
                  '#define AXIS1_REF_KIND "scurve"', "#define AXIS1_REF_N_PARAMS 7",
-                 f"#define AXIS1_REF_END_TIME {ref.t0 + ref.T!r}", "pneumatic-ctrl test"):
+                 f"#define AXIS1_REF_END_TIME {ref.t0 + ref.T!r}", "pneumatic-ctrl test",
+                 f"its peaks: speed {SCURVES[0][3]:g} m/s, acceleration {SCURVES[0][4]:g} "
+                 f"m/s^2, jerk {SCURVES[0][5]:g} m/s^3"):
         assert text in header
     batch = compile_reference(tmp_path, ref, prefix="axis1_ref")
     np.testing.assert_array_equal(batch([ref.t0 + ref.T]), [[ref.y1, 0.0, 0.0, 0.0]])
