@@ -424,17 +424,22 @@ def _said(value, unit) -> str:
     return f"{value:.6g}" + ("" if unit == "1" else f" {unit}")
 
 
+@dataclasses.dataclass(frozen=True)
 class _Source:
-    """The file a bench was read from: its comments, and its values as read."""
+    """The file a bench was read from: its comments, and its values as read (or None)."""
 
-    def __init__(self, bench):
+    layout: _Layout
+    read: Bench | None
+
+    @classmethod
+    def of(cls, bench):
         name = bench.provenance.get(SOURCE_NAME_KEY, "<string>")
         text = bench.provenance[SOURCE_TEXT_KEY]
-        self.layout = _layout(text)
         try:
-            self.read = bench_from_toml(text, source=name, intended=bench.intended)
+            read = bench_from_toml(text, source=name, intended=bench.intended)
         except BenchFileError:      # e.g. pint since uninstalled: keep the comments only
-            self.read = None
+            read = None
+        return cls(_layout(text), read)
 
     def provenance(self, path, value, now, unit) -> str:
         """The provenance to write for ``path``, which has ``value`` and provenance ``now``."""
@@ -472,6 +477,7 @@ def bench_to_toml(bench: Bench, *, keep_comments: bool = True) -> str:
     Parameters
     ----------
     bench : Bench
+        The bench to write.
     keep_comments : bool
         For a bench read from a file (:func:`bench_from_toml`), carry that
         file's comments into the output: its header after the writer's, each
@@ -481,7 +487,7 @@ def bench_to_toml(bench: Bench, *, keep_comments: bool = True) -> str:
         provenance and ``previously: OLD VALUE, OLD PROVENANCE``. False: the
         plain form, as for a bench made in Python.
     """
-    source = (_Source(bench) if keep_comments and SOURCE_TEXT_KEY in bench.provenance
+    source = (_Source.of(bench) if keep_comments and SOURCE_TEXT_KEY in bench.provenance
               else None)
     layout = source.layout if source is not None else _Layout()
     lines = list(STANDARD_HEADER) + list(layout.header)
