@@ -257,6 +257,55 @@ def _model_notes(rig, fits):
                f"its end stop within {run.t[beyond[0]]:.2g} s")
 
 
+def _warning_example(rig, data, folder):
+    """identify.rst's suspect fit: the docs' logged run from a bench whose F_C is 20 % off.
+
+    Written to ``generated/identify_warning.rst``: the command, its report (with the
+    warning), and each free value's miss in its standard errors; the sentences around it
+    are the substitutions ``diagnose_*``.
+    """
+    from pneumatic_ctrl.commands.identify import MAX_DELAY
+    from pneumatic_ctrl.identify.diagnose import MARGIN, WHITE_QUANTILE, WHITENESS_LAGS
+    from pneumatic_ctrl.plant.bench_io import bench_to_toml
+    from pneumatic_ctrl.plant.mismatch import apply_mismatch
+
+    change = "M=x0.8,q_max=x1.15,sigma2=x1.5,F_C=x1.2"
+    start_file = folder / "start_wrong_friction.toml"
+    write(start_file, bench_to_toml(apply_mismatch(rig, change)))
+    argv = ["identify", "model", "--config", str(start_file), "--data", str(data), "--free",
+            "M,q_max,sigma2", "--quiet"]
+    with _RecordedFits() as fits:
+        text = run_cli(argv)[0]
+    fit = [f for f in fits if f.segments > 1][-1]
+    if not fit.diagnosis.suspect or fit.diagnosis.named[:1] != fit.diagnosis.candidates[:1] \
+            or fit.diagnosis.candidates[0][0] != "F_C":
+        raise RuntimeError("identify.rst: the fit from a bench with F_C 20 % off no longer "
+                           "warns naming F_C first; rewrite _warning_example")
+    for path in (data, start_file):
+        text = text.replace(str(path), path.name)
+    true = {"M": rig.cylinder.M, "q_max": rig.valve.q_max, "sigma2": rig.friction.sigma2}
+    rows = []
+    for p in fit.free:
+        (v,), (e,) = fit.value(p)
+        rows.append([f"``{p.name}``", f"{true[p.name]:.5g}", f"{v:.5g}",
+                     f"{100 * (v / true[p.name] - 1):+.3g} %", f"{(v - true[p.name]) / e:+.3g}"])
+    name, share, factor = fit.diagnosis.candidates[0]
+    substitute("diagnose_margin", f"{MARGIN:g}")
+    substitute("diagnose_lags", f"{WHITENESS_LAGS}")
+    substitute("diagnose_quantile", f"{100 * (1 - WHITE_QUANTILE):g} %")
+    substitute("diagnose_max_delay", f"{MAX_DELAY}")
+    substitute("diagnose_example",
+               f"the residuals are {fit.diagnosis.excess:.3g} times the noise floor, and "
+               f"``{name}``'s sensitivity explains {100 * share:.0f} % of them, with a factor "
+               f"of about {factor:.3g} on its value (the truth: {1 / 1.2:.3g})")
+    write(GENERATED / "identify_warning.rst", "\n".join([
+        code_block(f"pneumatic-ctrl identify model --config {start_file.name} --data "
+                   f"{data.name} --free M,q_max,sigma2", "sh"),
+        code_block(text),
+        list_table("The free values of a fit from a bench whose F_C is 20 % off",
+                   ["Value", "rig", "fitted", "error", "error / standard error"], rows), ""]))
+
+
 def identify_dynamic(kind):
     """``identify model`` or ``identify presliding`` on the example rig, from the CLI."""
     from pneumatic_ctrl.plant.bench_io import bench_to_toml, load_bench
@@ -286,6 +335,7 @@ def identify_dynamic(kind):
         text = run_cli(argv)[0]
     if kind == "model":
         _model_notes(rig, fits)
+        _warning_example(rig, data, folder)
     else:
         _presliding_notes(rig, fits[-1])
     for path in (data, out, fig, start_file):

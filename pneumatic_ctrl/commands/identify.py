@@ -18,7 +18,8 @@ from pneumatic_ctrl.commands.scenario_args import bench_from_args
 from pneumatic_ctrl.commands.usage import Parser, UsageError
 from pneumatic_ctrl.plant.bench_io import bench_to_toml
 
-__all__ = ["SUMMARY", "add_parser", "run", "report_fit", "TARGETS", "DEFAULT_SEGMENT"]
+__all__ = ["SUMMARY", "add_parser", "run", "report_fit", "TARGETS", "DEFAULT_SEGMENT",
+           "MAX_DELAY"]
 
 #: The line ``pneumatic-ctrl --help`` lists (also in :data:`pneumatic_ctrl.cli.COMMANDS`).
 SUMMARY = "fit bench parameters to measured data"
@@ -31,7 +32,7 @@ _DT_HELP = "RK4 step of the simulations [s]"
 
 #: Most samples --estimate-delay tries without a number (assumed: 5, 5 ms at 1 kHz: a
 #: valve driver's and a logger's latencies are a sample or two; more is a clock problem).
-_MAX_DELAY = 5
+MAX_DELAY = 5
 
 
 def add_parser(sub):
@@ -109,10 +110,10 @@ def add_parser(sub):
     q.add_argument("--delay", type=float, default=0.0, metavar="S",
                    help="the logged voltage reaches the valve S seconds late: the plant is "
                         "driven by u(t - S) (default 0)")
-    q.add_argument("--estimate-delay", type=int, nargs="?", const=_MAX_DELAY, default=None,
+    q.add_argument("--estimate-delay", type=int, nargs="?", const=MAX_DELAY, default=None,
                    metavar="N", dest="estimate_delay",
                    help="estimate the delay in whole samples from 0 to N (default "
-                        f"{_MAX_DELAY}) by the fit's cost, linearised about the fit at "
+                        f"{MAX_DELAY}) by the fit's cost, linearised about the fit at "
                         "--delay, then fit again at the best; reported with the fit")
     q.add_argument("--out", metavar="BENCH.toml",
                    help="write the starting bench with the fitted values (provenance names "

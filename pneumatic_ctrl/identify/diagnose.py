@@ -27,9 +27,9 @@ import numpy as np
 
 from pneumatic_ctrl.identify.data import DataError
 
-__all__ = ["MARGIN", "WHITENESS_LAGS", "SIGN_LIMIT", "CANDIDATES", "SignalCheck", "Diagnosis",
-           "noise_floor", "ljung_box", "judge_residuals", "rank_candidates", "check_signs",
-           "delayed_voltage", "advice"]
+__all__ = ["MARGIN", "WHITENESS_LAGS", "WHITE_QUANTILE", "SIGN_LIMIT", "CANDIDATES",
+           "SignalCheck", "Diagnosis", "noise_floor", "ljung_box", "judge_residuals",
+           "rank_candidates", "check_signs", "delayed_voltage", "advice"]
 
 #: RMS residual over noise floor above which a fit is said not to explain its data
 #: (assumed: 2). What the floor itself may leave stays below it: a quantisation error
@@ -46,7 +46,7 @@ WHITENESS_LAGS = 10
 
 #: Probability of the chi-square quantile a white residual's Ljung-Box statistic stays
 #: below (assumed: 0.999, so that three signals over a few fits seldom cross it by chance).
-_WHITE_QUANTILE = 0.999
+WHITE_QUANTILE = 0.999
 
 #: Correlation beyond which a sign is said reversed, when it is also :data:`_SIGN_Z` standard
 #: errors (``1 / sqrt(n)``) from 0 (assumed: -0.1; the right runs gave +0.29 on the
@@ -93,21 +93,22 @@ def noise_floor(x) -> tuple:
             quant = q / np.sqrt(12.0)
             if quant >= white:
                 return quant, f"quantisation {q:.3g}"
+            return white, f"third differences, quantised to {q:.3g}"
     return white, "third differences"
 
 
 def ljung_box(r, lags: int = WHITENESS_LAGS) -> tuple:
     """``(Q, limit, lag1)``: the Ljung-Box statistic of ``r``, its white-noise limit
-    (the chi-square quantile :data:`_WHITE_QUANTILE` of ``lags`` degrees), and the
+    (the chi-square quantile :data:`WHITE_QUANTILE` of ``lags`` degrees), and the
     lag-1 autocorrelation."""
     from scipy.stats import chi2
     r = np.asarray(r, dtype=float) - np.mean(r)
     n, den = r.size, float(r @ r)
     if den == 0.0 or n <= lags + 1:
-        return 0.0, float(chi2.ppf(_WHITE_QUANTILE, lags)), 0.0
+        return 0.0, float(chi2.ppf(WHITE_QUANTILE, lags)), 0.0
     rho = np.array([float(r[k:] @ r[:-k]) / den for k in range(1, lags + 1)])
     q = float(n * (n + 2) * np.sum(rho ** 2 / (n - np.arange(1, lags + 1))))
-    return q, float(chi2.ppf(_WHITE_QUANTILE, lags)), float(rho[0])
+    return q, float(chi2.ppf(WHITE_QUANTILE, lags)), float(rho[0])
 
 
 @dataclass(frozen=True)
@@ -350,7 +351,9 @@ def check_signs(run: dict, bench, path) -> dict:
 
 
 def delayed_voltage(t, u, delay: float, a: int, e: int) -> tuple:
-    """``(times, voltages)`` of samples ``a`` to ``e - 1`` when the valve sees ``u`` ``delay`` [s] late.
+    """``(times, voltages)`` of samples ``a`` to ``e - 1`` when ``u`` reaches the valve late.
+
+    ``delay`` [s] is how late.
 
     The times are from ``t[a]``; the first sample is the voltage the valve holds at
     ``t[a]`` (the last one logged ``delay`` or more before it; ``u[0]`` before the

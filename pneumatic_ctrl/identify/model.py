@@ -516,7 +516,9 @@ def identify_model(path, bench, free, *, dt: float = 1e-4, segment=DEFAULT_SEGME
                 (c,) = free_parameters(bench, [name])
                 if taken & set(c.paths):
                     continue
-                base = bench_with(bench, (c,), (1.0 + _CANDIDATE_STEP,))
+                # the provenance kept: a c_stop derived from the mass still follows it
+                base = dataclasses.replace(bench_with(bench, (c,), (1.0 + _CANDIDATE_STEP,)),
+                                           provenance=bench.provenance)
             except ValueError:
                 continue                     # not a field of this bench, or 0 on it
             label = c.paths[0].split(".")[1]
@@ -533,8 +535,9 @@ def identify_model(path, bench, free, *, dt: float = 1e-4, segment=DEFAULT_SEGME
             high = [p.name for p, f in zip(free, x) if f >= _FACTOR_BOUNDS[1] * 0.9999]
             for group, bound in ((low, _FACTOR_BOUNDS[0]), (high, _FACTOR_BOUNDS[1])):
                 if group:
-                    said.append(f"{', '.join(group)} ran to {bound:g} times {'its' if len(group) == 1 else 'their'} "
-                                "starting value.")
+                    whose = "its" if len(group) == 1 else "their"
+                    said.append(f"{', '.join(group)} ran to {bound:g} times {whose} starting "
+                                "value.")
             lim = np.array([_NUISANCE[s][1] for _, s in nuisance])
             stuck = int(np.count_nonzero(np.abs(x[k:]) >= 0.9999 * lim)) if m else 0
             if stuck:
@@ -548,8 +551,8 @@ def identify_model(path, bench, free, *, dt: float = 1e-4, segment=DEFAULT_SEGME
                 if diag.suspect:
                     said.append(advice(diag.named, [p.name for p in free], diag.candidates[:1]))
                     return FitError(" ".join(said))
-        said.append("Try: identify friction (and valve) first, free friction, or check the "
-                    "starting bench and the names freed.")
+        said.append("Try: identify friction first (and the valve), free friction, or check "
+                    "the starting bench and the names freed.")
         return FitError(" ".join(said))
 
     start = time.perf_counter()
