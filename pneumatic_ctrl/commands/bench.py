@@ -11,7 +11,7 @@ from pneumatic_ctrl.commands.outputs import print_json, progress_stream
 from pneumatic_ctrl.commands.scenario_args import bench_from_args
 from pneumatic_ctrl.commands.usage import UsageError
 
-__all__ = ["SUMMARY", "add_parser", "run", "DEFAULT_REPEAT", "IDENTIFY_REPEAT"]
+__all__ = ["SUMMARY", "add_parser", "run", "DEFAULT_REPEAT", "IDENTIFY_REPEAT", "EXPORT_REPEAT"]
 
 #: The line ``pneumatic-ctrl --help`` lists (also in :data:`pneumatic_ctrl.cli.COMMANDS`).
 SUMMARY = "time the fast and the iosys engine side by side"
@@ -20,6 +20,9 @@ SUMMARY = "time the fast and the iosys engine side by side"
 DEFAULT_REPEAT = 5
 #: Fits without --repeat for --identify (each fit takes seconds, not milliseconds).
 IDENTIFY_REPEAT = 3
+#: Timing passes without --repeat for --export (each pass takes a fraction of a
+#: millisecond: more passes cost nothing and steady the median).
+EXPORT_REPEAT = 7
 
 
 def add_parser(sub):
@@ -56,6 +59,17 @@ def add_parser(sub):
                        help="instead, time 1000 Monte Carlo runs of the paper's 10 s FL-DF "
                             "on 2 Dask workers against 1000 single runs / 2, and check the "
                             "goal (at most 1.25x); the dask extra")
+    which.add_argument("--export", action="store_true",
+                       help="instead, the exported controller's step (--controller, "
+                            "--estimator) in double and single precision: ns per step "
+                            "here, the operations its C writes, its Cortex-M4F code size "
+                            "and, with unicorn, M4F instructions per step; the goal for "
+                            "FL-DF + Levant in single precision: under "
+                            "17,000 instructions (the embedded extra)")
+    p.add_argument("--controller", default=None, metavar="NAME",
+                   help="with --export: the controller (default fl-df)")
+    p.add_argument("--estimator", default=None, metavar="NAME",
+                   help="with --export: the estimator (default levant)")
     add_config(p)
     add_format(p)
     add_quiet(p)
@@ -75,12 +89,18 @@ def run(args) -> int:
         0.
     """
     if args.repeat is None:
-        args.repeat = IDENTIFY_REPEAT if args.identify else DEFAULT_REPEAT
+        args.repeat = IDENTIFY_REPEAT if args.identify else EXPORT_REPEAT if args.export \
+            else DEFAULT_REPEAT
     if args.repeat < 1:
         raise UsageError(f"--repeat {args.repeat}: must be at least 1")
     if not args.t_final > 0:
         raise UsageError(f"--t-final {args.t_final}: must be positive")
-    if args.startup:
+    if not args.export and (args.controller or args.estimator):
+        raise UsageError(f"--{'controller' if args.controller else 'estimator'} "
+                         f"{args.controller or args.estimator}: only with --export")
+    if args.export:
+        _export(args)
+    elif args.startup:
         _startup(args)
     elif args.montecarlo:
         _montecarlo(args)
@@ -184,3 +204,52 @@ def _engines(args):
     print(f"  ratio iosys / fast  {report['ratio']:.0f}")
     print(f"  RMS error: fast {report['fast_rms_mm']:.4f} mm, "
           f"iosys {report['iosys_rms_mm']:.4f} mm")
+
+
+def _export(args):
+    from pneumatic_ctrl.commands.declared_names import controller_names, estimator_names
+    from pneumatic_ctrl.export.files import CompilerMissing
+    from pneumatic_ctrl.studies.benchmark import run_export_benchmark
+    controller, estimator = args.controller or "fl-df", args.estimator or "levant"
+    if controller not in controller_names():
+        raise UsageError(f"--controller {controller}: not a registered controller (one of "
+                         f"{', '.join(controller_names())})")
+    if estimator not in estimator_names():
+        raise UsageError(f"--estimator {estimator}: not a registered estimator (one of "
+                         f"{', '.join(estimator_names())})")
+    try:
+        report = run_export_benchmark(controller=controller, estimator=estimator,
+                                      repeat=args.repeat, progress=progress_stream(args),
+                                      bench=bench_from_args(args))
+    except CompilerMissing as exc:
+        raise UsageError(f"--export: {exc}") from None
+    except ValueError as exc:
+        raise UsageError(f"--export: {exc}") from None
+    if args.format == "json":
+        print_json(report)
+        return
+    print(f"exported {controller} with {estimator} at TS = {report['sample_time']:g} s: one "
+          f"step ({report['repeat']} timing passes over 1000 input rows here)")
+    print(f"  {'':22}{'double':>16}{'single':>16}")
+    rows = [("ns per step here", lambda c: f"{c['ns_per_step']:.0f}"),
+            ("operations in the C", lambda c: str(c["operations"]["total"])),
+            ("  + - * /", lambda c: "/".join(str(c["operations"][k]) for k in "+-*/")),
+            ("  math calls", lambda c: str(sum(c["operations"]["calls"].values()))),
+            ("M4F code [bytes]", lambda c: str(c["m4_size_bytes"]["text"])
+             if c["m4_size_bytes"] else "-"),
+            ("M4F constants [bytes]", lambda c: str(c["m4_size_bytes"]["rodata"])
+             if c["m4_size_bytes"] else "-"),
+            ("M4F instr. median", lambda c: f"{c['m4_instructions']['median']:.0f}"
+             if c["m4_instructions"] else "-"),
+            ("M4F instr. max", lambda c: str(c["m4_instructions"]["max"])
+             if c["m4_instructions"] else "-")]
+    for label, cell in rows:
+        print(f"  {label:22}" + "".join(f"{cell(report['precisions'][p]):>16}"
+                                        for p in ("double", "single")))
+    for p, c in report["precisions"].items():
+        for key in ("m4_size_missing", "m4_instructions_missing"):
+            if key in c:
+                print(f"  ({p}: {c[key]})")
+    if report["goal_instructions"] is not None and report["met"] is not None:
+        print(f"  goal: single precision under {report['goal_instructions']:,} M4F "
+              f"instructions per step: {'met' if report['met'] else 'NOT met'}")

@@ -26,6 +26,7 @@ SUMMARY = "the controller as C for a target, the plant as an FMU"
 
 #: The export functions' argument names, as their flags.
 _EXPORT_FLAGS = (("sample_time = ", "--sample-time "), ("dt = ", "--dt "), ("name = ", "--name "),
+                 ("precision = ", "--precision "),
                  ("y0 = ", "--y0 "), ("the --controller-config file", "the --config file"))
 
 
@@ -66,6 +67,10 @@ def add_parser(sub):
     q.add_argument("--name", metavar="NAME",
                    help="file and symbol prefix, a C identifier (default "
                         "<controller>_<estimator>)")
+    q.add_argument("--precision", choices=("double", "single"), default="double",
+                   help="the C's arithmetic: double (default; the simulations' numbers to the "
+                        "bit) or single (float throughout, for an FPU without double: the "
+                        "equations' tolerances set for float; docs: deploy)")
     q.add_argument("--pva-gains", choices=("rule", "paper"), default="rule",
                    help="PVA gains by the paper's rule (default) or as printed")
     add_estimator_setting(q)
@@ -136,12 +141,14 @@ def _controller(args):
         export = export_controller(bench, args.controller, args.estimator, args.sample_time,
                                    spec=spec, gain_set=args.pva_gains if args.controller == "pva"
                                    else "rule", estimator_settings=settings, dt=args.dt,
-                                   y0=args.y0, name=args.name, command=_command_line())
+                                   y0=args.y0, name=args.name, precision=args.precision,
+                                   command=_command_line())
         written = export.write(args.out, force=args.force)
     except (ValueError, TypeError) as exc:
         raise UsageError(export_message(exc)) from None
     info = {"name": export.name, "controller": args.controller, "estimator": args.estimator,
-            "sample_time": export.sample_time, "substeps": export.substeps,
+            "precision": export.precision, "sample_time": export.sample_time,
+            "substeps": export.substeps,
             "files": [str(p) for p in written],
             "constants": {k.name: {"value": k.value, "unit": k.unit, "provenance": k.provenance}
                           for k in export.constants}}
@@ -149,7 +156,8 @@ def _controller(args):
         print_json(info)
         return
     print(f"{export.name}: {args.controller} with {args.estimator} at TS = "
-          f"{export.sample_time:g} s ({export.substeps} substeps), "
+          f"{export.sample_time:g} s ({export.substeps} substeps, {export.precision} "
+          "precision), "
           f"{len(export.constants)} values baked in")
     for p in written:
         print(f"  wrote {p}")

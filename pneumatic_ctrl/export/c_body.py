@@ -18,7 +18,7 @@ import types as pytypes
 
 from pneumatic_ctrl.export.c_values import (BINOPS, CMPOPS, C_RESERVED, INTRINSICS, MATH_BOOL,
                                             MATH_FUNCTIONS, NotTranslatable, PYOPS, Retry,
-                                            TEMP_NAME, Val, all_numbers, array, as_scalar,
+                                            TEMP_NAME, Val, all_numbers, array, as_scalar, bare,
                                             c_literal, const, flat_any, flat_scalars, is_stable,
                                             rebuild_shape, scalar, shape_ctype, shape_leaves,
                                             unify_shapes, val_shape)
@@ -196,9 +196,12 @@ class FunctionBody:
 
     def stmt(self, s):
         if isinstance(s, ast.Assign):
-            if len(s.targets) != 1:
-                self.fail(s, "chained assignment")
-            self.assign(s.targets[0], self.expr(s.value))
+            val = self.expr(s.value)
+            if len(s.targets) > 1:
+                # a = b = value: the value once, then the targets from left to right
+                val = self.materialize(val)
+            for target in s.targets:
+                self.assign(target, val)
         elif isinstance(s, ast.AugAssign):
             op = BINOPS.get(type(s.op))
             if op is None:
@@ -347,7 +350,7 @@ class FunctionBody:
         if cond.kind == "const":
             self.block(s.body if cond.value else s.orelse)
             return
-        self.emit(f"if ({self.truth(cond, s)}) {{")
+        self.emit(f"if ({bare(self.truth(cond, s))}) {{")
         self.indent += 1
         self.block(s.body)
         self.indent -= 1
@@ -617,7 +620,7 @@ class FunctionBody:
         if not la and not lb:
             return scalar(shape, f"({c} ? {a.expr} : {b.expr})")
         t = self.tmp(shape_ctype(shape))
-        self.emit(f"if ({c}) {{")
+        self.emit(f"if ({bare(c)}) {{")
         self.out += ["    " + x for x in la]
         self.emit(f"    {t} = {a.expr};")
         self.emit("} else {")

@@ -18,7 +18,7 @@ from types import MappingProxyType
 import numba
 import numpy as np
 
-__all__ = ["BENCH", "BINOPS", "CMPOPS", "C_RESERVED", "INTRINSICS", "MATH_BOOL", "MATH_FUNCTIONS", "NotTranslatable", "PYOPS", "Retry", "STABLE_EXPR", "TEMP_NAME", "Val", "all_numbers", "array", "as_scalar", "c_literal", "const", "const_kind", "flat_any", "flat_scalars", "is_stable", "rebuild_shape", "scalar", "shape_ctype", "shape_leaves", "unavailable", "unify_shapes", "val_shape"]
+__all__ = ["BENCH", "BINOPS", "CMPOPS", "C_RESERVED", "INTRINSICS", "MATH_BOOL", "MATH_FUNCTIONS", "NotTranslatable", "PYOPS", "Retry", "bare", "STABLE_EXPR", "TEMP_NAME", "Val", "all_numbers", "array", "as_scalar", "c_literal", "const", "const_kind", "flat_any", "flat_scalars", "is_stable", "rebuild_shape", "scalar", "shape_ctype", "shape_leaves", "unavailable", "unify_shapes", "val_shape"]
 
 
 class NotTranslatable(ValueError):
@@ -215,6 +215,21 @@ STABLE_EXPR = re.compile(r"^(tmp\d+(\.r[\d_]+)?|[0-9][0-9.e+-]*)$")
 def is_stable(expr: str) -> bool:
     """A temporary (never stored to again) or a literal: safe to read later."""
     return bool(STABLE_EXPR.match(expr))
+
+
+def bare(expr: str) -> str:
+    """``expr`` without its outer parentheses when one pair encloses it all: a condition
+    written ``if ((a == b))`` is what clang's -Wparentheses-equality takes for a mistyped
+    assignment."""
+    if not (expr.startswith("(") and expr.endswith(")")):
+        return expr
+    depth = 0
+    for i, ch in enumerate(expr):
+        depth += ch == "("
+        depth -= ch == ")"
+        if depth == 0 and i < len(expr) - 1:
+            return expr
+    return expr[1:-1]
 
 
 def all_numbers(t) -> bool:

@@ -19,7 +19,10 @@ __all__ = ["CController", "PythonController", "closed_loop_with", "LoopRecord"]
 
 
 class CController:
-    """A compiled export, loaded: ``init()``, ``step(y, p1, p2, yd, vd, ad, jd) -> u``."""
+    """A compiled export, loaded: ``init()``, ``step(y, p1, p2, yd, vd, ad, jd) -> u``.
+
+    A single-precision export takes its inputs rounded to float and returns a float
+    (as a Python float)."""
 
     def __init__(self, library, export):
         from pneumatic_ctrl.control.controllers import get_controller
@@ -29,12 +32,15 @@ class CController:
         nc = max(len(get_controller(ctrl_name).states), 1)
         ne = max(len(get_estimator(est_name).states), 1)
         no = max(len(get_controller(ctrl_name).outputs), 1)
+        # the export's precision: double, or float for --precision single
+        real = ctypes.c_float if getattr(export, "precision", "double") == "single" \
+            else ctypes.c_double
 
         class State(ctypes.Structure):
-            _fields_ = [("xc", ctypes.c_double * nc), ("xe", ctypes.c_double * ne),
-                        ("u", ctypes.c_double), ("saturated", ctypes.c_int),
-                        ("y_hat", ctypes.c_double), ("v_hat", ctypes.c_double),
-                        ("a_hat", ctypes.c_double), ("outputs", ctypes.c_double * no)]
+            _fields_ = [("xc", real * nc), ("xe", real * ne),
+                        ("u", real), ("saturated", ctypes.c_int),
+                        ("y_hat", real), ("v_hat", real),
+                        ("a_hat", real), ("outputs", real * no)]
 
         self.lib = ctypes.CDLL(str(library))
         self.state = State()
@@ -42,8 +48,8 @@ class CController:
         self._init.argtypes = [ctypes.POINTER(State)]
         self._init.restype = None
         self._step = getattr(self.lib, f"{name}_step")
-        self._step.argtypes = [ctypes.POINTER(State)] + [ctypes.c_double] * 7
-        self._step.restype = ctypes.c_double
+        self._step.argtypes = [ctypes.POINTER(State)] + [real] * 7
+        self._step.restype = real
         self._ref = ctypes.byref(self.state)
         self.init()
 
@@ -86,9 +92,13 @@ class PythonController:
         from pneumatic_ctrl.control.sampled_controller import controller_sample
         # the true signals are not read by an exportable estimator: NaN would show if they were
         nan = float("nan")
-        u, self.saturated, _, _, _ = controller_sample(
+        out = controller_sample(
             self.key, self.xc, self.xe, self.est_code, self.est_prm, self.ns, self.h,
             nan, nan, nan, nan, nan, nan, y, p1, p2, yd, vd, ad, jd, 0.0, self.gains, self.c)
+        # (u, saturated, estimates, outputs, states[, status]): the status where the
+        # sampled controller reports one
+        u, self.saturated = out[0], out[1]
+        self.status = out[5] if len(out) > 5 else 0
         return u
 
 

@@ -20,6 +20,7 @@ import numpy as np
 from pneumatic_ctrl import __version__
 from pneumatic_ctrl.export.constants import BakedBench, Constant, constant_lines
 from pneumatic_ctrl.export.files import C_FLAGS, write_files
+from pneumatic_ctrl.export.precision import get_precision
 from pneumatic_ctrl.export.translate import BENCH, NotTranslatable, Translator, array, const, scalar, unavailable
 
 __all__ = ["ControllerExport", "export_controller", "exportable_estimators",
@@ -69,6 +70,7 @@ class ControllerExport:
     sample_time: float
     substeps: int
     design: dict
+    precision: str = "double"
 
     def write(self, out_dir, force: bool = False) -> list:
         """Write the files into ``out_dir`` (created); refuse a non-empty one unless ``force``."""
@@ -83,7 +85,7 @@ def _c_name(text: str) -> str:
 def export_controller(bench, controller: str, estimator: str, sample_time: float, *,
                       spec=None, gain_set: str = "rule", gains=None, estimator_settings=None,
                       dt: float = 1e-4, v_max: float = 1.35, y0: float | None = None,
-                      name: str | None = None,
+                      name: str | None = None, precision: str = "double",
                       command: str = "") -> ControllerExport:
     """Generate the C of ``controller`` with ``estimator`` at ``sample_time`` for ``bench``.
 
@@ -112,6 +114,10 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
         Position [m] where ``init`` puts the estimator at rest (default mid-stroke).
     name : str, optional
         File and symbol prefix (default ``<controller>_<estimator>``).
+    precision : str
+        ``"double"`` (the simulations' arithmetic, bit for bit) or ``"single"``
+        (``float`` throughout, the equations' tolerances for float:
+        :mod:`~pneumatic_ctrl.export.precision`).
     command : str
         The command line that made it, written into the files.
 
@@ -131,6 +137,7 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
 
     ctrl = get_controller(controller)
     est = check_estimator(estimator)
+    prec = get_precision(precision)
     try:
         op = operating_point(bench, y0)
     except ValueError as exc:
@@ -169,7 +176,7 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
         raise ValueError(f"name = {name!r}: must be a C identifier (letters, digits, _)")
     name = name or _c_name(f"{controller}_{estimator}")
     baked = BakedBench(bench)
-    tr = Translator(baked, resolve, prefix="pc")
+    tr = Translator(baked, resolve, prefix="pc", precision=prec)
     no = unavailable(_NOT_ON_TARGET)
     args = [const(controller), array("xc", True), array("xe", True), const(est.code),
             array("est_prm", False, len(est_prm)), const(ns), scalar("double", "h"), no, no, no, no, no, no,
@@ -197,13 +204,17 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
                       "declared by the controller"),
              Constant("XE0", xe0 or (0.0,), "", "initial estimator states",
                       f"derived: the estimator at rest at y0 = {y0!r} m")]
-    files = _files(name, ctrl, est, tr, top, baked.constants(), extra, sample_time, ns,
-                   command, op)
+    try:
+        files = _files(name, ctrl, est, tr, top, baked.constants(), extra, sample_time, ns,
+                       command, op)
+    except ValueError as exc:
+        raise ValueError(f"controller = {controller!r} with estimator = {estimator!r}: cannot "
+                         f"be exported: {exc}") from None
     design = dict(bench=bench, est_code=est.code, est_prm=tuple(float(p) for p in est_prm),
                   gains=tuple(gains), dt=float(dt), xc0=xc0, xe0=xe0, y0=y0)
     return ControllerExport(name, controller, estimator, files,
                             tuple(baked.constants()) + tuple(extra), float(sample_time), ns,
-                            design)
+                            design, prec.name)
 
 
 #: The largest ``|p| TS`` a sampled realisation of a design is accepted for: 0.5 rad, a
@@ -291,13 +302,17 @@ double {name}_step({name}_state *s, {inputs});
 #endif
 """
     body = tr.source()
+    render = tr.precision.render
+    header = render(header)
+    # the template rendered whole (its comments span lines), the equations rendered already
     source = "\n".join([
         f"/* {name}.c: the {ctrl.label} controller with the {est.label} estimator at TS = "
         f"{ts!r} s.",
         f" * {generated}",
         " * Do not edit: every function below is translated from the Python function named",
         " * above it (pneumatic-ctrl's equations, the ones its simulations run).",
-        " * Compile as C99 with -ffp-contract=off (no fused multiply-add), no -ffast-math. */",
+        " * Compile as C99 with -ffp-contract=off (no fused multiply-add), no -ffast-math.",
+        f" * Precision: {tr.precision.name} ({tr.precision.ctype}). */",
         "#include <math.h>",
         f'#include "{name}.h"',
         "",
@@ -306,7 +321,7 @@ double {name}_step({name}_state *s, {inputs});
         *constant_lines(extra),
         "",
         "/* ---- the equations ---- */",
-        body,
+        "@BODY@",
         "/* ---- the calling convention (README) ---- */",
         f"void {name}_init({name}_state *s) {{",
         "    int i;",
@@ -332,12 +347,14 @@ double {name}_step({name}_state *s, {inputs});
         "    return r.r0;",
         "}",
         ""])
+    source = render(source).replace("@BODY@", body)
     return {f"{name}.h": header, f"{name}.c": source,
-            "README": _readme(name, ctrl, est, ts, ns, generated, bench_constants + extra),
-            "example_main.c": _example(name)}
+            "README": _readme(name, ctrl, est, ts, ns, generated, bench_constants + extra,
+                              tr.precision),
+            "example_main.c": _example(name, tr.precision)}
 
 
-def _readme(name, ctrl, est, ts, ns, generated, constants) -> str:
+def _readme(name, ctrl, est, ts, ns, generated, constants, precision) -> str:
     rows = "\n".join(f"  {k.name:<18} [{k.unit}] {k.doc}; {k.provenance}" for k in constants)
     inputs = "\n".join(f"  {n:<4} [{u}] {d}" for n, u, d in STEP_INPUTS)
     return f"""{name}: the {ctrl.label} controller ({ctrl.description}) with the {est.label}
@@ -384,8 +401,9 @@ Baked values ([unit] meaning; provenance)
 """
 
 
-def _example(name) -> str:
+def _example(name, precision) -> str:
     upper = name.upper()
+    real, lit = precision.ctype, precision.literal
     return f"""/* example_main.c: calls {name}_step at every sample for 0.1 s, with the piston read at
  * rest where init put it and the reference 1 mm away, and prints the voltages. */
 #include <stdio.h>
@@ -396,11 +414,13 @@ int main(void) {{
     int k;
     {name}_init(&s);
     for (k = 0; k < 10; k++) {{
-        double t = k * {upper}_SAMPLE_TIME;
+        {real} t = ({real})k * {upper}_SAMPLE_TIME;
         /* the readings would come from the rig: here the rest state init assumes */
-        double y = {upper}_Y0, p1 = {upper}_P1_0, p2 = {upper}_P2_0;
-        double u = {name}_step(&s, y, p1, p2, y + 0.001, 0.0, 0.0, 0.0);
-        printf("t = %.4f s  u = %+.6f V%s\\n", t, u, s.saturated ? "  (saturated)" : "");
+        {real} y = {upper}_Y0, p1 = {upper}_P1_0, p2 = {upper}_P2_0;
+        {real} u = {name}_step(&s, y, p1, p2, y + {lit(0.001)}, {lit(0.0)}, {lit(0.0)}, {lit(0.0)});
+        /* printf takes doubles: said explicitly for a single-precision export */
+        printf("t = %.4f s  u = %+.6f V%s\\n", (double)t, (double)u,
+               s.saturated ? "  (saturated)" : "");
     }}
     return 0;
 }}

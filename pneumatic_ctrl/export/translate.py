@@ -24,6 +24,7 @@ import types as pytypes
 from dataclasses import dataclass, field
 
 from pneumatic_ctrl.export.c_body import FunctionBody
+from pneumatic_ctrl.export.precision import DOUBLE
 from pneumatic_ctrl.export.c_values import (BENCH, INTRINSICS, MATH_FUNCTIONS, NotTranslatable,
                                             Retry, Val, array, c_literal, const, scalar,
                                             shape_ctype, shape_leaves, unavailable, val_shape)
@@ -59,11 +60,17 @@ class Translator:
         valve law); None for an ordinary function.
     prefix : str
         Prefix of the C names.
+    precision : Precision
+        What :meth:`source` writes: :data:`~pneumatic_ctrl.export.precision.DOUBLE`
+        (the Python's arithmetic, bit for bit) or
+        :data:`~pneumatic_ctrl.export.precision.SINGLE` (float, the equations'
+        tolerances for float).
     """
 
     bench_field: object
     resolve: object = None
     prefix: str = "pc"
+    precision: object = DOUBLE
     functions: dict = field(default_factory=dict)      # key -> CFunction
     _order: list = field(default_factory=list)
     _names: set = field(default_factory=set)
@@ -137,30 +144,39 @@ class Translator:
         return shape_ctype(fn.shape)
 
     def source(self) -> str:
-        """Structs, prototypes and definitions of every function translated, callees first."""
+        """Structs, prototypes and definitions of every function translated, callees first,
+        in :attr:`precision`.
+
+        Raises
+        ------
+        ValueError
+            When the precision cannot hold a literal of the equations (see
+            :meth:`~pneumatic_ctrl.export.precision.Precision.render`).
+        """
+        render = self.precision.render
         text = "\n".join(line for fn in self._order for line in fn.body)
         out = []
         if "pc_min(" in text:
             out += ["/* the smaller of a and b as Python's min() chooses (b only if b < a) */",
-                    "static double pc_min(double a, double b) { return b < a ? b : a; }"]
+                    render("static double pc_min(double a, double b) { return b < a ? b : a; }")]
         if "pc_max(" in text:
             out += ["/* the larger of a and b as Python's max() chooses (b only if b > a) */",
-                    "static double pc_max(double a, double b) { return b > a ? b : a; }"]
+                    render("static double pc_max(double a, double b) { return b > a ? b : a; }")]
         for fn in self._order:
             if isinstance(fn.shape, tuple) and fn.shape[0] == "tuple":
                 fields = shape_leaves(fn.shape)
                 out.append("typedef struct {")
-                out += [f"    {t}{'' if t.endswith('*') else ' '}{n};" for n, t in fields] \
-                    or ["    int unused;"]
+                out += [render(f"    {t}{'' if t.endswith('*') else ' '}{n};")
+                        for n, t in fields] or ["    int unused;"]
                 out.append(f"}} {self.struct_name(fn)};")
         out.append("")
         for fn in self._order:
-            out.append(self._signature(fn) + ";")
+            out.append(render(self._signature(fn) + ";"))
         out.append("")
         for fn in self._order:
-            out.append(f"/* {fn.origin}: {fn.doc} */")
-            out.append(self._signature(fn) + " {")
-            out += fn.body
+            out.append(f"/* {fn.origin}: {fn.doc.replace('*/', '* /')} */")
+            out.append(render(self._signature(fn) + " {"))
+            out += [render(line, fn.origin, equation=True) for line in fn.body]
             out.append("}")
             out.append("")
         return "\n".join(out)

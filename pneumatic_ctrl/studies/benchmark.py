@@ -10,7 +10,8 @@ from pneumatic_ctrl.engines.simulate import simulate
 
 __all__ = ["run_benchmark", "run_startup", "run_sampled_benchmark", "SAMPLED_GOAL",
            "run_identify_benchmark", "IDENTIFY_GOAL_S", "IDENTIFY_START",
-           "run_montecarlo_benchmark", "MONTECARLO_GOAL"]
+           "run_montecarlo_benchmark", "MONTECARLO_GOAL", "run_export_benchmark",
+           "EXPORT_GOAL_INSTRUCTIONS"]
 
 
 def run_benchmark(*, t_final: float = 10.0, repeat: int = 5, progress=None,
@@ -254,3 +255,40 @@ def run_startup(*, repeat: int = 5, progress=None) -> dict:
     return {"repeat": repeat, "median_s": med, "simulate_sim_wall_s": sim_s,
             "ratios": ratios, "goals": goals,
             "met": {k: ratios[k] <= goals[k] for k in goals}}
+
+
+#: Most instructions one single-precision FL-DF + Levant step may take on a Cortex-M4F
+#: (the goal of issue 23: a step that fits a 1 ms sample on such a target with room left).
+EXPORT_GOAL_INSTRUCTIONS = 17_000
+
+
+def run_export_benchmark(*, controller: str = "fl-df", estimator: str = "levant",
+                         sample_time: float = 1e-3, repeat: int = 7, progress=None,
+                         bench=None) -> dict:
+    """The exported controller's step in double and in single precision: what it costs.
+
+    For each precision, :func:`~pneumatic_ctrl.export.cost.step_cost`: nanoseconds per
+    step here (median of ``repeat`` passes over 1000 input rows), the operations the
+    C writes, the Cortex-M4F object's size and, with unicorn, the M4F instructions per
+    step (100 rows emulated); the goal (:data:`EXPORT_GOAL_INSTRUCTIONS`) is checked on
+    the single-precision median for FL-DF with Levant. ``bench`` defaults to the paper's.
+    """
+    from pneumatic_ctrl.export.controller import export_controller
+    from pneumatic_ctrl.export.cost import step_cost
+    bench = paper_bench() if bench is None else bench
+    out = {"controller": controller, "estimator": estimator, "sample_time": sample_time,
+           "repeat": repeat, "precisions": {}}
+    for precision in ("double", "single"):
+        export = export_controller(bench, controller, estimator, sample_time,
+                                   precision=precision)
+        cost = step_cost(export, passes=repeat)
+        out["precisions"][precision] = cost
+        if progress is not None:
+            print(f"[{precision}] {cost['ns_per_step']:.0f} ns per step here", file=progress,
+                  flush=True)
+    single = out["precisions"]["single"]["m4_instructions"]
+    applies = (controller, estimator) == ("fl-df", "levant")
+    out["goal_instructions"] = EXPORT_GOAL_INSTRUCTIONS if applies else None
+    out["met"] = (single["median"] <= EXPORT_GOAL_INSTRUCTIONS
+                  if applies and single is not None else None)
+    return out
