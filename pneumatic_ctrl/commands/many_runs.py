@@ -3,11 +3,13 @@
 Both run a spec's scenario many times (:mod:`pneumatic_ctrl.studies.montecarlo`),
 serially or on Dask workers, into an output folder: :func:`add_run_options`
 adds their common options, :func:`load_study_spec` checks them and reads the
-spec, :func:`run_in_out` runs the study, :func:`print_summary` reports it.
+spec, :func:`run_in_out` runs the study, :func:`print_summary` reports it;
+:func:`run_study` does both, and reports a study a signal stopped.
 """
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from pneumatic_ctrl.commands.options import add_force, add_format, add_quiet
@@ -15,14 +17,14 @@ from pneumatic_ctrl.commands.outputs import check_out_dir, print_json
 from pneumatic_ctrl.commands.usage import UsageError
 from pneumatic_ctrl.plant.bench_io import BenchFileError
 
-__all__ = ["add_run_options", "load_study_spec", "run_in_out", "print_summary"]
+__all__ = ["add_run_options", "load_study_spec", "run_in_out", "run_study", "print_summary"]
 
 
 def add_run_options(p):
     """Add the options both commands take: the spec, the workers, ``--out``, ``--format``.
 
     ``--spec``, ``--workers``, ``--scheduler``, ``--batch``, ``--out``,
-    ``--format`` and ``--quiet``, in this order.
+    ``--force``, ``--resume``, ``--format`` and ``--quiet``, in this order.
 
     Parameters
     ----------
@@ -41,7 +43,12 @@ def add_run_options(p):
                    help="runs per task (default: 4 tasks per worker at least, at most 25 "
                         "runs each)")
     p.add_argument("--out", required=True, metavar="DIR", help="folder for the results")
-    add_force(p, "the files in --out")
+    add_force(p, "the files in --out (without --resume: start over)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the study an interruption stopped: keep the runs in "
+                        "--out/runs.csv (checked to be this study's: same spec, seed, "
+                        "--runs or --grid) and run only the missing ones; the runs.csv is "
+                        "then the one an uninterrupted study writes")
     add_format(p)
     add_quiet(p)
 
@@ -81,6 +88,9 @@ def load_study_spec(args):
 def run_in_out(args, call):
     """Create ``--out`` and run ``call``; on a usage error, remove a ``--out`` it made empty.
 
+    With ``--resume`` and a runs.csv in ``--out``, the folder is not refused
+    for holding files: the study continues from them.
+
     Parameters
     ----------
     args : argparse.Namespace
@@ -92,16 +102,52 @@ def run_in_out(args, call):
     -------
     dict
         What ``call`` returns.
+
+    Raises
+    ------
+    pneumatic_ctrl.studies.montecarlo.survival.StudyInterrupted
+        A signal stopped the study (:func:`run_study` reports it).
     """
     out = Path(args.out)
     existed = out.exists()
-    check_out_dir("--out", args.out, args.force)
+    resuming = args.resume and (out / "runs.csv").is_file()
+    check_out_dir("--out", args.out, args.force or resuming)
     try:
         return _run(args, call)
     except UsageError:
         if not existed and out.is_dir() and not any(out.iterdir()):
             out.rmdir()
         raise
+
+
+def run_study(args, call, what) -> int:
+    """Run the study (:func:`run_in_out`), print its summary; report a signal that stops it.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    call : callable
+        Runs the study, without arguments; returns its summary.
+    what : str
+        The study's name in the summary's first line.
+
+    Returns
+    -------
+    int
+        0; or, stopped by a signal, 128 + its number (130 SIGINT, 143 SIGTERM,
+        129 SIGHUP), after one line on stderr: the runs saved and how to go on.
+    """
+    from pneumatic_ctrl.studies.montecarlo.survival import StudyInterrupted, exit_status
+    try:
+        summary = run_in_out(args, call)
+    except StudyInterrupted as exc:
+        hint = ("; continue with --resume" if exc.saved < exc.runs else
+                "; --resume writes the summary and figures")
+        print(f"pneumatic-ctrl: {exc}{hint}", file=sys.stderr)
+        return exit_status(exc.signum)
+    print_summary(summary, args, what)
+    return 0
 
 
 def _run(args, call):
@@ -113,8 +159,11 @@ def _run(args, call):
             raise UsageError(f"--workers {args.workers}: more than one worker needs Dask: "
                              "pip install 'pneumatic-ctrl[dask]' (or '.[dask]' in a checkout), "
                              "or run with --workers 1") from None
+    from pneumatic_ctrl.studies.montecarlo.survival import ResumeMismatch
     try:
         return call()
+    except ResumeMismatch as exc:
+        raise UsageError(f"--resume: {exc}") from None
     except (DaskMissing, SchedulerUnreachable) as exc:
         flag = f"--scheduler {args.scheduler}" if args.scheduler else f"--workers {args.workers}"
         raise UsageError(f"{flag}: {exc}") from None

@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-from pneumatic_ctrl.commands.many_runs import (add_run_options, load_study_spec, print_summary,
-                                               run_in_out)
+from pneumatic_ctrl.commands.many_runs import add_run_options, load_study_spec, run_study
 from pneumatic_ctrl.commands.outputs import progress_stream
 from pneumatic_ctrl.commands.usage import UsageError
 
@@ -26,8 +25,10 @@ def add_parser(sub):
         description="Run the spec's scenario --runs times, each on a plant whose "
                     "values are drawn from the spec's distributions (the controller "
                     "keeps the nominal bench unless the spec draws its values too). "
-                    "Write runs.csv (a row per run, streamed in run order), "
-                    "summary.json, histogram.png and worst_run.png into --out.")
+                    "Write runs.csv (a row per run, in run order, each batch on disk as it "
+                    "finishes), summary.json, histogram.png and worst_run.png into --out. "
+                    "SIGINT, SIGTERM or SIGHUP stop it between batches, the runs so far "
+                    "kept (exit 130, 143, 129); --resume continues it.")
     p.add_argument("--runs", type=int, required=True, metavar="N", help="number of runs")
     p.add_argument("--seed", type=int, default=0, metavar="S",
                    help="seed: run i draws from its own stream of it, so the same "
@@ -47,7 +48,7 @@ def run(args) -> int:
     Returns
     -------
     int
-        0.
+        0; 128 + the signal's number if one stopped the study (its runs so far kept).
     """
     from pneumatic_ctrl.studies.montecarlo import run_montecarlo
     if args.runs < 1:
@@ -55,8 +56,7 @@ def run(args) -> int:
     if args.seed < 0:
         raise UsageError(f"--seed {args.seed}: must be >= 0")
     spec = load_study_spec(args)
-    summary = run_in_out(args, lambda: run_montecarlo(
+    return run_study(args, lambda: run_montecarlo(
         spec, args.runs, args.out, seed=args.seed, workers=args.workers,
-        scheduler=args.scheduler, batch=args.batch, progress=progress_stream(args)))
-    print_summary(summary, args, "Monte Carlo")
-    return 0
+        scheduler=args.scheduler, batch=args.batch, progress=progress_stream(args),
+        resume=args.resume), "Monte Carlo")

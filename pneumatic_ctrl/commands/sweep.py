@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-from pneumatic_ctrl.commands.many_runs import (add_run_options, load_study_spec, print_summary,
-                                               run_in_out)
+from pneumatic_ctrl.commands.many_runs import add_run_options, load_study_spec, run_study
 from pneumatic_ctrl.commands.outputs import progress_stream
 from pneumatic_ctrl.commands.usage import UsageError
 
@@ -24,9 +23,12 @@ def add_parser(sub):
     p = sub.add_parser(
         "sweep", help=SUMMARY,
         description="Run the spec's scenario at every point of a grid of one or two "
-                    "bench values (the spec's distributions are not drawn). Write "
-                    "runs.csv, summary.json, heatmap.png (a curve for one axis) and "
-                    "worst_run.png into --out.")
+                    "bench values (the spec's distributions are not drawn); a point the "
+                    "bench refuses is refused before any run. Write runs.csv (each "
+                    "batch on disk as it finishes), summary.json, heatmap.png (a curve "
+                    "for one axis) and worst_run.png into --out. SIGINT, SIGTERM or "
+                    "SIGHUP stop it between batches, the runs so far kept (exit 130, 143, "
+                    "129); --resume continues it.")
     p.add_argument("--grid", required=True, metavar="NAME=LO:HI:N[,NAME=LO:HI:N]",
                    help="the axes: a field by its bench-file name, or mass_scale, "
                         "friction_scale, valve_scale (a factor), N points from LO to "
@@ -45,7 +47,7 @@ def run(args) -> int:
     Returns
     -------
     int
-        0.
+        0; 128 + the signal's number if one stopped the sweep (its runs so far kept).
     """
     from pneumatic_ctrl.studies.montecarlo import SpecError, parse_grid, run_sweep
     spec = load_study_spec(args)
@@ -53,8 +55,6 @@ def run(args) -> int:
         grid = parse_grid(args.grid, spec.bench)
     except SpecError as exc:
         raise UsageError(f"--grid {str(exc).removeprefix('grid ')}") from None
-    summary = run_in_out(args, lambda: run_sweep(
+    return run_study(args, lambda: run_sweep(
         spec, grid, args.out, workers=args.workers, scheduler=args.scheduler,
-        batch=args.batch, progress=progress_stream(args)))
-    print_summary(summary, args, "Sweep")
-    return 0
+        batch=args.batch, progress=progress_stream(args), resume=args.resume), "Sweep")

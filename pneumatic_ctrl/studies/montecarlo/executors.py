@@ -15,7 +15,7 @@ import logging
 import time
 
 __all__ = ["DaskMissing", "SchedulerUnreachable", "IN_FLIGHT", "SCHEDULER_TIMEOUT",
-           "run_serial", "run_on_dask", "lost_rows"]
+           "run_serial", "run_on_dask", "lost_rows", "leave_sigint_to_the_parent"]
 
 #: Batches submitted per worker before the first comes back (assumed: 4, enough that a
 #: worker never waits for the parent, few enough that the buffer stays small).
@@ -65,10 +65,50 @@ def connect(workers: int | None = None, scheduler: str | None = None):
                                        f"{SCHEDULER_TIMEOUT:g} s ({type(exc).__name__})"
                                        ) from None
         return client, None, time.perf_counter() - start
+    _start_resource_tracker()
+    # no dashboard; the scheduler's HTTP server (health checks) on a free port: on its
+    # default 8787, taken by any other cluster, it warns on stderr
     cluster = dd.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                              dashboard_address=None, silence_logs=logging.ERROR)
+                              dashboard_address=None, silence_logs=logging.ERROR,
+                              scheduler_kwargs={"dashboard_address": ":0"})
     client = dd.Client(cluster)
     return client, cluster, time.perf_counter() - start
+
+
+def _start_resource_tracker():
+    """Start multiprocessing's resource tracker ignoring SIGHUP, as it ignores SIGINT and SIGTERM.
+
+    A closed terminal sends SIGHUP to its whole process group: a tracker it
+    killed is relaunched by the cluster's shutdown and prints a traceback per
+    semaphore it no longer knows. It inherits the ignored SIGHUP (across exec)
+    when started here; one already running is left as it is.
+    """
+    import signal
+    import threading
+    from multiprocessing import resource_tracker
+    if not hasattr(signal, "SIGHUP") or threading.current_thread() is not threading.main_thread():
+        return
+    previous = signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    try:
+        resource_tracker.ensure_running()
+    finally:
+        signal.signal(signal.SIGHUP, previous)
+
+
+def leave_sigint_to_the_parent():
+    """On a worker (``client.run``): ignore SIGINT, which the study's process handles.
+
+    Ctrl-C in a terminal reaches every process of its group, the workers of a
+    LocalCluster too: the parent stops the study and closes the cluster, and a
+    worker that raised KeyboardInterrupt meanwhile would only print its
+    traceback. Returns whether the worker took it (its loop in its main thread).
+    """
+    import signal
+    import threading
+    if threading.current_thread() is not threading.main_thread():
+        return False
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return True
 
 
 def lost_rows(batch, reason: str) -> list:

@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 __all__ = ["RESULT_COLUMNS", "draw_values", "run_values", "run_batch", "benches_for",
-           "failed_row"]
+           "refusal", "failed_row"]
 
 #: The columns of runs.csv after the drawn values.
 RESULT_COLUMNS = ("rms_error_mm", "max_error_mm", "saturated", "end_stop", "outcome")
@@ -55,6 +55,32 @@ def benches_for(bench, plant_items, controller_items) -> tuple:
     model = (with_fields(bench, _updates(bench, controller_items)) if controller_items
              else None)
     return plant, model
+
+
+def refusal(bench, plant_items, controller_items=()):
+    """The bench's refusal of a run's values, or None: what the run would report as refused.
+
+    The one check of a study's values: :func:`run_values` before each run, and
+    before any run the spec's distributions (their range) and a sweep's grid
+    (each point).
+
+    Parameters
+    ----------
+    bench : pneumatic_ctrl.plant.params.Bench
+        The nominal bench.
+    plant_items, controller_items : sequence of (paths, is_scale, value)
+        As :func:`benches_for` takes them.
+
+    Returns
+    -------
+    ValueError or None
+        The dataclasses' error naming the field, the value and its rule.
+    """
+    try:
+        benches_for(bench, plant_items, controller_items)
+    except ValueError as exc:
+        return exc
+    return None
 
 
 def failed_row(outcome: str) -> dict:

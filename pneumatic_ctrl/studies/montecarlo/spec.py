@@ -179,21 +179,13 @@ def _distribution(bench, name, table, where) -> Distribution:
 
 
 def _check_reach(bench, d, where):
-    """Refuse a distribution that draws values a field refuses, unless bounds keep them out.
-
-    A scale's fields are scaled together (the relations between them hold).
-    """
-    from pneumatic_ctrl.plant.mismatch import with_fields
+    """Refuse a distribution that draws values a field refuses, unless bounds keep them out."""
+    from pneumatic_ctrl.studies.montecarlo.runs import refusal
     section, fname = d.paths[0].split(".")
     for value in d.value_range(getattr(getattr(bench, section), fname)):
-        if d.is_scale:
-            updates = {p: value * getattr(getattr(bench, p.split(".")[0]), p.split(".")[1])
-                       for p in d.paths}
-        else:
-            updates = {d.paths[0]: value}
-        try:
-            with_fields(bench, updates)
-        except ValueError as exc:
+        # a scale's fields scaled together: the relations between them hold
+        exc = refusal(bench, [(d.paths, d.is_scale, value)])
+        if exc is not None:
             shown = (f"a factor {value:.6g} on {', '.join(d.paths)}" if d.is_scale
                      else f"{d.paths[0]} = {value:.6g}")
             fix = (f"its bounds {list(d.bounds)} let it: narrow them" if d.bounds is not None
@@ -275,7 +267,13 @@ def load_spec(path) -> MonteCarloSpec:
 
 
 def parse_grid(text: str, bench) -> tuple:
-    """``((name, paths, values, is_scale), ...)`` of ``"NAME=lo:hi:n,NAME=lo:hi:n"`` (1 or 2 axes)."""
+    """``((name, paths, values, is_scale), ...)`` of ``"NAME=lo:hi:n,NAME=lo:hi:n"`` (1 or 2 axes).
+
+    Every point is checked as its run would set it
+    (:func:`~pneumatic_ctrl.studies.montecarlo.runs.refusal`): one the bench
+    refuses is a :class:`SpecError` naming the values and the bench's rule,
+    before any run.
+    """
     import numpy as np
 
     from pneumatic_ctrl.plant.mismatch import ALIASES, field_paths
@@ -307,4 +305,24 @@ def parse_grid(text: str, bench) -> tuple:
         raise SpecError(f"grid {text!r}: one or two axes (NAME=LOW:HIGH:N, comma-separated)")
     if len(axes) == 2 and axes[0][0] == axes[1][0]:
         raise SpecError(f"grid {text!r}: the two axes name the same field")
+    _check_points(bench, axes, text)
     return tuple(axes)
+
+
+def _check_points(bench, axes, text):
+    """Refuse a grid with a point the bench refuses, before any run (as a distribution's range).
+
+    Every point is checked (about 40 us each, against milliseconds a run): two
+    values the bench takes apart may not go together (``F_C`` above ``F_S``).
+    """
+    import itertools
+
+    from pneumatic_ctrl.studies.montecarlo.runs import refusal
+    for point in itertools.product(*(a[2] for a in axes)):
+        exc = refusal(bench, [(a[1], a[3], float(v)) for a, v in zip(axes, point)])
+        if exc is None:
+            continue
+        shown = ", ".join(f"{a[0]} = {v:.6g}" for a, v in zip(axes, point))
+        where = f"item {text.strip()!r}" if len(axes) == 1 else repr(text)
+        raise SpecError(f"grid {where}: {shown} is a point the bench refuses ({exc}); "
+                        "choose a range it takes")
