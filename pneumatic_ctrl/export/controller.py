@@ -354,6 +354,13 @@ double {name}_step({name}_state *s, {inputs});
             "example_main.c": _example(name, tr.precision)}
 
 
+def _precision_note(precision) -> str:
+    if not precision.single:
+        return "."
+    return (":\n  the equations' tolerances set for float (pneumatic_ctrl/export/precision.py);"
+            "\n  the voltages differ from the simulation's by float rounding (docs: deploy).")
+
+
 def _readme(name, ctrl, est, ts, ns, generated, constants, precision) -> str:
     rows = "\n".join(f"  {k.name:<18} [{k.unit}] {k.doc}; {k.provenance}" for k in constants)
     inputs = "\n".join(f"  {n:<4} [{u}] {d}" for n, u, d in STEP_INPUTS)
@@ -395,6 +402,9 @@ Build
   rounding (an FMA), which the simulation does not do; with it the C computes
   the simulation's numbers to the last bit on an IEEE double target. Do not use
   -ffast-math.
+  Precision: {precision.name} ({precision.ctype} throughout){_precision_note(precision)}
+  The files compile without a warning under -std=c99 -Wall -Wextra -Werror
+  -pedantic -Wshadow -Wconversion -Wdouble-promotion (gcc and clang).
 
 Baked values ([unit] meaning; provenance)
 {rows}
