@@ -43,12 +43,14 @@ def add_run_options(p):
                    help="runs per task (default: 4 tasks per worker at least, at most 25 "
                         "runs each)")
     p.add_argument("--out", required=True, metavar="DIR", help="folder for the results")
-    add_force(p, "the files in --out (without --resume: start over)")
+    add_force(p, "the files in --out")
     p.add_argument("--resume", action="store_true",
-                   help="continue the study an interruption stopped: keep the runs in "
-                        "--out/runs.csv (checked to be this study's: same spec, seed, "
-                        "--runs or --grid) and run only the missing ones; the runs.csv is "
-                        "then the one an uninterrupted study writes")
+                   help="continue a study a signal or a crash stopped: keep the runs in "
+                        "--out/runs.csv (refused unless they are this study's: its "
+                        "columns, each row's drawn or grid values, the last one run again) "
+                        "and run only the missing ones, giving the runs.csv of an "
+                        "uninterrupted study; no --force needed (--force without --resume "
+                        "starts over)")
     add_format(p)
     add_quiet(p)
 
@@ -193,8 +195,13 @@ def print_summary(summary, args, what):
               f"p95 {r['p95']:.3f} mm, worst {r['worst']:.3f} mm")
     print(f"  failed     {summary['failed']} of {summary['runs']} "
           f"({100 * summary['fraction_failed']:.1f} %)")
-    print(f"  wall time  {summary['wall_s']:.2f} s for the runs ({summary['runs_per_s']:.1f} "
-          f"runs/s), start-up {summary['startup_s']:.2f} s apart")
+    rate = summary["runs_per_s"]
+    resumed = summary.get("resumed") or 0
+    print(f"  wall time  {summary['wall_s']:.2f} s for the "
+          + (f"{summary['runs'] - resumed} runs left after the {resumed} in runs.csv "
+             if resumed else "runs ")
+          + (f"({rate:.1f} runs/s)" if rate else "(none to run)")
+          + f", start-up {summary['startup_s']:.2f} s apart")
     worst = summary.get("worst_run")
     if worst:
         print(f"  worst run  {worst['run']}: " + ", ".join(
