@@ -187,8 +187,9 @@ def _execute(spec, scenario, axes, item_of, out, stop, *, workers, scheduler, ba
                 t0 = time.perf_counter()
                 results = executors.run_serial(batches(), run_batch)
                 engine = "serial (this process, no Dask)"
-            runs_file = (RunsFile(path, header, saved.size, first) if saved
-                         else RunsFile(path, header))
+            with stop.holding():        # the header (or the cut) whole, never half
+                runs_file = (RunsFile(path, header, saved.size, first) if saved
+                             else RunsFile(path, header))
             show = _progress(progress, n, t0)
             try:
                 for _, rows in results:
