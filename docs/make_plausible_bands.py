@@ -9,8 +9,8 @@ import sys
 from pathlib import Path
 
 from pneumatic_ctrl.plant.params import SECTIONS
-from pneumatic_ctrl.plant.plausibility import (GAUGE_SETTINGS, MAX_STEPS, SAMPLE_TIME_BAND,
-                                               band_rows)
+from pneumatic_ctrl.plant.plausibility import (DURATION_BAND, GAUGE_SETTINGS, MAX_STEPS,
+                                               SAMPLE_TIME_BAND, band_rows)
 from pneumatic_ctrl.plant.sensors import MAX_NOISE_BYTES
 from pneumatic_ctrl.plant.valve_laws import VALVE_LAWS, ValveBase
 
@@ -40,8 +40,9 @@ def render() -> str:
         "",
         f"A supply pressure of exactly {gauge} Pa is refused too, as the usual 6 bar gauge "
         "setting typed as if absolute. The command line also refuses a sample time above "
-        f"{SAMPLE_TIME_BAND[1]:g} s (a millisecond typed in seconds), a run of more than "
-        f"{MAX_STEPS:.0e} steps of ``--dt``, and the library a sensor-noise table above "
+        f"{SAMPLE_TIME_BAND[1]:g} s and a run longer than {DURATION_BAND[1]:g} s (milliseconds "
+        f"typed in seconds), a run of more than {MAX_STEPS:.0e} steps of ``--dt``, and the "
+        "library a sensor-noise table above "
         f"{MAX_NOISE_BYTES / 2**30:g} GiB, each before anything of the run's size is "
         "allocated.",
         ""]

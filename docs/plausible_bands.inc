@@ -105,4 +105,4 @@
      - l/(s bar)
      - law iso6358: up to 10 l/(s bar), the conductance of a whole small valve: catalogues' null leakages of 1-100 l/min (ANR) from a 7 bar absolute supply are 2.4e-11 to 2.4e-9 m^3/(s Pa) (Q = C p)
 
-A supply pressure of exactly 600000 Pa is refused too, as the usual 6 bar gauge setting typed as if absolute. The command line also refuses a sample time above 0.1 s (a millisecond typed in seconds), a run of more than 1e+10 steps of ``--dt``, and the library a sensor-noise table above 2 GiB, each before anything of the run's size is allocated.
+A supply pressure of exactly 600000 Pa is refused too, as the usual 6 bar gauge setting typed as if absolute. The command line also refuses a sample time above 0.1 s and a run longer than 3600 s (milliseconds typed in seconds), a run of more than 1e+10 steps of ``--dt``, and the library a sensor-noise table above 2 GiB, each before anything of the run's size is allocated.

@@ -240,21 +240,43 @@ def test_cli_sample_time_in_s_for_ms(capsys):
 
 
 def test_run_length_is_bounded_before_any_allocation(capsys):
-    argv = ["simulate", "--controller", "pva", "--t-final", "1e9", "--decimate", "100000000"]
+    argv = ["simulate", "--controller", "pva", "--t-final", "3600", "--dt", "1e-7",
+            "--decimate", "100000"]
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1
-    assert "--t-final 1e+09: 1e+13 steps of dt = 0.0001 s, above the 1e+10 a run may take" in err
+    assert "--t-final 3600: 3.6e+10 steps of dt = 1e-07 s, above the 1e+10 a run may take" in err
     assert check_run_length("--duration", 1e9, 1e-4, intended=True) == 10**13
     assert check_run_length("--duration", 1e6, 1e-4) == MAX_STEPS
     with pytest.raises(ValueError, match="--duration 1e"):
         check_run_length("--duration", 1e6 + 1, 1e-4)
 
 
-def test_the_recording_check_keeps_its_message_below_the_step_bound(capsys):
-    # 1e6 s at the default dt is MAX_STEPS: the memory check speaks, with its --decimate
+def test_a_duration_in_ms_is_refused_naming_the_slip(capsys):
+    # 1e8 steps the recording could hold (1.4 GiB at decimate 10): the band catches it
+    assert main(["simulate", "--controller", "pva", "--t-final", "10000"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert ("--t-final 10000: above the plausible 3600 s of one run (an hour); did you mean "
+            "10000 ms (10 s)?; give --i-mean-it if the value is meant") in err
+    from pneumatic_ctrl.plant.plausibility import check_duration
+    check_duration("--duration", 1e9, intended=True)
+    check_duration("--duration", 3600.0)
+    with pytest.raises(ValueError, match=r"--duration 5000: above the plausible 3600 s of "
+                                         r"one run \(an hour\); did you mean 5000 ms \(5 s\)\?"):
+        check_duration("--duration", 5000.0)
+    # no slip named where the value in ms is no plausible duration either
+    with pytest.raises(ValueError, match=r"--duration 1e\+09: above .* \(an hour\)$"):
+        check_duration("--duration", 1e9)
+
+
+def test_a_recording_too_large_keeps_its_own_refusal(capsys):
+    # above the duration band too, but the recording's refusal, with its --decimate, comes first
     assert main(["simulate", "--controller", "pva", "--t-final", "1e6"]) == 2
     assert "GiB, above the 2 GiB a run may take: record every" in capsys.readouterr().err
+    # and once decimated enough to record, the band says what it thinks of 1e6 s
+    assert main(["simulate", "--controller", "pva", "--t-final", "1e6", "--decimate", "1000"]) == 2
+    assert "--t-final 1e+06: above the plausible 3600 s of one run" in capsys.readouterr().err
 
 
 def test_noise_table_is_bounded_before_the_draw():

@@ -16,8 +16,8 @@ from pneumatic_ctrl.commands.options import DEFAULT_DT, DEFAULT_T_FINAL, FL_SPEC
 from pneumatic_ctrl.commands.usage import UsageError
 from pneumatic_ctrl.plant.bench_io import BenchFileError, load_bench
 from pneumatic_ctrl.plant.paper import paper_bench
-from pneumatic_ctrl.plant.plausibility import (check_run_length, check_sample_time,
-                                               implausible_cause)
+from pneumatic_ctrl.plant.plausibility import (DURATION_BAND, check_duration, check_run_length,
+                                               check_sample_time, implausible_cause)
 
 __all__ = ["bench_from_args", "bench_file", "meant_or_refused", "sensor_bench",
            "estimator_settings", "spec_values", "spec_for", "read_two_columns", "read_trajectory", "read_load", "numbers", "reference_from_args",
@@ -464,7 +464,7 @@ def scenario_from_args(args):
                          "ideal)")
     estimator = args.estimator or ("ideal" if args.filters == "off" else "filters")
     settings = estimator_settings(estimator, args.estimator_setting)
-    check_durations(args)
+    check_durations(args, controller)
     try:
         return Scenario(controller=controller, estimator=estimator,
                         t_final=DEFAULT_T_FINAL if args.t_final is None else args.t_final,
@@ -480,15 +480,21 @@ def scenario_from_args(args):
         raise UsageError(flag_message(str(exc))) from None
 
 
-def check_durations(args):
-    """Refuse a run too long to start, or a sample time in ms, unless ``--i-mean-it``.
+def check_durations(args, controller=None):
+    """Refuse a run too long to start, or a duration or sample time in ms, unless ``--i-mean-it``.
 
     Reads ``t_final`` (None: the default), ``dt`` and ``sample_time`` where the
     options have them; checked before anything of the run's size is allocated.
+    A duration above the plausible band that the recording could not hold
+    anyway gets the recording's refusal (with the ``--decimate`` that fits),
+    which the run would give: that needs ``controller`` and the options
+    ``engine`` and ``decimate``.
 
     Parameters
     ----------
     args : argparse.Namespace
+    controller : str, optional
+        The controller that will run.
 
     Raises
     ------
@@ -503,11 +509,30 @@ def check_durations(args):
     try:
         check_sample_time("--sample-time", getattr(args, "sample_time", None), meant)
         # a duration or step the Scenario or the run refuses is named there
-        if all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0
-               for v in (t_final, dt)):
-            check_run_length("--t-final", t_final, dt, meant)
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0
+                   for v in (t_final, dt)):
+            return
+        if t_final > DURATION_BAND[1] and not meant:
+            _recording_first(args, controller, t_final, dt)
+        check_duration("--t-final", t_final, meant)
+        check_run_length("--t-final", t_final, dt, meant)
     except ValueError as exc:
         raise UsageError(f"{exc}; {_MEANT_HINT}") from None
+
+
+def _recording_first(args, controller, t_final, dt):
+    """The run's own refusal of a recording too large, where it applies (UsageError)."""
+    engine, decimate = getattr(args, "engine", None), getattr(args, "decimate", None)
+    if controller is None or engine is None or not isinstance(decimate, int) or decimate < 1:
+        return
+    from pneumatic_ctrl.loop.prepared import check_memory, step_count
+    from pneumatic_ctrl.loop.signals import loop_layout, recorded_signals
+    try:
+        check_memory(engine, loop_layout(controller).n_states,
+                     1 + len(recorded_signals(controller)), step_count(t_final, dt, decimate),
+                     dt, decimate)
+    except ValueError as exc:
+        raise UsageError(flag_message(str(exc))) from None
 
 
 def flag_message(message: str) -> str:

@@ -22,8 +22,8 @@ import math
 from pneumatic_ctrl.core.fields import SLIPS
 
 __all__ = ["ImplausibleValue", "Issue", "bench_issues", "band_rows", "GAUGE_SETTINGS",
-           "MAX_STEPS", "SAMPLE_TIME_BAND", "check_run_length", "check_sample_time",
-           "implausible_cause"]
+           "MAX_STEPS", "SAMPLE_TIME_BAND", "DURATION_BAND", "check_run_length",
+           "check_sample_time", "check_duration", "implausible_cause"]
 
 #: What a relative bound is a fraction of: name -> (its words, its value from the sections).
 REFERENCES = {
@@ -47,6 +47,10 @@ MAX_STEPS = 10**10
 #: spring of a positioning axis rings at 5-50 Hz (the paper's bench: see ``design``), so a
 #: slower sample sees less than one sample per period; 1 is a millisecond typed in seconds.
 SAMPLE_TIME_BAND = (None, 0.1)
+
+#: Plausible durations [s] of one simulated run or experiment: at most an hour. The paper's
+#: runs are 10 s and a duty cycle of many moves is minutes; 10000 is 10 s typed in ms.
+DURATION_BAND = (None, 3600.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -250,3 +254,28 @@ def check_sample_time(option: str, value: float | None, intended: bool = False) 
     ms = f"; did you mean {value:g} ms ({value * 1e-3:g} s)?" if value * 1e-3 <= hi else ""
     raise ValueError(f"{option} {value:g}: above the plausible {hi:g} s (10 Hz, slower than "
                      f"the pneumatic spring of a positioning axis){ms}")
+
+
+def check_duration(option: str, value: float, intended: bool = False) -> None:
+    """Refuse a duration [s] above :data:`DURATION_BAND` unless meant.
+
+    Parameters
+    ----------
+    option : str
+        The flag or field, for the message (``"--duration"``).
+    value : float
+        The duration [s].
+    intended : bool
+        The user says it is meant (``--i-mean-it``).
+
+    Raises
+    ------
+    ValueError
+        Naming the option, the value, the band and the value in milliseconds.
+    """
+    hi = DURATION_BAND[1]
+    if intended or not value > hi:
+        return
+    ms = f"; did you mean {value:g} ms ({value * 1e-3:g} s)?" if value * 1e-3 <= hi else ""
+    raise ValueError(f"{option} {value:g}: above the plausible {hi:g} s of one run (an hour)"
+                     f"{ms}")
