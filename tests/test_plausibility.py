@@ -359,3 +359,13 @@ def test_study_refuses_a_slip_before_its_first_run(tmp_path, capsys, option, val
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err
     assert not out.exists() or not any(out.iterdir())       # nothing written
+
+
+def test_the_refusal_crosses_a_process_boundary(bench):
+    # a worker's refusal is pickled: its issues travel, the refused bench does not
+    with pytest.raises(ImplausibleValue) as info:
+        _with(bench, "cylinder", L=300.0)
+    again = pickle.loads(pickle.dumps(info.value))
+    assert str(again) == str(info.value) and again.keys == ("cylinder.L",)
+    with pytest.raises(ValueError, match="did not come with this refusal"):
+        again.as_meant()

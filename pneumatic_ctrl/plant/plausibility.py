@@ -66,10 +66,11 @@ class ImplausibleValue(ValueError):
 
     ``issues`` are the :class:`Issue` found, ``text`` their sentences, ``bench`` the
     bench as given (built but refused); :meth:`as_meant` is that bench with the
-    values taken as meant.
+    values taken as meant. Pickled (from a worker process), it keeps its issues
+    but not the bench, which unpickling would refuse again.
     """
 
-    def __init__(self, issues, bench):
+    def __init__(self, issues, bench=None):
         self.issues = tuple(issues)
         self.bench = bench
         self.text = "; ".join(i.message for i in self.issues)
@@ -81,8 +82,14 @@ class ImplausibleValue(ValueError):
         """The ``"section.field"`` of each value refused."""
         return tuple(i.key for i in self.issues)
 
+    def __reduce__(self):
+        return (type(self), (self.issues,))
+
     def as_meant(self):
         """The bench as given, with the values refused said to be meant."""
+        if self.bench is None:
+            raise ValueError(f"{self.text}: the bench as given did not come with this "
+                             "refusal (it was pickled); build it with intended= instead")
         return dataclasses.replace(self.bench, intended=set(self.bench.intended) | set(self.keys))
 
 
