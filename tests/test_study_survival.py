@@ -284,3 +284,28 @@ def test_a_sweep_resumes_too(spec_file, tmp_path):
     assert (out / "runs.csv").read_text() == whole
     assert main(["sweep", "--spec", str(spec_file), "--grid", "M=3:4:6,F_C=20:30:4",
                  "--out", str(out), "--resume"]) == 2
+
+
+def test_a_signal_while_a_batch_is_written_waits_for_its_end():
+    """Inside ``holding`` (a batch being written) the signal is noted and raised at its end;
+    later signals, while the study closes, are noted only."""
+    from pneumatic_ctrl.studies.montecarlo.survival import StopSignals, Stopped
+    before = signal.getsignal(signal.SIGTERM)
+    done = []
+    with pytest.raises(Stopped) as info:
+        with StopSignals() as stop:
+            with stop.holding():
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(0.01)            # the handler has run by now: it did not raise
+                done.append("the batch")
+    assert done == ["the batch"] and info.value.signum == signal.SIGTERM
+    assert signal.getsignal(signal.SIGTERM) == before
+    with StopSignals() as stop:
+        with pytest.raises(Stopped):
+            os.kill(os.getpid(), signal.SIGHUP)
+            time.sleep(1)
+        os.kill(os.getpid(), signal.SIGINT)     # the study is stopping: noted, not raised
+        time.sleep(0.01)
+    assert stop.signum == signal.SIGHUP
+    assert str(StudyInterrupted(signal.SIGTERM, 0, 5, "x/runs.csv")) == (
+        "interrupted by SIGTERM before any run was saved")

@@ -67,9 +67,11 @@ def connect(workers: int | None = None, scheduler: str | None = None):
         return client, None, time.perf_counter() - start
     _start_resource_tracker()
     # no dashboard; the scheduler's HTTP server (health checks) on a free port: on its
-    # default 8787, taken by any other cluster, it warns on stderr
+    # default 8787, taken by any other cluster, it warns on stderr. Dask's ERROR lines are
+    # silenced too: a worker's failure reaches runs.csv as a lost batch, and a cluster
+    # closed while its workers start or send a heartbeat logs tracebacks of no use
     cluster = dd.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                              dashboard_address=None, silence_logs=logging.ERROR,
+                              dashboard_address=None, silence_logs=logging.CRITICAL,
                               scheduler_kwargs={"dashboard_address": ":0"})
     client = dd.Client(cluster)
     return client, cluster, time.perf_counter() - start

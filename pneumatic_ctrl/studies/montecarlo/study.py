@@ -170,7 +170,10 @@ def _execute(spec, scenario, axes, item_of, out, stop, *, workers, scheduler, ba
                 results = iter(())
                 engine = "none (every run was in runs.csv)"
             elif scheduler or workers > 1:
-                client, cluster, connect_s = executors.connect(workers, scheduler)
+                # a cluster half started cannot be closed: a signal meanwhile stops the
+                # study once it is up (its start-up apart, seconds)
+                with stop.holding():
+                    client, cluster, connect_s = executors.connect(workers, scheduler)
                 # each worker loads the compiled engine from the disk cache the parent's
                 # warm run filled: start-up too, not runs
                 t1 = time.perf_counter()

@@ -91,8 +91,9 @@ class StudyInterrupted(KeyboardInterrupt):
 
     def __init__(self, signum, saved, runs, path):
         self.signum, self.saved, self.runs, self.path = int(signum), saved, runs, Path(path)
-        super().__init__(f"interrupted by {signal.Signals(self.signum).name}: {saved} of "
-                         f"{runs} runs saved in {self.path}")
+        name = signal.Signals(self.signum).name
+        super().__init__(f"interrupted by {name}: {saved} of {runs} runs saved in {self.path}"
+                         if saved else f"interrupted by {name} before any run was saved")
 
 
 class ResumeMismatch(ValueError):
