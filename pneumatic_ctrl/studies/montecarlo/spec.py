@@ -312,8 +312,10 @@ def parse_grid(text: str, bench) -> tuple:
 def _check_points(bench, axes, text):
     """Refuse a grid with a point the bench refuses, before any run (as a distribution's range).
 
-    Every point is checked (about 40 us each, against milliseconds a run): two
-    values the bench takes apart may not go together (``F_C`` above ``F_S``).
+    Every point is checked, not each axis alone: two values the bench takes
+    apart may not go together (``F_C`` above ``F_S``). A point costs what
+    building its bench does (measured 0.04 ms for one field, 0.26 ms for
+    friction_scale and M, on a loaded 2-core machine), a run milliseconds.
     """
     import itertools
 
