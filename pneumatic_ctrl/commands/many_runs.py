@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from pneumatic_ctrl.commands.options import add_force, add_format, add_quiet
-from pneumatic_ctrl.commands.outputs import check_out_dir, print_json
+from pneumatic_ctrl.commands.outputs import check_out_dir, print_json, progress_stream
 from pneumatic_ctrl.commands.usage import UsageError
 from pneumatic_ctrl.plant.bench_io import BenchFileError
 
@@ -144,6 +144,8 @@ def run_study(args, call, what) -> int:
     try:
         summary = run_in_out(args, call)
     except StudyInterrupted as exc:
+        if progress_stream(args) is not None:
+            sys.stderr.write("\r" + " " * 60 + "\r")      # the progress line, cleared
         hint = ("; continue with --resume" if exc.saved < exc.runs else
                 "; --resume writes the summary and figures")
         print(f"pneumatic-ctrl: {exc}{hint}", file=sys.stderr)
