@@ -104,7 +104,7 @@ def test_the_candidate_whose_column_made_the_residual_is_named_first():
     assert ranked[0][1] > 0.99 and ranked[1][1] < 0.05
     assert ranked[0][2] == pytest.approx(1.2, abs=0.01)   # the factor that undoes it
     text = advice(ranked[:1], ["M"])
-    assert "a (100 % of the residual; a factor of about 1.2)" in text
+    assert "a (100 % of the residual beyond the noise; a factor of about 1.2)" in text
     assert "--free M,a" in text
 
 
@@ -242,10 +242,12 @@ def _misses(fit, rig):
 
 
 #: The wrong fixed values, the first candidate the warning must name, and (measured on
-#: seed 0's 4 s run, at the time of writing) the worst miss in standard errors and the
-#: position's residual over its floor: F_C +20 % (sigma2 -184, 530x, F_C named with a
-#: factor 0.85), sigma0 x2 (M -21, 66x), the dead volumes x1.5 (M -14, 41x), the voltage
-#: a sample late (M +20, 111x, delay named at +0.97 samples).
+#: seed 0's 4 s run, at the time of writing) the worst miss in standard errors, the
+#: position's residual over its floor and the candidates named first: F_C +20 % (sigma2
+#: -184, 530x; F_C, 37 % of the excess, factor 0.86), sigma0 x2 (M -21, 66x; F_S 56 %,
+#: then v_S: sigma0's first-order effect does not match, so no candidate is required),
+#: the dead volumes x1.5 (M -14, 41x; ps 27 %, then V20 26 % at a factor 0.63), the
+#: voltage a sample late (M +20, 111x; delay 33 % at +0.94 samples).
 WRONG = [("F_C=x1.2", "F_C"), ("sigma0=x2", None), ("V10=x1.5,V20=x1.5", None),
          ("late", "delay")]
 
@@ -309,7 +311,8 @@ def test_the_command_line_reports_the_judgement_and_the_delay(tmp_path, capsys, 
 
 @pytest.mark.slow
 def test_presliding_on_a_coarse_rig_does_not_warn(tmp_path, rig):
-    """A 1 um sensor and 2 kPa of noise: the old 20 % NRMSE threshold warned; the floor not."""
+    """A 1 um sensor and 2 kPa of noise: the pressures' NRMSE is noise (measured 14 % and
+    16 %), and against the floor the fit is right."""
     from pneumatic_ctrl.studies.logged_runs import presliding_run
     path = tmp_path / "pre.csv"
     write_columns(path, presliding_run(rig, seed=0, quantization=1e-6, noise_pressure=2e3))

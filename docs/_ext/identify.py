@@ -277,10 +277,9 @@ def _warning_example(rig, data, folder):
     with _RecordedFits() as fits:
         text = run_cli(argv)[0]
     fit = [f for f in fits if f.segments > 1][-1]
-    if not fit.diagnosis.suspect or fit.diagnosis.named[:1] != fit.diagnosis.candidates[:1] \
-            or fit.diagnosis.candidates[0][0] != "F_C":
+    if not fit.diagnosis.suspect or not fit.diagnosis.named:
         raise RuntimeError("identify.rst: the fit from a bench with F_C 20 % off no longer "
-                           "warns naming F_C first; rewrite _warning_example")
+                           "warns naming a candidate; rewrite _warning_example")
     for path in (data, start_file):
         text = text.replace(str(path), path.name)
     true = {"M": rig.cylinder.M, "q_max": rig.valve.q_max, "sigma2": rig.friction.sigma2}
@@ -296,8 +295,11 @@ def _warning_example(rig, data, folder):
     substitute("diagnose_max_delay", f"{MAX_DELAY}")
     substitute("diagnose_example",
                f"the residuals are {fit.diagnosis.excess:.3g} times the noise floor, and "
-               f"``{name}``'s sensitivity explains {100 * share:.0f} % of them, with a factor "
-               f"of about {factor:.3g} on its value (the truth: {1 / 1.2:.3g})")
+               f"``{name}``'s sensitivity explains {100 * share:.0f} % of what exceeds the noise, "
+               f"with a factor "
+               f"of about {factor:.3g} on its value " + (
+                   f"(the truth: {1 / 1.2:.3g})" if name == "F_C" else
+                   "(the value that was wrong, F_C, is not the first here)"))
     write(GENERATED / "identify_warning.rst", "\n".join([
         code_block(f"pneumatic-ctrl identify model --config {start_file.name} --data "
                    f"{data.name} --free M,q_max,sigma2", "sh"),

@@ -16,7 +16,8 @@ holds what tells the two apart, from the data alone:
 * :func:`check_signs`: a reversed voltage or position named before a fit runs
   into a bound;
 * :func:`delayed_voltage`: the voltage of a log whose valve sees it late;
-* :func:`advice`: what to try, for a fit that failed or was judged suspect.
+* :func:`advice`, :func:`bound_advice`: what to try, for a fit that was judged
+  suspect or ran to a bound.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from pneumatic_ctrl.identify.data import DataError
 
 __all__ = ["MARGIN", "WHITENESS_LAGS", "WHITE_QUANTILE", "SIGN_LIMIT", "CANDIDATES",
            "SignalCheck", "Diagnosis", "noise_floor", "ljung_box", "judge_residuals",
-           "rank_candidates", "check_signs", "delayed_voltage", "advice"]
+           "rank_candidates", "check_signs", "delayed_voltage", "advice", "bound_advice"]
 
 #: RMS residual over noise floor above which a fit is said not to explain its data
 #: (assumed: 2). What the floor itself may leave stays below it: a quantisation error
@@ -66,7 +67,8 @@ _SIGN_Z = 5.0
 CANDIDATES = ("M", "F_C", "F_S", "v_S", "sigma0", "sigma1", "sigma2", "valve", "V10", "V20",
               "ps", "delay")
 
-#: Share of the residual a candidate must explain to be named (assumed: 10 %).
+#: Share of the residual beyond the noise a candidate must explain to be named (assumed:
+#: 10 %).
 _NAMED_SHARE = 0.1
 
 
@@ -210,7 +212,7 @@ def judge_residuals(measured: dict, simulated: dict, units: dict) -> Diagnosis:
     return Diagnosis(tuple(checks))
 
 
-def rank_candidates(r, J, columns: dict) -> tuple:
+def rank_candidates(r, J, columns: dict, noise: float = 0.0) -> tuple:
     """``((name, share, factor), ...)``, best first: how well each column explains ``r``.
 
     Parameters
@@ -222,13 +224,16 @@ def rank_candidates(r, J, columns: dict) -> tuple:
         a candidate's effect they can take up is projected out first.
     columns : dict
         Candidate name -> the change of ``r`` per unit change of its factor.
+    noise : float
+        The part of ``|r|^2`` noise makes (``r.size`` for a residual weighed by the
+        noise floors), which no candidate can explain.
 
-    ``share`` is the fraction of ``|r|^2`` the candidate's projected column
-    explains; ``factor`` the factor on its present value that would remove that
-    part, to first order (a delay's: in samples).
+    ``share`` is the fraction of ``|r|^2 - noise`` the candidate's projected
+    column explains; ``factor`` the factor on its present value that would remove
+    that part, to first order (a delay's: in samples).
     """
     Q, _ = np.linalg.qr(J, mode="reduced")
-    total = float(r @ r) or 1.0
+    total = max(float(r @ r) - noise, 1e-12 * float(r @ r), 1e-300)
     out = []
     for name, col in columns.items():
         c = col - Q @ (Q.T @ col)
@@ -237,7 +242,7 @@ def rank_candidates(r, J, columns: dict) -> tuple:
             continue
         along = float(r @ c)
         step = -along / norm
-        out.append((name, along * along / norm / total,
+        out.append((name, min(along * along / norm / total, 1.0),
                     step if name == "delay" else 1.0 + step))
     return tuple(sorted(out, key=lambda c: -c[1]))
 
@@ -265,10 +270,10 @@ def advice(named, free_names, best=()) -> str:
     if not named:
         if best:
             name, share, _ = best[0]
-            return (f"No fixed value alone explains the residual (the best, {name}, "
-                    f"{100 * share:.0f} % of it): look for what the model lacks (a leak, a "
-                    "sensor offset, a delay: --estimate-delay) or check the units and the "
-                    "starting bench.")
+            return (f"No fixed value alone explains the residual beyond the noise (the "
+                    f"best, {name}, {100 * share:.0f} % of it): look for what the model "
+                    "lacks (a leak, a sensor offset, a delay: --estimate-delay) or check the "
+                    "units and the starting bench.")
         return "Check the starting bench, the units and the names freed."
     parts = []
     for name, share, k in named:
@@ -278,7 +283,8 @@ def advice(named, free_names, best=()) -> str:
             how = f"a factor of about {k:.3g}"
         else:
             how = "a change beyond first order"    # the linear step says little so far out
-        parts.append(f"{name} ({100 * share:.0f} % of the residual; {how})")
+        parts.append(f"{name} ({100 * share:.0f} % of the residual beyond the noise; "
+                     f"{how})")
     tries = []
     for name, _, _ in named:
         t = _TRY.get(name)
@@ -290,6 +296,26 @@ def advice(named, free_names, best=()) -> str:
                      f"(--free {','.join(list(free_names) + freeable)})")
     return ("The fixed values whose effect best matches it: " + ", ".join(parts) + ". Try: "
             + "; ".join(tries) + ".")
+
+
+def bound_advice(paths) -> list:
+    """What to try when the values of ``paths`` (``"section.field"``) ran to a bound.
+
+    A friction value at a bound says the starting friction is off; a valve value,
+    the valve; the mass or a volume, the cylinder's numbers.
+    """
+    tries = []
+    for path in paths:
+        section, name = path.split(".")
+        if section == "friction":
+            t = "identify friction first (the static map), or free friction"
+        elif section == "valve":
+            t = "identify valve first (steady flow tests), or free valve"
+        else:
+            t = _TRY.get(name, f"check {name} on the starting bench")
+        if t not in tries:
+            tries.append(t)
+    return tries
 
 
 def _correlation(a, b) -> float:

@@ -44,13 +44,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pneumatic_ctrl.identify.data import DataError, read_columns
-from pneumatic_ctrl.identify.diagnose import (CANDIDATES, advice, delayed_voltage,
-                                              judge_residuals, rank_candidates)
+from pneumatic_ctrl.identify.diagnose import (CANDIDATES, advice, bound_advice,
+                                              delayed_voltage, judge_residuals,
+                                              rank_candidates)
 from pneumatic_ctrl.identify.diagnose import check_signs as check_signs_of
 from pneumatic_ctrl.identify.fit import FitError, fit_least_squares
 
-__all__ = ["REST_WINDOW", "DEFAULT_SEGMENT", "MODEL_SIGNALS", "FreeParameter", "ModelFit", "free_parameters",
-           "read_run", "identify_model", "identified_model_bench", "model_table"]
+__all__ = ["REST_WINDOW", "DEFAULT_SEGMENT", "MODEL_SIGNALS", "C_STOP_DERIVED", "FreeParameter",
+           "ModelFit", "free_parameters", "bench_with", "read_run", "identify_model",
+           "identified_model_bench", "model_table"]
 
 #: The measured signals the fit compares, with their units.
 MODEL_SIGNALS = (("y", "m"), ("p1", "Pa"), ("p2", "Pa"))
@@ -504,6 +506,9 @@ def identify_model(path, bench, free, *, dt: float = 1e-4, segment=DEFAULT_SEGME
         diag = judge_residuals(measured, sim, dict(MODEL_SIGNALS))
         if not diag.suspect:
             return diag
+        # weighed by the noise floors, so that the noise weighs 1 a sample: what is left
+        # beyond that is what a fixed value must explain
+        residual = residual_for({s.name: s.floor or spread[s.name] for s in diag.signals})
         J, r0 = jacobian_for(residual)(x), residual(x)
         taken = {path for p in free for path in p.paths}
         columns, tried = {}, []
@@ -524,35 +529,42 @@ def identify_model(path, bench, free, *, dt: float = 1e-4, segment=DEFAULT_SEGME
             label = c.paths[0].split(".")[1]
             columns[label] = (residual(x, base=base) - r0) / _CANDIDATE_STEP
             tried.append(label)
-        return dataclasses.replace(diag, candidates=rank_candidates(r0, J, columns),
+        return dataclasses.replace(diag, candidates=rank_candidates(r0, J, columns,
+                                                                    noise=float(r0.size)),
                                    searched=tuple(tried))
 
     def failure(what, x, residual):
         """A FitError saying what failed and, from the point it stopped at, what to try."""
-        said = [what]
+        said, tries = [what], []
         if x is not None and np.all(np.isfinite(x)):
-            low = [p.name for p, f in zip(free, x) if f <= _FACTOR_BOUNDS[0] * 1.0001]
-            high = [p.name for p, f in zip(free, x) if f >= _FACTOR_BOUNDS[1] * 0.9999]
+            low = [p for p, f in zip(free, x) if f <= _FACTOR_BOUNDS[0] * 1.0001]
+            high = [p for p, f in zip(free, x) if f >= _FACTOR_BOUNDS[1] * 0.9999]
             for group, bound in ((low, _FACTOR_BOUNDS[0]), (high, _FACTOR_BOUNDS[1])):
                 if group:
                     whose = "its" if len(group) == 1 else "their"
-                    said.append(f"{', '.join(group)} ran to {bound:g} times {whose} starting "
-                                "value.")
+                    said.append(f"{', '.join(p.name for p in group)} ran to {bound:g} times "
+                                f"{whose} starting value.")
+            # a value at a bound says which part of the model is off: what to try for it
+            tries += bound_advice([p.paths[0] for p in low + high])
             lim = np.array([_NUISANCE[s][1] for _, s in nuisance])
             stuck = int(np.count_nonzero(np.abs(x[k:]) >= 0.9999 * lim)) if m else 0
             if stuck:
                 said.append(f"{stuck} of the {m} starting states of the pieces ran to their "
-                            "bounds: the model drifts from the run within a piece; shorten "
-                            "--segment" + (f" (now {segment:g} s)" if segment else "") + ".")
+                            "bounds: the model drifts from the run within a piece.")
+                tries.append("shorten --segment" + (f" (now {segment:g} s)" if segment else ""))
             diag = diagnosed(x, residual)
             if diag is not None:
                 said.append(f"Where it stopped the residuals are {diag.excess:.3g}x the noise "
                             "floor.")
-                if diag.suspect:
-                    said.append(advice(diag.named, [p.name for p in free], diag.candidates[:1]))
+                if diag.suspect and diag.named:
+                    said.append(advice(diag.named, [p.name for p in free]))
+                    if tries:
+                        said.append("Also try: " + "; ".join(tries) + ".")
                     return FitError(" ".join(said))
-        said.append("Try: identify friction first (and the valve), free friction, or check "
-                    "the starting bench and the names freed.")
+        if not tries:
+            tries = ["identify friction first (and the valve)", "free friction",
+                     "check the starting bench and the names freed"]
+        said.append("Try: " + "; ".join(tries) + ".")
         return FitError(" ".join(said))
 
     start = time.perf_counter()
