@@ -158,6 +158,14 @@ def test_the_plant_fmu_source_builds_strictly(tmp_path):
     src = tmp_path / "sources"
     for name, cc in compilers().items():
         toolchain.strict_build(cc, [src / "plant.c"], tmp_path / f"{name}.o", include=[src])
+    # cppcheck on the translated part (the FMI functions below it are written by hand)
+    lines = fmu.files["sources/plant.c"].splitlines()
+    end = next(i for i, line in enumerate(lines) if "---- FMI 2.0 co-simulation" in line) + 1
+    try:
+        cppcheck_or_skip([src / "plant.c"], include=[src])
+    except RuntimeError as exc:
+        found = [int(m) for m in re.findall(r"plant\.c:(\d+):\d+:", str(exc))]
+        assert found and min(found) > end, str(exc)
 
 
 def test_cortex_m4f_cross_compile_reports_its_size(tmp_path):

@@ -23,6 +23,8 @@ from pneumatic_ctrl.export.c_values import (BINOPS, CMPOPS, C_RESERVED, INTRINSI
                                             rebuild_shape, scalar, shape_ctype, shape_leaves,
                                             unify_shapes, val_shape)
 
+from pneumatic_ctrl.export.c_tidy import drop_unread, merge_copies
+
 __all__ = ["FunctionBody"]
 
 
@@ -39,6 +41,7 @@ class FunctionBody:
         self.env = {}                      # Python name -> Val
         self.assign_count = {}
         self.params = []
+        self.passes = []                   # (array expression, callee, its parameter's index)
         self.ret = "unset"
         self._tmp = 0
         self.out = []
@@ -76,6 +79,21 @@ class FunctionBody:
         self.declare(name, ctype)
         return name
 
+    def element_name(self, array_expr: str, idx: str) -> str:
+        """A temporary for ``array[idx]`` named after both (``poly_a_1``; ``poly_a_1_2``
+        for a second read), else ``tmpN``."""
+        base = f"{array_expr}_{idx}"
+        if not re.fullmatch(r"[A-Za-z_]\w*_\d+", base):
+            return self.tmp("double")
+        # a tuple's members are named so too (``roots_0``), but an array and a tuple never
+        # share a Python name: the Python names and the C names so far are what is taken
+        taken = {self.local(n) for n in self.assign_count} | set(self.declared)
+        name, n = base, 2
+        while name in taken:
+            name, n = f"{base}_{n}", n + 1
+        self.declare(name, "double")
+        return name
+
     def declare(self, name: str, ctype: str):
         old = self.declared.get(name)
         if old is None:
@@ -97,37 +115,9 @@ class FunctionBody:
     def emit(self, line: str):
         self.out.append("    " * self.indent + line)
 
-    def _drop_unread(self):
-        """Remove locals that are stored and never read (``e`` of ``e, s1 = f()``): C warns
-        of them. A right-hand side is a pure expression or a translated call (always in a
-        temporary of its own), which is kept as a statement for what it stores."""
-        while True:
-            text = "\n".join(self.out)
-            dead = []
-            for name in self.declared:
-                if name in self.arrays:
-                    continue
-                reads = len(re.findall(rf"\b{re.escape(name)}\b", text)) - sum(
-                    1 for line in self.out if line.lstrip().startswith(f"{name} = "))
-                if reads == 0:
-                    dead.append(name)
-            if not dead:
-                return
-            calls = re.compile(rf"\b{re.escape(self.tr.prefix)}_\w+\(")
-            for name in dead:
-                del self.declared[name]
-                kept = []
-                for line in self.out:
-                    if line.lstrip().startswith(f"{name} = "):
-                        # a translated call may store into its arrays: keep it, drop the result
-                        if calls.search(line):
-                            kept.append(line.replace(f"{name} = ", "", 1))
-                        continue
-                    kept.append(line)
-                self.out = kept
-
     def lines(self) -> list:
-        self._drop_unread()
+        self.out = drop_unread(self.out, self.declared, self.arrays, self.tr.prefix)
+        self.out = merge_copies(self.out, self.declared)
         used = re.compile(r"\b(%s)\b" % "|".join(re.escape(n) for _, n in self.params)) \
             if self.params else None
         seen = set(used.findall("\n".join(self.out))) if used else set()
@@ -139,6 +129,23 @@ class FunctionBody:
                 decls.append(f"    {ctype}{'' if ctype.endswith('*') else ' '}{name};")
         return [d for d in decls if not d.startswith("    (void)")] + \
             [d for d in decls if d.startswith("    (void)")] + self.out
+
+    def read_only_params(self) -> set:
+        """The writable array parameters the function only reads: never stored into,
+        bound to a name or returned, and passed only where the callee only reads them
+        (declared ``const`` then, as cppcheck asks)."""
+        out = set()
+        for ctype, name in self.params:
+            if ctype != "double *":
+                continue
+            word = re.escape(name)
+            stored = re.compile(rf"\b{word}\[[^\]]*\] = |= {word};|^return\b.*\b{word}\b")
+            if any(stored.search(line.strip()) for line in self.out):
+                continue
+            if all(fn.params[i][0] == "const double *" for expr, fn, i in self.passes
+                   if expr == name):
+                out.add(name)
+        return out
 
     # -- the function ----------------------------------------------------------------------
 
@@ -190,9 +197,20 @@ class FunctionBody:
 
     # -- statements ------------------------------------------------------------------------
 
-    def block(self, stmts):
+    def block(self, stmts) -> bool:
+        """Translate ``stmts``; True when they end in a return, break or continue always
+        taken: what follows in the block is not reached, and is not written (C checkers
+        flag it)."""
         for s in stmts:
+            if isinstance(s, (ast.Return, ast.Break, ast.Continue)):
+                self.stmt(s)
+                return True
+            if isinstance(s, ast.If):
+                if self.do_if(s):
+                    return True
+                continue
             self.stmt(s)
+        return False
 
     def stmt(self, s):
         if isinstance(s, ast.Assign):
@@ -345,11 +363,10 @@ class FunctionBody:
             if v.kind in ("bench", "callable"):
                 self.fail(node, f"returning or storing a {v.kind}")
 
-    def do_if(self, s):
+    def do_if(self, s) -> bool:
         cond = self.expr(s.test)
         if cond.kind == "const":
-            self.block(s.body if cond.value else s.orelse)
-            return
+            return self.block(s.body if cond.value else s.orelse)
         self.emit(f"if ({bare(self.truth(cond, s))}) {{")
         self.indent += 1
         self.block(s.body)
@@ -360,6 +377,7 @@ class FunctionBody:
             self.block(s.orelse)
             self.indent -= 1
         self.emit("}")
+        return False
 
     def truth(self, v: Val, node) -> str:
         v = as_scalar(v)
@@ -651,7 +669,7 @@ class FunctionBody:
             return const(item) if base.kind == "const" else item
         if base.kind == "array":
             idx = self.index(e.slice)
-            t = self.tmp("double")
+            t = self.element_name(base.expr, idx)
             self.emit(f"{t} = {base.expr}[{idx}];")
             return scalar("double", t)
         self.fail(e, f"indexing a {base.kind}")
@@ -725,6 +743,8 @@ class FunctionBody:
         cargs = []
         for a in args:
             for leaf in flat_scalars(a) if a.kind not in ("const", "bench", "unavailable") else []:
+                if leaf.kind == "array":
+                    self.passes.append((leaf.expr, fn, len(cargs)))
                 cargs.append(leaf.expr)
         call = f"{fn.name}({', '.join(cargs)})"
         if fn.shape is None or fn.shape == ("tuple", ()):

@@ -127,7 +127,9 @@ class Translator:
         name = self._unique(f"{self.prefix}_{module}_{py.__name__.lstrip('_')}")
         doc = (inspect.getdoc(py) or "").split("\n")[0]
         lines = [line.replace("@RET@", f"{name}_ret") for line in body.lines()]
-        return CFunction(name, body.ret, body.params, lines, f"{py.__module__}."
+        read_only = body.read_only_params()
+        params = [("const double *" if n in read_only else t, n) for t, n in body.params]
+        return CFunction(name, body.ret, params, lines, f"{py.__module__}."
                          f"{py.__qualname__}", doc)
 
     # -- output ----------------------------------------------------------------------------
