@@ -60,14 +60,15 @@ def cppcheck_or_skip(paths, include=()):
 
 
 def strict_everywhere(tmp_path, ex):
-    """The export's files built strictly by gcc and clang (object and example program), and
-    checked by cppcheck."""
+    """The export's files built strictly by gcc and clang (object and example program) and
+    for the Cortex-M4F, and checked by cppcheck."""
     ex.write(tmp_path, force=True)
     source, example = tmp_path / f"{ex.name}.c", tmp_path / "example_main.c"
     for name, cc in compilers().items():
         toolchain.strict_build(cc, [source], tmp_path / f"{name}.o", include=[tmp_path])
         toolchain.strict_build(cc, [example, source], tmp_path / f"{name}.exe",
                                include=[tmp_path], link=True)
+    toolchain.cross_compile_m4(source, tmp_path / "m4.o", include=[tmp_path])
     cppcheck_or_skip([source, example], include=[tmp_path])
 
 
