@@ -305,3 +305,43 @@ def test_cli_export_controller_single_precision(tmp_path, capsys):
     info = json.loads(capsys.readouterr().out)
     assert info["precision"] == "single"
     assert "static const float GAINS[3]" in (out / "pva_high_gain.c").read_text()
+
+
+@needs_cc
+@pytest.mark.parametrize("precision", ["double", "single"])
+def test_the_iterative_solves_stop_before_their_caps(tmp_path, precision):
+    # the valve inversion's Newton (at most 100) and the Levant cubic's (at most 60) stop on
+    # their tolerances, in float as in double: each such loop is instrumented to count its
+    # passes and the steps that reach its last pass (measured on 1e4 rows: 1.01 Newton
+    # passes per step in both precisions, 28 passes of the cubic in all in double and 24
+    # in single, none at a cap)
+    import ctypes
+    from pneumatic_ctrl.export.check import CController, random_inputs
+    from pneumatic_ctrl.export.files import compile_shared
+    bench = rig_bench()
+    ex = export_controller(bench, "fl-df", "levant", TS, precision=precision)
+    ex.write(tmp_path)
+    path = tmp_path / f"{ex.name}.c"
+    src = path.read_text()
+    loops = [(k, n) for k, n in re.findall(r"for \((k\d+) = 0; \1 < (\d+); \1\+\+\) \{", src)
+             if n in ("100", "60")]
+    assert sorted(n for _, n in loops) == ["100", "60"]
+    src = src.replace('#include <math.h>', '#include <math.h>\nint pc_passes[2], pc_capped[2];')
+    for j, (k, n) in enumerate(loops):
+        src = src.replace(f"for ({k} = 0; {k} < {n}; {k}++) {{",
+                          f"for ({k} = 0; {k} < {n}; {k}++) {{ pc_passes[{j}]++; "
+                          f"if ({k} == {n} - 1) pc_capped[{j}]++;", 1)
+    path.write_text(src)
+    lib = compile_shared([path], tmp_path / "counted.so")
+    ctrl = CController(lib, ex)
+    inputs = random_inputs(bench, 10_000, TS, operating_point(bench))
+    for i, row in enumerate(inputs):
+        if i % 1000 == 0:
+            ctrl.init()
+        ctrl.step(*row)
+    passes = list((ctypes.c_int * 2).in_dll(ctrl.lib, "pc_passes"))
+    capped = list((ctypes.c_int * 2).in_dll(ctrl.lib, "pc_capped"))
+    print(precision, dict(zip((n for _, n in loops), passes)), capped)
+    assert capped == [0, 0]
+    per_step = {n: p / len(inputs) for (_, n), p in zip(loops, passes)}
+    assert 0.5 <= per_step["100"] <= 3.0 and per_step["60"] <= 3 * 28 / len(inputs)
