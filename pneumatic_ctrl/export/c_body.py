@@ -130,6 +130,24 @@ class FunctionBody:
         return [d for d in decls if not d.startswith("    (void)")] + \
             [d for d in decls if d.startswith("    (void)")] + self.out
 
+    def return_names(self) -> dict:
+        """``{place: name}``: the Python name every ``return`` of the function has at that
+        place of its tuple (``(2, 0)``: the first item of the third)."""
+        def places(node, at):
+            if isinstance(node, ast.Tuple):
+                for i, item in enumerate(node.elts):
+                    yield from places(item, at + (i,))
+            else:
+                yield at, node.id if isinstance(node, ast.Name) else None
+        seen, count = {}, 0
+        for node in ast.walk(self.tree.body[0]):
+            if isinstance(node, ast.Return) and node.value is not None:
+                count += 1
+                for at, name in places(node.value, ()):
+                    seen.setdefault(at, []).append(name)
+        return {at: names[0] for at, names in seen.items()
+                if len(names) == count and names[0] and len(set(names)) == 1}
+
     def read_only_params(self) -> set:
         """The writable array parameters the function only reads: never stored into,
         bound to a name or returned, and passed only where the callee only reads them
@@ -739,7 +757,7 @@ class FunctionBody:
         for a in args:
             if a.kind == "tuple":
                 self.check_available(flat_any(a), node)
-        fn = self.tr.call(func, args, self.where(node))
+        fn = self.tr.call(func, args, self.where(node), inner=True)
         cargs = []
         for a in args:
             for leaf in flat_scalars(a) if a.kind not in ("const", "bench", "unavailable") else []:
@@ -753,7 +771,7 @@ class FunctionBody:
         if isinstance(fn.shape, tuple) and fn.shape[0] == "tuple":
             t = self.tmp(self.tr.struct_name(fn))
             self.emit(f"{t} = {call};")
-            return rebuild_shape(fn.shape, [f"{t}.{n}" for n, _ in shape_leaves(fn.shape)])
+            return rebuild_shape(fn.shape, [f"{t}.{n}" for n, _ in fn.fields])
         kind = "array" if isinstance(fn.shape, tuple) else fn.shape
         t = self.tmp(shape_ctype(fn.shape))
         self.emit(f"{t} = {call};")

@@ -26,7 +26,8 @@ def drop_unread(out: list, declared: dict, arrays: dict, prefix: str) -> list:
         for name in declared:
             if name in arrays:
                 continue
-            reads = len(re.findall(rf"\b{re.escape(name)}\b", text)) - sum(
+            # a struct's field of the same name (``r.s0``) is not a read of the local
+            reads = len(re.findall(rf"(?<![.\w]){re.escape(name)}\b", text)) - sum(
                 1 for line in out if line.lstrip().startswith(f"{name} = "))
             if reads == 0:
                 dead.append(name)

@@ -35,6 +35,20 @@ __all__ = ["NotTranslatable", "Val", "Translator", "array", "scalar", "const", "
 
 # -- the translator ---------------------------------------------------------------------------
 
+def _python_fields(fields, body) -> list:
+    """``fields`` (positional: ``r0``, ``r2_0``) renamed after the name every return of the
+    function has at that place, where the names stay distinct."""
+    names = body.return_names()
+    out = []
+    for default, ctype in fields:
+        path = tuple(int(x) for x in default[1:].split("_"))
+        out.append((body.local(names[path]) if path in names else default, ctype))
+    chosen = [n for n, _ in out]
+    if len(set(chosen)) != len(chosen):
+        return fields
+    return out
+
+
 @dataclass
 class CFunction:
     name: str
@@ -43,6 +57,7 @@ class CFunction:
     body: list              # lines
     origin: str             # "module.function"
     doc: str
+    fields: list = None     # [(name, C type)] of the returned struct, in the shape's order
 
 
 @dataclass
@@ -76,12 +91,17 @@ class Translator:
     _names: set = field(default_factory=set)
     _active: set = field(default_factory=set)
 
-    def call(self, func, args: list, where: str) -> CFunction:
-        """The C function for ``func`` called with ``args`` (translated once per specialisation)."""
+    def call(self, func, args: list, where: str, inner: bool = False) -> CFunction:
+        """The C function for ``func`` called with ``args`` (translated once per specialisation).
+
+        A function called from the translated code (``inner``) returns a struct whose
+        fields carry the Python names its returns give them; one called from a file's
+        own C (an entry point) keeps the positional names ``r0``, ``r1``, ``r2_0``... its
+        callers address."""
         py = getattr(func, "py_func", func)
         if not isinstance(py, pytypes.FunctionType):
             raise NotTranslatable(f"{where}: {func!r} is not a Python function")
-        key = (py, tuple(self._arg_key(a) for a in args))
+        key = (py, tuple(self._arg_key(a) for a in args), inner)
         if key in self.functions:
             return self.functions[key]
         if key in self._active:
@@ -89,7 +109,7 @@ class Translator:
                                   "outside the subset)")
         self._active.add(key)
         try:
-            fn = self._translate(py, args)
+            fn = self._translate(py, args, inner)
         finally:
             self._active.discard(key)
         self.functions[key] = fn
@@ -113,7 +133,7 @@ class Translator:
         self._names.add(name)
         return name
 
-    def _translate(self, py, args) -> CFunction:
+    def _translate(self, py, args, inner=False) -> CFunction:
         preset = {}
         for _ in range(8):
             body = FunctionBody(self, py, args, preset)
@@ -129,8 +149,12 @@ class Translator:
         lines = [line.replace("@RET@", f"{name}_ret") for line in body.lines()]
         read_only = body.read_only_params()
         params = [("const double *" if n in read_only else t, n) for t, n in body.params]
+        fields = shape_leaves(body.ret) if isinstance(body.ret, tuple) \
+            and body.ret[0] == "tuple" else []
+        if inner:
+            fields = _python_fields(fields, body)
         return CFunction(name, body.ret, params, lines, f"{py.__module__}."
-                         f"{py.__qualname__}", doc)
+                         f"{py.__qualname__}", doc, fields)
 
     # -- output ----------------------------------------------------------------------------
 
@@ -166,7 +190,7 @@ class Translator:
                     render("static double pc_max(double a, double b) { return b > a ? b : a; }")]
         for fn in self._order:
             if isinstance(fn.shape, tuple) and fn.shape[0] == "tuple":
-                fields = shape_leaves(fn.shape)
+                fields = fn.fields
                 out.append("typedef struct {")
                 out += [render(f"    {t}{'' if t.endswith('*') else ' '}{n};")
                         for n, t in fields] or ["    int unused;"]
