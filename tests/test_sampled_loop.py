@@ -194,15 +194,33 @@ def test_a_failed_sampled_run_keeps_the_trajectory(bench):
     assert 0.1 < partial.t[-1] < 1.0 and "z_hat" in info.value.state
 
 
-def test_a_nan_voltage_in_the_iosys_engine_is_a_simulation_error(bench):
-    # dt = 1e-3 s is past RK4's bound for the observer's bristle: it diverges, and so does
-    # the voltage; the hybrid stepper must stop with the run so far, as the fast engine does
+@pytest.mark.parametrize("engine, dt", [("fast", 2.5e-5), ("iosys", 1e-4)])
+def test_an_estimator_that_loses_the_piston_stops_both_engines_at_the_same_sample(
+        bench, engine, dt):
+    # a Levant bound of 0.01 m/s^3 cannot follow FL-DF's start-up: the estimate falls a tenth
+    # of the stroke behind the reading, the sample function restarts the estimator (what a
+    # target does), and a simulation, whose sensors cannot be wrong, stops there; dt = 2.5e-5 s
+    # lets the fast engine integrate the speed the piston reaches by then (2.2 m/s)
+    from pneumatic_ctrl.control.estimators.levant import LevantSettings
     from pneumatic_ctrl.core.errors import SimulationError
+    sc = Scenario("fl-df", estimator="levant", t_final=0.5, sample_time=1e-3,
+                  estimator_settings=LevantSettings(lipschitz=0.01))
+    with pytest.raises(SimulationError, match="restarted its estimator") as info:
+        simulate(bench, sc, engine=engine, dt=dt)
+    # measured: the sample of t = 0.123 s in both (the fast engine names the step after it)
+    assert info.value.result.t[-1] == pytest.approx(0.123, abs=1.5e-3)
+
+
+def test_an_observer_rk4_cannot_integrate_is_held_at_its_bound(bench):
+    # dt = 1e-3 s is past RK4's bound for the observer's bristle: the warning says so, and
+    # the observer's state stops at the LuGre bound max(F_S, F_C) / sigma0 instead of
+    # running away (what it did before it was bounded: a NaN voltage)
     sc = Scenario("fl-df", filters=True, t_final=0.4, sample_time=1e-3)
     with pytest.warns(RuntimeWarning, match="observer state"):
-        with pytest.raises(SimulationError) as info:
-            simulate(bench, sc, engine="iosys", dt=1e-3, decimate=1)
-    assert info.value.result.t[-1] < 0.4
+        result = simulate(bench, sc, engine="iosys", dt=1e-3, decimate=1)
+    fr = bench.friction
+    z_max = max(fr.F_S, fr.F_C) / fr.sigma0
+    assert np.max(np.abs(result.signals["z_hat"])) == z_max
 
 
 def test_estimator_and_filters_must_agree():

@@ -29,7 +29,7 @@ from pneumatic_ctrl.core.jit import jit, jit_inline
 from pneumatic_ctrl.loop.prepared import HOLD_FIELDS
 from pneumatic_ctrl.loop.result import SimulationResult
 from pneumatic_ctrl.plant.cylinder import PLANT_STATES
-from pneumatic_ctrl.plant.limits import VIOLATIONS, SimulationError
+from pneumatic_ctrl.plant.limits import CONTROLLER_FAULT, VIOLATIONS, SimulationError
 from pneumatic_ctrl.plant.valve import law_specialised
 from pneumatic_ctrl.control.controllers import get_controller
 from pneumatic_ctrl.control.controllers.dispatch import engine_key, store_states
@@ -43,7 +43,7 @@ from pneumatic_ctrl.engines.plant_side import (AF, AIR, N_PLANT_SIDE, P1, P2, V,
 from pneumatic_ctrl.loop.references import reference_at
 from pneumatic_ctrl.loop.signals import LOOP_SIGNALS
 from pneumatic_ctrl.control.estimators.dispatch import estimator_code
-from pneumatic_ctrl.control.sampled_controller import controller_sample
+from pneumatic_ctrl.control.sampled_controller import STATUS_INPUT_FAULT, controller_sample
 from pneumatic_ctrl.plant.sensors import sense
 
 __all__ = ["run", "run_sampled", "CHUNK_SAMPLES"]
@@ -143,7 +143,7 @@ def run_sampled(name, variant, x0, xc0, xe0, hold0, dt, ns, n_delay, first_sampl
             y_f, v_f, a_f = x[YF], x[VF], x[AF]
         else:
             y_f, v_f, a_f = x[Y], x[V], a        # no filters: the true signals, as iosys
-        u, saturated, est, outs, states = controller_sample(
+        u, saturated, est, outs, states, status = controller_sample(
             name, xc, xe, est_code, est_prm, ns, dt, x[Y], x[V], a, y_f, v_f, a_f,
             y_m, p1_m, p2_m, yd, vd, ad, jd, load_rate, gains, cm)
         hold[_U_NEXT] = u
@@ -196,6 +196,8 @@ def run_sampled(name, variant, x0, xc0, xe0, hold0, dt, ns, n_delay, first_sampl
                 for i in range(xc.size):
                     if not math.isfinite(xc[i]):
                         code = 1
+                if code == 0 and status >= STATUS_INPUT_FAULT:
+                    code = CONTROLLER_FAULT
             if code != 0:
                 store_tuple(x_end, x)
                 xc_end[:] = xc

@@ -22,11 +22,13 @@ import numpy as np
 
 from pneumatic_ctrl.control.controllers import get_controller
 from pneumatic_ctrl.control.controllers.dispatch import engine_key
+from pneumatic_ctrl.control.sampled_controller import STATUS_INPUT_FAULT
 from pneumatic_ctrl.engines.iosys import check_solver
 from pneumatic_ctrl.loop.prepared import HOLD_FIELDS
 from pneumatic_ctrl.loop.result import SimulationResult
 from pneumatic_ctrl.loop.signals import column_label
-from pneumatic_ctrl.plant.limits import VIOLATIONS, SimulationError, state_violation
+from pneumatic_ctrl.plant.limits import (CONTROLLER_FAULT, VIOLATIONS, SimulationError,
+                                         state_violation)
 from pneumatic_ctrl.plant.sensors import sense
 
 __all__ = ["run", "discrete_controller", "plant_side_system", "run_hybrid", "SAMPLED_INPUTS",
@@ -65,8 +67,8 @@ def discrete_controller(loop):
         return np.concatenate([xe, xc])
 
     def outfcn(t, x, u, params):
-        (volt, saturated, estimates, outs, _), _, _ = _sample(x, u)
-        return np.array([volt, float(saturated), *estimates, *outs])
+        (volt, saturated, estimates, outs, _, status), _, _ = _sample(x, u)
+        return np.array([volt, float(saturated), *estimates, *outs, float(status)])
 
     import control as ct
     return ct.nlsys(updfcn, outfcn, dt=setup.ns * dt, name="controller",
@@ -74,7 +76,7 @@ def discrete_controller(loop):
                     + [s.name for s in spec.states],
                     inputs=list(SAMPLED_INPUTS),
                     outputs=["u", "saturated", "y_hat", "v_hat", "a_hat",
-                             *(s.name for s in spec.outputs)])
+                             *(s.name for s in spec.outputs), "status"])
 
 
 #: Outputs of :func:`plant_side_system`, in order.
@@ -226,6 +228,8 @@ def run_hybrid(loop, method, rtol, atol, max_step, progress=None):
         ok, msg, reached = True, "", t_k
         if not (np.all(np.isfinite(out)) and np.all(np.isfinite(xd))):
             code = 1            # the controller's voltage or states are no longer finite
+        elif out[-1] >= STATUS_INPUT_FAULT:
+            code = CONTROLLER_FAULT
         else:
             if n_delay < steps_here:
                 if n_delay > 0:

@@ -69,16 +69,26 @@ def resolve(body, func, args, node):
         if spec.rates is None:
             return Val("tuple", items=())
         return body.call_function(spec.rates, args[1:], node)
+    if func is controller_dispatch.controller_bound:
+        spec = _controller(body, args[0], node)
+        if spec.bound_states is None:
+            return args[1]
+        return body.call_function(spec.bound_states, args[1:], node)
+    if func is controller_dispatch.controller_initial:
+        return Val("tuple", items=tuple(const(float(s.initial))
+                                        for s in _controller(body, args[0], node).states))
     if func is controller_dispatch.state_count:
         return const(len(_controller(body, args[0], node).states))
     if func is controller_dispatch.load_states:
         return _load_states(body, args, node)
     if func is controller_dispatch.store_states:
         return _store_states(body, args, node)
-    if func is estimator_dispatch.estimator_step:
+    chosen = {estimator_dispatch.estimator_step: "step", estimator_dispatch.estimator_start:
+              "start", estimator_dispatch.estimator_coast: "coast"}.get(func)
+    if chosen is not None:
         code = _const_int(body, args[0], node)
         est = next(e for e in ESTIMATORS.values() if e.code == code)
-        return body.call_function(est.step, args[1:], node)
+        return body.call_function(getattr(est, chosen), args[1:], node)
     if func is valve._law_flows or func is valve._law_invert:
         law = body.tr.bench_field("valve_law")
         eqs = valve.LAW_EQUATIONS[law.value]

@@ -24,6 +24,7 @@ RUNAWAY_SPEED = 2
 RUNAWAY_PRESSURE = 3
 RUNAWAY_BRISTLE = 4
 THROUGH_END_CAP = 5
+CONTROLLER_FAULT = 6
 
 #: Code -> what it means.
 VIOLATIONS = {
@@ -32,6 +33,8 @@ VIOLATIONS = {
     RUNAWAY_PRESSURE: "a chamber pressure outside (0, 100 ps)",
     RUNAWAY_BRISTLE: "a bristle deflection above 10 F_S / sigma0 (LuGre keeps it below F_S / sigma0)",
     THROUGH_END_CAP: "the piston passed through an end cap (a chamber volume would be <= 0)",
+    CONTROLLER_FAULT: "the sampled controller refused a reading or restarted its estimator "
+                      "(a simulated sensor gives true readings: the loop has diverged)",
 }
 
 #: RK4 is stable on the negative real axis for h * lambda down to about -2.785.

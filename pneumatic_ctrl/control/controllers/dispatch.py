@@ -31,7 +31,8 @@ from numba import types
 from numba.extending import overload, typeof_impl
 
 __all__ = ["EngineKey", "engine_key", "controller_law", "controller_rate_terms",
-           "controller_rates", "state_count", "load_states",
+           "controller_rates", "controller_bound", "controller_initial", "state_count",
+           "load_states",
            "store_states", "SOURCE_DIGEST", "ENGINE_MODULES", "engine_sources",
            "source_files", "sources_digest"]
 
@@ -242,6 +243,39 @@ def _controller_rates(name, xc, terms, c):
     def impl(name, xc, terms, c):
         return rates(xc, terms, c)
     return impl
+
+
+def controller_bound(name, xc, c):
+    """In compiled code: controller ``name``'s states within their bounds (``bound_states``)."""
+    raise NotImplementedError("controller_bound is for compiled code only")
+
+
+@overload(controller_bound, inline="always")
+def _controller_bound(name, xc, c):
+    spec = _spec(name)
+    if spec is None:
+        return None
+    if spec.bound_states is None:
+        return lambda name, xc, c: xc
+    bound_states = spec.bound_states
+
+    def impl(name, xc, c):
+        return bound_states(xc, c)
+    return impl
+
+
+def controller_initial(name):
+    """In compiled code: controller ``name``'s declared initial states, a tuple of constants."""
+    raise NotImplementedError("controller_initial is for compiled code only")
+
+
+@overload(controller_initial, inline="always")
+def _controller_initial(name):
+    spec = _spec(name)
+    if spec is None:
+        return None
+    items = "".join(f"{float(s.initial)!r}, " for s in spec.states)
+    return eval(f"lambda name: ({items})")   # noqa: S307 - built from declared floats
 
 
 def state_count(name):

@@ -6,8 +6,9 @@ import numpy as np
 
 from pneumatic_ctrl.core.jit import jit
 from pneumatic_ctrl.core.layout import Signal
-from pneumatic_ctrl.control.controllers.fl_law import (fl_u_hat, friction_observer, observer_rate_terms,
-                                                     observer_rates, valve_voltage)
+from pneumatic_ctrl.control.controllers.fl_law import (fl_u_hat, friction_observer, observer_bound,
+                                                     observer_rate_terms, observer_rates,
+                                                     valve_voltage)
 from pneumatic_ctrl.control.controllers.spec import ControllerSpec, FLSpec, Gain
 
 __all__ = ["CONTROLLER", "law", "FL_GAINS", "design_fl", "fl_error_poles"]
@@ -56,6 +57,7 @@ CONTROLLER = ControllerSpec(
     law=law,
     rate_terms=observer_rate_terms,
     rates=observer_rates,
+    bound_states=observer_bound,
     design=design_fl,
     spec_type=FLSpec,
     linear_poles=fl_error_poles,

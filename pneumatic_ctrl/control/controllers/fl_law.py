@@ -23,7 +23,8 @@ from pneumatic_ctrl.plant.friction import (continuous_rates, friction_force, fri
                                            zdot_coefficients, zdot_linear)
 from pneumatic_ctrl.plant.valve import invert_valve
 
-__all__ = ["friction_observer", "observer_rate_terms", "observer_rates", "fl_u_hat_for",
+__all__ = ["friction_observer", "observer_rate_terms", "observer_rates", "observer_bound",
+           "fl_u_hat_for",
            "fl_u_hat", "valve_voltage", "clip_voltage"]
 
 
@@ -51,6 +52,24 @@ def observer_rate_terms(y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c):
 def observer_rates(xc, terms, c):
     """``(dz^/dt,)`` [m/s] from :func:`observer_rate_terms`: the law's rate, to the bit."""
     return (zdot_linear(xc[0], terms[0], terms[1]),)
+
+
+@jit
+def observer_bound(xc, c):
+    """``(z^,)`` within the LuGre bound ``|z| <= max(F_S, F_C) / sigma0`` [m].
+
+    The observer's bristle rate is linear in ``z^`` and drives it towards
+    ``f(v) S0(v)``, inside that bound: a run that stays stable never reaches
+    it (the identity then, to the bit); an observer that a wrong velocity
+    estimate makes unstable stops there.
+    """
+    z_max = (c.F_S if c.F_S > c.F_C else c.F_C) / c.sigma0
+    z = xc[0]
+    if z > z_max:
+        z = z_max
+    elif z < -z_max:
+        z = -z_max
+    return (z,)
 
 
 @jit

@@ -27,8 +27,8 @@ import numpy as np
 from pneumatic_ctrl.core.jit import jit
 from pneumatic_ctrl.core.layout import Signal
 from pneumatic_ctrl.control.controllers.fl_law import (fl_u_hat_for, friction_observer,
-                                                     observer_rate_terms, observer_rates,
-                                                     valve_voltage)
+                                                     observer_bound, observer_rate_terms,
+                                                     observer_rates, valve_voltage)
 from pneumatic_ctrl.plant.paper import PAPER_DESIGN_SPEC
 from pneumatic_ctrl.control.controllers.spec import ControllerSpec, Gain, check_spec, spec_field
 
@@ -134,6 +134,7 @@ CONTROLLER = ControllerSpec(
     law=law,
     rate_terms=observer_rate_terms,
     rates=observer_rates,
+    bound_states=observer_bound,
     design=design_smc,
     spec_type=SMCSpec,
     linear_poles=smc_poles,

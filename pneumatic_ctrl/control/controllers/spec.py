@@ -116,6 +116,11 @@ class ControllerSpec:
         substep stage, equal to the law's ``dxc`` to the bit (a test holds
         them to it) without the voltage. Required when :attr:`states` is not
         empty.
+    bound_states : compiled function, optional
+        ``bound_states(xc, c) -> xc``: the states projected onto their physical
+        bounds (the identity inside them), applied after each sample's
+        substeps, so that a reading the observer cannot follow leaves it at a
+        bound instead of running away. None: no bound.
     design : callable
         ``design(bench, spec, gain_set, y) -> tuple of float``: the gains for
         the bench the controller believes, linearized (where the design needs
@@ -145,6 +150,7 @@ class ControllerSpec:
     design: Callable = field(repr=False)
     rate_terms: Callable | None = field(default=None, repr=False)
     rates: Callable | None = field(default=None, repr=False)
+    bound_states: Callable | None = field(default=None, repr=False)
     spec_type: type = FLSpec
     gain_sets: tuple = ("rule",)
     linear_poles: Callable | None = field(default=None, repr=False)

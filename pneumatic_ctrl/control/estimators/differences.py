@@ -16,7 +16,7 @@ from pneumatic_ctrl.core.jit import jit
 from pneumatic_ctrl.core.layout import Signal
 from pneumatic_ctrl.control.estimators.spec import EstimatorSpec
 
-__all__ = ["ESTIMATOR", "step", "discrete_filter", "tustin_filters"]
+__all__ = ["ESTIMATOR", "step", "start", "discrete_filter", "tustin_filters"]
 
 #: Parameters per filter in ``prm``: Ad (2 x 2, row-major), Bd (2), C (2), D.
 _PER_FILTER = 9
@@ -58,6 +58,30 @@ def step(xe, prm, y, v, a, y_f, v_f, a_f, y_m, p1_m, p2_m, c):
     return y_hat, v_hat, a_hat
 
 
+@jit
+def _filter_at_rest(xe, i, prm, j, u):
+    # x = (I - Ad)^-1 Bd u, the filter's state after a long hold of u (2 x 2, in closed form)
+    a, b, cc, d = prm[j], prm[j + 1], prm[j + 2], prm[j + 3]
+    det = (1.0 - a) * (1.0 - d) - b * cc
+    xe[i] = ((1.0 - d) * prm[j + 4] + b * prm[j + 5]) * u / det
+    xe[i + 1] = (cc * prm[j + 4] + (1.0 - a) * prm[j + 5]) * u / det
+
+
+@jit
+def start(xe, prm, y_m, p1_m, p2_m, c):
+    """At rest at the reading: no velocity yet, each filter settled on its input."""
+    xe[0], xe[1], xe[2] = y_m, 0.0, 1.0
+    _filter_at_rest(xe, 3, prm, 1, y_m)
+    _filter_at_rest(xe, 5, prm, 1 + _PER_FILTER, 0.0)
+    _filter_at_rest(xe, 7, prm, 1 + 2 * _PER_FILTER, 0.0)
+
+
+@jit
+def coast(xe, prm, c):
+    """The step on the position the last difference predicts, ``y_prev + v_prev TS``."""
+    return step(xe, prm, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, xe[0] + xe[1] / prm[0], 0.0, 0.0, c)
+
+
 def tustin_filters(bench, ts) -> list:
     """``(Ad, Bd, C, D)`` of the bench's three filters discretised at ``ts`` (bilinear)."""
     from scipy.signal import cont2discrete
@@ -97,4 +121,5 @@ ESTIMATOR = EstimatorSpec(
             Signal("v_f1", "m/s", "velocity filter state 2"),
             Signal("a_f0", "m/s^2", "acceleration filter state 1"),
             Signal("a_f1", "m/s^2", "acceleration filter state 2")),
-    step=step, design=_design, initial=_initial)
+    step=step, design=_design, initial=_initial, start=start,
+    coast=coast)

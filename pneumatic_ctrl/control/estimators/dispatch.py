@@ -17,7 +17,7 @@ from numba.extending import overload, typeof_impl
 
 from pneumatic_ctrl.control.estimators.spec import STEP_ARGUMENTS
 
-__all__ = ["estimator_step", "EstimatorCode", "estimator_code"]
+__all__ = ["estimator_step", "estimator_start", "estimator_coast", "EstimatorCode", "estimator_code"]
 
 _ARGS = ", ".join(STEP_ARGUMENTS)
 
@@ -59,5 +59,55 @@ def _estimator_step(code, xe, prm, y, v, a, y_f, v_f, a_f, y_m, p1_m, p2_m, c):
         # never reached (the engines pass a registered code); numba needs a value of the
         # same type
         lines.append("    return y, v, a")
+    exec("\n".join(lines), namespace)       # noqa: S102 - built from the registry's ints
+    return namespace["impl"]
+
+
+def estimator_start(code, xe, prm, y_m, p1_m, p2_m, c):
+    """In compiled code: the ``start`` of the estimator whose code is ``code`` (a literal)."""
+    raise NotImplementedError("estimator_start is for compiled code only")
+
+
+@overload(estimator_start, inline="always", prefer_literal=True)
+def _estimator_start(code, xe, prm, y_m, p1_m, p2_m, c):
+    from pneumatic_ctrl.control.estimators import ESTIMATORS
+    args = "xe, prm, y_m, p1_m, p2_m, c"
+    namespace = {}
+    if isinstance(code, types.IntegerLiteral):
+        est = next((e for e in ESTIMATORS.values() if e.code == code.literal_value), None)
+        if est is None:
+            raise ValueError(f"estimator code {code.literal_value}: none is registered")
+        namespace["start"] = est.start
+        lines = [f"def impl(code, {args}):", f"    start({args})"]
+    else:
+        lines = [f"def impl(code, {args}):"]
+        for est in ESTIMATORS.values():
+            namespace[f"start{est.code}"] = est.start
+            lines += [f"    if code == {est.code}:", f"        start{est.code}({args})"]
+    exec("\n".join(lines), namespace)       # noqa: S102 - built from the registry's ints
+    return namespace["impl"]
+
+
+def estimator_coast(code, xe, prm, c):
+    """In compiled code: the ``coast`` of the estimator whose code is ``code``."""
+    raise NotImplementedError("estimator_coast is for compiled code only")
+
+
+@overload(estimator_coast, inline="always", prefer_literal=True)
+def _estimator_coast(code, xe, prm, c):
+    from pneumatic_ctrl.control.estimators import ESTIMATORS
+    namespace = {}
+    if isinstance(code, types.IntegerLiteral):
+        est = next((e for e in ESTIMATORS.values() if e.code == code.literal_value), None)
+        if est is None:
+            raise ValueError(f"estimator code {code.literal_value}: none is registered")
+        namespace["coast"] = est.coast
+        lines = ["def impl(code, xe, prm, c):", "    return coast(xe, prm, c)"]
+    else:
+        lines = ["def impl(code, xe, prm, c):"]
+        for est in ESTIMATORS.values():
+            namespace[f"coast{est.code}"] = est.coast
+            lines += [f"    if code == {est.code}:", f"        return coast{est.code}(xe, prm, c)"]
+        lines.append("    return 0.0, 0.0, 0.0")   # never reached: a registered code
     exec("\n".join(lines), namespace)       # noqa: S102 - built from the registry's ints
     return namespace["impl"]

@@ -22,7 +22,7 @@ from pneumatic_ctrl.plant.cylinder import acceleration, static_force
 from pneumatic_ctrl.core.layout import Signal
 
 __all__ = ["force_model", "zoh", "rest_force", "observer_step", "observer_parameters",
-           "observer_initial", "OBSERVER_STATES"]
+           "observer_initial", "observer_start", "observer_coast", "OBSERVER_STATES"]
 
 
 def force_model(bench):
@@ -70,6 +70,31 @@ def observer_step(xe, prm, y_m, p1_m, p2_m, c):
     F_hat = Fp + prm[14] * innovation
     xe[0], xe[1], xe[2], xe[3] = y_hat, v_hat, F_hat, static_force(p1_m, p2_m, c)
     return y_hat, v_hat, acceleration(y_hat, v_hat, p1_m, p2_m, F_hat, c)
+
+
+@jit
+def observer_start(xe, prm, y_m, p1_m, p2_m, c):
+    """At rest at the reading: ``(y_m, 0, f, f)``, the measured force ``f`` all the unknown's.
+
+    As :func:`observer_initial` at the rest position, from the readings.
+    """
+    f = static_force(p1_m, p2_m, c)
+    xe[0], xe[1], xe[2], xe[3] = y_m, 0.0, f, f
+
+
+@jit
+def observer_coast(xe, prm, c):
+    """The prediction alone (no reading to correct it), the measured force held.
+
+    Returns ``(y^, v^, a^)`` with ``a^`` from the model's own force balance,
+    ``(f - sigma2 v^ - F^) / M`` at the held force ``f``.
+    """
+    y0, v0, F0, f0 = xe[0], xe[1], xe[2], xe[3]
+    yp = prm[0] * y0 + prm[1] * v0 + prm[2] * F0 + prm[9] * f0
+    vp = prm[3] * y0 + prm[4] * v0 + prm[5] * F0 + prm[10] * f0
+    Fp = prm[6] * y0 + prm[7] * v0 + prm[8] * F0 + prm[11] * f0
+    xe[0], xe[1], xe[2] = yp, vp, Fp
+    return yp, vp, (f0 - c.sigma2 * vp - Fp) / c.M
 
 
 def observer_parameters(Ad, Bd, K) -> np.ndarray:

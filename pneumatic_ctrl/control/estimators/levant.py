@@ -35,7 +35,7 @@ from pneumatic_ctrl.core.fields import Validated, declare
 from pneumatic_ctrl.core.layout import Signal
 from pneumatic_ctrl.control.estimators.spec import EstimatorSpec
 
-__all__ = ["ESTIMATOR", "LevantSettings", "step", "implicit_error"]
+__all__ = ["ESTIMATOR", "LevantSettings", "step", "implicit_error", "start"]
 
 #: Newton iterations at most; from its start it converges in a few (quadratically).
 _NEWTON_MAX = 60
@@ -94,6 +94,20 @@ def step(xe, prm, y, v, a, y_f, v_f, a_f, y_m, p1_m, p2_m, c):
     return z0, z1, z2
 
 
+@jit
+def start(xe, prm, y_m, p1_m, p2_m, c):
+    """At rest at the reading: ``(y_m, 0, 0)``, as :func:`_initial` at the rest position."""
+    xe[0], xe[1], xe[2] = y_m, 0.0, 0.0
+
+
+@jit
+def coast(xe, prm, c):
+    """The step on its own prediction ``z0 + TS z1 + TS^2 z2``: no correction (``w = 0``)."""
+    ts = prm[0]
+    return step(xe, prm, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, xe[0] + ts * xe[1] + ts * ts * xe[2],
+                0.0, 0.0, c)
+
+
 def _design(bench, ts, settings):
     L = settings.lipschitz
     return np.array([ts, 3.0 * L ** (1.0 / 3.0), 1.5 * L ** (2.0 / 3.0), 1.1 * L])
@@ -110,7 +124,8 @@ ESTIMATOR = EstimatorSpec(
     states=(Signal("z0", "m", "differentiator's position"),
             Signal("z1", "m/s", "differentiator's velocity"),
             Signal("z2", "m/s^2", "differentiator's acceleration")),
-    step=step, design=_design, initial=_initial, settings=LevantSettings,
+    step=step, design=_design, initial=_initial, start=start, coast=coast,
+    settings=LevantSettings,
     citation="A. Levant (2003), Higher-order sliding modes, differentiation and "
              "output-feedback control, Int. J. Control 76(9-10):924-941; A. Levant (2005), "
              "Homogeneity approach to high-order sliding mode design, Automatica "

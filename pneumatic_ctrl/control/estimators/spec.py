@@ -49,6 +49,17 @@ class EstimatorSpec:
     initial : callable
         ``initial(bench, op, prm) -> tuple``: its state at rest at the
         operating point ``op`` (:class:`~pneumatic_ctrl.plant.equilibrium.OperatingPoint`).
+    start : callable
+        Compiled ``start(xe, prm, y_m, p1_m, p2_m, c)``: ``xe`` set to the
+        state at rest at a reading, in place. What a target runs when it
+        starts from its first reading (``init_from``) and where the sampled
+        controller resets an estimator whose estimates left the physical
+        range.
+    coast : callable
+        Compiled ``coast(xe, prm, c) -> (y_hat, v_hat, a_hat)``: the sample
+        without a reading (one the sampled controller refused): ``xe``
+        advanced on the estimator's own prediction, so that the next good
+        reading finds it where the piston is expected, not a sample behind.
     settings : type, optional
         Frozen dataclass of its tuning values, each declared with unit,
         meaning and provenance (``None``: nothing to tune).
@@ -72,6 +83,8 @@ class EstimatorSpec:
     step: Callable
     design: Callable
     initial: Callable
+    start: Callable
+    coast: Callable
     settings: type | None = None
     continuous: bool = False
     analog_filters: bool = False
