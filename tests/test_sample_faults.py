@@ -150,3 +150,34 @@ def test_init_from_refuses_a_bad_reading():
     before = sampler.xe.copy(), sampler.xc.copy()
     assert sampler.start(math.nan, 3e5, 3e5) == STATUS_INPUT_FAULT
     assert np.array_equal(sampler.xe, before[0]) and np.array_equal(sampler.xc, before[1])
+
+
+# -- the exported C: the same function translated ---------------------------------------
+
+@pytest.mark.parametrize("controller, estimator", [("fl-df", "levant"), ("fl-df", "kalman")])
+def test_the_c_answers_faults_as_the_python_does(recorded, tmp_path, controller, estimator):
+    import os
+    import shutil
+    if shutil.which(os.environ.get("CC") or "cc") is None:
+        pytest.skip("no C compiler: cc (or $CC) is not on PATH")
+    from pneumatic_ctrl.export.check import CController, PythonController
+    from pneumatic_ctrl.export.controller import export_controller
+    from pneumatic_ctrl.export.files import compile_shared
+    bench = paper_bench().replace(sensors=Sensors(quantization=5e-6, noise_p1=1e3,
+                                                  noise_p2=1e3))
+    export = export_controller(bench, controller, estimator, TS)
+    export.write(tmp_path)
+    lib = compile_shared([tmp_path / f"{export.name}.c"], tmp_path / f"{export.name}.so")
+    c, py = CController(lib, export), PythonController(export)
+    rows = recorded[:800].copy()
+    for k, (column, value) in enumerate(BAD_READINGS.values()):
+        rows[100 + 40 * k, column] = value
+    rows = np.vstack([rows, recorded[:200]])         # then a re-homed encoder
+    u_max = bench.valve.u_max
+    for source in (rows, np.tile(rows[450], (5, 1))):
+        for row in source:
+            u_c, u_py = c.step(*row), py.step(*row)
+            assert abs(u_c - u_py) <= 1e-12 * u_max and c.status == py.status
+    assert c.init_from(0.3, 3e5, 3e5) == py.init_from(0.3, 3e5, 3e5) == STATUS_OK
+    assert c.init_from(math.nan, 3e5, 3e5) == py.init_from(math.nan, 3e5, 3e5) \
+        == STATUS_INPUT_FAULT

@@ -19,7 +19,8 @@ __all__ = ["CController", "PythonController", "closed_loop_with", "LoopRecord"]
 
 
 class CController:
-    """A compiled export, loaded: ``init()``, ``step(y, p1, p2, yd, vd, ad, jd) -> u``.
+    """A compiled export, loaded: ``init()``, ``init_from(y, p1, p2)``, ``step(y, p1, p2, yd,
+    vd, ad, jd) -> u``, ``status`` and ``saturated`` of the last step.
 
     A single-precision export takes its inputs rounded to float and returns a float
     (as a Python float)."""
@@ -40,7 +41,8 @@ class CController:
             _fields_ = [("xc", real * nc), ("xe", real * ne),
                         ("u", real), ("saturated", ctypes.c_int),
                         ("y_hat", real), ("v_hat", real),
-                        ("a_hat", real), ("outputs", real * no)]
+                        ("a_hat", real), ("outputs", real * no),
+                        ("status", ctypes.c_int)]
 
         self.lib = ctypes.CDLL(str(library))
         self.state = State()
@@ -50,11 +52,17 @@ class CController:
         self._step = getattr(self.lib, f"{name}_step")
         self._step.argtypes = [ctypes.POINTER(State)] + [real] * 7
         self._step.restype = real
+        self._init_from = getattr(self.lib, f"{name}_init_from")
+        self._init_from.argtypes = [ctypes.POINTER(State)] + [real] * 3
+        self._init_from.restype = ctypes.c_int
         self._ref = ctypes.byref(self.state)
         self.init()
 
     def init(self):
         self._init(self._ref)
+
+    def init_from(self, y, p1, p2) -> int:
+        return self._init_from(self._ref, y, p1, p2)
 
     def step(self, y, p1, p2, yd, vd, ad, jd) -> float:
         return self._step(self._ref, y, p1, p2, yd, vd, ad, jd)
@@ -62,6 +70,10 @@ class CController:
     @property
     def saturated(self) -> bool:
         return bool(self.state.saturated)
+
+    @property
+    def status(self) -> int:
+        return int(self.state.status)
 
 
 class PythonController:
@@ -82,11 +94,20 @@ class PythonController:
         self._xe0 = np.zeros(MAX_STATES)
         self._xe0[:len(d["xe0"])] = d["xe0"]
         self.saturated = False
+        self.status = 0
         self.init()
 
     def init(self):
         self.xc = self._xc0.copy()
         self.xe = self._xe0.copy()
+        self.status = 0
+
+    def init_from(self, y, p1, p2) -> int:
+        from pneumatic_ctrl.control.sampled_controller import controller_start
+        self.init()
+        self.status = controller_start(self.key, self.xc, self.xe, self.est_code,
+                                       self.est_prm, y, p1, p2, self.c)
+        return self.status
 
     def step(self, y, p1, p2, yd, vd, ad, jd) -> float:
         from pneumatic_ctrl.control.sampled_controller import controller_sample
@@ -95,10 +116,7 @@ class PythonController:
         out = controller_sample(
             self.key, self.xc, self.xe, self.est_code, self.est_prm, self.ns, self.h,
             nan, nan, nan, nan, nan, nan, y, p1, p2, yd, vd, ad, jd, 0.0, self.gains, self.c)
-        # (u, saturated, estimates, outputs, states[, status]): the status where the
-        # sampled controller reports one
-        u, self.saturated = out[0], out[1]
-        self.status = out[5] if len(out) > 5 else 0
+        u, self.saturated, _, _, _, self.status = out
         return u
 
 

@@ -131,7 +131,7 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
     from pneumatic_ctrl.control.controllers import get_controller
     from pneumatic_ctrl.plant.equilibrium import operating_point
     from pneumatic_ctrl.plant.limits import rk4_bristle_dt_limit
-    from pneumatic_ctrl.control.sampled_controller import controller_sample
+    from pneumatic_ctrl.control.sampled_controller import controller_sample, controller_start
     from pneumatic_ctrl.loop.prepared import sample_steps, sampled_setup
     from pneumatic_ctrl.export.resolve import resolve
 
@@ -183,8 +183,12 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
             scalar("double", "y_m"), scalar("double", "p1_m"), scalar("double", "p2_m"),
             scalar("double", "yd"), scalar("double", "vd"), scalar("double", "ad"),
             scalar("double", "jd"), const(0.0), array("gains", False, len(gains)), BENCH]
+    start_args = [const(controller), array("xc", True), array("xe", True), const(est.code),
+                  array("est_prm", False, len(est_prm)), scalar("double", "y_m"),
+                  scalar("double", "p1_m"), scalar("double", "p2_m"), BENCH]
     try:
         top = tr.call(controller_sample, args, "export")
+        start = tr.call(controller_start, start_args, "export")
     except NotTranslatable as exc:
         raise ValueError(f"controller = {controller!r} with estimator = {estimator!r}: cannot "
                          f"be exported: {exc}") from None
@@ -205,8 +209,8 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
              Constant("XE0", xe0 or (0.0,), "", "initial estimator states",
                       f"derived: the estimator at rest at y0 = {y0!r} m")]
     try:
-        files = _files(name, ctrl, est, tr, top, baked.constants(), extra, sample_time, ns,
-                       command, op)
+        files = _files(name, ctrl, est, tr, (top, start), baked.constants(), extra,
+                       sample_time, ns, command, op)
     except ValueError as exc:
         raise ValueError(f"controller = {controller!r} with estimator = {estimator!r}: cannot "
                          f"be exported: {exc}") from None
@@ -246,12 +250,17 @@ def _design_note(ctrl, spec, gain_set) -> str:
     return f"designed: {ctrl.name}, gain set {gain_set!r}, from {type(spec).__name__}: {fields}"
 
 
-def _files(name, ctrl, est, tr, top, bench_constants, extra, ts, ns, command, op) -> dict:
+def _files(name, ctrl, est, tr, entries, bench_constants, extra, ts, ns, command, op) -> dict:
+    from pneumatic_ctrl.control.sampled_controller import STATUS_NAMES, U_REST
+    top, start = entries
     upper = name.upper()
     nc, ne, no = len(ctrl.states), len(est.states), len(ctrl.outputs)
     params = dict(xc="s->xc", xe="s->xe", est_prm="EST_PRM", h="H_SUB", y_m="y", p1_m="p1",
                   p2_m="p2", yd="yd", vd="vd", ad="ad", jd="jd", gains="GAINS")
     call_args = ", ".join(params[p] for _, p in top.params)
+    start_args = ", ".join(params[p] for _, p in start.params)
+    statuses = "\n".join(f"#define {upper}_STATUS_{text.upper().replace(' ', '_')} {code}"
+                         for code, text in enumerate(STATUS_NAMES))
     # controller_sample returns (u, saturated, (y^, v^, a^), outputs, states)
     out_fields = [f"    s->outputs[{i}] = r.r3_{i};" for i in range(no)]
     inputs = ", ".join(f"double {n}" for n, _, _ in STEP_INPUTS)
@@ -289,10 +298,30 @@ typedef struct {{
     int saturated;
     double y_hat, v_hat, a_hat;
     double outputs[{max(no, 1)}];
+    /* what the last step's voltage is: {upper}_STATUS_* below */
+    int status;
 }} {name}_state;
+
+/* state.status after a step (or init_from):
+   OK              the law's voltage;
+   SATURATED       the law's voltage, clipped to +/-u_max;
+   INPUT_FAULT     a reading or the reference cannot be true (not finite, the position a
+                   tenth of the stroke past an end cap, a pressure not in (0, 4 ps]): the
+                   voltage is the valve's rest, {U_REST!r} V, the estimator coasted on its
+                   prediction, no other state moved;
+   ESTIMATOR_FAULT the estimate had lost the reading (not finite, or a tenth of the stroke
+                   away): the estimator restarted at rest on this reading, the controller's
+                   states at their initial values; the voltage is the rest's, {U_REST!r} V. */
+{statuses}
 
 /* Put the controller and its estimator at rest (the export's y0). */
 void {name}_init({name}_state *s);
+
+/* Start them from a first reading instead: the estimator at rest on y [m], p1, p2 [Pa],
+   the controller's states at their initial values. Returns (and sets state.status to)
+   {upper}_STATUS_OK, or {upper}_STATUS_INPUT_FAULT for a reading that cannot be true
+   (then the state is as init left it). */
+int {name}_init_from({name}_state *s, double y, double p1, double p2);
 
 /* One sample: the readings y [m], p1, p2 [Pa, absolute] and the reference yd [m],
    vd [m/s], ad [m/s^2], jd [m/s^3] -> the valve voltage u [V] to send (and hold until
@@ -334,12 +363,20 @@ double {name}_step({name}_state *s, {inputs});
         "    s->y_hat = 0.0;",
         "    s->v_hat = 0.0;",
         "    s->a_hat = 0.0;",
+        "    s->status = 0;",
+        "}",
+        "",
+        f"int {name}_init_from({name}_state *s, double y, double p1, double p2) {{",
+        f"    {name}_init(s);",
+        f"    s->status = {start.name}({start_args});",
+        "    return s->status;",
         "}",
         "",
         f"double {name}_step({name}_state *s, {inputs}) {{",
         f"    {top.name}_ret r = {top.name}({call_args});",
         "    s->u = r.r0;",
         "    s->saturated = r.r1;",
+        "    s->status = r.r5;",
         "    s->y_hat = r.r2_0;",
         "    s->v_hat = r.r2_1;",
         "    s->a_hat = r.r2_2;",
@@ -385,7 +422,12 @@ Calling convention
       send u [V] to the valve and hold it until the next sample.
   Inputs:
 {inputs}
-  After a step, s.saturated says the voltage was clipped to u_max, s.y_hat,
+  or, when the piston may not rest at the export's y0, from a first reading:
+      if ({name}_init_from(&s, y, p1, p2) != {name.upper()}_STATUS_OK) ... the reading is bad
+  After a step, s.status says what the voltage is ({name}.h lists the codes: ok,
+  saturated, an input fault (the rest voltage sent, nothing poisoned: the next
+  good reading continues) or an estimator fault (restarted on the reading)),
+  s.saturated says the voltage was clipped to u_max, s.y_hat,
   s.v_hat, s.a_hat are the estimates the law used, s.outputs the controller's
   outputs (the header lists them).
 
