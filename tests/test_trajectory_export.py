@@ -15,6 +15,7 @@ import shutil
 import numpy as np
 import pytest
 
+from pneumatic_ctrl.export.precision import exact_literal
 from pneumatic_ctrl.export.trajectory import export_trajectory, trajectory_function
 from pneumatic_ctrl.loop.references import (SCURVE_CLOSURE, TABLE, MoveReference,
                                             SampledReference, SCurveReference, paper_sine,
@@ -118,7 +119,9 @@ def test_prefix_names_the_files_struct_and_functions(tmp_path):
     for text in ("axis1_ref_reference;", "void axis1_ref_init(axis1_ref_reference *r);",
                  "void axis1_ref_sample(const axis1_ref_reference *r, double t,",
                  '#define AXIS1_REF_KIND "scurve"', "#define AXIS1_REF_N_PARAMS 7",
-                 f"#define AXIS1_REF_END_TIME {ref.t0 + ref.T!r}", "pneumatic-ctrl test",
+                 # exact: a C99 hex float where the decimal is not the double itself
+                 f"#define AXIS1_REF_END_TIME {exact_literal(ref.t0 + ref.T)}",
+                 "pneumatic-ctrl test",
                  f"its peaks: speed {SCURVES[0][3]:g} m/s, acceleration {SCURVES[0][4]:g} "
                  f"m/s^2, jerk {SCURVES[0][5]:g} m/s^3"):
         assert text in header
@@ -302,3 +305,35 @@ def test_closed_loop_follows_the_scurve():
     # what is left is the controller's steady-state error, not the reference's
     poly_error = poly.signals["y"] - poly.signals["yd"]
     assert abs(error[-1] - poly_error[-1]) < 1e-5
+
+
+def test_export_controller_writes_the_trajectory_beside_the_controller(tmp_path, capsys):
+    import os
+    import shutil
+    import subprocess
+    from pneumatic_ctrl.cli import main
+    if shutil.which(os.environ.get("CC") or "cc") is None:
+        pytest.skip("no C compiler: cc (or $CC) is not on PATH")
+    out = tmp_path / "ctrl"
+    assert main(["export", "controller", "--controller", "fl-df", "--estimator", "levant",
+                 "--sample-time", "1e-3", "--scurve", "0.2,0.8,0.5,5,100", "--precision",
+                 "single", "--out", str(out)]) == 0
+    capsys.readouterr()
+    header = (out / "fl_df_levant.h").read_text()
+    # init's y0: the move's start, as a float
+    assert f"#define FL_DF_LEVANT_Y0 {exact_literal(float(np.float32(0.2)), single=True)}" \
+        in header
+    assert "float prm[" in (out / "traj.h").read_text()   # the controller's precision
+    (out / "main.c").write_text(
+        '#include "fl_df_levant.h"\n#include "traj.h"\n'
+        "int main(void) {\n    fl_df_levant_state s; traj_reference r;\n"
+        "    float yd, vd, ad, jd;\n    traj_init(&r);\n    fl_df_levant_init(&s);\n"
+        "    traj_sample(&r, 0.5f, &yd, &vd, &ad, &jd);\n"
+        "    return fl_df_levant_step(&s, 0.2f, FL_DF_LEVANT_P1_0, FL_DF_LEVANT_P2_0, yd, vd,"
+        " ad, jd) == 0.0f;\n}\n")
+    cc = os.environ.get("CC") or "cc"
+    subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic",
+                    "-ffp-contract=off", f"-I{out}", str(out / "main.c"),
+                    str(out / "fl_df_levant.c"), str(out / "traj.c"), "-lm", "-o",
+                    str(tmp_path / "m")], check=True)
+    assert subprocess.run([str(tmp_path / "m")]).returncode == 0   # a voltage was computed

@@ -73,6 +73,17 @@ def add_parser(sub):
                         "equations' tolerances set for float; docs: deploy)")
     q.add_argument("--pva-gains", choices=("rule", "paper"), default="rule",
                    help="PVA gains by the paper's rule (default) or as printed")
+    traj = q.add_mutually_exclusive_group()
+    traj.add_argument("--sine", metavar="CENTRE,AMPLITUDE,OMEGA",
+                      help="also write traj.h, traj.c: the reference yd = CENTRE + AMPLITUDE "
+                           "sin(OMEGA t) [m, m, rad/s] and its derivatives at any t, for step "
+                           "(docs: trajectory)")
+    traj.add_argument("--move", metavar="Y0,Y1,DURATION",
+                      help="also write traj.h, traj.c: the point-to-point move of simulate "
+                           "--move; init's y0 is Y0 unless --y0 says otherwise")
+    traj.add_argument("--scurve", metavar="Y0,Y1,VMAX,AMAX,JMAX",
+                      help="also write traj.h, traj.c: the jerk-limited move of simulate "
+                           "--scurve; init's y0 is Y0 unless --y0 says otherwise")
     add_estimator_setting(q)
     add_sensors(q, defaults={})
     add_config(q)
@@ -125,8 +136,10 @@ def _command_line() -> str:
 
 
 def _controller(args):
+    from pneumatic_ctrl.commands.scenario_args import reference_from_args
     from pneumatic_ctrl.export.controller import export_controller
-    from pneumatic_ctrl.export.files import check_out_dir
+    from pneumatic_ctrl.export.files import check_out_dir, write_files
+    from pneumatic_ctrl.export.trajectory import export_trajectory
     try:
         check_out_dir(args.out, args.force)
     except ValueError as exc:
@@ -137,13 +150,19 @@ def _controller(args):
     if args.pva_gains == "paper" and args.controller != "pva":
         raise UsageError(f"--pva-gains paper: the printed gains are for --controller pva, not "
                          f"{args.controller!r}")
+    args.reference, args.smoothing = None, 0.0      # no sampled reference exports to C
+    reference, y0 = reference_from_args(args)
     try:
         export = export_controller(bench, args.controller, args.estimator, args.sample_time,
                                    spec=spec, gain_set=args.pva_gains if args.controller == "pva"
                                    else "rule", estimator_settings=settings, dt=args.dt,
-                                   y0=args.y0, name=args.name, precision=args.precision,
+                                   y0=y0, name=args.name, precision=args.precision,
                                    command=_command_line())
-        written = export.write(args.out, force=args.force)
+        files = dict(export.files)
+        if reference is not None:
+            files.update(export_trajectory(reference, prefix="traj", command=_command_line(),
+                                           precision=args.precision))
+        written = write_files(args.out, files, force=args.force)
     except (ValueError, TypeError) as exc:
         raise UsageError(export_message(exc)) from None
     info = {"name": export.name, "controller": args.controller, "estimator": args.estimator,
@@ -162,7 +181,9 @@ def _controller(args):
     for p in written:
         print(f"  wrote {p}")
     print(f"build: cc -std=c99 -O2 -ffp-contract=off {Path(args.out) / 'example_main.c'} "
-          f"{Path(args.out) / (export.name + '.c')} -lm -o example")
+          f"{Path(args.out) / (export.name + '.c')} -lm -o example"
+          + (f" (traj.c beside it gives step its reference: docs: trajectory)"
+             if reference is not None else ""))
 
 
 def _plant(args):

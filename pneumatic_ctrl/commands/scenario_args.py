@@ -397,15 +397,16 @@ def reference_from_args(args):
     Parameters
     ----------
     args : argparse.Namespace
-        With ``reference``, ``smoothing``, ``sine``, ``move`` and ``y0``.
+        With ``reference``, ``smoothing``, ``sine``, ``move``, ``y0`` and, where the
+        command offers it, ``scurve``.
 
     Returns
     -------
     tuple
-        ``(reference, y0)``: reference None for the paper's sine; a move
-        starts at its Y0 unless ``--y0`` says otherwise.
+        ``(reference, y0)``: reference None for the paper's sine; a move or an
+        S-curve starts at its Y0 unless ``--y0`` says otherwise.
     """
-    from pneumatic_ctrl.loop.references import MoveReference, SineReference
+    from pneumatic_ctrl.loop.references import MoveReference, SCurveReference, SineReference
     try:
         if args.reference:
             return read_trajectory(args.reference, args.smoothing), args.y0
@@ -414,6 +415,13 @@ def reference_from_args(args):
         if args.move:
             y0, y1, duration = numbers("--move", args.move, 3)
             return MoveReference(y0, y1, t0=0.0, T=duration), y0 if args.y0 is None else args.y0
+        if getattr(args, "scurve", None):
+            y0, y1, vmax, amax, jmax = numbers("--scurve", args.scurve, 5)
+            try:
+                ref = SCurveReference.from_limits(y0, y1, vmax, amax, jmax)
+            except ValueError as exc:
+                raise UsageError(f"--scurve {args.scurve}: {exc}") from None
+            return ref, y0 if args.y0 is None else args.y0
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     return None, args.y0

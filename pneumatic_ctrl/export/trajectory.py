@@ -71,7 +71,8 @@ def _describe(reference) -> str:
     return text
 
 
-def export_trajectory(reference, prefix: str = "traj", command: str | None = None) -> dict:
+def export_trajectory(reference, prefix: str = "traj", command: str | None = None,
+                      precision: str = "double") -> dict:
     """``{file name: text}`` of the C99 files that sample ``reference``: ``<prefix>.h``, ``.c``.
 
     Parameters
@@ -83,6 +84,9 @@ def export_trajectory(reference, prefix: str = "traj", command: str | None = Non
         ``<prefix>_init``, ``<prefix>_sample`` (a C identifier).
     command : str, optional
         The command that made the files, quoted in their header.
+    precision : str
+        ``"double"`` (default) or ``"single"``: the C's arithmetic, as the
+        controller's (``export controller --precision``).
 
     Returns
     -------
@@ -101,7 +105,9 @@ def export_trajectory(reference, prefix: str = "traj", command: str | None = Non
         raise ValueError(f"prefix = {prefix!r}: must be a C identifier (letters, digits, _)")
     kind, func, names = trajectory_function(reference)
     params = reference.params
-    tr = Translator(_no_bench, None, prefix=prefix)
+    from pneumatic_ctrl.export.precision import get_precision
+    prec = get_precision(precision)
+    tr = Translator(_no_bench, None, prefix=prefix, precision=prec)
     n = len(params)
     fn = tr.call(func, [scalar("double", "t"), array("prm", False, n)], f"export {kind}")
     call_args = ", ".join({"t": "t", "prm": "r->prm"}[p] for _, p in fn.params)
@@ -138,8 +144,10 @@ void {prefix}_sample(const {prefix}_reference *r, double t, double *yd, double *
 
 #endif
 """
+    header = prec.render(header)
     inits = [f"    r->prm[{i}] = {c_literal(float(v))};  /* {name} [{unit}] */"
              for i, ((name, unit), v) in enumerate(zip(names, params))]
+    body = tr.source()
     source = "\n".join([
         f"/* {prefix}.c: the reference trajectory, a {_describe(reference)}.",
         f" * {generated}",
@@ -149,7 +157,7 @@ void {prefix}_sample(const {prefix}_reference *r, double t, double *yd, double *
         "#include <math.h>",
         f'#include "{prefix}.h"',
         "",
-        tr.source(),
+        "@BODY@",
         f"void {prefix}_init({prefix}_reference *r) {{",
         *inits,
         "}",
@@ -163,4 +171,5 @@ void {prefix}_sample(const {prefix}_reference *r, double t, double *yd, double *
         "    *jd = s.r3;",
         "}",
         ""])
-    return {f"{prefix}.h": header, f"{prefix}.c": source}
+    # the template rendered whole (as the controller's), the equations by the translator
+    return {f"{prefix}.h": header, f"{prefix}.c": prec.render(source).replace("@BODY@", body)}

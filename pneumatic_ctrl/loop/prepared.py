@@ -22,7 +22,7 @@ import numpy as np
 
 from pneumatic_ctrl.control.controllers import get_controller
 from pneumatic_ctrl.control.estimators import MAX_STATES, get_estimator
-from pneumatic_ctrl.loop.references import TABLE, MoveReference
+from pneumatic_ctrl.loop.references import TABLE, MoveReference, SampledReference, SCurveReference
 from pneumatic_ctrl.loop.scenario import Scenario
 from pneumatic_ctrl.loop.signals import loop_layout, plant_side_blocks, recorded_signals
 from pneumatic_ctrl.plant.cylinder import PLANT_STATES, friction_model_code, rest_state
@@ -420,10 +420,11 @@ def prepare(bench, scenario: Scenario, controller_bench=None, *, engine: str = "
                      "controller's samples; this continuous run closes the loop on the true "
                      "states (give a sample time, sample_time or --sample-time, to read them)")
     _check_step(bench, model, scenario, reference, engine, dt, found)
-    if isinstance(reference, MoveReference) and reference.t0 + reference.T > scenario.t_final:
+    if isinstance(reference, (MoveReference, SCurveReference)) and \
+            reference.t0 + reference.T > scenario.t_final:
         found.append(f"the move ends at t = {reference.t0 + reference.T:g} s, after t_final = "
                      f"{scenario.t_final:g} s: no settling to report")
-    if getattr(reference, "kind", None) == TABLE and reference.t[-1] < scenario.t_final:
+    if isinstance(reference, SampledReference) and reference.t[-1] < scenario.t_final:
         found.append(f"the sampled reference ends at t = {reference.t[-1]:g} s, before "
                      f"t_final = {scenario.t_final:g} s: it holds {float(reference.y[-1]):g} m "
                      "at rest from there on")
