@@ -78,6 +78,28 @@ def _toml(edit):
     return run
 
 
+def _bench_with(section, **change):
+    """The paper's bench with fields of one section changed: a Bench checks plausibility."""
+    def run():
+        b = _bench()
+        b.replace(**{section: dataclasses.replace(getattr(b, section), **change)})
+    return run
+
+
+def _iso_bench(**change):
+    def run():
+        from pneumatic_ctrl.plant.valve_laws.iso6358 import ISO6358Valve
+        _bench().replace(valve=ISO6358Valve(**{"u_max": 10.0, "C": 2.75e-8, "b": 0.3, **change}))
+    return run
+
+
+def _scurve(*limits):
+    def run():
+        from pneumatic_ctrl.loop.references import SCurveReference
+        SCurveReference.from_limits(*limits)
+    return run
+
+
 def _call(fn):
     return fn
 
@@ -250,6 +272,13 @@ def _spec_files():
 SPECS = _spec_files()
 
 PYTHON_CASES = [
+    ("stroke given in mm", _bench_with("cylinder", L=300.0), ValueError, "cylinder.L = 300 m: outside the plausible 0.005-5 m; did you mean 300 mm (0.3 m)?"),
+    ("supply given as gauge", _bench_with("supply", ps=6e5), ValueError, "did you mean 6 bar gauge (701325 Pa)?"),
+    ("ISO conductance in l/(s bar)", _iso_bench(C=2.75), ValueError, "did you mean 2.75 l/(s bar)"),
+    ("temperature in degrees Celsius", _bench_with("cylinder", T=20.0), ValueError, "did you mean 20 degC (293.15 K)?"),
+    ("a unit of the wrong dimension in a bench file", _toml(lambda t: t.replace("L = 1.0", 'L = "3 kg"')), ValueError, "cylinder.L = '3 kg': kg is [mass], expected m ([length])"),
+    ("a pressure with a unit but not absolute or gauge", _toml(lambda t: t.replace("ps = 700000.0", 'ps = "7 bar"')), ValueError, "supply.ps = '7 bar': say whether the pressure is absolute or gauge"),
+    ("an S-curve without a speed", _scurve(0.3, 0.7, 0.0, 2.0, 20.0), ValueError, "vmax = 0.0: must be positive and finite"),
     ("negative piston area", _replace("cylinder", A1=-4.19e-4), ValueError, "Cylinder.A1 = -0.000419: must be positive"),
     ("zero dead volume V10", _replace("cylinder", V10=0.0), ValueError, "Cylinder.V10 = 0.0: must be positive"),
     ("NaN mass", _replace("cylinder", M=math.nan), ValueError, "Cylinder.M = nan: must be finite"),
@@ -335,6 +364,21 @@ PYTHON_CASES = [
 
 #: (what is wrong, argv after "pneumatic-ctrl", expected exit status, fragment of stderr)
 CLI_CASES = [
+    ("an encoder step in m", ["simulate", "--controller", "fl-df", "--sample-time", "1e-3", "--quantization", "2"], 2, "--quantization 2: sensors.quantization = 2 m: outside the plausible"),
+    ("a sample time in s meant as ms", ["simulate", "--controller", "fl-df", "--sample-time", "1"], 2, "did you mean 1 ms (0.001 s)?"),
+    ("a duration in ms", ["simulate", "--controller", "pva", "--t-final", "10000"], 2, "did you mean 10000 ms (10 s)?"),
+    ("an existing output without --force", ["simulate", "--controller", "pva", "--out", SEMICOLON_CSV], 2, "exists; choose another name or give --force to replace it"),
+    ("a sweep over a point the bench refuses", ["sweep", "--spec", SPECS["good"], "--grid", "M=-1:2:3", "--out", "/tmp/pneumatic-ctrl-mc"], 2, "M = -1 is a point the bench refuses (Cylinder.M = -1.0: must be positive)"),
+    ("a sweep whose axes meet where the bench refuses", ["sweep", "--spec", SPECS["good"], "--grid", "F_C=20:40:3,F_S=30:80:2", "--out", "/tmp/pneumatic-ctrl-mc"], 2, "F_C = 40, F_S = 30 is a point the bench refuses"),
+    ("a steady-velocity test longer than the stroke", ["experiment", "steady-velocity", "--speeds", "1", "--out", "/tmp/pneumatic-ctrl-x.csv"], 2, "1 m/s: its test travels 1.5 m"),
+    ("an open-loop run of 30 years", ["experiment", "open-loop", "--duration", "1e9", "--out", "/tmp/pneumatic-ctrl-x.csv"], 2, "--duration 1e+09: 1e+12 logged samples"),
+    ("a valve test of a billion points", ["experiment", "valve", "--points", "1000000000", "--out", "/tmp/pneumatic-ctrl-x.csv"], 2, "--points 1000000000: 8 flow tests a point"),
+    ("a speed that is not a number", ["experiment", "steady-velocity", "--speeds", "0.1,abc", "--out", "/tmp/pneumatic-ctrl-x.csv"], 2, "--speeds 0.1,abc: 'abc' is not a number"),
+    ("a plateau of no length", ["experiment", "steady-velocity", "--plateau", "0", "--out", "/tmp/pneumatic-ctrl-x.csv"], 2, "--plateau 0.0: must be positive and finite"),
+    ("a negative voltage delay", ["identify", "model", "--free", "M", "--delay", "-0.001", "--data", BAD_DATA["run_ms"]], 2, "--delay -0.001: must be >= 0 seconds"),
+    ("no delays to try", ["identify", "model", "--free", "M", "--estimate-delay", "0", "--data", BAD_DATA["run_ms"]], 2, "--estimate-delay 0: the most samples to try, from 1 to 100"),
+    ("a controller for the engine benchmark", ["bench", "--controller", "smc"], 2, "--controller smc: only with --export"),
+    ("an unknown estimator for the export benchmark", ["bench", "--export", "--estimator", "nope"], 2, "--estimator nope: not a registered estimator"),
     ("missing bench file", ["design", "--config", "no-such-bench.toml"], 2, "no-such-bench.toml: no such file"),
     ("unknown command", ["simulat"], 2, "invalid choice: 'simulat'"),
     ("unknown controller", ["simulate", "--controller", "pid", "--filters", "on"], 2, "invalid choice: 'pid'"),
