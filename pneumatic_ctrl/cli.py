@@ -161,7 +161,9 @@ def main(argv=None) -> int:
     -------
     int
         0 success; 2 bad input; 3 the simulation failed numerically; 130
-        interrupted. Each error is one line on stderr.
+        interrupted (``montecarlo`` and ``sweep``: 128 + the signal's number, 130
+        SIGINT, 143 SIGTERM, 129 SIGHUP, their finished runs kept). Each error is
+        one line on stderr.
     """
     import warnings
 
