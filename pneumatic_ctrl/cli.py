@@ -110,7 +110,8 @@ def build_parser(full=None) -> argparse.ArgumentParser:
                f"{EXIT_SIMULATION_FAILED} the simulation failed numerically (one line on "
                "stderr; with --out the trajectory up to the failure is saved); "
                f"{EXIT_INTERRUPTED} interrupted by Ctrl-C (with --out the fast engine's "
-               "trajectory up to then is saved).")
+               "trajectory up to then is saved); montecarlo and sweep: 128 + the signal's "
+               "number (143 SIGTERM, 129 SIGHUP), their finished runs kept for --resume.")
     from pneumatic_ctrl import __version__
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",

@@ -19,9 +19,10 @@ import pytest
 from pneumatic_ctrl.cli import main
 from pneumatic_ctrl.loop.prepared import MAX_RECORD_BYTES
 from pneumatic_ctrl.plant.bench_io import bench_to_toml, load_bench
+from pneumatic_ctrl.studies.logged_runs import check_logged_run
 from pneumatic_ctrl.studies.experiments import (EXPERIMENT_DEFAULTS, LOG_BYTES, STEADY_SPEEDS,
                                                 check_inside, check_log_size,
-                                                check_logged_run, check_steady_plan,
+                                                check_steady_plan,
                                                 check_travel, steady_motion, steady_travel,
                                                 steady_velocity, stroke_speeds, stroke_window)
 

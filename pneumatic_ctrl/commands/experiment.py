@@ -271,7 +271,7 @@ def _max_samples(kind):
 
 def _check_run(args, bench, kind, duration=None):
     """The logged run's travel and size, before it runs (UsageError with the numbers)."""
-    from pneumatic_ctrl.studies.experiments import check_logged_run
+    from pneumatic_ctrl.studies.logged_runs import check_logged_run
     try:
         check_logged_run(bench, kind, duration=duration)
     except ValueError as exc:

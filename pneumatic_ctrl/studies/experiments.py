@@ -45,7 +45,7 @@ from pneumatic_ctrl.plant.bench_io import write_text_atomic
 
 __all__ = ["STEADY_SPEEDS", "EXPERIMENT_DEFAULTS", "LOG_BYTES", "stroke_window",
            "check_travel", "steady_travel", "check_steady_plan", "stroke_speeds",
-           "steady_motion", "check_log_size", "check_logged_run", "check_inside",
+           "steady_motion", "check_log_size", "check_inside",
            "steady_velocity", "valve_flow_tests", "write_columns", "write_table"]
 
 #: Speeds [m/s] of the steady-velocity tests, each in both directions: log-spaced from
@@ -276,31 +276,6 @@ def steady_velocity(bench, *, speeds=None, noise_pressure=None, quantization=Non
         rows_F.append(float(np.mean(cyl.A1 * p1 - cyl.A2 * p2)) - c.F_atm + c.F_load
                       - cyl.M * 2.0 * c2)
     return np.array(rows_v), np.array(rows_F)
-
-
-def check_logged_run(bench, kind: str, duration=None) -> None:
-    """Before a logged run (``open-loop`` or ``presliding``): its travel and its size.
-
-    ``open-loop``: the moves' ends are drawn in ``RUN_DEFAULTS`` ``span`` of the
-    stroke around the mid-stroke start, so the run needs that span's extent
-    centred on mid-stroke; and its ``duration`` [s] at ``sample_time`` is
-    bounded by :func:`check_log_size`. ``presliding``: the piston creeps by
-    the bristle deflection, at most ``force_fraction F_S / sigma0`` either way
-    from mid-stroke; its length is fixed by ``PRESLIDING_DEFAULTS``.
-    """
-    from pneumatic_ctrl.studies.logged_runs import PRESLIDING_DEFAULTS, RUN_DEFAULTS
-    if kind == "open-loop":
-        lo, hi = RUN_DEFAULTS["span"][0]
-        need = 2 * max(0.5 - lo, hi - 0.5) * bench.cylinder.L
-        check_travel(bench, need, f"the run's moves ({lo:g} to {hi:g} of the stroke)")
-        duration = RUN_DEFAULTS["duration"][0] if duration is None else duration
-        check_log_size(kind, duration / RUN_DEFAULTS["sample_time"][0] + 1, "logged samples")
-    elif kind == "presliding":
-        frac, f = PRESLIDING_DEFAULTS["force_fraction"][0], bench.friction
-        check_travel(bench, 2 * frac * f.F_S / f.sigma0,
-                     f"the creep of the force stairs (to {frac:g} F_S either way)")
-    else:
-        raise ValueError(f"kind = {kind!r}: must be open-loop or presliding")
 
 
 def check_inside(bench, y, what: str) -> None:

@@ -28,7 +28,7 @@ import math
 import numpy as np
 
 __all__ = ["RUN_DEFAULTS", "PRESLIDING_DEFAULTS", "excitation_reference", "excitation_run",
-           "presliding_run"]
+           "presliding_run", "check_logged_run"]
 
 #: The logged excitation run of ``experiment open-loop``, each value with its provenance.
 RUN_DEFAULTS = {
@@ -151,6 +151,8 @@ def excitation_run(bench, *, duration=None, seed: int = 0, noise_pressure=None,
     from pneumatic_ctrl.engines.simulate import simulate
 
     duration = _default(RUN_DEFAULTS, "duration", duration)
+    # the travel and the size before any move is drawn (a duration of 1e9 s would hang here)
+    check_logged_run(bench, "open-loop", duration)
     ts = _default(RUN_DEFAULTS, "sample_time", sample_time)
     sp = _default(RUN_DEFAULTS, "noise_pressure", noise_pressure)
     q = _default(RUN_DEFAULTS, "quantization", quantization)
@@ -245,3 +247,28 @@ def presliding_run(bench, *, seed: int = 0, noise_pressure=None, quantization=No
         raise ValueError(f"the pre-sliding test's friction reached {top:.3g} N, at or above "
                          f"F_S = {bench.friction.F_S:g} N: lower force_fraction")
     return _readings(t, u, s["y"], s["p1"], s["p2"], seed, sp, q)
+
+
+def check_logged_run(bench, kind: str, duration=None) -> None:
+    """Before a logged run (``open-loop`` or ``presliding``): its travel and its size.
+
+    ``open-loop``: the moves' ends are drawn in ``RUN_DEFAULTS`` ``span`` of the
+    stroke around the mid-stroke start, so the run needs that span's extent
+    centred on mid-stroke; and its ``duration`` [s] at ``sample_time`` is
+    bounded by :func:`check_log_size`. ``presliding``: the piston creeps by
+    the bristle deflection, at most ``force_fraction F_S / sigma0`` either way
+    from mid-stroke; its length is fixed by ``PRESLIDING_DEFAULTS``.
+    """
+    from pneumatic_ctrl.studies.experiments import check_log_size, check_travel
+    if kind == "open-loop":
+        lo, hi = RUN_DEFAULTS["span"][0]
+        need = 2 * max(0.5 - lo, hi - 0.5) * bench.cylinder.L
+        check_travel(bench, need, f"the run's moves ({lo:g} to {hi:g} of the stroke)")
+        duration = RUN_DEFAULTS["duration"][0] if duration is None else duration
+        check_log_size(kind, duration / RUN_DEFAULTS["sample_time"][0] + 1, "logged samples")
+    elif kind == "presliding":
+        frac, f = PRESLIDING_DEFAULTS["force_fraction"][0], bench.friction
+        check_travel(bench, 2 * frac * f.F_S / f.sigma0,
+                     f"the creep of the force stairs (to {frac:g} F_S either way)")
+    else:
+        raise ValueError(f"kind = {kind!r}: must be open-loop or presliding")
