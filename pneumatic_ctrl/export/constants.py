@@ -7,6 +7,8 @@ packing say how. The translator asks :class:`BakedBench` for a field when an
 equation reads it: floats become ``static const double``, coefficient tuples
 ``static const double[]``, and the integer codes (the valve law, the spool's
 order) are folded into the code, so that only the branch taken is written.
+A field named in ``tunable`` keeps its C name but is not baked: the file that
+includes the equations defines it (the plant FMU reads it from the instance).
 """
 
 from __future__ import annotations
@@ -61,6 +63,9 @@ class BakedBench:
     bench: object
     prefix: str = "BENCH_"
     used: dict = field(default_factory=dict)
+    #: packed fields the equations read by name without a baked value (floats only)
+    tunable: frozenset = frozenset()
+    live: dict = field(default_factory=dict)
 
     def __post_init__(self):
         self.packed = pack(self.bench)
@@ -75,13 +80,16 @@ class BakedBench:
             return const(value)
         unit, doc, prov = _DERIVED.get(name) or self.sources.get(name) or ("", name, "")
         cname = self.prefix + name
+        if name in self.tunable and not isinstance(value, tuple):
+            self.live[name] = Constant(cname, value, unit, doc, prov)
+            return scalar("double", cname)
         self.used[name] = Constant(cname, value, unit, doc, prov)
         if isinstance(value, tuple):
             return array(cname, False, len(value))
         return scalar("double", cname)
 
     def constants(self) -> list:
-        """The constants used, in the packed bench's order."""
+        """The constants used, in the packed bench's order (the tunable ones are in :attr:`live`)."""
         return [self.used[n] for n in self.packed._fields if n in self.used]
 
 

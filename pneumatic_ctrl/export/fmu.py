@@ -9,6 +9,16 @@ holds (it must be a multiple); the voltage ``u`` is held over it. No Python
 is needed to run it: any FMI 2.0 tool loads ``binaries/<platform>/<id>.so``,
 or builds it from ``sources/``.
 
+Parameters (:data:`FMU_PARAMETERS`): the start position ``y0`` is fixed (set
+before ``fmi2ExitInitializationMode``); for a valve that does not leak, the
+moving mass ``M``, the external force ``F_ext`` and the supply pressure ``ps``
+are tunable (settable between steps too). The packed fields they move
+(``F_load``, and ``c_stop`` when it was derived as ``2 sqrt(k_stop M)``) are
+computed in C with the toolbox's formulas; the rest pressures at the start are
+the closed form of :mod:`~pneumatic_ctrl.plant.equilibrium` for such a valve.
+A leaking valve's rest state is an iterative solve, not in the C: its FMU has
+``y0`` only (its rest pressures do not depend on the position).
+
 The FMI headers (``fmi2Functions.h`` and the two it includes, the
 standard's, BSD 2-clause) are copied from :mod:`fmpy` (the ``[export]``
 extra) into ``sources/``.
@@ -30,8 +40,8 @@ from pneumatic_ctrl.export.constants import BakedBench, constant_lines
 from pneumatic_ctrl.export.translate import BENCH, NotTranslatable, Translator, array, c_literal, const, scalar
 from pneumatic_ctrl.plant.bench_io import write_bytes_atomic
 
-__all__ = ["PlantFMU", "export_plant", "MODEL_IDENTIFIER", "FMU_OUTPUTS", "SI_BASE_UNITS",
-           "fmi_headers"]
+__all__ = ["PlantFMU", "export_plant", "MODEL_IDENTIFIER", "FMU_OUTPUTS", "FMU_PARAMETERS",
+           "SI_BASE_UNITS", "fmi_headers"]
 
 MODEL_IDENTIFIER = "pneumatic_plant"
 
@@ -42,11 +52,18 @@ FMU_OUTPUTS = (("y", "m", "piston position from the cap end"),
                ("p2", "Pa", "absolute pressure in chamber 2"),
                ("F", "N", "LuGre friction force"))
 
+#: The FMU's parameters: name, value reference, unit, variability, meaning. ``M``, ``F_ext`` and
+#: ``ps`` only for a valve that does not leak (see the module's docstring).
+FMU_PARAMETERS = (("M", 6, "kg", "tunable", "moving mass: piston, rod and payload (> 0)"),
+                  ("F_ext", 7, "N", "tunable", "constant external force along +y"),
+                  ("ps", 8, "Pa", "tunable", "supply pressure, absolute (> patm, >= p0)"),
+                  ("y0", 9, "m", "fixed", "start position, at rest (inside the stroke)"))
+
 _HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 
 #: Each unit the FMU declares -> its exponents of the SI base units (FMI 2.0 ``BaseUnit``), so
 #: that a tool can convert and check them rather than compare names.
-SI_BASE_UNITS = {"m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "s": {"s": 1},
+SI_BASE_UNITS = {"m": {"m": 1}, "kg": {"kg": 1}, "m/s": {"m": 1, "s": -1}, "s": {"s": 1},
                  "Pa": {"kg": 1, "m": -1, "s": -2}, "N": {"kg": 1, "m": 1, "s": -2},
                  "V": {"kg": 1, "m": 2, "s": -3, "A": -1}}
 
@@ -70,6 +87,7 @@ class PlantFMU:
     guid: str
     dt: float
     x0: tuple
+    parameters: tuple = ()   # the names of FMU_PARAMETERS this FMU declares
 
     def build(self, path, force: bool = False) -> Path:
         """Compile the binary for this platform and write the ``.fmu`` archive to ``path``.
@@ -144,7 +162,15 @@ def export_plant(bench, *, dt: float = 1e-4, y0: float | None = None, v_max: flo
         raise ValueError(str(exc).replace("y = ", "y0 = ", 1)) from None
     y0, u0 = float(op.y), float(op.u)
     x0 = tuple(float(v) for v in initial_plant_side(bench, y0, u0=u0))
-    baked = BakedBench(bench)
+    _check_start_layout(bench, x0, y0, u0)
+    sealed = not bench.valve.leaks()
+    cyl = bench.cylinder
+    from pneumatic_ctrl.identify.model import C_STOP_DERIVED
+    # c_stop follows M only where the bench derived it so, to the bit (else it stays baked)
+    follows = (str(bench.provenance.get("cylinder.c_stop", "")).startswith(C_STOP_DERIVED)
+               and cyl.c_stop == 2.0 * math.sqrt(cyl.k_stop * cyl.M))
+    live = (("M", "F_load", "ps") + (("c_stop",) if follows else ())) if sealed else ()
+    baked = BakedBench(bench, tunable=frozenset(live))
     tr = Translator(baked, resolve, prefix="pc")
     n = N_PLANT_SIDE
     fm = const(friction_model_code("continuous"))
@@ -156,20 +182,104 @@ def export_plant(bench, *, dt: float = 1e-4, y0: float | None = None, v_max: flo
                        "export plant")
     except NotTranslatable as exc:
         raise ValueError(f"the plant of this bench cannot be exported: {exc}") from None
-    source = _plant_source(tr, baked, step, outs, dt, x0, u0, command)
+    names = tuple(p[0] for p in FMU_PARAMETERS if sealed or p[0] == "y0")
+    source = _plant_source(tr, baked, step, outs, dt, x0, u0, command, names, follows)
     guid = hashlib.sha1(source.encode()).hexdigest()
     guid = f"{{{guid[:8]}-{guid[8:12]}-{guid[12:16]}-{guid[16:20]}-{guid[20:32]}}}"
     source = source.replace("@GUID@", guid)
-    files = {"modelDescription.xml": _model_description(guid, baked, u0, dt, y0),
+    files = {"modelDescription.xml": _model_description(guid, baked, u0, dt, y0, bench, names),
              "sources/plant.c": source,
              **{f"sources/{name}": text for name, text in headers.items()}}
-    return PlantFMU(files, guid, float(dt), x0)
+    return PlantFMU(files, guid, float(dt), x0, names)
 
 
-def _plant_source(tr, baked, step, outs, dt, x0, u0, command) -> str:
-    from pneumatic_ctrl.engines.plant_side import N_PLANT_SIDE, P1, P2, V, Y
+def _check_start_layout(bench, x0, y0, u0):
+    """The C sets the start position at the states ``Y`` and ``YF`` only: check that those are
+    the ones that move with it, against the Python's initial state at another position."""
+    from pneumatic_ctrl.engines.open_loop import initial_plant_side
+    from pneumatic_ctrl.engines.plant_side import Y, YF
+    L = bench.cylinder.L
+    other = 0.25 * L if y0 != 0.25 * L else 0.75 * L
+    alt = initial_plant_side(bench, other, u0=u0)
+    moved = {i for i, (a, b) in enumerate(zip(x0, alt)) if a != b}
+    if moved != {Y, YF} or alt[Y] != other or alt[YF] != other:
+        raise RuntimeError(f"export plant: the start state moves with y0 at {sorted(moved)}, "
+                           f"not at the states {Y}, {YF} the FMU sets")
+
+
+def _parameter_source(bench, baked, names, follows, y0) -> tuple:
+    """``(definitions, start_state, checks)``: the parameters' C around the equations."""
+    import math as m
+    from pneumatic_ctrl.plant.params import STANDARD_GRAVITY
+    from pneumatic_ctrl.export.constants import Constant
+    cyl, sup, load = bench.cylinder, bench.supply, bench.load
+    src = baked.sources
+    rest = [Constant("REST_" + n, float(v), *src[n]) for n, v in (
+        ("A1", cyl.A1), ("A2", cyl.A2), ("L", cyl.L), ("k_stop", cyl.k_stop),
+        ("patm", sup.patm), ("p0", sup.p0 if sup.p0 is not None else float("nan")))]
+    rest += [Constant("REST_F_atm", sup.patm * (cyl.A1 - cyl.A2), "N",
+                      "the atmosphere's push on the rod", "derived: supply.patm (A1 - A2)"),
+             Constant("GRAVITY", STANDARD_GRAVITY, "m/s^2", "standard gravity",
+                      "the toolbox's STANDARD_GRAVITY"),
+             Constant("SIN_INCLINE", m.sin(m.radians(load.incline_deg)), "1",
+                      "sine of load.incline_deg", "derived: sin(radians(load.incline_deg))")]
+    start = (cyl.M, load.F_ext, sup.ps, y0, load.force(cyl.M), cyl.c_stop)
+    macros = [f"#define {k.name} (pc_p->{n})" for n, k in baked.live.items()]
+    lines = ["/* ---- the parameters (FMI value references 6-9) and the packed fields they move ---- */",
+             *constant_lines(rest),
+             "typedef struct { double M, F_ext, ps, y0, F_load, c_stop; } Params;",
+             "/* their start values (M, F_ext, ps, y0: the bench's and the export's; F_load, "
+             "c_stop: derived from them) */",
+             f"static const Params START = {{{', '.join(c_literal(float(v)) for v in start)}}};",
+             "/* The instance whose call runs now: the equations read the tunable packed fields",
+             " * through it. Thread-local where the compiler has it, so that instances may step",
+             " * in parallel threads; without it (another C99 compiler) one thread at a time. */",
+             "#if defined(__STDC_VERSION__) && __STDC_VERSION__ >= 201112L",
+             "#define PC_THREAD_LOCAL _Thread_local",
+             "#elif defined(__GNUC__)",
+             "#define PC_THREAD_LOCAL __thread",
+             "#elif defined(_MSC_VER)",
+             "#define PC_THREAD_LOCAL __declspec(thread)",
+             "#else",
+             "#define PC_THREAD_LOCAL",
+             "#endif",
+             "static PC_THREAD_LOCAL const Params *pc_p;",
+             *(f"/* {k.name}: [{k.unit}] {k.doc}; tunable (the instance's value) */\n{mac}"
+               for (n, k), mac in zip(baked.live.items(), macros))]
+    # Load.force(M): F_ext - M g sin(incline), in Python's order; c_stop = 2 sqrt(k_stop M)
+    derive = ["    t->F_load = t->F_ext - ((t->M * GRAVITY) * SIN_INCLINE);"]
+    derive += ["    t->c_stop = 2.0 * sqrt(REST_k_stop * t->M);"] if follows else []
+    return "\n".join(lines), "\n".join(derive)
+
+
+def _plant_source(tr, baked, step, outs, dt, x0, u0, command, names, follows) -> str:
+    from pneumatic_ctrl.engines.plant_side import N_PLANT_SIDE, P1, P2, V, Y, YF
     from pneumatic_ctrl.plant.limits import VIOLATIONS
     n = N_PLANT_SIDE
+    sealed = "M" in names
+    params, derive = _parameter_source(tr.bench_field.bench, baked, names, follows, x0[Y])
+    fields = {p[1]: p[0] for p in FMU_PARAMETERS if p[0] in names}
+    get_params = "\n".join(f"            case {vr}: value[i] = s->par.{name}; break;"
+                            for vr, name in fields.items())
+    set_params = "\n".join(f"            case {vr}: t.{name} = value[i]; break;"
+                            for vr, name in fields.items())
+    settable = ", ".join(f"{name} ({vr})" for vr, name in fields.items())
+    # the sealed valve's rest pressures: plant.equilibrium._sealed_rest, in its order
+    rest = f"""    {{
+        double force = REST_F_atm - s->par.F_load, A1 = REST_A1, A2 = REST_A2, p0 = REST_p0;
+        double ps = s->par.ps, patm = REST_patm;
+        double d1 = (0.5 * (force - ((A1 - A2) * p0))) / A1;
+        double p1 = p0 + d1, p2 = p0 - ((A1 * d1) / A2);
+        if (p1 > ps || p2 < patm) {{
+            if (p1 > ps) {{ p1 = ps; p2 = ((A1 * p1) - force) / A2; }}
+            else {{ p2 = patm; p1 = ((A2 * p2) + force) / A1; }}
+        }} else if (p2 > ps || p1 < patm) {{
+            if (p2 > ps) {{ p2 = ps; p1 = ((A2 * p2) + force) / A1; }}
+            else {{ p1 = patm; p2 = ((A1 * p1) - force) / A2; }}
+        }}
+        s->x[{P1}] = p1;
+        s->x[{P2}] = p2;
+    }}""" if sealed else "    /* a leaking valve's rest pressures: X0's, whatever the position */"
     body = tr.source()
     violations = "\n".join(f'        case {code}: return "{text}";'
                            for code, text in VIOLATIONS.items())
@@ -195,14 +305,19 @@ static const double DT = {c_literal(float(dt))};
 /* the state at fmi2EnterInitializationMode: at rest (y, v, p1, p2, z, m_air, filters, spool) */
 static const double X0[{n}] = {{{", ".join(c_literal(v) for v in x0)}}};
 
+{params}
+
 /* ---- the equations ---- */
 {body}
 /* ---- FMI 2.0 co-simulation ---- */
+enum {{ INSTANTIATED, INITIALIZING, STEPPING, TERMINATED }};
 typedef struct {{
     double x[{n}], rate1[{n}], rate2[{n}], rate3[{n}], rate4[{n}], xt[{n}];
     double u;
     double time;
     int failed;
+    int mode;
+    Params par;
     fmi2CallbackFunctions cb;
     char *name;  /* a copy: the host may free its string after fmi2Instantiate */
 }} Instance;
@@ -224,6 +339,50 @@ static void log_failure(Instance *s, const char *why) {{
     snprintf(text, sizeof text, "%s at t = %.9g s (y = %.9g m, v = %.9g m/s, p1 = %.9g Pa, "
              "p2 = %.9g Pa)", why, s->time, s->x[{Y}], s->x[{V}], s->x[{P1}], s->x[{P2}]);
     logf_(s, fmi2Error, text);
+}}
+
+/* the packed fields that follow the parameters */
+static void derive(Params *t) {{
+{derive}
+}}
+
+/* the state at rest at the parameters' y0: X0 with the position (and its filter) moved, the
+ * rest pressures of the parameters' load and supply */
+static void start_state(Instance *s) {{
+    memcpy(s->x, X0, sizeof X0);
+    s->x[{Y}] = s->par.y0;
+    s->x[{YF}] = s->par.y0;
+{rest}
+}}
+
+/* 1 if the parameters t are a bench the toolbox accepts (the checks of plant.params), else
+ * logs why and returns 0; the load's balance (which involves M, F_ext and ps together) only
+ * with `load`, so that before initialization they can be set one by one in any order */
+static int check_params(Instance *s, const Params *t, int load) {{
+    char text[400];
+    double need = -t->F_load, push = REST_A1 * (t->ps - REST_patm), pull = REST_A2 * (t->ps - REST_patm);
+    text[0] = 0;
+    if (!(isfinite(t->M) && t->M > 0.0))
+        snprintf(text, sizeof text, "M = %.17g: must be positive and finite [kg]", t->M);
+    else if (!isfinite(t->F_ext))
+        snprintf(text, sizeof text, "F_ext = %.17g: must be finite [N]", t->F_ext);
+    else if (!(isfinite(t->ps) && t->ps > REST_patm))
+        snprintf(text, sizeof text, "ps = %.17g: must be finite and greater than patm = %.17g Pa "
+                 "(pressures are absolute)", t->ps, REST_patm);
+    else if ({"!(t->ps >= REST_p0)" if sealed else "0"})
+        snprintf(text, sizeof text, "ps = %.17g: must be at least the rest pressure p0 = %.17g Pa",
+                 t->ps, REST_p0);
+    else if (!(isfinite(t->y0) && t->y0 > 0.0 && t->y0 < REST_L))
+        snprintf(text, sizeof text, "y0 = %.17g: the start position must lie inside the stroke "
+                 "(0, %.17g) m", t->y0, REST_L);
+    else if (load && !(-pull < need && need < push))
+        snprintf(text, sizeof text, "with M = %.17g kg, F_ext = %.17g N, ps = %.17g Pa: the "
+                 "cylinder cannot hold this load: it needs %.6g N %s at rest, and at full supply "
+                 "pressure it %s at most %.6g N", t->M, t->F_ext, t->ps, fabs(need),
+                 need > 0 ? "pushing" : "pulling", need > 0 ? "pushes" : "pulls",
+                 need > 0 ? push : pull);
+    if (text[0]) {{ logf_(s, fmi2Error, text); return 0; }}
+    return 1;
 }}
 
 const char *fmi2GetTypesPlatform(void) {{ return fmi2TypesPlatform; }}
@@ -249,7 +408,9 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
     s->name = (char *)cb->allocateMemory(strlen(name ? name : "") + 1, 1);
     if (!s->name) {{ cb->freeMemory(s); return NULL; }}
     strcpy(s->name, name ? name : "");
-    memcpy(s->x, X0, sizeof X0);
+    s->par = START;
+    s->mode = INSTANTIATED;
+    start_state(s);
     s->u = {c_literal(u0)};
     s->time = 0.0;
     s->failed = 0;
@@ -267,12 +428,22 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_defined, fmi2Rea
     ((Instance *)c)->time = start;
     return fmi2OK;
 }}
-fmi2Status fmi2EnterInitializationMode(fmi2Component c) {{ (void)c; return fmi2OK; }}
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) {{ (void)c; return fmi2OK; }}
-fmi2Status fmi2Terminate(fmi2Component c) {{ (void)c; return fmi2OK; }}
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) {{
+    ((Instance *)c)->mode = INITIALIZING;
+    return fmi2OK;
+}}
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {{
+    Instance *s = (Instance *)c;
+    if (!check_params(s, &s->par, 1)) return fmi2Error;
+    s->mode = STEPPING;
+    return fmi2OK;
+}}
+fmi2Status fmi2Terminate(fmi2Component c) {{ ((Instance *)c)->mode = TERMINATED; return fmi2OK; }}
 fmi2Status fmi2Reset(fmi2Component c) {{
     Instance *s = (Instance *)c;
-    memcpy(s->x, X0, sizeof X0);
+    s->par = START;
+    s->mode = INSTANTIATED;
+    start_state(s);
     s->u = {c_literal(u0)};
     s->time = 0.0;
     s->failed = 0;
@@ -283,11 +454,14 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
                        fmi2Real value[]) {{
     Instance *s = (Instance *)c;
     size_t i;
-    {outs.name}_ret o = {outs.name}(s->x, s->u, s->rate1);
+    {outs.name}_ret o;
+    pc_p = &s->par;
+    o = {outs.name}(s->x, s->u, s->rate1);
     for (i = 0; i < nvr; i++) {{
         switch (vr[i]) {{
             case 0: value[i] = s->u; break;
 {outputs}
+{get_params}
             default: logf_(s, fmi2Error, "unknown value reference"); return fmi2Error;
         }}
     }}
@@ -299,8 +473,31 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     Instance *s = (Instance *)c;
     size_t i;
     for (i = 0; i < nvr; i++) {{
-        if (vr[i] != 0) {{ logf_(s, fmi2Error, "only u (value reference 0) can be set"); return fmi2Error; }}
-        s->u = value[i];
+        Params t = s->par;
+        char text[200];
+        if (vr[i] == 0) {{ s->u = value[i]; continue; }}
+        if (s->mode == TERMINATED) {{
+            logf_(s, fmi2Error, "the instance is terminated: only u can be set (fmi2Reset to start again)");
+            return fmi2Error;
+        }}
+        switch (vr[i]) {{
+{set_params}
+            default:
+                snprintf(text, sizeof text, "value reference %u cannot be set: only u (0) and "
+                         "the parameters {settable}", (unsigned)vr[i]);
+                logf_(s, fmi2Error, text);
+                return fmi2Error;
+        }}
+        if (vr[i] == 9 && s->mode == STEPPING) {{
+            logf_(s, fmi2Error, "y0 (value reference 9) is a fixed parameter: it can only be set "
+                  "before fmi2ExitInitializationMode (fmi2Reset to start again)");
+            return fmi2Error;
+        }}
+        derive(&t);
+        if (!check_params(s, &t, s->mode == STEPPING)) return fmi2Error;
+        s->par = t;
+        /* before the run the start state follows; during it the state stays, the plant changes */
+        if (s->mode != STEPPING) start_state(s);
     }}
     return fmi2OK;
 }}
@@ -332,6 +529,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean disca
         rest = h - (double)n * DT;
     }}
     s->time = t;
+    pc_p = &s->par;
     for (k = 0; k <= n; k++) {{
         double dt = k < n ? DT : rest;
         {step.name}_ret r;
@@ -378,7 +576,7 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2Stri
 """
 
 
-def _model_description(guid, baked, u0, dt, y0) -> str:
+def _model_description(guid, baked, u0, dt, y0, bench, names) -> str:
     u_max = float(baked.packed.u_max)
     rows = [f'    <ScalarVariable name="u" valueReference="0" causality="input" '
             f'variability="continuous" description="voltage at the valve [V], held over a '
@@ -390,17 +588,33 @@ def _model_description(guid, baked, u0, dt, y0) -> str:
                     f'causality="output" variability="continuous" initial="calculated" '
                     f'description="{escape(doc)} [{escape(unit)}]">\n      <Real unit="{unit}"/>'
                     f'\n    </ScalarVariable>')
-    units = sorted({"V", "s", *(u for _, u, _ in FMU_OUTPUTS)})
+    start = {"M": bench.cylinder.M, "F_ext": bench.load.F_ext, "ps": bench.supply.ps, "y0": y0}
+    declared = [p for p in FMU_PARAMETERS if p[0] in names]
+    for name, vr, unit, variability, doc in declared:
+        when = ("set before fmi2ExitInitializationMode" if variability == "fixed"
+                else "settable between steps too")
+        rows.append(f'    <ScalarVariable name="{name}" valueReference="{vr}" '
+                    f'causality="parameter" variability="{variability}" initial="exact" '
+                    f'description="{escape(doc)} [{escape(unit)}]; {when}">\n'
+                    f'      <Real unit="{unit}" start="{float(start[name])!r}"/>\n'
+                    f'    </ScalarVariable>')
+    units = sorted({"V", "s", *(u for _, u, _ in FMU_OUTPUTS),
+                    *(p[2] for p in declared)})
     unit_defs = "\n".join(
         f'    <Unit name="{escape(u)}"><BaseUnit '
         + " ".join(f'{b}="{e}"' for b, e in SI_BASE_UNITS[u].items()) + '/></Unit>'
         for u in units)
     n_out = len(FMU_OUTPUTS)
     outputs = "\n".join(f'      <Unknown index="{i + 2}" dependencies=""/>' for i in range(n_out))
+    # at initialization the outputs are the start state, which the parameters set
+    first = n_out + 2
+    on = " ".join(str(first + k) for k in range(len(declared)))
+    initial = "\n".join(f'      <Unknown index="{i + 2}" dependencies="{on}"/>'
+                        for i in range(n_out))
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="pneumatic positioner plant"
   guid="{guid}" generationTool="pneumatic-ctrl {__version__}"
-  description="Cylinder, servovalve and LuGre friction of pneumatic-ctrl, at rest at y = {y0!r} m at t = 0; RK4 steps of {dt!r} s inside (a communication step that is not a multiple ends with one shorter step)"
+  description="Cylinder, servovalve and LuGre friction of pneumatic-ctrl, at rest at y0 (parameter, start {y0!r} m) at t = 0; RK4 steps of {dt!r} s inside (a communication step that is not a multiple ends with one shorter step)"
   variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="{MODEL_IDENTIFIER}" canHandleVariableCommunicationStepSize="true"
     canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="false">
@@ -420,7 +634,7 @@ def _model_description(guid, baked, u0, dt, y0) -> str:
 {outputs}
     </Outputs>
     <InitialUnknowns>
-{outputs}
+{initial}
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>
