@@ -246,7 +246,8 @@ def test_run_length_is_bounded_before_any_allocation(capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1
     assert "--t-final 3600: 3.6e+10 steps of dt = 1e-07 s, above the 1e+10 a run may take" in err
-    assert check_run_length("--duration", 1e9, 1e-4, intended=True) == 10**13
+    with pytest.raises(ValueError, match="steps of dt"):       # --i-mean-it does not lift it
+        check_run_length("--duration", 1e9, 1e-4)
     assert check_run_length("--duration", 1e6, 1e-4) == MAX_STEPS
     with pytest.raises(ValueError, match="--duration 1e"):
         check_run_length("--duration", 1e6 + 1, 1e-4)

@@ -523,9 +523,12 @@ def check_durations(args, controller=None):
         if t_final > DURATION_BAND[1] and not meant:
             _recording_first(args, controller, t_final, dt)
         check_duration("--t-final", t_final, meant)
-        check_run_length("--t-final", t_final, dt, meant)
     except ValueError as exc:
         raise UsageError(f"{exc}; {_MEANT_HINT}") from None
+    try:
+        check_run_length("--t-final", t_final, dt)      # a bound on computing: not liftable
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def _recording_first(args, controller, t_final, dt):

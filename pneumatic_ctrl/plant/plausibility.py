@@ -213,10 +213,12 @@ def band_rows(classes) -> list:
     return rows
 
 
-def check_run_length(option: str, duration: float, dt: float, intended: bool = False) -> int:
-    """The steps of ``dt`` in ``duration``, refused above :data:`MAX_STEPS` unless meant.
+def check_run_length(option: str, duration: float, dt: float) -> int:
+    """The steps of ``dt`` in ``duration``, refused above :data:`MAX_STEPS`.
 
-    Checked before anything of the run's size is allocated.
+    Checked before anything of the run's size is allocated. Not lifted by
+    ``--i-mean-it``: it bounds the computing, not a slip of units, and a run
+    beyond it would not end in a working day.
 
     Parameters
     ----------
@@ -224,8 +226,6 @@ def check_run_length(option: str, duration: float, dt: float, intended: bool = F
         The flag or field of the duration, for the message (``"--t-final"``).
     duration, dt : float
         The run's duration and step [s], positive.
-    intended : bool
-        The user says the duration is meant (``--i-mean-it``).
 
     Returns
     -------
@@ -238,7 +238,7 @@ def check_run_length(option: str, duration: float, dt: float, intended: bool = F
         Naming the option, the value and the bound.
     """
     steps = math.ceil(duration / dt - 1e-9)
-    if steps <= MAX_STEPS or intended:
+    if steps <= MAX_STEPS:
         return steps
     # no "did you mean ms?": a duration in ms is 1000 times too long, and that is refused
     # here only from 1e6 s (1000 s meant) on: the band is a bound on computing, not a slip's
