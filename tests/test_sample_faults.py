@@ -181,3 +181,20 @@ def test_the_c_answers_faults_as_the_python_does(recorded, tmp_path, controller,
     assert c.init_from(0.3, 3e5, 3e5) == py.init_from(0.3, 3e5, 3e5) == STATUS_OK
     assert c.init_from(math.nan, 3e5, 3e5) == py.init_from(math.nan, 3e5, 3e5) \
         == STATUS_INPUT_FAULT
+
+
+@pytest.mark.parametrize("y", [-0.05, 1.05])
+def test_an_estimate_past_a_cap_divides_by_no_empty_chamber(y):
+    # the FL laws divide by the chamber volumes at the estimated position: beyond a cap by
+    # more than the dead volume's length a volume would be <= 0; the law takes the cap
+    from pneumatic_ctrl.control.controllers import CONTROLLERS
+    from pneumatic_ctrl.plant.packed import pack
+    bench = paper_bench()
+    c = pack(bench)
+    assert min(c.V10 / c.A1, c.V20 / c.A2) < 0.05            # the case is one without it
+    for name in ("fl-df", "fl-pd", "smc"):
+        spec = CONTROLLERS[name]
+        xc = tuple(s.initial for s in spec.states)
+        u, _, _, _ = spec.law(xc, y, 0.0, 0.0, 4e5, 3e5, 0.5, 0.0, 0.0, 0.0, 0.0,
+                              spec.design_gains(bench), c)
+        assert math.isfinite(u) and abs(u) <= bench.valve.u_max

@@ -24,7 +24,7 @@ from pneumatic_ctrl.plant.friction import (continuous_rates, friction_force, fri
 from pneumatic_ctrl.plant.valve import invert_valve
 
 __all__ = ["friction_observer", "observer_rate_terms", "observer_rates", "observer_bound",
-           "fl_u_hat_for",
+           "in_stroke", "fl_u_hat_for",
            "fl_u_hat", "valve_voltage", "clip_voltage"]
 
 
@@ -73,6 +73,21 @@ def observer_bound(xc, c):
 
 
 @jit
+def in_stroke(y, c):
+    """The position estimate ``y`` [m] within ``[0, L]``, for the chamber volumes the law divides by.
+
+    The piston is inside the stroke (the identity there, to the bit); an estimate
+    beyond a cap, from noise at an end or a wrong estimate, would otherwise give a
+    volume at or below zero, an infinite or negative ``p/V``.
+    """
+    if y < 0.0:
+        return 0.0
+    if y > c.L:
+        return c.L
+    return y
+
+
+@jit
 def fl_u_hat_for(w, y, v, a, p1, p2, F_hat_dot, c):
     """Eq. 22 (corrected): the ``u^`` [Pa/s] that gives the jerk ``w`` [m/s^3] on the model.
 
@@ -80,7 +95,7 @@ def fl_u_hat_for(w, y, v, a, p1, p2, F_hat_dot, c):
     estimate's, less a known load's.
     """
     alpha = c.M / c.A1 * (w + c.sigma2 / c.M * a)
-    return alpha - h_term(y, v, p1, p2, c) + F_hat_dot / c.A1
+    return alpha - h_term(in_stroke(y, c), v, p1, p2, c) + F_hat_dot / c.A1
 
 
 @jit
@@ -93,7 +108,7 @@ def fl_u_hat(y, v, a, p1, p2, yd, vd, ad, jd, F_hat_dot, k1, k2, k3, c):
 @jit
 def valve_voltage(uh, y, p1, p2, c):
     """Remark 2 at the measured position: ``(u, saturated)`` realising ``u^``."""
-    V1, V2 = chamber_volumes(y, c)
+    V1, V2 = chamber_volumes(in_stroke(y, c), c)
     return invert_valve(uh, p1, p2, V1, V2, c)
 
 
