@@ -99,7 +99,16 @@ def _add_options(p):
     refs.add_argument("--move", metavar="Y0,Y1,DURATION",
                       help="a smooth rest-to-rest move from Y0 to Y1 [m] in DURATION [s], "
                            "starting at t = 0; the piston starts at Y0 unless --y0 says "
-                           "otherwise; reports final error, overshoot and 2 %% settling time")
+                           "otherwise; reports final error, overshoot and the settling into "
+                           "--settle-band")
+    p.add_argument("--metrics-from", type=float, default=None, metavar="S",
+                   help="start [s] of the window the after-transient metrics cover (RMS, max, "
+                        "oscillation), in [0, --t-final) (default: one period of a sine, the "
+                        "move's end for a move, 0 otherwise)")
+    p.add_argument("--settle-band", type=float, default=None, metavar="MM",
+                   help="half-width [mm] of the settling band (default for a move: 2 %% of "
+                        "its length; for another reference, no settling unless given, then "
+                        "measured from --metrics-from)")
     p.add_argument("--y0", type=float, metavar="Y",
                    help="initial piston position [m], at rest at the pressures that "
                         "hold the load (default L/2)")
@@ -242,10 +251,16 @@ def run(args) -> int:
     if args.plot:
         check_out_file("--plot", args.plot, (".png", ".pdf", ".svg"), args.force)
     try:
+        scenario = scenario_from_args(args)
+    except ValueError as exc:
+        raise UsageError(flag_message(str(exc))) from None
+    # refused before the run, not after it
+    _check_metrics_options(args, scenario.t_final)
+    try:
         stream = progress_stream(args)
         bar = progress_bar(stream, f"{args.engine} engine")
         try:
-            result = simulate(bench, scenario_from_args(args), model, engine=args.engine,
+            result = simulate(bench, scenario, model, engine=args.engine,
                               dt=args.dt, decimate=args.decimate, method=args.method,
                               rtol=args.rtol, max_step=args.max_step, progress=bar)
         finally:
@@ -267,12 +282,31 @@ def run(args) -> int:
     if args.plot:
         from pneumatic_ctrl.studies.plots import plot_run
         plot_run(result, args.plot)
-    summary = result.summary()
+    try:
+        summary = result.summary(args.metrics_from, None if args.settle_band is None
+                                 else args.settle_band * 1e-3)
+    except ValueError as exc:
+        # the recorded grid ends short of --t-final (a run the engine stopped early)
+        raise UsageError(f"--metrics-from {args.metrics_from:g}: {exc}") from None
     if args.format == "json":
         print_json(summary)
         return 0
     _print_summary(summary, args)
     return 0
+
+
+def _check_metrics_options(args, t_final: float) -> None:
+    """Refuse a --metrics-from outside [0, t_final) or a --settle-band that is not positive."""
+    import math
+    start = args.metrics_from
+    if start is not None and not (math.isfinite(start) and 0.0 <= start < t_final):
+        where = ("not finite" if not math.isfinite(start) else "negative" if start < 0
+                 else f"not before the run's end (--t-final {t_final:g})")
+        raise UsageError(f"--metrics-from {start:g}: {where}; give a start [s] in "
+                         f"[0, {t_final:g})")
+    band = args.settle_band
+    if band is not None and not (math.isfinite(band) and band > 0):
+        raise UsageError(f"--settle-band {band:g}: must be a positive half-width [mm]")
 
 
 def _first_sensor_change(before, after) -> str:
@@ -295,15 +329,13 @@ def _print_summary(summary, args):
     print(f"  max position error  {summary['max_error_mm']:.3f} mm")
     move = summary.get("move")
     if move:
-        settle = move["settling_time_s"]
         print(f"  final error         {move['final_error_mm']:.3f} mm")
         print(f"  overshoot           {move['overshoot_mm']:.3f} mm "
               f"({move['overshoot_percent']:.2f} % of the move)")
-        print("  2 % settling time   " + (f"{settle:.3f} s after the move's end" if settle
-                                          is not None else "not settled by the end of the run"))
         print(f"  after the move      max |y - y1| {move['max_error_after_move_mm']:.3f} mm")
     elif args.move:
         print("  (no move metrics: the move has zero length or ends after the run)")
+    _print_metrics(summary["metrics"])
     if summary["engine"] == "iosys" and summary["sample_time"] is not None:
         sv = summary["solver"]
         print(f"  {sv['method']} (adaptive, rtol {sv['rtol']:g}) over {sv['intervals']} "
@@ -349,3 +381,22 @@ def _print_summary(summary, args):
         print(f"  signals written to {args.out}")
     if args.plot:
         print(f"  figure written to {args.plot}")
+
+
+def _print_metrics(metrics):
+    """The window's RMS and max, the settling and the oscillation lines."""
+    start = metrics["metrics_from"]
+    print(f"  window              from {start['value']:.6g} s ({start['rule']})")
+    print(f"    RMS / max error   {metrics['rms_error_mm']:.3f} / "
+          f"{metrics['max_error_mm']:.3f} mm")
+    last = metrics["last_second"]
+    print(f"    last second       max {last['max_error_mm']:.3f} mm (from {last['from_s']:.6g} s)")
+    settling = metrics["settling"]
+    if settling is not None:
+        print(f"  settling            {settling['verdict']} (band: {settling['band_rule']})")
+    osc = metrics["oscillation"]
+    if osc["detected"]:
+        print(f"  oscillation         sustained: +-{osc['amplitude_mm']:.3g} mm at "
+              f"{osc['frequency_hz']:.3g} Hz ({osc['reason']})")
+    else:
+        print(f"  oscillation         none above {osc['floor_mm']:.3g} mm ({osc['reason']})")

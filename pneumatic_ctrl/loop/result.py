@@ -8,13 +8,21 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pneumatic_ctrl.control.controllers import get_controller
-from pneumatic_ctrl.loop.references import MoveReference
+from pneumatic_ctrl.loop.metrics import OSCILLATION_FLOOR_M, find_oscillation, in_band_from
+from pneumatic_ctrl.loop.references import MoveReference, SCurveReference, SineReference
 from pneumatic_ctrl.loop.scenario import Scenario
 from pneumatic_ctrl.loop.signals import recorded_signal_specs
 from pneumatic_ctrl.plant.bench_io import write_bytes_atomic, write_text_atomic
 from pneumatic_ctrl.plant.valve_laws.iso6358 import ANR_DENSITY
 
-__all__ = ["SimulationResult", "save_signals", "failed_state"]
+__all__ = ["SimulationResult", "save_signals", "failed_state", "MOVE_BAND_FRACTION"]
+
+#: The settling band of a move, as a fraction of its length: the 2 % of the classical
+#: step-response settling time (the same 2 % the FL design's settling time uses).
+MOVE_BAND_FRACTION = 0.02
+
+#: The references that are a rest-to-rest move from ``y0`` to ``y1`` ending at ``t0 + T``.
+_MOVES = (MoveReference, SCurveReference)
 
 
 @dataclass
@@ -121,45 +129,169 @@ class SimulationResult:
         """The largest absolute pressure [Pa] recorded in each chamber."""
         return {"p1": float(np.max(self.signals["p1"])), "p2": float(np.max(self.signals["p2"]))}
 
+    def _move(self):
+        """The move reference, if it is one of nonzero length that ends within the run."""
+        ref = self.reference
+        if (isinstance(ref, _MOVES) and ref.y1 != ref.y0
+                and self.t[-1] >= ref.t0 + ref.T):
+            return ref
+        return None
+
+    def oscillation_floor(self) -> float:
+        """The smallest amplitude [m] :meth:`metrics` calls an oscillation.
+
+        :data:`~pneumatic_ctrl.loop.metrics.OSCILLATION_FLOOR_M`, or one count
+        of the encoder a sampled controller reads if that is coarser.
+        """
+        return max(OSCILLATION_FLOOR_M, float(self.sensors.get("quantization", 0.0)))
+
     def move_metrics(self) -> dict | None:
         """For a rest-to-rest move: how it ends.
 
         ``final_error_mm``: ``y - y1`` at the end of the run; ``overshoot_mm``
         (and ``overshoot_percent`` of the move's length): the farthest ``y``
         went past ``y1``; ``settling_time_s``: time after the move's end
-        (``t0 + T``) until ``y`` stays within 2 % of the move's length around
-        ``y1`` (0 if it already is; None if it never settles in the run);
+        (``t0 + T``) from which ``y`` stays within 2 % of the move's length
+        around ``y1`` to the end of the run (0 if it already is), None if it
+        ends outside that band or a sustained oscillation
+        (:func:`~pneumatic_ctrl.loop.metrics.find_oscillation`) runs on after
+        the move, or may (too few cycles to tell): hunting within the band
+        is not settling;
         ``max_error_after_move_mm``: the largest ``|y - y1|`` from the move's
-        end on, which shows a limit cycle that the band hides. None for a
-        reference that is not a :class:`~pneumatic_ctrl.loop.references.MoveReference`,
-        a move of zero length, or a run that ends before the move does.
+        end on. None for a reference that is not a move
+        (:class:`~pneumatic_ctrl.loop.references.MoveReference`,
+        :class:`~pneumatic_ctrl.loop.references.SCurveReference`), a move of
+        zero length, or a run that ends before the move does.
+        :meth:`metrics` gives the band, the verdict and the oscillation.
         """
-        ref = self.reference
-        if not isinstance(ref, MoveReference) or ref.y1 == ref.y0:
+        ref = self._move()
+        if ref is None:
             return None
         y, t = self.signals["y"], self.t
         end = ref.t0 + ref.T
-        if t[-1] < end:
-            return None
         span = abs(ref.y1 - ref.y0)
         direction = 1.0 if ref.y1 > ref.y0 else -1.0
         beyond = max(float(np.max((y - ref.y1) * direction)), 0.0)
-        after = t >= end
-        off = np.abs(y - ref.y1)
-        outside = np.flatnonzero(after & (off > 0.02 * span))
-        if outside.size == 0:
-            settling = 0.0
-        elif outside[-1] + 1 < t.size:
-            settling = float(t[outside[-1] + 1]) - end
-        else:
-            settling = None
+        settle = self._settling(end, MOVE_BAND_FRACTION * span, "",
+                                find_oscillation(t, y - ref.y1, end, self.oscillation_floor()))
         return {"final_error_mm": float(y[-1] - ref.y1) * 1e3, "overshoot_mm": beyond * 1e3,
-                "overshoot_percent": 100.0 * beyond / span, "settling_time_s": settling,
-                "max_error_after_move_mm": float(np.max(off[after])) * 1e3}
+                "overshoot_percent": 100.0 * beyond / span,
+                "settling_time_s": settle["settling_time_s"],
+                "max_error_after_move_mm": float(np.max(np.abs(y - ref.y1)[t >= end])) * 1e3}
 
-    def summary(self) -> dict:
+    def _settling(self, origin, band, rule, oscillation) -> dict:
+        """Settling into ``band`` [m] from ``origin`` [s], judged with ``oscillation``."""
+        y = self.signals["y"]
+        ref = self._move()
+        # after a move the error is y - y1, what yd rests at
+        off = y - ref.y1 if ref is not None else self.error
+        entered = in_band_from(self.t, off, origin, band)
+        settled = entered is not None and not oscillation.detected
+        if entered is None:
+            verdict = f"not settled within +-{band * 1e3:.4g} mm: outside it at the run's end"
+        elif oscillation.detected:
+            verdict = (f"not settled: within +-{band * 1e3:.4g} mm from {entered:.3f} s on, but "
+                       "a sustained oscillation runs on")
+        elif oscillation.undecided:
+            # neither settled nor not: the error still swings, too few times to tell
+            settled = None
+            verdict = (f"undecided: within +-{band * 1e3:.4g} mm from {entered:.3f} s on, but "
+                       "the error still swings across zero; run longer to tell")
+        else:
+            verdict = (f"settled within +-{band * 1e3:.4g} mm {entered:.3f} s after "
+                       f"t = {origin:.6g} s")
+        return {"band_mm": band * 1e3, "band_rule": rule, "from_s": origin,
+                "in_band_after_s": entered, "settled": settled,
+                "settling_time_s": entered if settled is True else None, "verdict": verdict}
+
+    def default_metrics_from(self) -> tuple:
+        """Where :meth:`metrics` starts by default [s], and the rule that gives it.
+
+        One period of a sine (``2 pi / omega``: its start-up transient is
+        over), the end of a move (``t0 + T``), 0 for another reference; 0 too
+        when the rule's time is not before the run's end.
+        """
+        ref, t_end = self.reference, float(self.t[-1])
+        if isinstance(ref, SineReference):
+            value, rule = 2.0 * math.pi / ref.omega, "one period of the sine (2 pi / omega)"
+        elif isinstance(ref, _MOVES):
+            value, rule = ref.t0 + ref.T, "the move's end (t0 + T)"
+        else:
+            return 0.0, "the whole run (no transient rule for this reference)"
+        if value >= t_end:
+            return 0.0, (f"the whole run: {rule}, {value:.6g} s, is not before the run's end "
+                         f"({t_end:.6g} s)")
+        return value, rule
+
+    def metrics(self, metrics_from: float | None = None, settle_band: float | None = None
+                ) -> dict:
+        """The error once the transient is over: RMS, max, settling, a sustained oscillation.
+
+        Parameters
+        ----------
+        metrics_from : float, optional
+            Start [s] of the window the metrics cover, in ``[0, t_final)``;
+            default :meth:`default_metrics_from`, its rule reported.
+        settle_band : float, optional
+            Half-width [m] of the settling band. Default, for a move: 2 % of
+            its length (:data:`MOVE_BAND_FRACTION`); for another reference no
+            settling is reported unless a band is given (it is then measured
+            from ``metrics_from``).
+
+        Returns
+        -------
+        dict
+            ``metrics_from`` (``value`` [s], ``rule``); ``rms_error_mm`` and
+            ``max_error_mm`` over the window; ``last_second`` (``from_s``,
+            ``max_error_mm``): the largest error over the run's last second;
+            ``settling`` (``band_mm``, ``band_rule``, ``from_s``: the move's end
+            or ``metrics_from``, ``in_band_after_s``: from when the error stays
+            in the band to the end, None if it ends outside, ``settled``: in
+            the band with no sustained oscillation, None when the oscillation
+            is undecided, ``settling_time_s``: the former if settled else None,
+            ``verdict``) or None;
+            ``oscillation``: :meth:`~pneumatic_ctrl.loop.metrics.Oscillation.as_dict`
+            over the window.
+
+        Raises
+        ------
+        ValueError
+            ``metrics_from`` outside ``[0, t_final)``, ``settle_band`` not
+            positive.
+        """
+        t_end = float(self.t[-1])
+        if metrics_from is None:
+            start, rule = self.default_metrics_from()
+        else:
+            start, rule = metrics_from, "given"
+            if not (math.isfinite(start) and 0.0 <= start < t_end):
+                raise ValueError(f"metrics_from = {start!r} s: must be in [0, {t_end:g}) "
+                                 "(from the start to before the run's end)")
+        if settle_band is not None and not (math.isfinite(settle_band) and settle_band > 0):
+            raise ValueError(f"settle_band = {settle_band!r} m: must be positive")
+        oscillation = find_oscillation(self.t, self.error, start, self.oscillation_floor())
+        ref, settling = self._move(), None
+        if ref is not None:
+            band = (MOVE_BAND_FRACTION * abs(ref.y1 - ref.y0) if settle_band is None
+                    else settle_band)
+            settling = self._settling(ref.t0 + ref.T, band,
+                                      f"{100 * MOVE_BAND_FRACTION:g} % of the move's length"
+                                      if settle_band is None else "given", oscillation)
+        elif settle_band is not None and not isinstance(self.reference, _MOVES):
+            settling = self._settling(start, settle_band, "given", oscillation)
+        last = max(0.0, t_end - 1.0)
+        return {"metrics_from": {"value": start, "rule": rule},
+                "rms_error_mm": self.rms_error_mm(start), "max_error_mm": self.max_error_mm(start),
+                "last_second": {"from_s": last, "max_error_mm": self.max_error_mm(last)},
+                "settling": settling, "oscillation": oscillation.as_dict()}
+
+    def summary(self, metrics_from: float | None = None, settle_band: float | None = None
+                ) -> dict:
+        """The run in a dict (what ``simulate --format json`` prints); ``metrics`` is
+        :meth:`metrics` with the arguments given."""
         s = self.scenario
         move = self.move_metrics()
+        metrics = self.metrics(metrics_from, settle_band)
         return {
             "controller": s.controller, "filters": "on" if s.analog_filters else "off",
             "gain_set": s.gain_set, "engine": self.engine,
@@ -176,6 +308,7 @@ class SimulationResult:
             "air_consumption_nl": self.air_consumption_nl(),
             "peak_pressure_pa": self.peak_pressures_pa(),
             **({"move": move} if move is not None else {}),
+            "metrics": metrics,
             "gains": dict(zip(get_controller(s.controller).gain_names, self.gains)),
             **({"solver": self.solver} if self.solver else {}),
         }

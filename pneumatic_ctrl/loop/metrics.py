@@ -1,0 +1,205 @@
+"""What a run's error says after the transient: settling into a band, a sustained oscillation.
+
+Pure functions of a time grid ``t`` [s] and an error ``e`` [m] on it, used by
+:meth:`~pneumatic_ctrl.loop.result.SimulationResult.metrics`;
+docs/own_cylinder.rst ("What simulate reports") states the definitions.
+
+The oscillation test (:func:`find_oscillation`) takes an oscillation as
+sustained when, in the window, the error (its straight-line trend removed)
+swings across zero through a hysteresis of half the floor at least
+:data:`MIN_CYCLES` times, the later half of those cycles (at least
+:data:`MIN_CYCLES`) have periods within :data:`PERIOD_SPREAD` of their median,
+their swing has not decayed below :data:`DECAY_LIMIT` of its first value, the
+swing lasts to the window's end, and its amplitude (half the peak-to-peak
+over those cycles) reaches the floor.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["OSCILLATION_FLOOR_M", "MIN_CYCLES", "PERIOD_SPREAD", "DECAY_LIMIT", "Oscillation",
+           "find_oscillation", "in_band_from"]
+
+#: Smallest amplitude [m] called an oscillation (assumed: 1 um, the fine end of the
+#: 1-10 um of a magnetostrictive sensor (``Sensors.quantization``'s band) and far above a
+#: run's roundoff; a sampled run raises it to one count of its encoder, the least its
+#: controller can resolve).
+OSCILLATION_FLOOR_M = 1e-6
+
+#: Fewest full cycles that make an oscillation (assumed: two could be one overshoot and
+#: its rebound; three periods in a row are what "sustained" takes at the least).
+MIN_CYCLES = 3
+
+#: Largest relative departure of a cycle's period from the median of those analysed
+#: (assumed: 10 %; a limit cycle repeats its period, noise crossing zero does not; the
+#: stick-slip hunt of FL-DF lifting 5 kg, tests/test_metrics.py, repeats it within 1 %).
+PERIOD_SPREAD = 0.10
+
+#: Smallest ratio of the last analysed cycle's swing to the first's (assumed: 0.8; an
+#: oscillation of damping ratio 0.02 or more loses over 20 % in two cycles and is called
+#: decaying, a lighter one is indistinguishable from a limit cycle over three cycles).
+DECAY_LIMIT = 0.8
+
+#: How long after its last crossing the swing may stop, in periods, and still count as
+#: lasting to the end (a crossing every period, some slack for the last partial one).
+_END_SLACK_PERIODS = 1.5
+
+
+@dataclass(frozen=True)
+class Oscillation:
+    """The verdict of :func:`find_oscillation`.
+
+    ``amplitude`` [m] is half the peak-to-peak of the detrended error over
+    the analysed cycles, ``frequency`` [Hz] their count over their span;
+    both NaN when ``detected`` is False, and ``reason`` then says which
+    criterion failed. ``cycles`` counts the full cycles found in the window,
+    ``analysed`` those the criteria judged; ``floor`` [m] is the floor used.
+    ``undecided`` is True when the window holds at least one full cycle but
+    fewer than :data:`MIN_CYCLES`, the last one ending within 1.5 periods of
+    the window's end: the error still swings, too few times to call it a
+    sustained oscillation or not (a longer run can tell).
+    """
+
+    detected: bool
+    amplitude: float
+    frequency: float
+    cycles: int
+    analysed: int
+    floor: float
+    t_from: float
+    reason: str
+    undecided: bool = False
+
+    def as_dict(self) -> dict:
+        """The verdict in the summary's units (mm, Hz, s)."""
+        return {"detected": self.detected,
+                "amplitude_mm": self.amplitude * 1e3 if self.detected else None,
+                "frequency_hz": self.frequency if self.detected else None,
+                "cycles": self.cycles, "cycles_analysed": self.analysed,
+                "floor_mm": self.floor * 1e3, "from_s": self.t_from, "undecided": self.undecided,
+                "reason": self.reason}
+
+
+def _none(reason, cycles, analysed, floor, t_from, undecided=False):
+    return (Oscillation(False, math.nan, math.nan, cycles, analysed, floor, t_from, reason,
+                        undecided), (math.nan, math.nan))
+
+
+def _upward_crossings(t, x, h):
+    """Times [s] at which ``x`` crosses zero upwards, counted only once it has been
+    below ``-h`` and then rises above ``+h`` (a Schmitt trigger: chatter within
+    ``+-h`` is not a cycle); each time interpolated at the zero crossing."""
+    state = np.where(x > h, 1, np.where(x < -h, -1, 0))
+    nonzero = np.flatnonzero(state)
+    if nonzero.size < 2:
+        return np.empty(0)
+    levels = state[nonzero]
+    rises = nonzero[1:][(levels[1:] == 1) & (levels[:-1] == -1)]
+    zero_up = np.flatnonzero((x[:-1] <= 0) & (x[1:] > 0))
+    # the zero crossing that rise went through: the last one before it reached +h
+    j = zero_up[np.searchsorted(zero_up, rises, side="right") - 1]
+    return t[j] - x[j] * (t[j + 1] - t[j]) / (x[j + 1] - x[j])
+
+
+def find_oscillation(t, e, t_from: float = 0.0, floor: float = OSCILLATION_FLOOR_M
+                     ) -> Oscillation:
+    """Whether ``e`` [m] carries a sustained oscillation from ``t_from`` [s] to the end.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Increasing sample times [s].
+    e : numpy.ndarray
+        The error [m] at ``t``.
+    t_from : float
+        Start of the window [s].
+    floor : float
+        Smallest amplitude [m] called an oscillation; the hysteresis of the
+        zero crossings is half of it.
+
+    Returns
+    -------
+    Oscillation
+        The criteria of the module's docstring, applied.
+    """
+    if not (math.isfinite(floor) and floor > 0):
+        raise ValueError(f"floor = {floor!r} m: must be positive")
+    t = np.asarray(t, dtype=float)
+    e = np.asarray(e, dtype=float)
+    keep = t >= t_from
+    t, e = t[keep], e[keep]
+    if t.size < 4:
+        return _none("fewer than 4 samples in the window", 0, 0, floor, t_from)[0]
+    # a straight-line trend (a slow drift to the final offset) is not the oscillation; it
+    # finds the cycles, and then the mean over a whole number of them, which a sine's
+    # partial cycles at the window's ends do not tilt, centres the crossings
+    verdict, (a, b) = _judge(t, e, e - np.polyval(np.polyfit(t - t[0], e, 1), t - t[0]),
+                             floor, t_from)
+    if not verdict.detected:
+        return verdict
+    return _judge(t, e, e - np.mean(e[(t >= a) & (t <= b)]), floor, t_from)[0]
+
+
+def _judge(t, e, x, floor, t_from):
+    """The criteria on the crossings of ``x`` (``e`` less its trend): the verdict, and the
+    span [s] of the cycles analysed (NaN, NaN if none)."""
+    ups = _upward_crossings(t, x, 0.5 * floor)
+    cycles = max(ups.size - 1, 0)
+    if cycles < MIN_CYCLES:
+        reason = (f"{cycles} full cycle{'s' if cycles != 1 else ''} beyond +-"
+                  f"{0.5e3 * floor:.3g} mm in the window, fewer than {MIN_CYCLES}")
+        last = float(ups[-1] - ups[-2]) if cycles else math.inf
+        if cycles and t[-1] - ups[-1] <= _END_SLACK_PERIODS * last:
+            return _none(f"undecided: {reason}, and still swinging at the end (a period of "
+                         f"{last:.3g} s; a window of {MIN_CYCLES + 1} periods can tell)",
+                         cycles, 0, floor, t_from, undecided=True)
+        return _none(reason, cycles, 0, floor, t_from)
+    analysed = max(MIN_CYCLES, cycles // 2)
+    ups = ups[-(analysed + 1):]
+    periods = np.diff(ups)
+    median = float(np.median(periods))
+    spread = float(np.max(np.abs(periods - median))) / median
+    if spread > PERIOD_SPREAD:
+        return _none(f"irregular: the last {analysed} cycles' periods depart {100 * spread:.0f} "
+                     f"% from their median (more than {100 * PERIOD_SPREAD:g} %)",
+                     cycles, analysed, floor, t_from)
+    # each cycle's swing on the error itself: a drift tilts a cycle by its change over one
+    # period only
+    swings = np.array([np.ptp(e[(t >= a) & (t <= b)]) for a, b in zip(ups[:-1], ups[1:])])
+    if swings[-1] < DECAY_LIMIT * swings[0]:
+        return _none(f"decaying: the last cycle swings {100 * swings[-1] / swings[0]:.0f} % of "
+                     f"the first of the {analysed} analysed (less than "
+                     f"{100 * DECAY_LIMIT:g} %)", cycles, analysed, floor, t_from)
+    if t[-1] - ups[-1] > _END_SLACK_PERIODS * median:
+        return _none(f"stopped: no crossing in the last {t[-1] - ups[-1]:.3g} s "
+                     f"({_END_SLACK_PERIODS:g} periods allowed)", cycles, analysed, floor,
+                     t_from)
+    amplitude = 0.5 * float(np.mean(swings))
+    if amplitude < floor:
+        return _none(f"amplitude {amplitude * 1e3:.3g} mm below the floor", cycles, analysed,
+                     floor, t_from)
+    return (Oscillation(True, amplitude, analysed / float(ups[-1] - ups[0]), cycles, analysed,
+                        floor, t_from, f"{analysed} regular cycles, sustained to the end"),
+            (float(ups[0]), float(ups[-1])))
+
+
+def in_band_from(t, e, t_from: float, band: float) -> float | None:
+    """How long after ``t_from`` [s] ``|e|`` [m] enters ``band`` [m] for good.
+
+    The time [s] after ``t_from`` of the first sample from which ``|e| <=
+    band`` holds to the end of the run (a run that leaves the band again has
+    not entered it for good at its first entry); 0 if it holds from
+    ``t_from`` on; None if the run ends outside the band.
+    """
+    t = np.asarray(t, dtype=float)
+    after = t >= t_from
+    outside = np.flatnonzero(after & (np.abs(np.asarray(e)) > band))
+    if outside.size == 0:
+        return 0.0
+    if outside[-1] + 1 < t.size:
+        return float(t[outside[-1] + 1]) - t_from
+    return None
