@@ -225,7 +225,7 @@ def _parameter_source(bench, baked, names, follows, y0) -> tuple:
                       "sine of load.incline_deg", "derived: sin(radians(load.incline_deg))")]
     start = (cyl.M, load.F_ext, sup.ps, y0, load.force(cyl.M), cyl.c_stop)
     macros = [f"#define {k.name} (pc_p->{n})" for n, k in baked.live.items()]
-    lines = ["/* ---- the parameters (FMI value references 6-9) and the packed fields they move ---- */",
+    lines = ["/* ---- the parameters (value references 6-9) and the packed fields they move ---- */",
              *constant_lines(rest),
              "typedef struct { double M, F_ext, ps, y0, F_load, c_stop; } Params;",
              "/* their start values (M, F_ext, ps, y0: the bench's and the export's; F_load, "
@@ -355,32 +355,44 @@ static void start_state(Instance *s) {{
 {rest}
 }}
 
+/* v in the fewest significant digits (15 to 17) that read back as v, as Python's repr */
+static const char *shortest(char buf[32], double v) {{
+    int digits;
+    for (digits = 15; digits < 17; digits++) {{
+        snprintf(buf, 32, "%.*g", digits, v);
+        if (strtod(buf, NULL) == v) return buf;
+    }}
+    snprintf(buf, 32, "%.17g", v);
+    return buf;
+}}
+
 /* 1 if the parameters t are a bench the toolbox accepts (the checks of plant.params), else
  * logs why and returns 0; the load's balance (which involves M, F_ext and ps together) only
  * with `load`, so that before initialization they can be set one by one in any order */
 static int check_params(Instance *s, const Params *t, int load) {{
-    char text[400];
-    double need = -t->F_load, push = REST_A1 * (t->ps - REST_patm), pull = REST_A2 * (t->ps - REST_patm);
+    char text[400], a[32], b[32], c[32];
+    double need = -t->F_load, push = REST_A1 * (t->ps - REST_patm);
+    double pull = REST_A2 * (t->ps - REST_patm);
     text[0] = 0;
     if (!(isfinite(t->M) && t->M > 0.0))
-        snprintf(text, sizeof text, "M = %.17g: must be positive and finite [kg]", t->M);
+        snprintf(text, sizeof text, "M = %s: must be positive and finite [kg]", shortest(a, t->M));
     else if (!isfinite(t->F_ext))
-        snprintf(text, sizeof text, "F_ext = %.17g: must be finite [N]", t->F_ext);
+        snprintf(text, sizeof text, "F_ext = %s: must be finite [N]", shortest(a, t->F_ext));
     else if (!(isfinite(t->ps) && t->ps > REST_patm))
-        snprintf(text, sizeof text, "ps = %.17g: must be finite and greater than patm = %.17g Pa "
-                 "(pressures are absolute)", t->ps, REST_patm);
+        snprintf(text, sizeof text, "ps = %s: must be finite and greater than patm = %s Pa "
+                 "(pressures are absolute)", shortest(a, t->ps), shortest(b, REST_patm));
     else if ({"!(t->ps >= REST_p0)" if sealed else "0"})
-        snprintf(text, sizeof text, "ps = %.17g: must be at least the rest pressure p0 = %.17g Pa",
-                 t->ps, REST_p0);
+        snprintf(text, sizeof text, "ps = %s: must be at least the rest pressure p0 = %s Pa",
+                 shortest(a, t->ps), shortest(b, REST_p0));
     else if (!(isfinite(t->y0) && t->y0 > 0.0 && t->y0 < REST_L))
-        snprintf(text, sizeof text, "y0 = %.17g: the start position must lie inside the stroke "
-                 "(0, %.17g) m", t->y0, REST_L);
+        snprintf(text, sizeof text, "y0 = %s: the start position must lie inside the stroke "
+                 "(0, %s) m", shortest(a, t->y0), shortest(b, REST_L));
     else if (load && !(-pull < need && need < push))
-        snprintf(text, sizeof text, "with M = %.17g kg, F_ext = %.17g N, ps = %.17g Pa: the "
-                 "cylinder cannot hold this load: it needs %.6g N %s at rest, and at full supply "
-                 "pressure it %s at most %.6g N", t->M, t->F_ext, t->ps, fabs(need),
-                 need > 0 ? "pushing" : "pulling", need > 0 ? "pushes" : "pulls",
-                 need > 0 ? push : pull);
+        snprintf(text, sizeof text, "with M = %s kg, F_ext = %s N, ps = %s Pa: the cylinder "
+                 "cannot hold this load: it needs %.6g N %s at rest, and at full supply pressure "
+                 "it %s at most %.6g N", shortest(a, t->M), shortest(b, t->F_ext),
+                 shortest(c, t->ps), fabs(need), need > 0 ? "pushing" : "pulling",
+                 need > 0 ? "pushes" : "pulls", need > 0 ? push : pull);
     if (text[0]) {{ logf_(s, fmi2Error, text); return 0; }}
     return 1;
 }}
@@ -477,7 +489,8 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         char text[200];
         if (vr[i] == 0) {{ s->u = value[i]; continue; }}
         if (s->mode == TERMINATED) {{
-            logf_(s, fmi2Error, "the instance is terminated: only u can be set (fmi2Reset to start again)");
+            logf_(s, fmi2Error, "the instance is terminated: only u can be set (fmi2Reset to "
+                  "start again)");
             return fmi2Error;
         }}
         switch (vr[i]) {{
