@@ -188,6 +188,18 @@ def test_a_leaking_valve_s_fmu_has_the_start_position_only(tmp_path):
     assert _gap(got, want) <= C_GAP
 
 
+def test_fmpy_simulate_fmu_sets_the_parameters_as_docs_deploy_shows(plant):
+    from fmpy import simulate_fmu
+    from pneumatic_ctrl.engines.open_loop import simulate_open_loop
+    res = simulate_fmu(str(plant), stop_time=0.3, output_interval=1e-3,
+                       start_values={"u": 0.3, "M": 5.5, "y0": 0.3}, output=["y", "p1"])
+    run = simulate_open_loop(_changed(paper_bench(), M=5.5), [0.0, 0.3], [0.3, 0.3], dt=1e-4,
+                             decimate=10, y0=0.3)
+    assert res["y"][0] == 0.3 and np.ptp(run.signals["y"]) > 0.05
+    for name in ("y", "p1"):
+        assert np.max(np.abs(res[name] - run.signals[name])) <= C_GAP * np.max(run.signals[name])
+
+
 def test_tunables_set_during_the_run_change_the_plant_from_there(plant):
     """M, F_ext and ps changed at t = 0.3 s: the toolbox's default bench to there, then the
     changed bench from the state it reached."""
