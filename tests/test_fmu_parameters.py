@@ -200,6 +200,42 @@ def test_fmpy_simulate_fmu_sets_the_parameters_as_docs_deploy_shows(plant):
         assert np.max(np.abs(res[name] - run.signals[name])) <= C_GAP * np.max(run.signals[name])
 
 
+def test_the_end_stops_damping_follows_the_mass(plant):
+    """The paper's c_stop is derived as 2 sqrt(k_stop M): the FMU derives it again from a new M
+    (a run into the far cap shows it; one with the old c_stop is far off)."""
+    u = np.full(1500, 0.5)
+    fmu = Instance(plant).start(instantiated=dict(M=5.5))
+    got = fmu.run(u)
+    fmu.close()
+    want, run = _toolbox(_changed(paper_bench(), M=5.5), u)
+    assert run.end_stop_steps > 0 and got[:, 0].max() > paper_bench().cylinder.L
+    assert _gap(got, want) <= C_GAP
+    bench = paper_bench()
+    kept, _ = _toolbox(bench.replace(cylinder=dataclasses.replace(bench.cylinder, M=5.5)), u)
+    assert _gap(got, kept) > 1e-2
+
+
+def test_the_start_pressures_are_the_rest_state_of_the_changed_bench(plant):
+    """The C's closed form against operating_point, to the bit, over loads and supplies that
+    reach each of its branches (no pressure at a bound, p1 at ps, p2 at ps)."""
+    from pneumatic_ctrl.plant.equilibrium import operating_point
+    rng = np.random.default_rng(4)
+    fmu = Instance(plant)
+    branches = set()
+    for _ in range(60):
+        M, F_ext, ps = rng.uniform(0.5, 20.0), rng.uniform(-240.0, 240.0), rng.uniform(5.3e5, 9e5)
+        try:
+            bench = _changed(paper_bench(), M=M, F_ext=F_ext, ps=ps)
+        except ValueError:                   # a load this supply cannot hold: not a bench
+            continue
+        fmu.set(M=M, F_ext=F_ext, ps=ps)
+        op = operating_point(bench)
+        assert fmu.get("p1", "p2") == [op.p1, op.p2]
+        branches.add("p1 = ps" if op.p1 == ps else "p2 = ps" if op.p2 == ps else "inside")
+    fmu.close()
+    assert branches == {"inside", "p1 = ps", "p2 = ps"}
+
+
 def test_tunables_set_during_the_run_change_the_plant_from_there(plant):
     """M, F_ext and ps changed at t = 0.3 s: the toolbox's default bench to there, then the
     changed bench from the state it reached."""
