@@ -396,7 +396,11 @@ def _print_metrics(metrics):
         print(f"  settling            {settling['verdict']} (band: {settling['band_rule']})")
     osc = metrics["oscillation"]
     if osc["detected"]:
+        own = ("; the sine's own frequency: its tracking error"
+               if osc.get("at_reference_frequency") else "")
         print(f"  oscillation         sustained: +-{osc['amplitude_mm']:.3g} mm at "
-              f"{osc['frequency_hz']:.3g} Hz ({osc['reason']})")
+              f"{osc['frequency_hz']:.3g} Hz ({osc['reason']}{own})")
+    elif osc["undecided"]:
+        print(f"  oscillation         {osc['reason']}")
     else:
         print(f"  oscillation         none above {osc['floor_mm']:.3g} mm ({osc['reason']})")

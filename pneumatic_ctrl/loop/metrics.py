@@ -5,8 +5,9 @@ Pure functions of a time grid ``t`` [s] and an error ``e`` [m] on it, used by
 docs/own_cylinder.rst ("What simulate reports") states the definitions.
 
 The oscillation test (:func:`find_oscillation`) takes an oscillation as
-sustained when, in the window, the error (its straight-line trend removed)
-swings across zero through a hysteresis of half the floor at least
+sustained when, in the window, the error (less its mean over the window's
+last third, then over the cycles found) swings across zero through a hysteresis (half the floor, or
+:data:`NOISE_MARGIN` standard deviations of its noise if more) at least
 :data:`MIN_CYCLES` times, the later half of those cycles (at least
 :data:`MIN_CYCLES`) have periods within :data:`PERIOD_SPREAD` of their median,
 their swing has not decayed below :data:`DECAY_LIMIT` of its first value, the
@@ -21,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["OSCILLATION_FLOOR_M", "MIN_CYCLES", "PERIOD_SPREAD", "DECAY_LIMIT", "Oscillation",
-           "find_oscillation", "in_band_from"]
+__all__ = ["OSCILLATION_FLOOR_M", "MIN_CYCLES", "PERIOD_SPREAD", "DECAY_LIMIT", "NOISE_MARGIN",
+           "END_SLACK_PERIODS", "Oscillation", "find_oscillation", "in_band_from"]
 
 #: Smallest amplitude [m] called an oscillation (assumed: 1 um, the fine end of the
 #: 1-10 um of a magnetostrictive sensor (``Sensors.quantization``'s band) and far above a
@@ -36,7 +37,8 @@ MIN_CYCLES = 3
 
 #: Largest relative departure of a cycle's period from the median of those analysed
 #: (assumed: 10 %; a limit cycle repeats its period, noise crossing zero does not; the
-#: stick-slip hunt of FL-DF lifting 5 kg, tests/test_metrics.py, repeats it within 1 %).
+#: hunt of SMC on docs/examples/vertical_axis.toml, tests/test_metrics.py, repeats it
+#: within 4 %).
 PERIOD_SPREAD = 0.10
 
 #: Smallest ratio of the last analysed cycle's swing to the first's (assumed: 0.8; an
@@ -44,9 +46,14 @@ PERIOD_SPREAD = 0.10
 #: decaying, a lighter one is indistinguishable from a limit cycle over three cycles).
 DECAY_LIMIT = 0.8
 
+#: The hysteresis of the zero crossings in standard deviations of the noise on the error
+#: when that exceeds half the floor (assumed: 5; a Gaussian sample passes 5 sigma once in
+#: 1.7 million, and a cycle of noise alone takes three such passes, alternating).
+NOISE_MARGIN = 5.0
+
 #: How long after its last crossing the swing may stop, in periods, and still count as
 #: lasting to the end (a crossing every period, some slack for the last partial one).
-_END_SLACK_PERIODS = 1.5
+END_SLACK_PERIODS = 1.5
 
 
 @dataclass(frozen=True)
@@ -119,7 +126,8 @@ def find_oscillation(t, e, t_from: float = 0.0, floor: float = OSCILLATION_FLOOR
         Start of the window [s].
     floor : float
         Smallest amplitude [m] called an oscillation; the hysteresis of the
-        zero crossings is half of it.
+        zero crossings is half of it, or :data:`NOISE_MARGIN` times the
+        noise on ``e`` if that is more.
 
     Returns
     -------
@@ -134,26 +142,38 @@ def find_oscillation(t, e, t_from: float = 0.0, floor: float = OSCILLATION_FLOOR
     t, e = t[keep], e[keep]
     if t.size < 4:
         return _none("fewer than 4 samples in the window", 0, 0, floor, t_from)[0]
-    # a straight-line trend (a slow drift to the final offset) is not the oscillation; it
-    # finds the cycles, and then the mean over a whole number of them, which a sine's
-    # partial cycles at the window's ends do not tilt, centres the crossings
-    verdict, (a, b) = _judge(t, e, e - np.polyval(np.polyfit(t - t[0], e, 1), t - t[0]),
-                             floor, t_from)
+    # the cycles found, the mean over a whole number of them, which partial cycles do not
+    # bias, centres the crossings again
+    h = max(0.5 * floor, NOISE_MARGIN * _noise_level(e))
+    # centred on where the error ends up (its mean over the window's last third): a
+    # transient decays into it and stops crossing; a straight-line fit would tilt with the
+    # transient and cross its residual late, a false cycle
+    verdict, (a, b) = _judge(t, e, e - np.mean(e[t >= t[-1] - (t[-1] - t[0]) / 3]), floor,
+                             h, t_from)
     if not verdict.detected:
         return verdict
-    return _judge(t, e, e - np.mean(e[(t >= a) & (t <= b)]), floor, t_from)[0]
+    return _judge(t, e, e - np.mean(e[(t >= a) & (t <= b)]), floor, h, t_from)[0]
 
 
-def _judge(t, e, x, floor, t_from):
+def _noise_level(e) -> float:
+    """The standard deviation [m] of white noise on ``e``, from its second differences (a
+    smooth swing's are its curvature times dt^2, noise's sqrt(6) sigma), by their median
+    (robust to the few large ones of a stick-slip snap)."""
+    if e.size < 3:
+        return 0.0
+    return float(np.median(np.abs(np.diff(e, 2)))) / (0.6745 * math.sqrt(6.0))
+
+
+def _judge(t, e, x, floor, h, t_from):
     """The criteria on the crossings of ``x`` (``e`` less its trend): the verdict, and the
     span [s] of the cycles analysed (NaN, NaN if none)."""
-    ups = _upward_crossings(t, x, 0.5 * floor)
+    ups = _upward_crossings(t, x, h)
     cycles = max(ups.size - 1, 0)
     if cycles < MIN_CYCLES:
-        reason = (f"{cycles} full cycle{'s' if cycles != 1 else ''} beyond +-"
-                  f"{0.5e3 * floor:.3g} mm in the window, fewer than {MIN_CYCLES}")
+        reason = (f"{cycles} full cycle{'s' if cycles != 1 else ''} beyond +-{1e3 * h:.3g} "
+                  f"mm in the window, fewer than {MIN_CYCLES}")
         last = float(ups[-1] - ups[-2]) if cycles else math.inf
-        if cycles and t[-1] - ups[-1] <= _END_SLACK_PERIODS * last:
+        if cycles and t[-1] - ups[-1] <= END_SLACK_PERIODS * last:
             return _none(f"undecided: {reason}, and still swinging at the end (a period of "
                          f"{last:.3g} s; a window of {MIN_CYCLES + 1} periods can tell)",
                          cycles, 0, floor, t_from, undecided=True)
@@ -168,17 +188,17 @@ def _judge(t, e, x, floor, t_from):
                      f"% from their median (more than {100 * PERIOD_SPREAD:g} %)",
                      cycles, analysed, floor, t_from)
     # each cycle's swing on the error itself: a drift tilts a cycle by its change over one
-    # period only
+    # period only (the amplitude below, over all of them, is the envelope a user sees)
     swings = np.array([np.ptp(e[(t >= a) & (t <= b)]) for a, b in zip(ups[:-1], ups[1:])])
     if swings[-1] < DECAY_LIMIT * swings[0]:
         return _none(f"decaying: the last cycle swings {100 * swings[-1] / swings[0]:.0f} % of "
                      f"the first of the {analysed} analysed (less than "
                      f"{100 * DECAY_LIMIT:g} %)", cycles, analysed, floor, t_from)
-    if t[-1] - ups[-1] > _END_SLACK_PERIODS * median:
+    if t[-1] - ups[-1] > END_SLACK_PERIODS * median:
         return _none(f"stopped: no crossing in the last {t[-1] - ups[-1]:.3g} s "
-                     f"({_END_SLACK_PERIODS:g} periods allowed)", cycles, analysed, floor,
+                     f"({END_SLACK_PERIODS:g} periods allowed)", cycles, analysed, floor,
                      t_from)
-    amplitude = 0.5 * float(np.mean(swings))
+    amplitude = 0.5 * float(np.ptp(x[(t >= ups[0]) & (t <= ups[-1])]))
     if amplitude < floor:
         return _none(f"amplitude {amplitude * 1e3:.3g} mm below the floor", cycles, analysed,
                      floor, t_from)

@@ -8,7 +8,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pneumatic_ctrl.control.controllers import get_controller
-from pneumatic_ctrl.loop.metrics import OSCILLATION_FLOOR_M, find_oscillation, in_band_from
+from pneumatic_ctrl.loop.metrics import (OSCILLATION_FLOOR_M, PERIOD_SPREAD, find_oscillation,
+                                         in_band_from)
 from pneumatic_ctrl.loop.references import MoveReference, SCurveReference, SineReference
 from pneumatic_ctrl.loop.scenario import Scenario
 from pneumatic_ctrl.loop.signals import recorded_signal_specs
@@ -251,7 +252,9 @@ class SimulationResult:
             is undecided, ``settling_time_s``: the former if settled else None,
             ``verdict``) or None;
             ``oscillation``: :meth:`~pneumatic_ctrl.loop.metrics.Oscillation.as_dict`
-            over the window.
+            over the window (for a sine, with ``reference_frequency_hz`` and
+            ``at_reference_frequency``: found within the period spread of the
+            sine's frequency, its tracking error rather than a limit cycle).
 
         Raises
         ------
@@ -280,10 +283,17 @@ class SimulationResult:
         elif settle_band is not None and not isinstance(self.reference, _MOVES):
             settling = self._settling(start, settle_band, "given", oscillation)
         last = max(0.0, t_end - 1.0)
+        found = oscillation.as_dict()
+        if isinstance(self.reference, SineReference):
+            # a sine's own tracking error repeats at its frequency: periodic, not a limit cycle
+            f_ref = self.reference.omega / (2.0 * math.pi)
+            found["reference_frequency_hz"] = f_ref
+            found["at_reference_frequency"] = bool(
+                oscillation.detected and abs(oscillation.frequency / f_ref - 1) <= PERIOD_SPREAD)
         return {"metrics_from": {"value": start, "rule": rule},
                 "rms_error_mm": self.rms_error_mm(start), "max_error_mm": self.max_error_mm(start),
                 "last_second": {"from_s": last, "max_error_mm": self.max_error_mm(last)},
-                "settling": settling, "oscillation": oscillation.as_dict()}
+                "settling": settling, "oscillation": found}
 
     def summary(self, metrics_from: float | None = None, settle_band: float | None = None
                 ) -> dict:
