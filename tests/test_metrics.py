@@ -101,6 +101,20 @@ def test_two_cycles_still_swinging_are_undecided():
     assert not osc.detected and osc.undecided and osc.cycles < MIN_CYCLES
 
 
+@pytest.mark.parametrize("cycles", [2.7, 3.4])
+def test_a_decay_seen_in_one_or_two_cycles_is_not_undecided(cycles):
+    # from rest, rising: the crossings counted are at whole periods (none at 0: the error
+    # was not below the hysteresis before), so one or two full cycles and more than half a
+    # period after them (one cycle and less after it cannot show a decay: undecided)
+    wn = 2 * math.pi * 1.6
+    e = 1.1e-3 * np.exp(-0.1 * wn * T) * np.sin(wn * math.sqrt(1 - 0.01) * T)
+    osc = find_oscillation(T[T <= cycles / 1.6], e[T <= cycles / 1.6])
+    assert not osc.detected and not osc.undecided
+    # the same window on a steady hunt: undecided
+    short = T <= cycles / 1.6
+    assert find_oscillation(T[short], _hunt(T[short], phase=0.0)).undecided
+
+
 def test_bad_floor_is_refused():
     with pytest.raises(ValueError, match="floor = 0.0 m: must be positive"):
         find_oscillation(T, _hunt(T), floor=0.0)
@@ -335,3 +349,20 @@ def test_the_docs_state_the_criteria_the_code_uses():
         assert phrase in text, phrase
     # the damping ratio the docs name loses more than 1 - DECAY_LIMIT over two cycles
     assert math.exp(-2 * 2 * math.pi * 0.02 / math.sqrt(1 - 0.02**2)) < metrics.DECAY_LIMIT
+
+
+@pytest.mark.slow
+def test_a_sampled_fl_df_hunts_after_a_move_and_is_not_settled(capsys):
+    """FL-DF sampled every 1 ms on the paper's bench, 100 um encoder: after the 400 mm move
+    it stick-slips +-2 mm at 1.2 Hz (measured 2.04 mm, 1.18 Hz), within the 8 mm band from
+    the move's end on: once "settled 0.000 s", now not settled."""
+    assert main(["simulate", "--controller", "fl-df", "--sample-time", "1e-3", "--quantization",
+                 "1e-4", "--move", "0.3,0.7,1.0", "--t-final", "5", "--format", "json"]) == 0
+    m = json.loads(capsys.readouterr().out)["metrics"]
+    osc, s = m["oscillation"], m["settling"]
+    assert osc["floor_mm"] == pytest.approx(0.1)                  # one count of the encoder
+    assert osc["detected"]
+    assert osc["amplitude_mm"] == pytest.approx(2.04, abs=0.05)
+    assert osc["frequency_hz"] == pytest.approx(1.18, abs=0.02)
+    assert s["in_band_after_s"] == 0.0 and s["settled"] is False
+    assert s["settling_time_s"] is None

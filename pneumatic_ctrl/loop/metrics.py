@@ -67,8 +67,10 @@ class Oscillation:
     ``analysed`` those the criteria judged; ``floor`` [m] is the floor used.
     ``undecided`` is True when the window holds at least one full cycle but
     fewer than :data:`MIN_CYCLES`, the last one ending within 1.5 periods of
-    the window's end: the error still swings, too few times to call it a
-    sustained oscillation or not (a longer run can tell).
+    the window's end, and none visibly decays (the second cycle's swing, the
+    swing after the last: not below :data:`DECAY_LIMIT` of the one before):
+    the error still swings, too few times to call it a sustained
+    oscillation or not (a longer run can tell).
     """
 
     detected: bool
@@ -164,6 +166,20 @@ def _noise_level(e) -> float:
     return float(np.median(np.abs(np.diff(e, 2)))) / (0.6745 * math.sqrt(6.0))
 
 
+def _decays(t, e, x, ups) -> bool:
+    """Whether the one or two full cycles between ``ups`` and what follows them visibly
+    decay: the last cycle's swing below :data:`DECAY_LIMIT` of the first's, or the
+    extreme of the part after the last crossing (if it spans half a period) below
+    :data:`DECAY_LIMIT` of the last cycle's half swing."""
+    swings = [np.ptp(e[(t >= a) & (t <= b)]) for a, b in zip(ups[:-1], ups[1:])]
+    if swings[-1] < DECAY_LIMIT * swings[0]:
+        return True
+    tail = t >= ups[-1]
+    if t[-1] - ups[-1] >= 0.5 * (ups[-1] - ups[-2]):
+        return 2.0 * float(np.max(np.abs(x[tail]))) < DECAY_LIMIT * swings[-1]
+    return False
+
+
 def _judge(t, e, x, floor, h, t_from):
     """The criteria on the crossings of ``x`` (``e`` less its trend): the verdict, and the
     span [s] of the cycles analysed (NaN, NaN if none)."""
@@ -173,7 +189,7 @@ def _judge(t, e, x, floor, h, t_from):
         reason = (f"{cycles} full cycle{'s' if cycles != 1 else ''} beyond +-{1e3 * h:.3g} "
                   f"mm in the window, fewer than {MIN_CYCLES}")
         last = float(ups[-1] - ups[-2]) if cycles else math.inf
-        if cycles and t[-1] - ups[-1] <= END_SLACK_PERIODS * last:
+        if cycles and t[-1] - ups[-1] <= END_SLACK_PERIODS * last and not _decays(t, e, x, ups):
             return _none(f"undecided: {reason}, and still swinging at the end (a period of "
                          f"{last:.3g} s; a window of {MIN_CYCLES + 1} periods can tell)",
                          cycles, 0, floor, t_from, undecided=True)
