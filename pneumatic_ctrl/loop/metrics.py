@@ -144,8 +144,6 @@ def find_oscillation(t, e, t_from: float = 0.0, floor: float = OSCILLATION_FLOOR
     t, e = t[keep], e[keep]
     if t.size < 4:
         return _none("fewer than 4 samples in the window", 0, 0, floor, t_from)[0]
-    # the cycles found, the mean over a whole number of them, which partial cycles do not
-    # bias, centres the crossings again
     h = max(0.5 * floor, NOISE_MARGIN * _noise_level(e))
     # centred on where the error ends up (its mean over the window's last third): a
     # transient decays into it and stops crossing; a straight-line fit would tilt with the
@@ -154,6 +152,8 @@ def find_oscillation(t, e, t_from: float = 0.0, floor: float = OSCILLATION_FLOOR
                              h, t_from)
     if not verdict.detected:
         return verdict
+    # the cycles found, the mean over a whole number of them, which partial cycles do not
+    # bias, centres the crossings again
     return _judge(t, e, e - np.mean(e[(t >= a) & (t <= b)]), floor, h, t_from)[0]
 
 

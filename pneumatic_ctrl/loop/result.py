@@ -191,13 +191,14 @@ class SimulationResult:
         if entered is None:
             verdict = f"not settled within +-{band * 1e3:.4g} mm: outside it at the run's end"
         elif oscillation.detected:
-            verdict = (f"not settled: within +-{band * 1e3:.4g} mm from {entered:.3f} s on, but "
-                       "a sustained oscillation runs on")
+            verdict = (f"not settled: within +-{band * 1e3:.4g} mm from {entered:.3f} s after "
+                       f"t = {origin:.6g} s on, but a sustained oscillation runs on")
         elif oscillation.undecided:
             # neither settled nor not: the error still swings, too few times to tell
             settled = None
-            verdict = (f"undecided: within +-{band * 1e3:.4g} mm from {entered:.3f} s on, but "
-                       "the error still swings across zero; run longer to tell")
+            verdict = (f"undecided: within +-{band * 1e3:.4g} mm from {entered:.3f} s after "
+                       f"t = {origin:.6g} s on, but the error still swings across zero; run "
+                       "longer to tell")
         else:
             verdict = (f"settled within +-{band * 1e3:.4g} mm {entered:.3f} s after "
                        f"t = {origin:.6g} s")
