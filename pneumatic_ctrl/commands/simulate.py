@@ -38,7 +38,9 @@ _DESCRIPTION = ("Simulate one controller on a reference (the paper's sine by def
                 "under a load profile (--load); or as it runs on a bench: sampled "
                 "(--sample-time, --delay), reading real sensors (--quantization, --noise-*), "
                 "with an estimator of v and a (--estimator). Print the tracking error, the "
-                "move metrics for a move, the air consumption and the peak pressures. Or, "
+                "move metrics for a move, the error after the transient (--metrics-from: "
+                "RMS, max, settling into --settle-band, a sustained oscillation), the air "
+                "consumption and the peak pressures. Or, "
                 "with --voltage instead of --controller, run the plant open loop under a "
                 "logged voltage.")
 
