@@ -364,6 +364,11 @@ PYTHON_CASES = [
 
 #: (what is wrong, argv after "pneumatic-ctrl", expected exit status, fragment of stderr)
 CLI_CASES = [
+    ("an S-curve with no speed", ["simulate", "--controller", "fl-df", "--scurve", "0.3,0.7,0,2,20"], 2, "--scurve 0.3,0.7,0,2,20: SCurveReference.from_limits vmax = 0.0: must be positive and finite"),
+    ("an S-curve of four numbers", ["simulate", "--controller", "fl-df", "--scurve", "0.3,0.7,2,20"], 2, "--scurve '0.3,0.7,2,20': must be 5 comma-separated numbers"),
+    ("metrics from before the start", ["simulate", "--controller", "pva", "--metrics-from", "-1"], 2, "--metrics-from -1"),
+    ("metrics from the run's end", ["simulate", "--controller", "pva", "--metrics-from", "1", "--t-final", "1"], 2, "--metrics-from 1: not before the run's end (--t-final 1)"),
+    ("a settling band of zero", ["simulate", "--controller", "pva", "--settle-band", "0"], 2, "--settle-band 0"),
     ("an encoder step in m", ["simulate", "--controller", "fl-df", "--sample-time", "1e-3", "--quantization", "2"], 2, "--quantization 2: sensors.quantization = 2 m: outside the plausible"),
     ("a sample time in s meant as ms", ["simulate", "--controller", "fl-df", "--sample-time", "1"], 2, "did you mean 1 ms (0.001 s)?"),
     ("a duration in ms", ["simulate", "--controller", "pva", "--t-final", "10000"], 2, "did you mean 10000 ms (10 s)?"),

@@ -337,3 +337,14 @@ def test_export_controller_writes_the_trajectory_beside_the_controller(tmp_path,
                     str(out / "fl_df_levant.c"), str(out / "traj.c"), "-lm", "-o",
                     str(tmp_path / "m")], check=True)
     assert subprocess.run([str(tmp_path / "m")]).returncode == 0   # a voltage was computed
+
+
+def test_simulate_runs_the_scurve_and_reports_it_as_a_move(capsys):
+    import json
+    from pneumatic_ctrl.cli import main
+    assert main(["simulate", "--controller", "fl-df", "--scurve", "0.2,0.8,0.5,5,100",
+                 "--t-final", "2.5", "--format", "json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    ref = SCurveReference.from_limits(0.2, 0.8, 0.5, 5.0, 100.0)
+    assert summary["metrics"]["metrics_from"]["value"] == pytest.approx(ref.t0 + ref.T)
+    assert summary["move"]["final_error_mm"] < 5.0          # measured 2.05 mm at 2.5 s

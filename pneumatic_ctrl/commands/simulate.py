@@ -103,6 +103,12 @@ def _add_options(p):
                            "starting at t = 0; the piston starts at Y0 unless --y0 says "
                            "otherwise; reports final error, overshoot and the settling into "
                            "--settle-band")
+    refs.add_argument("--scurve", metavar="Y0,Y1,VMAX,AMAX,JMAX",
+                      help="the shortest rest-to-rest move from Y0 to Y1 [m] whose speed, "
+                           "acceleration and jerk stay within VMAX [m/s], AMAX [m/s^2] and "
+                           "JMAX [m/s^3] (a 7-segment S-curve; docs: trajectory), starting at "
+                           "t = 0; the piston starts at Y0 unless --y0 says otherwise; reports "
+                           "as --move does")
     p.add_argument("--metrics-from", type=float, default=None, metavar="S",
                    help="start [s] of the window the after-transient metrics cover (RMS, max, "
                         "oscillation), in [0, --t-final) (default: one period of a sine, the "
