@@ -52,10 +52,12 @@ def test_one_simulate_packs_each_bench_once_and_solves_the_rest_state_once(bench
 
 
 def test_pva_designs_at_its_own_operating_point(bench):
-    """PVA's gains linearise the controller's bench at the design position: one more rest state."""
+    """PVA's gains linearise the controller's bench at the design position: one more rest state;
+    the gains' check (design's warnings) linearises there once more for the loop's poles,
+    and once for them with the filters."""
     sc = Scenario(controller="pva", t_final=0.02)
     simulate(bench, sc)
-    assert _calls(simulate, bench, sc) == {"pack": 2, "operating_point": 2}
+    assert _calls(simulate, bench, sc) == {"pack": 4, "operating_point": 4}
 
 
 @pytest.mark.parametrize("extra", [{}, SAMPLED], ids=["continuous", "sampled"])

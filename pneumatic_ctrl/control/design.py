@@ -24,7 +24,7 @@ __all__ = [
     "minimal_realization",
     "LinearModel", "linear_model", "stroke_family",
     "FLGains", "fl_gains", "PVAGains", "pva_gains", "paper_pva_gains", "pva_closed_loop_poles",
-    "pva_sine_error_rms",
+    "pva_sine_error_rms", "scheduled_positions", "gain_warnings",
     "LyapunovBound", "lyapunov_bound", "ControllerDesign", "controller_designs",
     "Design", "design",
 ]
@@ -417,16 +417,48 @@ class ControllerDesign:
         return out
 
 
-def _design_warnings(label, gain_set, gains, poles, filtered):
-    """What a designer must hear about: negative gains, unstable poles."""
+def _design_warnings(label, gain_set, gains, poles, filtered, at=""):
+    """What a designer must hear about: negative gains, unstable poles (``at``: where)."""
     negative = [f"{k} = {v:.4g}" for k, v in gains.items() if v < 0]
     out = ([f"{label} ({gain_set}): negative gain{'s' if len(negative) > 1 else ''} "
             + ", ".join(negative)] if negative else [])
     for where, p in (("", poles), (" with the filters", filtered)):
         unstable = [z for z in p if z.real > 0]
         if unstable:
-            out.append(f"{label} ({gain_set}): unstable loop{where}, pole at "
+            out.append(f"{label} ({gain_set}): unstable loop{where}{at}, pole at "
                        f"{max(unstable, key=lambda z: z.real).real:+.4g} 1/s")
+    return tuple(out)
+
+
+def scheduled_positions(ctrl, gains) -> tuple:
+    """The grid positions [m] a scheduled controller's gains name (``y_0``, ``y_1``, ...)."""
+    return tuple(float(g) for name, g in zip(ctrl.gain_names, gains)
+                 if name.startswith("y_") and name[2:].isdigit())
+
+
+def gain_warnings(ctrl, bench: Bench, spec, gains, gain_set: str = "rule",
+                  y: float | None = None) -> tuple:
+    """What ``design`` warns about for ``gains`` of the controller ``ctrl`` on ``bench``.
+
+    A negative gain; an unstable linear closed loop at ``y`` (default ``L/2``), without and
+    with the filters, and for a scheduled controller also at each grid position its gains
+    name. A bench without Eq. 33 (a valve with a dead zone) has no poles to check; its
+    gains are still checked for sign.
+    """
+    named = dict(zip(ctrl.gain_names, (float(g) for g in gains)))
+    positions = scheduled_positions(ctrl, gains)
+    out = list(_design_warnings(ctrl.label, gain_set, named, (), ()))
+    for where in ((y,) + positions if positions else (y,)):
+        try:
+            poles = (tuple(ctrl.linear_poles(bench, spec, gains, where))
+                     if ctrl.linear_poles is not None else ())
+            filtered = (tuple(ctrl.filtered_poles(bench, spec, gains, where))
+                        if ctrl.filtered_poles is not None else ())
+        except ValueError:
+            continue
+        at = f" at y = {where:.4g} m" if where is not None and positions else ""
+        out.extend(w for w in _design_warnings(ctrl.label, gain_set, {}, poles, filtered, at)
+                   if w not in out)
     return tuple(out)
 
 
@@ -481,11 +513,13 @@ def controller_designs(bench: Bench, y: float | None = None, specs=None, *,
                 poles, filtered = (), ()
                 no_poles = (f"{ctrl.label} ({gain_set}): no poles: {exc}",)
             named = dict(zip(ctrl.gain_names, gains))
+            found = _design_warnings(ctrl.label, gain_set, named, poles, filtered)
+            # a scheduled controller: its loop at each grid position too
+            found += tuple(w for w in gain_warnings(ctrl, bench, spec, gains, gain_set, y)
+                           if w not in found) if scheduled_positions(ctrl, gains) else ()
             out.append(ControllerDesign(
                 name=name, gain_set=gain_set, gains=named, poles=poles, spec=spec,
-                poles_with_filters=filtered,
-                warnings=_design_warnings(ctrl.label, gain_set, named, poles, filtered)
-                + no_poles))
+                poles_with_filters=filtered, warnings=found + no_poles))
     return tuple(out)
 
 

@@ -3,9 +3,23 @@
 The plant's linear model (Eq. 33) changes along the stroke: the air springs
 stiffen towards either end, and a single-rod cylinder is not symmetric. This
 controller designs the PVA rule (the FL error polynomial placed on Eq. 33,
-``control.place``) at each position of a grid and interpolates the gains
-linearly in the measured position; beyond the grid's ends it keeps the end
-gains. The gains tuple is the grid and the three gains at each of its points.
+``control.place``) at each position of a grid, raises each gain to the
+mid-stroke rule's (the fixed PVA's) where it falls below it, and interpolates
+the gains linearly in the measured position; beyond the grid's ends it keeps
+the end gains. The gains tuple is the grid and the three gains at each of its
+points.
+
+Why the floor (derivation in ``docs/design.rst``): Eq. 33 under Eq. 32 has the
+characteristic polynomial ``s^3 + (a2 + b0 k_acc) s^2 + (a1 + b0 k_vel) s +
+b0 k_pos``; the rule matches it to ``s^3 + k3 s^2 + k2 s + k1``, so
+``k_vel = (k2 - a1) / b0`` is negative wherever the air springs alone are
+stiffer than the polynomial asks (``a1 > k2``, near the caps), and
+``b0 k_pos = k1`` keeps the tracking lag ``a1 / (b0 k_pos)`` growing with
+``a1``. Taking each coefficient no lower than both the rule's and the fixed
+gains' keeps every gain at least the fixed one (positive where those are), the
+lag no longer than either, and the loop stable wherever both are (Routh:
+``c2 c1 > c0`` holds for the larger coefficients if it holds for the loop
+whose ``c0`` is kept).
 """
 
 from __future__ import annotations
@@ -72,11 +86,19 @@ def law(xc, y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c):
 
 
 def scheduled_gains(bench, spec: FLSpec, gain_set: str = "rule", y=None) -> tuple:
-    """The PVA rule at every grid position of ``bench``'s stroke, as the law's gains tuple."""
+    """The law's gains tuple for ``bench``: at every grid position of its stroke, each of
+    the PVA rule's gains there or the mid-stroke rule's (the fixed PVA's), the larger.
+
+    The mid-stroke gains are the floor because they are what the schedule must not do
+    worse than (module docstring): a rule's gain below them (a negative ``k_vel`` where
+    ``a1 > k2``, a ``k_pos`` that lets the lag grow) is replaced by theirs.
+    """
     from pneumatic_ctrl.control.controllers.pva import rule_gains
     grid = [f * bench.cylinder.L for f in GRID_FRACTIONS]
     try:
-        table = [rule_gains(bench, spec, yi) for yi in grid]
+        floor = rule_gains(bench, spec, None)
+        table = [tuple(max(g, f) for g, f in zip(rule_gains(bench, spec, yi), floor))
+                 for yi in grid]
     except ValueError as exc:
         raise ValueError(f"{exc}; the scheduled rule needs that model at every grid "
                          "position: design it on a copy of the bench without the dead zone "
@@ -104,8 +126,8 @@ def scheduled_poles_with_filters(bench, spec, gains, y=None):
 CONTROLLER = ControllerSpec(
     name="pva-scheduled",
     label="PVA-sched",
-    description="PVA (Eq. 32) with the rule's gains designed along the stroke and "
-                "interpolated in the measured position",
+    description="PVA (Eq. 32) with the rule's gains designed along the stroke, no lower "
+                "than the mid-stroke ones, and interpolated in the measured position",
     gains=tuple(Gain(f"y_{i}", "m", f"grid position {i}") for i in range(_N))
     + tuple(Gain(f"{k}_{i}", unit, f"{k} at grid position {i}")
             for k, unit in (("k_pos", "V/m"), ("k_vel", "V s/m"), ("k_acc", "V s^2/m"))
