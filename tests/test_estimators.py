@@ -202,9 +202,13 @@ def test_study_records_what_could_not_run(tmp_path):
                               estimators=["filters", "kalman"])
     rows = {r["estimator"]: r for r in result["rows"]}
     assert rows["kalman"]["outcome"].startswith("not run: estimator = 'kalman'")
-    assert math.isnan(rows["filters"]["rms_after_first_period_mm"])  # shorter than a period
+    # shorter than a period: the window is the whole run, and its rule says so
+    assert rows["filters"]["metrics_from_s"] == 0.0
+    assert "is not before the run's end" in rows["filters"]["metrics_from_rule"]
+    assert rows["filters"]["rms_after_mm"] == rows["filters"]["rms_error_mm"]
+    assert math.isnan(rows["kalman"]["rms_after_mm"])
     header = (tmp_path / "estimators.csv").read_text().splitlines()[0].split(",")
     assert tuple(header) == STUDY_COLUMNS
     report = (tmp_path / "report.md").read_text()
-    assert "n/a" in report and "not run" in report
+    assert "not run" in report and "is not before the run's end" in report
     assert (tmp_path / "errors.png").stat().st_size > 0

@@ -104,8 +104,8 @@ def study_summary(result):
             f"{by['differences']['rms_error_mm']:.2f} mm for ``differences`` and "
             f"{by['ideal']['rms_error_mm']:.2f} mm for ``ideal``, the true states at the "
             f"samples.")
-    for key, what in (("rms_after_first_period_mm", "With the mismatch"),
-                      ("no_mismatch_rms_after_first_period_mm", "Without the mismatch")):
+    for key, what in (("rms_after_mm", "With the mismatch"),
+                      ("no_mismatch_rms_after_mm", "Without the mismatch")):
         e = best(key)
         if e is not None:
             lines.append(

@@ -1,6 +1,7 @@
 """The estimator study: every controller with every estimator in the loop as it runs on a bench.
 
-On the paper's sine, with the controller sampled, a quantised encoder, noisy
+On a reference (the paper's sine scaled to the stroke unless another is
+given), with the controller sampled, a quantised encoder, noisy
 pressure sensors and a plant that differs from the controller's model
 (:data:`STUDY_DEFAULTS`, each with its provenance), each registered
 controller is run with each registered estimator. The same grid is run again
@@ -48,19 +49,59 @@ class StudySettings:
                              "and a valve 10 % weaker than its rating")
     t_final: float = _default(10.0, "the reproduction's duration of the paper's sine")
     noise_seed: int = _default(0, "the same readings for every run")
+    reference: object = _default(None, "default: the paper's sine scaled to the stroke "
+                                       "(default_reference)")
+    y0: float | None = _default(None, "default: L/2, at rest")
+    #: ``(field, where its value came from)`` pairs for the values not the defaults.
+    sources: tuple = _default((), "")
 
     def provenance(self) -> dict:
-        return {f.name: f.metadata["provenance"] for f in fields(self)}
+        """Each field's provenance: where its value came from if given, else its default's."""
+        given = dict(self.sources)
+        return {f.name: given.get(f.name, f.metadata["provenance"]) for f in fields(self)
+                if f.name != "sources"}
 
 
 #: The study's defaults.
 STUDY_DEFAULTS = StudySettings()
 
-#: Columns of ``estimators.csv``.
-STUDY_COLUMNS = ("controller", "estimator", "rms_error_mm", "max_error_mm",
-                 "rms_after_first_period_mm", "no_mismatch_rms_error_mm",
-                 "no_mismatch_max_error_mm", "no_mismatch_rms_after_first_period_mm",
-                 "idealised_rms_error_mm", "outcome", "no_mismatch_outcome")
+#: Columns of ``estimators.csv``: the whole run's RMS and max error; the window's start
+#: (:meth:`~pneumatic_ctrl.loop.result.SimulationResult.metrics`' ``metrics_from``: one
+#: period of a sine, the move's end), RMS and max after it; the largest error in the
+#: run's last second; each again without the mismatch.
+STUDY_COLUMNS = ("controller", "estimator", "rms_error_mm", "max_error_mm", "metrics_from_s",
+                 "metrics_from_rule", "rms_after_mm", "max_after_mm", "last_second_max_mm",
+                 "no_mismatch_rms_error_mm", "no_mismatch_max_error_mm",
+                 "no_mismatch_rms_after_mm", "no_mismatch_max_after_mm",
+                 "no_mismatch_last_second_max_mm", "idealised_rms_error_mm", "outcome",
+                 "no_mismatch_outcome")
+
+#: The metrics of a run, in the order :func:`run_metrics` gives them.
+_METRICS = ("rms_error_mm", "max_error_mm", "metrics_from_s", "rms_after_mm", "max_after_mm",
+            "last_second_max_mm")
+
+
+def default_reference(L: float):
+    """The study's reference without one given: the paper's sine scaled to the stroke ``L`` [m].
+
+    Centre ``L/2``, amplitude the paper's 0.45 m times ``L`` over the paper's
+    1 m stroke, the paper's 2 rad/s: on the paper's bench it is the paper's
+    sine; on another stroke it uses the same fraction of it (the paper's own,
+    0.45 m around L/2, leaves a stroke shorter than 0.9 m).
+
+    Returns
+    -------
+    tuple
+        ``(SineReference, provenance text)``.
+    """
+    from pneumatic_ctrl.loop.references import SineReference, paper_sine
+    from pneumatic_ctrl.plant.paper import paper_bench
+    paper_L = paper_bench().cylinder.L
+    sine = paper_sine(paper_L)
+    ref = SineReference(centre=L / 2, amplitude=sine.amplitude * L / paper_L, omega=sine.omega)
+    return ref, (f"default: the paper's sine ({sine.amplitude:g} m around L/2 at "
+                 f"{sine.omega:g} rad/s on its {paper_L:g} m stroke) scaled to this "
+                 f"{L:g} m stroke")
 
 #: The window [s] of the estimate figure: around the velocity reversal at 5 pi / 4.
 _WINDOW = (3.4, 4.6)
@@ -74,10 +115,10 @@ def estimate_window(t_final: float) -> tuple:
 
 
 def _with_sensors(bench, s: StudySettings):
-    """``bench`` with the study's sensors in place of its own (no pressure offsets)."""
-    from pneumatic_ctrl.plant.params import Sensors
-    return bench.replace(sensors=Sensors(
-        quantization=s.quantization, noise_position=s.noise_position,
+    """``bench`` with the study's encoder and noises in place of its own (its offsets kept)."""
+    from dataclasses import replace as replaced
+    return bench.replace(sensors=replaced(
+        bench.sensors, quantization=s.quantization, noise_position=s.noise_position,
         noise_p1=s.noise_pressure, noise_p2=s.noise_pressure))
 
 
@@ -99,12 +140,21 @@ def _run(bench, scenario):
         return None, f"not run: {exc}"
 
 
-def _metrics(result, first_period):
+def run_metrics(result) -> dict:
+    """A run's figures of :data:`STUDY_COLUMNS` (NaN for a run that did not complete).
+
+    The window is :meth:`~pneumatic_ctrl.loop.result.SimulationResult.metrics`'
+    own: its ``metrics_from`` (with its rule, ``metrics_from_rule``), RMS and
+    max over it, and its last second's max.
+    """
     if result is None:
-        return math.nan, math.nan, math.nan
-    late = (result.rms_error_mm(first_period) if result.t[-1] > first_period + 0.1
-            else math.nan)
-    return result.rms_error_mm(), result.max_error_mm(), late
+        return dict.fromkeys(_METRICS, math.nan) | {"metrics_from_rule": ""}
+    m = result.metrics()
+    return {"rms_error_mm": result.rms_error_mm(), "max_error_mm": result.max_error_mm(),
+            "metrics_from_s": m["metrics_from"]["value"],
+            "metrics_from_rule": m["metrics_from"]["rule"],
+            "rms_after_mm": m["rms_error_mm"], "max_after_mm": m["max_error_mm"],
+            "last_second_max_mm": m["last_second"]["max_error_mm"]}
 
 
 def study_estimators(out_dir, *, bench=None, settings: StudySettings = STUDY_DEFAULTS,
@@ -136,7 +186,6 @@ def study_estimators(out_dir, *, bench=None, settings: StudySettings = STUDY_DEF
     from pneumatic_ctrl.control.controllers import CONTROLLERS, get_controller
     from pneumatic_ctrl.control.estimators import ESTIMATORS
     from pneumatic_ctrl.plant.paper import paper_bench
-    from pneumatic_ctrl.loop.references import paper_sine
 
     start = time.perf_counter()
     out = Path(out_dir)
@@ -150,7 +199,7 @@ def study_estimators(out_dir, *, bench=None, settings: StudySettings = STUDY_DEF
     estimators = tuple(ESTIMATORS) if estimators is None else tuple(estimators)
     for name in controllers:
         get_controller(name)
-    first_period = 2 * math.pi / paper_sine(base.cylinder.L).omega
+    reference, reference_text = study_reference(base, settings)
     total = len(controllers) * (2 * len(estimators) + 1)
     done = 0
 
@@ -159,47 +208,78 @@ def study_estimators(out_dir, *, bench=None, settings: StudySettings = STUDY_DEF
             print(text, file=progress, flush=True)
 
     rows, kept = [], {}
+    loop = dict(t_final=settings.t_final, reference=reference, y0=settings.y0)
     for name in controllers:
         t0 = time.perf_counter()
-        idealised, _ = _run(ideal_bench, Scenario(name, filters=True, t_final=settings.t_final))
+        idealised, _ = _run(ideal_bench, Scenario(name, filters=True, **loop))
         done += 1
-        ideal_rms = _metrics(idealised, first_period)[0]
+        ideal_rms = run_metrics(idealised)["rms_error_mm"]
         log(f"[{done:2d}/{total}] {name}: idealised (continuous, filters) RMS {ideal_rms:.3f} mm "
             f"({time.perf_counter() - t0:.2f} s)")
         for est in estimators:
-            common = dict(controller=name, estimator=est, t_final=settings.t_final,
-                          sample_time=settings.sample_time, delay=settings.delay,
-                          noise_seed=settings.noise_seed)
+            common = dict(controller=name, estimator=est, sample_time=settings.sample_time,
+                          delay=settings.delay, noise_seed=settings.noise_seed, **loop)
             t0 = time.perf_counter()
             real, outcome = _run(base, Scenario(**common, mismatch=settings.mismatch or None))
             plain, plain_outcome = _run(base, Scenario(**common))
             done += 2
-            rms, peak, late = _metrics(real, first_period)
-            rms0, peak0, late0 = _metrics(plain, first_period)
-            rows.append(dict(controller=name, estimator=est, rms_error_mm=rms,
-                             max_error_mm=peak, rms_after_first_period_mm=late,
-                             no_mismatch_rms_error_mm=rms0, no_mismatch_max_error_mm=peak0,
-                             no_mismatch_rms_after_first_period_mm=late0,
-                             idealised_rms_error_mm=ideal_rms, outcome=outcome,
-                             no_mismatch_outcome=plain_outcome))
+            m, m0 = run_metrics(real), run_metrics(plain)
+            row = dict(controller=name, estimator=est)
+            row.update({k: m[k] for k in _METRICS})
+            row.update({f"no_mismatch_{k}": m0[k] for k in _METRICS if k != "metrics_from_s"})
+            row.update(idealised_rms_error_mm=ideal_rms, outcome=outcome,
+                       no_mismatch_outcome=plain_outcome,
+                       metrics_from_rule=m["metrics_from_rule"] or m0["metrics_from_rule"])
+            rows.append(row)
             if name == "fl-df":
                 kept[est] = real
-            log(f"[{done:2d}/{total}] {name} + {est}: RMS {rms:.3f} mm (without the mismatch "
-                f"{rms0:.3f} mm) ({time.perf_counter() - t0:.2f} s)")
+            log(f"[{done:2d}/{total}] {name} + {est}: RMS {m['rms_error_mm']:.3f} mm (without "
+                f"the mismatch {m0['rms_error_mm']:.3f} mm) ({time.perf_counter() - t0:.2f} s)")
     verdicts = {name: _verdict([r for r in rows if r["controller"] == name])
                 for name in controllers}
     _write_tables(out, rows)
     figures = []
     window = estimate_window(settings.t_final)
+    starts = [r["metrics_from_s"] for r in rows if math.isfinite(r["metrics_from_s"])]
+    metrics_from = starts[0] if starts else 0.0
     if kept:
         from pneumatic_ctrl.studies.plots import plot_estimates, plot_estimator_errors
-        plot_estimator_errors(rows, kept, out / "errors.png", first_period)
+        plot_estimator_errors(rows, kept, out / "errors.png", metrics_from)
         plot_estimates(kept, out / "estimates.png", window)
         figures = ["errors.png", "estimates.png"]
     wall = time.perf_counter() - start
-    write_text_atomic(out / "report.md", _report(rows, verdicts, settings, figures, wall,
-                                                 bench is None, window, first_period))
-    return {"rows": rows, "verdicts": verdicts, "wall_s": wall}
+    write_text_atomic(out / "report.md", _report(
+        rows, verdicts, settings, figures, wall, bench is None, window, reference_text,
+        base, reference))
+    return {"rows": rows, "verdicts": verdicts, "wall_s": wall, "reference": reference}
+
+
+def study_reference(bench, settings: StudySettings = STUDY_DEFAULTS) -> tuple:
+    """The reference the study runs on ``bench``, and what it is with its provenance.
+
+    ``settings.reference``, else :func:`default_reference` of the stroke.
+
+    Returns
+    -------
+    tuple
+        ``(reference, text)``.
+    """
+    if settings.reference is not None:
+        ref = settings.reference
+        return ref, f"{_describe(ref)}; {settings.provenance()['reference']}"
+    ref, text = default_reference(bench.cylinder.L)
+    return ref, f"{_describe(ref)}; {text}"
+
+
+def _describe(ref) -> str:
+    from pneumatic_ctrl.loop.references import MoveReference, SineReference
+    if isinstance(ref, SineReference):
+        return (f"the sine {ref.centre:.4g} + {ref.amplitude:.4g} sin({ref.omega:.4g} t) m")
+    if isinstance(ref, MoveReference):
+        return f"a move from {ref.y0:.4g} m to {ref.y1:.4g} m in {ref.T:.4g} s"
+    if hasattr(ref, "y0") and hasattr(ref, "y1") and hasattr(ref, "T"):
+        return f"an S-curve from {ref.y0:.4g} m to {ref.y1:.4g} m in {ref.T:.4g} s"
+    return f"a {type(ref).__name__}"
 
 
 #: Estimators that need no sensor beyond what a bench has: all but these two.
@@ -250,18 +330,21 @@ def _write_tables(out, rows):
 def _markdown_table(rows) -> str:
     from pneumatic_ctrl.control.controllers import get_controller
     from pneumatic_ctrl.control.estimators import get_estimator
-    head = ("Controller", "Estimator", "RMS [mm]", "max [mm]", "after 1st period [mm]",
-            "no mismatch: RMS [mm]", "no mismatch: after 1st period [mm]",
-            "idealised RMS [mm]")
+    head = ("Controller", "Estimator", "RMS [mm]", "max [mm]", "window from [s]",
+            "RMS after [mm]", "max after [mm]", "max, last second [mm]",
+            "no mismatch: RMS [mm]", "no mismatch: RMS after [mm]", "idealised RMS [mm]",
+            "status")
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
+        ok, ok0 = r["outcome"], r["no_mismatch_outcome"]
+        status = ok if ok0 == "ok" or ok0 == ok else f"{ok}; without the mismatch: {ok0}"
         lines.append("| " + " | ".join((
             get_controller(r["controller"]).label, get_estimator(r["estimator"]).label,
-            _fmt(r["rms_error_mm"], r["outcome"]), _fmt(r["max_error_mm"], r["outcome"]),
-            _fmt(r["rms_after_first_period_mm"], r["outcome"]),
-            _fmt(r["no_mismatch_rms_error_mm"], r["no_mismatch_outcome"]),
-            _fmt(r["no_mismatch_rms_after_first_period_mm"], r["no_mismatch_outcome"]),
-            _fmt(r["idealised_rms_error_mm"]))) + " |")
+            _fmt(r["rms_error_mm"], ok), _fmt(r["max_error_mm"], ok),
+            _fmt(r["metrics_from_s"], ok), _fmt(r["rms_after_mm"], ok),
+            _fmt(r["max_after_mm"], ok), _fmt(r["last_second_max_mm"], ok),
+            _fmt(r["no_mismatch_rms_error_mm"], ok0), _fmt(r["no_mismatch_rms_after_mm"], ok0),
+            _fmt(r["idealised_rms_error_mm"]), status.replace("|", "/"))) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -303,14 +386,14 @@ def _why_lines(rows, v) -> list:
                 f"Without the mismatch (same sampling and noise) `ideal` has {ideal0:.3f} mm "
                 f"and `differences` {diff0:.3f} mm: the mismatch adds "
                 f"{ideal - ideal0:.3f} mm to `ideal`'s RMS.")
-    for key, what in (("rms_after_first_period_mm", "with the mismatch"),
-                      ("no_mismatch_rms_after_first_period_mm", "without the mismatch")):
+    for key, what in (("rms_after_mm", "with the mismatch"),
+                      ("no_mismatch_rms_after_mm", "without the mismatch")):
         late = {e: r[key] for e, r in by.items() if math.isfinite(r[key])}
         realistic = {e: x for e, x in late.items() if e not in _IDEALISED}
         if "differences" not in late or not realistic:
             continue
         best = min(realistic, key=realistic.get)
-        text = (f"After the first period (the start-up transient left out), {what}, the best "
+        text = (f"After the window's start (the start-up transient left out), {what}, the best "
                 f"realistic estimator is `{best}` with {late[best]:.3f} mm: "
                 f"{late[best] / late['differences']:.2f}x `differences` "
                 f"({late['differences']:.3f} mm)")
@@ -320,32 +403,44 @@ def _why_lines(rows, v) -> list:
     return lines
 
 
-def _report(rows, verdicts, settings, figures, wall, paper, window, first_period) -> str:
+def _report(rows, verdicts, settings, figures, wall, paper, window, reference_text,
+            bench, reference) -> str:
     from pneumatic_ctrl.control.controllers import get_controller
     prov = settings.provenance()
     names = ", ".join(get_controller(c).label for c in dict.fromkeys(r["controller"]
                                                                      for r in rows))
+    rules = list(dict.fromkeys((r["metrics_from_s"], r["metrics_from_rule"]) for r in rows
+                               if r["metrics_from_rule"]))
+    window_text = "; ".join(f"t = {v:.4g} s on ({rule})" for v, rule in rules) or "n/a"
+    sensors = bench.sensors
+    y0 = ("L/2" if settings.y0 is None else f"{settings.y0:g} m")
     lines = [
         "# Estimators in the loop as it runs on a bench",
         "",
-        f"The paper's sine ({'paper bench' if paper else 'the given bench'}), "
-        f"{settings.t_final:g} s per run; {names}, each with every estimator "
-        f"({wall:.0f} s for the whole study).",
+        f"{'The paper bench' if paper else 'The given bench'} "
+        f"(stroke {bench.cylinder.L:g} m), {settings.t_final:g} s per run; {names}, each "
+        f"with every estimator ({wall:.0f} s for the whole study).",
         "",
         "| Setting | Value | Provenance |", "|---|---|---|",
+        f"| reference | {reference_text.split('; ', 1)[0]} | "
+        f"{reference_text.split('; ', 1)[-1]} |",
+        f"| initial position | {y0} | {prov['y0']} |",
+        f"| duration | {settings.t_final:g} s | {prov['t_final']} |",
         f"| sample time | {1e3 * settings.sample_time:g} ms | {prov['sample_time']} |",
         f"| computation delay | {1e3 * settings.delay:g} ms | {prov['delay']} |",
         f"| encoder resolution | {1e6 * settings.quantization:g} um | {prov['quantization']} |",
         f"| position noise | {1e6 * settings.noise_position:g} um | {prov['noise_position']} |",
         f"| pressure noise (each) | {settings.noise_pressure:g} Pa | {prov['noise_pressure']} |",
+        f"| pressure offsets | {sensors.bias_p1:g} Pa, {sensors.bias_p2:g} Pa | the bench's "
+        "[sensors] |",
         f"| mismatch (plant vs model) | `{settings.mismatch or 'none'}` | {prov['mismatch']} |",
         f"| noise seed | {settings.noise_seed} | {prov['noise_seed']} |",
         "",
-        "RMS and max of the position error over the whole run; \"after 1st period\": the "
-        f"RMS from t = {first_period:.3g} s on, the start-up transient left out (n/a for a "
-        "run not much longer); \"no mismatch\": the same loop on a plant equal to the "
-        "model; \"idealised\": the paper's loop (continuous, true signals through its "
-        "filters, exact model).",
+        "RMS and max of the position error over the whole run, then over the window "
+        f"of the run's metrics: from {window_text}; "
+        "the largest error in the run's last second; \"no mismatch\": the same loop on a "
+        "plant equal to the model; \"idealised\": the paper's loop (continuous, true "
+        "signals through its filters, exact model).",
         "",
         _markdown_table(rows),
         "## Which estimator wins",
@@ -389,9 +484,19 @@ def _report(rows, verdicts, settings, figures, wall, paper, window, first_period
             "RMS error of each controller with every estimator, and FL-DF's error over time.",
             "FL-DF: each estimator's velocity against the true one, and the errors of its "
             f"velocity and acceleration, in {window[0]:g}-{window[1]:g} s"
-            + (" (around a velocity reversal)." if window == _WINDOW else "."))):
+            + (" (around a velocity reversal)." if _reverses(reference, window)
+               else "."))):
         lines += ["", f"![{caption}]({fig})", "", caption]
     return "\n".join(lines) + "\n"
+
+
+def _reverses(reference, window) -> bool:
+    """Whether a sine's velocity reverses (at (pi/2 + k pi) / omega) inside ``window``."""
+    from pneumatic_ctrl.loop.references import SineReference
+    if not isinstance(reference, SineReference):
+        return False
+    k = math.ceil(window[0] * reference.omega / math.pi - 0.5)
+    return (math.pi / 2 + k * math.pi) / reference.omega <= window[1]
 
 
 def with_settings(**values) -> StudySettings:
@@ -399,7 +504,7 @@ def with_settings(**values) -> StudySettings:
     for name, value in values.items():
         if name not in {f.name for f in fields(StudySettings)}:
             raise ValueError(f"study setting {name!r}: unknown")
-        if name in ("mismatch",):
+        if name in ("mismatch", "reference", "sources") or (name == "y0" and value is None):
             continue
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
             raise ValueError(f"{name} = {value!r}: must be >= 0 and finite")
