@@ -125,3 +125,28 @@ def test_window_metrics_are_the_runs_own_and_a_move_starts_them_at_its_end(tmp_p
     assert row["rms_error_mm"] == run.rms_error_mm() and row["max_error_mm"] == run.max_error_mm()
     # the window leaves the move out: its error is not the whole run's
     assert row["rms_after_mm"] != row["rms_error_mm"]
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--estimators", "ideal,kalmann"], "--estimators 'kalmann': must be among ideal, filters"),
+    (["--y0", "0.5"], "--y0 0.5: must lie inside the stroke (0, 0.3) m"),
+    (["--move", "0.05,0.35,1"], "--move 0.05,0.35,1: MoveReference: the reference spans "
+                                "[0.05, 0.35] m, which leaves the stroke (0, 0.3) m"),
+])
+def test_bad_values_are_refused_before_any_run(bench_file, tmp_path, capsys, extra, message):
+    out = tmp_path / "study"
+    assert main(["study", "estimators", "--config", str(bench_file), "--out", str(out),
+                 "--quiet"] + extra) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_a_bench_file_with_two_pressure_noises_asks_for_one(tmp_path, capsys):
+    path = tmp_path / "two_noises.toml"
+    path.write_text(bench_to_toml(_bench_300mm().replace(
+        sensors=Sensors(noise_p1=500.0, noise_p2=800.0))))
+    assert main(["study", "estimators", "--config", str(path), "--out", str(tmp_path / "s"),
+                 "--quiet"]) == 2
+    assert ("[sensors] noise_p1 = 500 Pa and noise_p2 = 800 Pa differ; the study gives both "
+            "pressures one noise: give --noise-pressure") in capsys.readouterr().err
