@@ -125,7 +125,7 @@ def add_sampling(p, default_ts=None, default_delay=0.0):
     add_i_mean_it(p)
 
 
-def add_sensors(p, defaults=None):
+def add_sensors(p, defaults=None, note=""):
     """Add the sensor options: encoder resolution, noise, and (for a run) bias and seed.
 
     Parameters
@@ -138,11 +138,14 @@ def add_sensors(p, defaults=None):
         the resolution and the two noises, defaulting to the values it holds
         (``quantization``, ``noise_position``, ``noise_pressure``) and otherwise
         to the bench's.
+    note : str, optional
+        Said after a default from ``defaults``, e.g. what takes its place.
     """
     d = defaults or {}
 
     def shown(name):
-        return f"{d[name]:g}" if name in d else "the bench's [sensors], ideal by default"
+        return (f"{d[name]:g}{note}" if name in d
+                else "the bench's [sensors], ideal by default")
     p.add_argument("--quantization", type=float, default=d.get("quantization"), metavar="M",
                    help=f"encoder resolution [m] (default {shown('quantization')})")
     p.add_argument("--noise-position", type=float, default=d.get("noise_position"),

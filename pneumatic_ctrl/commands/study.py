@@ -73,7 +73,8 @@ def add_parser(sub):
                    help="initial piston position [m], at rest (default L/2; a move's Y0)")
     add_sampling(q, d.sample_time, d.delay)
     add_sensors(q, {"quantization": d.quantization, "noise_position": d.noise_position,
-                    "noise_pressure": d.noise_pressure})
+                    "noise_pressure": d.noise_pressure},
+                note="; with --config, the file's [sensors] value if not 0")
     q.add_argument("--noise-seed", type=int, default=d.noise_seed, metavar="N",
                    help=f"seed of the sensor noise (default {d.noise_seed})")
     q.add_argument("--mismatch", default=d.mismatch, metavar="CHANGES",

@@ -419,7 +419,7 @@ def _report(rows, verdicts, settings, figures, wall, paper, window, reference_te
         "",
         f"{'The paper bench' if paper else 'The given bench'} "
         f"(stroke {bench.cylinder.L:g} m), {settings.t_final:g} s per run; {names}, each "
-        f"with every estimator ({wall:.0f} s for the whole study).",
+        f"with {_estimator_names(rows)} ({wall:.0f} s for the whole study).",
         "",
         "| Setting | Value | Provenance |", "|---|---|---|",
         f"| reference | {reference_text.split('; ', 1)[0]} | "
@@ -488,6 +488,15 @@ def _report(rows, verdicts, settings, figures, wall, paper, window, reference_te
                else "."))):
         lines += ["", f"![{caption}]({fig})", "", caption]
     return "\n".join(lines) + "\n"
+
+
+def _estimator_names(rows) -> str:
+    """"every estimator", or the ones the study ran if not all."""
+    from pneumatic_ctrl.control.estimators import ESTIMATORS
+    ran = list(dict.fromkeys(r["estimator"] for r in rows))
+    if set(ran) == set(ESTIMATORS):
+        return "every estimator"
+    return ", ".join(f"`{e}`" for e in ran)
 
 
 def _reverses(reference, window) -> bool:
