@@ -150,3 +150,12 @@ def test_a_bench_file_with_two_pressure_noises_asks_for_one(tmp_path, capsys):
                  "--quiet"]) == 2
     assert ("[sensors] noise_p1 = 500 Pa and noise_p2 = 800 Pa differ; the study gives both "
             "pressures one noise: give --noise-pressure") in capsys.readouterr().err
+
+
+def test_the_library_refuses_a_reference_off_the_stroke_before_any_run(tmp_path):
+    from pneumatic_ctrl.loop.references import paper_sine
+    from pneumatic_ctrl.studies.estimator_study import study_estimators, with_settings
+    with pytest.raises(ValueError, match=r"SineReference: the reference spans \[-0.3, 0.6\] m"):
+        study_estimators(tmp_path / "s", bench=_bench_300mm(),
+                         settings=with_settings(reference=paper_sine(0.3), t_final=1.0))
+    assert not (tmp_path / "s").exists()

@@ -168,7 +168,8 @@ def study_estimators(out_dir, *, bench=None, settings: StudySettings = STUDY_DEF
         ``estimates.png`` and ``report.md`` (created if missing).
     bench : Bench, optional
         The controller's bench (default the paper's); the plant is it with
-        ``settings.mismatch``. Its ``[sensors]`` are replaced by the settings'.
+        ``settings.mismatch``. Its encoder and noises are replaced by the
+        settings' (its pressure offsets kept).
     settings : StudySettings
     controllers, estimators : sequence of str, optional
         Default every registered one.
@@ -179,8 +180,16 @@ def study_estimators(out_dir, *, bench=None, settings: StudySettings = STUDY_DEF
     -------
     dict
         ``rows`` (one dict per controller and estimator, :data:`STUDY_COLUMNS`),
-        ``verdicts`` (per controller: the best realistic estimator and its
-        ratios) and ``wall_s``.
+        ``verdicts`` (per controller: the best
+        realistic estimator and its ratios), ``wall_s`` and ``reference`` (the
+        one run: ``settings.reference`` or :func:`default_reference`).
+
+    Raises
+    ------
+    ValueError
+        For a bad ``settings.mismatch``, or a reference (or ``y0``) that
+        leaves the stroke or asks more speed than the valve can feed, before
+        any run.
     """
     from pneumatic_ctrl.loop.scenario import Scenario
     from pneumatic_ctrl.control.controllers import CONTROLLERS, get_controller
@@ -189,7 +198,6 @@ def study_estimators(out_dir, *, bench=None, settings: StudySettings = STUDY_DEF
 
     start = time.perf_counter()
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     base = _with_sensors(paper_bench() if bench is None else bench, settings)
     if settings.mismatch:
         from pneumatic_ctrl.plant.mismatch import apply_mismatch
@@ -200,6 +208,10 @@ def study_estimators(out_dir, *, bench=None, settings: StudySettings = STUDY_DEF
     for name in controllers:
         get_controller(name)
     reference, reference_text = study_reference(base, settings)
+    # one that leaves the stroke or outruns the valve would fail every run: refused first
+    Scenario(controllers[0] if controllers else "fl-df", reference=reference, y0=settings.y0,
+             t_final=settings.t_final).reference_for(base)
+    out.mkdir(parents=True, exist_ok=True)
     total = len(controllers) * (2 * len(estimators) + 1)
     done = 0
 
