@@ -156,3 +156,18 @@ def test_scheduled_tracks_at_least_as_well_as_fixed_on_every_docs_bench(name):
         sched = simulate(bench, Scenario(controller="pva-scheduled", filters=True, **extra))
     assert sched.rms_error_mm(t_from) <= fixed.rms_error_mm(t_from)
     assert np.array_equal(sched.signals["y"], fixed.signals["y"])
+
+
+def test_design_warns_of_each_scheduled_position_as_a_run_does(bench, capsys):
+    """``design`` and a run share the check: the scheduled PVA's warnings in the design
+    report are the run's, one per grid position whose loop with the filters is unstable."""
+    from pneumatic_ctrl.cli import main
+    from pneumatic_ctrl.control.design import design
+    sched = get_controller("pva-scheduled")
+    expected = gain_warnings(sched, bench, FLSpec(), sched.design_gains(bench, FLSpec()))
+    report = design(bench).as_dict()
+    assert report["controllers"]["pva-scheduled"]["rule"]["warnings"] == list(expected)
+    assert main(["design"]) == 0
+    err = capsys.readouterr().err
+    for w in expected:
+        assert f"pneumatic-ctrl: warning: {w}\n" in err

@@ -304,6 +304,11 @@ def _own_runs_text(bench, runs):
             + "; the mid-stroke gains lag "
             + " and ".join(f"{m.a1 / (m.b0 * fixed):.3g} s" for m in ends)
             + " there, because :math:`b_0` grows with :math:`a_1`.")
+    elif runs["pva-scheduled"].rms_error_mm() == runs["pva"].rms_error_mm():
+        notes.append(
+            f"The scheduled PVA runs as the fixed one ({sig(runs['pva'].rms_error_mm())} mm "
+            "RMS): its gains are the rule's along the stroke but no lower than the mid-stroke "
+            "ones (:doc:`/design`), and on this bench the rule's are nowhere higher.")
     else:
         notes.append(f"Scheduling helps here: {sig(runs['pva-scheduled'].rms_error_mm())} "
                      f"against {sig(runs['pva'].rms_error_mm())} mm RMS.")
