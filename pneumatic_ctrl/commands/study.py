@@ -167,9 +167,7 @@ def _reference(args, bench):
 
 
 def _names(flag, text, known):
-    """The comma-separated names of ``flag`` (None: all), each among ``known``."""
-    if not text:
-        return None
+    """The comma-separated names of ``flag``, each among ``known``."""
     names = list(dict.fromkeys(c.strip() for c in text.split(",")))
     unknown = [c for c in names if c not in known]
     if unknown:
@@ -190,10 +188,13 @@ def _estimators(args):
                              + ("positive" if option in ("sample_time", "t_final") else ">= 0")
                              + " and finite")
     mismatch = "" if args.mismatch.strip().lower() == "none" else args.mismatch
-    from pneumatic_ctrl.control.controllers import CONTROLLERS
-    from pneumatic_ctrl.control.estimators import ESTIMATORS
-    controllers = _names("--controllers", args.controllers, CONTROLLERS)
-    estimators = _names("--estimators", args.estimators, ESTIMATORS)
+    controllers = estimators = None
+    if args.controllers:            # the registries load numba: only when asked
+        from pneumatic_ctrl.control.controllers import CONTROLLERS
+        controllers = _names("--controllers", args.controllers, CONTROLLERS)
+    if args.estimators:
+        from pneumatic_ctrl.control.estimators import ESTIMATORS
+        estimators = _names("--estimators", args.estimators, ESTIMATORS)
     # every value checked now, by the code that will use it, before the first of many runs;
     # the sensors and durations against their plausible bands first (--i-mean-it: as meant)
     bench = sensor_bench(args, bench_from_args(args))
