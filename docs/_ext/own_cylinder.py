@@ -243,6 +243,7 @@ def _own_runs(bench):
 def _own_runs_text(bench, runs):
     """Section 3: the table of the move under each controller, and what it says."""
     from pneumatic_ctrl.control.controllers import get_controller
+    from pneumatic_ctrl.control.controllers.pva_scheduled import gains_at
     from pneumatic_ctrl.control.design import fl_gains, linear_model
     from pneumatic_ctrl.plant.equilibrium import operating_point
     from pneumatic_ctrl.plant.packed import pack
@@ -294,24 +295,26 @@ def _own_runs_text(bench, runs):
             f"{sig(pva_max)} mm.")
     fixed = runs["pva"].gains[0]
     ends = [linear_model(bench, y) for y in (y0, y1)]
-    if runs["pva-scheduled"].rms_error_mm() > runs["pva"].rms_error_mm():
+    schedule = tuple(runs["pva-scheduled"].gains)
+    n = len(schedule) // 4
+    rms_sched, rms_fixed = runs["pva-scheduled"].rms_error_mm(), runs["pva"].rms_error_mm()
+    if all(schedule[(k + 1) * n + i] == runs["pva"].gains[k] for k in range(3) for i in range(n)):
         notes.append(
-            f"Scheduling makes it worse ({sig(runs['pva-scheduled'].rms_error_mm())} against "
-            f"{sig(runs['pva'].rms_error_mm())} mm RMS), as on the paper's sine "
-            "(:doc:`/design`): it keeps :math:`b_0 k_p = k_1` at every position, so its lag "
-            ":math:`a_1/k_1` grows with the air springs' stiffness, to "
-            + " and ".join(f"{m.a1 / k1:.3g} s at y = {m.y:g} m" for m in ends)
+            f"The scheduled PVA runs as the fixed one ({sig(rms_sched)} against "
+            f"{sig(rms_fixed)} mm RMS): its gains are the rule's along the stroke but no "
+            "lower than the mid-stroke ones (:doc:`/design`), and on this bench the rule's "
+            "are nowhere higher, so its table is the mid-stroke gains.")
+    elif rms_sched > rms_fixed:
+        notes.append(
+            f"Scheduling makes it worse ({sig(rms_sched)} against {sig(rms_fixed)} mm RMS); "
+            "its lag :math:`a_1/(b_0 k_p)` is "
+            + " and ".join(f"{m.a1 / (m.b0 * gains_at(schedule, m.y)[0]):.3g} s at y = {m.y:g} m"
+                           for m in ends)
             + "; the mid-stroke gains lag "
-            + " and ".join(f"{m.a1 / (m.b0 * fixed):.3g} s" for m in ends)
-            + " there, because :math:`b_0` grows with :math:`a_1`.")
-    elif runs["pva-scheduled"].rms_error_mm() == runs["pva"].rms_error_mm():
-        notes.append(
-            f"The scheduled PVA runs as the fixed one ({sig(runs['pva'].rms_error_mm())} mm "
-            "RMS): its gains are the rule's along the stroke but no lower than the mid-stroke "
-            "ones (:doc:`/design`), and on this bench the rule's are nowhere higher.")
+            + " and ".join(f"{m.a1 / (m.b0 * fixed):.3g} s" for m in ends) + " there.")
     else:
-        notes.append(f"Scheduling helps here: {sig(runs['pva-scheduled'].rms_error_mm())} "
-                     f"against {sig(runs['pva'].rms_error_mm())} mm RMS.")
+        notes.append(f"Scheduling helps here: {sig(rms_sched)} against {sig(rms_fixed)} mm "
+                     "RMS.")
     if not any(r.saturated or r.hit_end_stop for r in runs.values()):
         notes.append("No controller saturates the valve or reaches an end stop.")
     # the null leakage's share of the air
