@@ -6,7 +6,6 @@ memory budget, before it allocates anything of its size (issue 24, item 5).
 """
 
 import dataclasses
-import resource
 import subprocess
 import sys
 import time
@@ -194,7 +193,7 @@ def test_log_size_counts():
 
 
 _PROBE = """
-import resource, sys
+import sys
 from pneumatic_ctrl import paper_bench
 kind, small, large = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
 b = paper_bench()
@@ -207,10 +206,14 @@ elif kind == "steady-velocity":
 else:
     from pneumatic_ctrl.studies.experiments import valve_flow_tests
     run = lambda n: valve_flow_tests(b, points=int(n))
+import tracemalloc
+run(small)           # compiles the engine (or loads it), whose memory is not the log's
+tracemalloc.start()  # numpy's arrays are traced too
 run(small)
-r0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+small_peak = tracemalloc.get_traced_memory()[1]
+tracemalloc.reset_peak()
 run(large)
-print((resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - r0) * 1024)
+print(tracemalloc.get_traced_memory()[1] - small_peak)
 """
 
 
@@ -223,9 +226,8 @@ print((resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - r0) * 1024)
     ("valve", 20000, 60000, 320e3),
 ])
 def test_log_bytes_bound_the_measured_peak_memory(kind, small, large, samples):
-    """The peak resident memory each sample adds stays below LOG_BYTES (measured 1227, 126 and
-    152 B on Linux)."""
-    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss > 0     # Linux: kB
+    """The peak memory each sample adds (traced allocations, numpy's included) stays below
+    LOG_BYTES; the engine's compilation, in a cold cache, is done before the count."""
     grown = subprocess.run([sys.executable, "-c", _PROBE, kind, str(small), str(large)],
                            capture_output=True, text=True, check=True, timeout=300)
     per = float(grown.stdout.split()[-1]) / samples
