@@ -69,20 +69,30 @@ def levant_numbers():
     if not low < jerk < default:
         raise RuntimeError("realistic_loop.rst: FL-DF's start-up jerk is no longer between "
                            "the two Lipschitz bounds the page compares")
+    from pneumatic_ctrl.core.errors import SimulationError
+    from pneumatic_ctrl.control.sampled_controller import ESTIMATE_MARGIN
     dt = 2.5e-5
-    run = simulate(bench, Scenario("fl-df", estimator="levant", sample_time=1e-3, t_final=10.0,
-                                   estimator_settings=LevantSettings(lipschitz=low)),
-                   dt=dt, decimate=int(round(1e-3 / dt)))
-    if not run.hit_end_stop:
-        raise RuntimeError("realistic_loop.rst: with L = 100 the run no longer reaches an "
-                           "end stop; rewrite the Levant paragraph")
+    try:
+        simulate(bench, Scenario("fl-df", estimator="levant", sample_time=1e-3, t_final=10.0,
+                                 estimator_settings=LevantSettings(lipschitz=low)),
+                 dt=dt, decimate=int(round(1e-3 / dt)))
+    except SimulationError as exc:
+        if "restarted its estimator" not in str(exc):
+            raise
+        lost = exc.result
+    else:
+        raise RuntimeError("realistic_loop.rst: with L = 100 the differentiator no longer "
+                           "loses the piston; rewrite the Levant paragraph")
     substitute("levant_default", f"{default:g} m/s³")
     substitute("startup_jerk", f"{sig(jerk, 2)} m/s³")
     substitute("levant_low", f"{low:g}")
     substitute("levant_low_run",
-               f"the piston runs to {np.max(np.abs(run.signals['v'])):.2g} m/s into the end "
-               f"stops, and the RMS error is {run.rms_error_mm():.3g} mm (ideal sensors, at "
-               f"``dt`` = {1e6 * dt:g} µs)")
+               f"at t = {lost.t[-1]:.2f} s its estimate is {100 * ESTIMATE_MARGIN:g} % of the "
+               f"stroke from the reading, with the piston at "
+               f"{np.max(np.abs(lost.signals['v'])):.2g} m/s; the sample function then "
+               "restarts the estimator (what a target does), and a simulation, "
+               "whose sensors cannot be wrong, stops there with that reason (ideal sensors, "
+               f"at ``dt`` = {1e6 * dt:g} µs)")
 
 
 def study_summary(result):

@@ -49,10 +49,8 @@ class LevantSettings(Validated):
         "m/s^3", "L: bound on |d^3 y / dt^3|", default=1000.0,
         provenance="derived: above the 700 m/s^3 that the piston's jerk reaches in the "
                    "start-up of FL-DF on the paper's sine (an ideal run; the sine's own is "
-                   "3.6 m/s^3); with L = 100 the differentiator loses that start-up, the "
-                   "piston runs to 2.9 m/s into the end stops and the RMS error is 109 mm "
-                   "(dt = 2.5e-5 s; at dt = 1e-4 s the fast engine cannot integrate that "
-                   "speed and the run stops)")
+                   "3.6 m/s^3); with L = 100 the differentiator loses that start-up "
+                   "(docs: realistic_loop)")
 
 
 @jit
