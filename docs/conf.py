@@ -61,6 +61,10 @@ def _generate(app):
     from pneumatic_ctrl.studies.estimator_study import study_estimators
     from pneumatic_ctrl.studies.reproduce import reproduce
 
+    # the identify pages run the command line, which refuses to write over its own earlier
+    # outputs: a rebuild starts them from an empty folder
+    import shutil
+    shutil.rmtree(GENERATED / "identify", ignore_errors=True)
     write(GENERATED / "cli.rst", reference.cli_reference())
     write(GENERATED / "columns.rst", reference.columns())
     write(GENERATED / "design_numbers.rst", reference.design_numbers())
