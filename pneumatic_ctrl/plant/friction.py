@@ -25,6 +25,8 @@ __all__ = [
     "zdot_linear",
     "zdot_coefficients",
     "zdot_continuous",
+    "continuous_terms",
+    "continuous_rates_from",
     "friction_force",
     "zddot_continuous",
     "continuous_rates",
@@ -144,12 +146,29 @@ def zddot_continuous(v, a, z, zdot, c):
 
 
 @jit
-def continuous_rates(v, a, z, c):
-    """``(zdot, zddot)`` of the continuous version (Eqs. 12, 15), sharing atan and exp."""
+def continuous_terms(v, c):
+    """``(S0, S1, S2, decay)`` at ``v``: what Eqs. 12 and 15 share, the atan and the exp.
+
+    A caller that holds ``v`` (and ``a``) and varies ``z``, as a sampled
+    observer between two samples, computes them once for
+    :func:`continuous_rates_from`.
+    """
     s0, s1, s2 = switching_functions(v, c)
-    decay = stribeck_decay(v, c)
+    return s0, s1, s2, stribeck_decay(v, c)
+
+
+@jit
+def continuous_rates_from(v, a, z, terms, c):
+    """``(zdot, zddot)`` of Eqs. 12 and 15 at ``z`` from :func:`continuous_terms` at ``v``."""
+    s0, s1, s2, decay = terms
     zdot = _zdot_from_terms(v, z, s1, s2, _lugre_f_from_decay(decay, c))
     return zdot, _zddot_from_terms(v, a, z, zdot, s0, s1, s2, decay, c)
+
+
+@jit
+def continuous_rates(v, a, z, c):
+    """``(zdot, zddot)`` of the continuous version (Eqs. 12, 15), sharing atan and exp."""
+    return continuous_rates_from(v, a, z, continuous_terms(v, c), c)
 
 
 @jit
