@@ -94,9 +94,12 @@ def test_same_seed_same_run_other_seed_other_run(noisy):
 # the two integrations part at the first sample they round differently, and the RMS by
 # 0.14 % (FL-DF) and 0.31 % (SMC); otherwise by 1.7e-7 (Kalman), 5.3e-7 (differences),
 # 1.1e-6 (filters), 7.6e-7 (high-gain) and 1.2e-6 (ideal). Every case within the 1 %
-# docs/realistic_loop.rst states.
+# docs/realistic_loop.rst states. Where the gap falls depends on whether the two
+# integrations, 1e-8 m apart by then, read the 5 um encoder a step apart: with Kalman it did
+# on a later install (numpy 2.4.6, scipy 1.17.1; a reading one step apart from 0.148 s),
+# and the RMS parted by 4.1e-6, so its tolerance allows that flip.
 CASES = [
-    ("fl-df", "kalman", 0.0, None, 1e-6),
+    ("fl-df", "kalman", 0.0, None, 2e-5),
     ("fl-df", "levant", 1e-3, None, 7e-3),
 ]
 SLOW_CASES = [
