@@ -10,6 +10,12 @@ estimator costs from what the model error costs, and each controller's
 idealised run (continuous, true signals through the paper's filters, no
 mismatch) is given beside it. ``pneumatic-ctrl study estimators`` writes
 the tables, two figures and ``report.md``.
+
+Where a controller adapts, it declares which of its recorded signals estimate
+which quantity of the plant
+(:attr:`~pneumatic_ctrl.control.controllers.spec.ControllerSpec.estimates`);
+each run's row then sets the estimate's final value (its last recorded
+sample) against the plant's true value (:func:`estimate_columns`).
 """
 
 from __future__ import annotations
@@ -23,7 +29,8 @@ from pathlib import Path
 
 from pneumatic_ctrl.plant.bench_io import write_text_atomic
 
-__all__ = ["StudySettings", "STUDY_DEFAULTS", "study_estimators", "STUDY_COLUMNS"]
+__all__ = ["StudySettings", "STUDY_DEFAULTS", "study_estimators", "STUDY_COLUMNS",
+           "estimate_columns", "final_estimates"]
 
 
 def _default(value, provenance):
@@ -75,6 +82,86 @@ STUDY_COLUMNS = ("controller", "estimator", "rms_error_mm", "max_error_mm", "met
                  "no_mismatch_rms_after_mm", "no_mismatch_max_after_mm",
                  "no_mismatch_last_second_max_mm", "idealised_rms_error_mm", "outcome",
                  "no_mismatch_outcome")
+
+#: What :func:`estimate_columns` gives each declared estimate, in order: its final value,
+#: the plant's, the relative error, each again without the mismatch (the truth: the model's).
+_ESTIMATE_KINDS = ("estimate", "truth", "error")
+
+
+def estimate_columns(controllers) -> tuple:
+    """The columns ``estimators.csv`` adds after :data:`STUDY_COLUMNS` for ``controllers``.
+
+    For each signal some controller among ``controllers`` (names) declares
+    in its :attr:`~pneumatic_ctrl.control.controllers.spec.ControllerSpec.estimates`
+    (in the order declared, each name once): ``estimate_<signal>``, its value
+    at the run's end in the signal's unit; ``truth_<signal>``, the plant's
+    value (:class:`~pneumatic_ctrl.control.controllers.spec.Estimate`'s ``truth``
+    on the plant, the model with the mismatch); ``error_<signal>``, the
+    relative error ``(estimate - truth) / truth`` [1] (signed); then the same
+    three with ``no_mismatch_`` before them, for the run on a plant equal to
+    the model. NaN in the rows of a controller that does not declare the
+    signal, or of a run that did not complete. No column when no controller
+    declares an estimate.
+    """
+    from pneumatic_ctrl.control.controllers import get_controller
+    signals = dict.fromkeys(e.signal for name in controllers
+                            for e in get_controller(name).estimates)
+    return tuple(f"{prefix}{kind}_{signal}" for signal in signals
+                 for prefix in ("", "no_mismatch_") for kind in _ESTIMATE_KINDS)
+
+
+def final_estimates(controller: str, result, plant, model) -> dict:
+    """``signal -> (final value, plant's value, relative error)`` of a run's declared estimates.
+
+    Parameters
+    ----------
+    controller : str
+        The run's controller, whose
+        :attr:`~pneumatic_ctrl.control.controllers.spec.ControllerSpec.estimates`
+        are read.
+    result : SimulationResult or None
+        The run (None: it did not complete, the final values are NaN).
+    plant, model : Bench
+        The bench the run's plant had and the one its controller believed.
+
+    Returns
+    -------
+    dict
+        Empty for a controller that declares no estimate. The relative error
+        ``(final - truth) / truth`` is NaN where either is not finite or the
+        truth is 0.
+    """
+    from pneumatic_ctrl.control.controllers import get_controller
+    out = {}
+    for e in get_controller(controller).estimates:
+        truth = float(e.truth(plant, model))
+        final = math.nan if result is None else float(result.signals[e.signal][-1])
+        error = ((final - truth) / truth if math.isfinite(final) and math.isfinite(truth)
+                 and truth != 0.0 else math.nan)
+        out[e.signal] = (final, truth, error)
+    return out
+
+
+def _check_estimates(controllers) -> None:
+    """ValueError naming a declared estimate that is no signal its controller records."""
+    from pneumatic_ctrl.control.controllers import get_controller
+    for name in controllers:
+        spec = get_controller(name)
+        for e in spec.estimates:
+            if e.signal not in {s.name for s in (*spec.outputs, *spec.states)}:
+                raise ValueError(f"controller {name!r} declares an estimate {e.signal!r}, "
+                                 "which is none of its outputs or states")
+
+
+def _estimate_cells(controller, real, plain, plant, model, columns) -> dict:
+    """The row's cells of ``columns`` (:func:`estimate_columns`): NaN where not declared."""
+    cells = dict.fromkeys(columns, math.nan)
+    for prefix, run, on in (("", real, plant), ("no_mismatch_", plain, model)):
+        for signal, values in final_estimates(controller, run, on, model).items():
+            cells.update({f"{prefix}{kind}_{signal}": x
+                          for kind, x in zip(_ESTIMATE_KINDS, values)})
+    return cells
+
 
 #: The metrics of a run, in the order :func:`run_metrics` gives them.
 _METRICS = ("rms_error_mm", "max_error_mm", "metrics_from_s", "rms_after_mm", "max_after_mm",
@@ -179,17 +266,18 @@ def study_estimators(out_dir, *, bench=None, settings: StudySettings = STUDY_DEF
     Returns
     -------
     dict
-        ``rows`` (one dict per controller and estimator, :data:`STUDY_COLUMNS`),
-        ``verdicts`` (per controller: the best
+        ``rows`` (one dict per controller and estimator, :data:`STUDY_COLUMNS`
+        and the :func:`estimate_columns`), ``columns`` (both, in the CSV's
+        order), ``verdicts`` (per controller: the best
         realistic estimator and its ratios), ``wall_s`` and ``reference`` (the
         one run: ``settings.reference`` or :func:`default_reference`).
 
     Raises
     ------
     ValueError
-        For a bad ``settings.mismatch``, or a reference (or ``y0``) that
-        leaves the stroke or asks more speed than the valve can feed, before
-        any run.
+        For a bad ``settings.mismatch``, a reference (or ``y0``) that leaves
+        the stroke or asks more speed than the valve can feed, or a declared
+        estimate that is no recorded signal, before any run.
     """
     from pneumatic_ctrl.loop.scenario import Scenario
     from pneumatic_ctrl.control.controllers import CONTROLLERS, get_controller
@@ -199,14 +287,18 @@ def study_estimators(out_dir, *, bench=None, settings: StudySettings = STUDY_DEF
     start = time.perf_counter()
     out = Path(out_dir)
     base = _with_sensors(paper_bench() if bench is None else bench, settings)
+    plant = base
     if settings.mismatch:
         from pneumatic_ctrl.plant.mismatch import apply_mismatch
-        apply_mismatch(base, settings.mismatch)     # a bad one is refused before any run
+        # a bad one is refused before any run; the runs apply it the same way
+        plant = apply_mismatch(base, settings.mismatch)
     ideal_bench = base.replace(sensors=type(base.sensors)())
     controllers = tuple(CONTROLLERS) if controllers is None else tuple(controllers)
     estimators = tuple(ESTIMATORS) if estimators is None else tuple(estimators)
     for name in controllers:
         get_controller(name)
+    _check_estimates(controllers)
+    extra = estimate_columns(controllers)
     reference, reference_text = study_reference(base, settings)
     # one that leaves the stroke or outruns the valve would fail every run: refused first
     Scenario(controllers[0] if controllers else "fl-df", reference=reference, y0=settings.y0,
@@ -242,6 +334,7 @@ def study_estimators(out_dir, *, bench=None, settings: StudySettings = STUDY_DEF
             row.update(idealised_rms_error_mm=ideal_rms, outcome=outcome,
                        no_mismatch_outcome=plain_outcome,
                        metrics_from_rule=m["metrics_from_rule"] or m0["metrics_from_rule"])
+            row.update(_estimate_cells(name, real, plain, plant, base, extra))
             rows.append(row)
             if name == "fl-df":
                 kept[est] = real
@@ -249,7 +342,7 @@ def study_estimators(out_dir, *, bench=None, settings: StudySettings = STUDY_DEF
                 f"the mismatch {m0['rms_error_mm']:.3f} mm) ({time.perf_counter() - t0:.2f} s)")
     verdicts = {name: _verdict([r for r in rows if r["controller"] == name])
                 for name in controllers}
-    _write_tables(out, rows)
+    _write_tables(out, rows, STUDY_COLUMNS + extra)
     figures = []
     window = estimate_window(settings.t_final)
     starts = [r["metrics_from_s"] for r in rows if math.isfinite(r["metrics_from_s"])]
@@ -263,7 +356,8 @@ def study_estimators(out_dir, *, bench=None, settings: StudySettings = STUDY_DEF
     write_text_atomic(out / "report.md", _report(
         rows, verdicts, settings, figures, wall, bench is None, window, reference_text,
         base, reference))
-    return {"rows": rows, "verdicts": verdicts, "wall_s": wall, "reference": reference}
+    return {"rows": rows, "columns": STUDY_COLUMNS + extra, "verdicts": verdicts,
+            "wall_s": wall, "reference": reference}
 
 
 def study_reference(bench, settings: StudySettings = STUDY_DEFAULTS) -> tuple:
@@ -323,20 +417,51 @@ def _verdict(rows) -> dict:
     return out
 
 
-def _fmt(x, outcome="ok", digits=3):
+def _fmt(x, outcome="ok", digits=3, fmt="f"):
     if math.isfinite(x):
-        return f"{x:.{digits}f}"
+        return f"{x:.{digits}{fmt}}"
     return "n/a" if outcome.startswith("ok") else outcome.split(":")[0]
 
 
-def _write_tables(out, rows):
+def _write_tables(out, rows, columns):
     buf = io.StringIO()
     writer = csv.writer(buf)
-    writer.writerow(STUDY_COLUMNS)
+    writer.writerow(columns)
     for r in rows:
-        writer.writerow([r[c] if isinstance(r[c], str) else f"{r[c]:.6g}" for c in STUDY_COLUMNS])
+        writer.writerow([r[c] if isinstance(r[c], str) else f"{r[c]:.6g}" for c in columns])
     write_text_atomic(out / "estimators.csv", buf.getvalue())
-    write_text_atomic(out / "estimators.md", _markdown_table(rows))
+    tables = _markdown_table(rows)
+    estimates = _estimates_table(rows)
+    if estimates:
+        tables += "\n" + estimates
+    write_text_atomic(out / "estimators.md", tables)
+
+
+def _estimates_table(rows) -> str:
+    """The declared estimates' final values against the truth, a line per run and estimate
+    ("" when no controller of ``rows`` declares one)."""
+    from pneumatic_ctrl.control.controllers import get_controller
+    from pneumatic_ctrl.control.estimators import get_estimator
+    head = ("Controller", "Estimator", "Estimate", "final", "plant's", "error [%]",
+            "no mismatch: final", "model's", "error [%]")
+    lines = []
+    for r in rows:
+        spec = get_controller(r["controller"])
+        units = {s.name: s.unit for s in (*spec.outputs, *spec.states)}
+        for e in spec.estimates:
+            cells = [r[f"{p}{k}_{e.signal}"] for p in ("", "no_mismatch_")
+                     for k in _ESTIMATE_KINDS]
+            ok, ok0 = r["outcome"], r["no_mismatch_outcome"]
+            lines.append("| " + " | ".join((
+                spec.label, get_estimator(r["estimator"]).label,
+                f"`{e.signal}` [{units[e.signal]}]",
+                *(_fmt(x, ok, digits=4, fmt="g") for x in cells[:2]),
+                _fmt(100 * cells[2], ok, digits=1),
+                *(_fmt(x, ok0, digits=4, fmt="g") for x in cells[3:5]),
+                _fmt(100 * cells[5], ok0, digits=1))) + " |")
+    if not lines:
+        return ""
+    return "\n".join(["| " + " | ".join(head) + " |", "|" + "---|" * len(head)] + lines) + "\n"
 
 
 def _markdown_table(rows) -> str:
@@ -486,6 +611,17 @@ def _report(rows, verdicts, settings, figures, wall, paper, window, reference_te
         lines += [f"- {get_controller(r['controller']).label} + {r['estimator']}"
                   f"{'' if key == 'outcome' else ' (without the mismatch)'}: {r[key]}"
                   for r, key in failed]
+    estimates = _estimates_table(rows)
+    if estimates:
+        declared = [f"{get_controller(c).label}'s `{e.signal}`: {e.doc}"
+                    for c in dict.fromkeys(r["controller"] for r in rows)
+                    for e in get_controller(c).estimates]
+        lines += ["", "## Parameter estimates", "",
+                  "Where a controller adapts: each estimate it declares at the run's end "
+                  f"(t = {settings.t_final:g} s), against the plant's value (the model "
+                  "with the mismatch) and, without the mismatch, the model's; the error is "
+                  "(final - true) / true. What each estimates: "
+                  + "; ".join(declared).replace("|", "/") + ".", "", estimates.rstrip("\n")]
     if "fl-df" in verdicts:
         fl = [r for r in rows if r["controller"] == "fl-df"]
         lines += ["", "## FL-DF against the goals", ""] + _goal_lines(verdicts["fl-df"])

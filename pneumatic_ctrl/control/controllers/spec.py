@@ -15,7 +15,8 @@ from typing import Callable
 
 from pneumatic_ctrl.plant.paper import PAPER_DESIGN_SPEC
 
-__all__ = ["Gain", "ControllerSpec", "FLSpec", "spec_field", "check_spec"]
+__all__ = ["Gain", "Estimate", "ControllerSpec", "FLSpec", "spec_field", "check_spec",
+           "moving_mass", "valve_flow_ratio"]
 
 
 @dataclass(frozen=True)
@@ -25,6 +26,57 @@ class Gain:
     name: str
     unit: str
     doc: str
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """One recorded signal of a controller that estimates a quantity of the plant.
+
+    Parameters
+    ----------
+    signal : str
+        Name of one of the controller's outputs or states (recorded by both
+        engines), e.g. ``"M_hat"``.
+    truth : callable
+        ``truth(plant, model) -> float``: the plant's true value of what
+        ``signal`` estimates, in the signal's unit, on the bench ``plant``
+        (the model with the run's mismatch applied) when the controller
+        believes the bench ``model``; NaN where it is not one number
+        (:func:`moving_mass`, :func:`valve_flow_ratio`).
+    doc : str
+        What the truth is, one line for tables.
+    """
+
+    signal: str
+    truth: Callable = field(repr=False)
+    doc: str
+
+
+def moving_mass(plant, model) -> float:
+    """The plant's moving mass [kg]: its ``cylinder.M`` (``model`` unused)."""
+    return float(plant.cylinder.M)
+
+
+def valve_flow_ratio(plant, model) -> float:
+    """The plant valve's flow over the model's [1]: the ratio of their flow ratings.
+
+    The rating is the fields the valve law declares
+    (:class:`~pneumatic_ctrl.plant.valve_laws.spec.ValveLaw`'s ``rating``:
+    ``q_max`` for the paper's law, ``C`` for ISO 6358), which scale every
+    flow of the open valve together; ``--mismatch valve=-0.1`` changes them,
+    so the true ratio is then 0.9. NaN when the two valves follow different
+    laws or their rating fields changed by different factors (no one flow
+    ratio). A change of the law's other fields (the shape of its flow) is not
+    counted.
+    """
+    from pneumatic_ctrl.plant.valve_laws import law_of
+    law = law_of(model.valve)
+    if law_of(plant.valve) is not law:
+        return math.nan
+    ratios = [getattr(plant.valve, f) / getattr(model.valve, f) for f in law.rating]
+    if not ratios or any(not math.isclose(r, ratios[0], rel_tol=1e-12) for r in ratios):
+        return math.nan
+    return float(ratios[0])
 
 
 def spec_field(default: float, unit: str, doc: str, provenance: str, rule: str = "positive"):
@@ -138,6 +190,20 @@ class ControllerSpec:
         where the controller's linear loop is known with them.
     color : str
         Matplotlib colour of the controller in figures.
+    estimates : tuple of Estimate, optional
+        The recorded signals (among :attr:`outputs` and :attr:`states`) that
+        estimate a quantity of the plant, each with the function giving the
+        plant's true value
+        (:class:`Estimate`);
+        ``pneumatic-ctrl study estimators`` sets their final values against
+        it. Empty for a controller that adapts nothing.
+    takes_force : bool
+        Whether the law is fed the estimator's estimate of the unknown force
+        (a disturbance observer): it then runs sampled only, with an
+        estimator that declares one (:attr:`EstimatorSpec.force
+        <pneumatic_ctrl.control.estimators.spec.EstimatorSpec.force>`), and
+        the sampled controller hands its law, as ``load_rate``, the rate of
+        the load that estimate implies (``docs/fl_dob.rst``).
     """
 
     name: str
@@ -156,6 +222,8 @@ class ControllerSpec:
     linear_poles: Callable | None = field(default=None, repr=False)
     filtered_poles: Callable | None = field(default=None, repr=False)
     color: str = "tab:gray"
+    estimates: tuple = ()
+    takes_force: bool = False
 
     def __post_init__(self):
         if self.states and (self.rate_terms is None or self.rates is None):
