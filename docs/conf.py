@@ -52,7 +52,7 @@ rst_epilog = "\n.. include:: /generated/substitutions.inc\n"
 
 
 def _generate(app):
-    from _ext import (cylinders, deploy, hardening, identify, own_cylinder, performance,
+    from _ext import (arc, cylinders, deploy, hardening, identify, own_cylinder, performance,
                       realistic_loop, reference, robustness)
     from _ext.common import GENERATED, write, write_substitutions
     from make_parameters import render
@@ -73,6 +73,7 @@ def _generate(app):
     hardening.hardening_numbers()
     reference.model_numbers()
     reference.smc_and_design_numbers()
+    write(GENERATED / "arc_numbers.rst", arc.arc_numbers())
     cylinders.cylinders_numbers()
     deploy.deploy_numbers()
     for name, text in own_cylinder.own_cylinder_numbers().items():

@@ -445,7 +445,7 @@ def gain_warnings(ctrl, bench: Bench, spec, gains, gain_set: str = "rule",
     name. A bench without Eq. 33 (a valve with a dead zone) has no poles to check; its
     gains are still checked for sign.
     """
-    named = dict(zip(ctrl.gain_names, (float(g) for g in gains)))
+    named = {g.name: float(v) for g, v in zip(ctrl.gains, gains) if not g.signed}
     positions = scheduled_positions(ctrl, gains)
     out = list(_design_warnings(ctrl.label, gain_set, named, (), ()))
     for where in ((y,) + positions if positions else (y,)):

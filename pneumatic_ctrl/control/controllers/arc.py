@@ -94,6 +94,9 @@ class ARCSpec:
         0.3, "1", "kappa: the robust gain's fraction of the largest |th~' psi| the bounds allow",
         "chosen: the realistic scenario's grid in benchmarks/arc_tuning.py (0 to 0.6; "
         "docs/arc.rst); 1 would cover the whole box", "nonnegative_fraction")
+    adaptation_band: float = spec_field(
+        1.0, "m/s^2", "s_a: the estimates learn from s clipped to +/- this",
+        "assumed: the robust term's layer phi")
     reaching_margin: float = spec_field(
         50.0, "m/s^3", "eta: the robust gain's least value",
         "assumed: SMC's (eta / phi = 50 rad/s, about the FL third pole)")
@@ -143,6 +146,13 @@ def _rates(xc, v, a, s, psi1, psi3, psi4, terms, gains, c):
     z_dot, z_ddot = continuous_rates_from(v, a, xc[0], terms, c)
     psi2 = friction_rate(z_dot, z_ddot, c) / c.M
     g = gains
+    # the estimates learn from s within the band only: beyond it the robust term is
+    # what brings s back, and a start far from the reference would teach them its transient
+    band = g[21]
+    if s > band:
+        s = band
+    elif s < -band:
+        s = -band
     return ((z_dot,
              _project(-g[3] * psi1 * s, xc[1], g[8], g[13]),
              _project(-g[4] * psi2 * s, xc[2], g[9], g[14]),
@@ -222,7 +232,7 @@ def design_arc(bench, spec: ARCSpec, gain_set: str, y=None) -> tuple:
     scale = regressor_scales(bench, spec, y)
     gamma = tuple(k_s / (spec.adaptation_time * x * x) for x in scale)
     return (c0, c1, k_s, *gamma, *low, *high, spec.robust_fraction, spec.boundary_layer,
-            spec.reaching_margin)
+            spec.reaching_margin, spec.adaptation_band)
 
 
 def regressor_scales(bench, spec: ARCSpec, y=None) -> tuple:
@@ -251,6 +261,9 @@ def arc_poles(bench, spec, gains, y=None) -> np.ndarray:
 
 
 _ATOL = 1e-6
+#: Each estimate's unit and its adaptation rate's (``dth/dt = -gamma psi s``).
+_UNITS = {"th_M": ("1", "s^3/m^2"), "th_F": ("1", "s^3/m^2"), "th_v": ("1", "s^3/m^2"),
+          "th_q": ("1", "s^3/m^2"), "th_d": ("m/s^3", "1/s^2")}
 CONTROLLER = ControllerSpec(
     name="arc",
     label="ARC",
@@ -259,12 +272,16 @@ CONTROLLER = ControllerSpec(
     gains=(Gain("c0", "1/s^2", "error gain of the surface s = e'' + c1 e' + c0 e"),
            Gain("c1", "1/s", "error-rate gain of the surface"),
            Gain("k_s", "1/s", "linear gain on s (the FL third pole)"),
-           *(Gain(f"gamma_{p[3:]}", "1", f"adaptation rate of {p}") for p in PARAMETERS),
-           *(Gain(f"{p}_min", "1", f"lower projection bound of {p}") for p in PARAMETERS),
-           *(Gain(f"{p}_max", "1", f"upper projection bound of {p}") for p in PARAMETERS),
+           *(Gain(f"gamma_{p[3:]}", _UNITS[p][1], f"adaptation rate of {p}")
+             for p in PARAMETERS),
+           *(Gain(f"{p}_min", _UNITS[p][0], f"lower projection bound of {p}", signed=True)
+             for p in PARAMETERS),
+           *(Gain(f"{p}_max", _UNITS[p][0], f"upper projection bound of {p}")
+             for p in PARAMETERS),
            Gain("kappa", "1", "fraction of the bound on |th~' psi| in the robust gain"),
            Gain("phi", "m/s^2", "boundary layer of the robust term"),
-           Gain("eta", "m/s^3", "reaching margin of the robust gain")),
+           Gain("eta", "m/s^3", "reaching margin of the robust gain"),
+           Gain("s_a", "m/s^2", "band of s the estimates learn from")),
     states=(Signal("z_hat", "m", "bristle deflection of the friction observer", 0.0, 1e-13),
             Signal("th_M", "1", "(M / M_model) / q estimate", 1.0, _ATOL),
             Signal("th_F", "1", "LuGre friction factor / q estimate", 1.0, _ATOL),

@@ -21,11 +21,16 @@ __all__ = ["Gain", "Estimate", "ControllerSpec", "FLSpec", "spec_field", "check_
 
 @dataclass(frozen=True)
 class Gain:
-    """One tuning parameter of a controller law: name, SI unit and meaning."""
+    """One tuning parameter of a controller law: name, SI unit and meaning.
+
+    ``signed``: a value whose sign is part of its meaning (a lower bound), which
+    ``design`` does not warn about when it is negative.
+    """
 
     name: str
     unit: str
     doc: str
+    signed: bool = False
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,130 @@
+"""ARC: its law against FL-DF's, its design, its projection and what it achieves in the loop."""
+
+import dataclasses
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from pneumatic_ctrl.control.controllers import get_controller
+from pneumatic_ctrl.control.controllers.arc import ARCSpec, PARAMETERS, _project, regressor_scales
+from pneumatic_ctrl.engines.simulate import simulate
+from pneumatic_ctrl.loop.scenario import Scenario
+from pneumatic_ctrl.plant.mismatch import apply_mismatch
+from pneumatic_ctrl.studies.estimator_study import STUDY_DEFAULTS, _with_sensors
+
+ARC = get_controller("arc")
+
+
+def _gains(bench, **changes):
+    g = list(ARC.design_gains(bench, ARCSpec()))
+    for name, value in changes.items():
+        g[ARC.gain_names.index(name)] = value
+    return tuple(g)
+
+
+def test_with_nominal_estimates_and_no_robust_term_it_is_fl_df(bench, const):
+    """Measured: the voltages agree to 2.7e-15 V on the 297 of 2000 random states that do not
+    saturate; z^'s rate to the bit."""
+    fl = get_controller("fl-df")
+    g, gf = _gains(bench, kappa=0.0, eta=0.0), fl.design_gains(bench)
+    rng = np.random.default_rng(1)
+    worst, compared = 0.0, 0
+    for _ in range(2000):
+        y, yd = rng.uniform(0.05, 0.95, 2)
+        v, vd = rng.uniform(-1, 1, 2)
+        a, ad = rng.uniform(-5, 5, 2)
+        p1, p2 = rng.uniform(2e5, 6e5, 2)
+        z, jd = rng.uniform(-1e-5, 1e-5), rng.uniform(-10, 10)
+        ua = ARC.law((z, 1.0, 1.0, 1.0, 1.0, 0.0), y, v, a, p1, p2, yd, vd, ad, jd, 0.0, g, const)
+        uf = fl.law((z,), y, v, a, p1, p2, yd, vd, ad, jd, 0.0, gf, const)
+        assert ua[2][0] == uf[2][0]
+        assert ua[1] == uf[1]
+        if not uf[1]:
+            worst = max(worst, abs(ua[0] - uf[0]))
+            compared += 1
+    assert compared > 200
+    assert worst < 1e-13
+
+
+def test_design_places_fl_poles_and_boxes_the_truth(bench):
+    fl = get_controller("fl-df")
+    g = dict(zip(ARC.gain_names, ARC.design_gains(bench)))
+    np.testing.assert_allclose(np.sort_complex(ARC.linear_poles(bench, ARCSpec(), tuple(g.values()))),
+                               np.sort_complex(fl.linear_poles(bench, None, fl.design_gains(bench))),
+                               rtol=1e-12)
+    spec = ARCSpec()
+    # the truth of the study's mismatch and of the Monte Carlo's extremes lies in the box
+    for M, f, q in ((1.0, 1.0, 1.0), (1.2, 1.5, 0.9), (0.7, 0.5, 1.2), (1.3, 2.0, 0.8)):
+        truth = (M / q, f / q, f / q, 1 / q, 0.0)
+        for name, value in zip(PARAMETERS, truth):
+            assert g[f"{name}_min"] < value < g[f"{name}_max"], name
+    scales = regressor_scales(bench, spec)
+    for name, x in zip(PARAMETERS, scales):
+        assert g[f"gamma_{name[3:]}"] == pytest.approx(g["k_s"] / (spec.adaptation_time * x * x),
+                                                       rel=1e-15)
+
+
+def test_spec_refuses_a_box_without_the_model():
+    with pytest.raises(ValueError, match="friction_low = 1.2"):
+        ARCSpec(friction_low=1.2)
+    with pytest.raises(ValueError, match="ARCSpec.robust_fraction = 1.5"):
+        ARCSpec(robust_fraction=1.5)
+
+
+def test_projection_stops_only_the_rate_that_leaves_the_box():
+    assert _project(2.0, 1.0, 0.5, 1.0) == 0.0
+    assert _project(-2.0, 1.0, 0.5, 1.0) == -2.0
+    assert _project(-2.0, 0.5, 0.5, 1.0) == 0.0
+    assert _project(2.0, 0.5, 0.5, 1.0) == 2.0
+    assert _project(3.0, 0.7, 0.5, 1.0) == 3.0
+
+
+def _realistic(bench, controller, mismatch):
+    sc = Scenario(controller, estimator="levant", sample_time=STUDY_DEFAULTS.sample_time,
+                  t_final=STUDY_DEFAULTS.t_final, mismatch=mismatch)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return simulate(_with_sensors(bench, STUDY_DEFAULTS), sc)
+
+
+@pytest.mark.slow
+def test_in_the_realistic_loop_it_learns_the_valve_and_tracks(bench, run_once):
+    """The study's realistic loop on the paper's sine. Measured: 0.574 mm RMS and 1.47 mm
+    max after the first period with the mismatch (FL-DF 10.63 mm), 0.906 mm without it
+    (FL-DF 1.283 mm); the valve estimate 0.9077 for 0.9 at 10 s; the estimates beyond
+    their box by at most 3e-4 of its width (the RK4 stages between two projections)."""
+    run = _realistic(bench, "arc", STUDY_DEFAULTS.mismatch)
+    m = run.metrics()
+    assert m["rms_error_mm"] < 0.7
+    assert m["max_error_mm"] < 1.8
+    assert run.signals["q_hat"][-1] == pytest.approx(0.9, rel=0.02)
+    g = dict(zip(ARC.gain_names, run.gains))
+    for name in PARAMETERS:
+        lo, hi = g[f"{name}_min"], g[f"{name}_max"]
+        x = run.signals[name]
+        assert np.min(x) >= lo - 1e-3 * (hi - lo) and np.max(x) <= hi + 1e-3 * (hi - lo)
+    plain = _realistic(bench, "arc", None).metrics()["rms_error_mm"]
+    fl = _realistic(bench, "fl-df", None).metrics()["rms_error_mm"]
+    assert plain < 0.8 * fl
+
+
+@pytest.mark.slow
+def test_both_engines_agree_on_a_sampled_run(bench):
+    """0.3 s with the differences estimator. Measured: RMS 3.7e-6 apart, the estimates 3.4e-4."""
+    noisy = _with_sensors(bench, STUDY_DEFAULTS)
+    sc = Scenario("arc", estimator="differences", t_final=0.3, sample_time=1e-3)
+    fast, io = simulate(noisy, sc), simulate(noisy, sc, engine="iosys")
+    assert fast.rms_error_mm() == pytest.approx(io.rms_error_mm(), rel=4e-5)
+    for name in PARAMETERS:
+        assert np.max(np.abs(fast.signals[name] - io.signals[name])) < 4e-3
+
+
+@pytest.mark.slow
+def test_continuous_without_mismatch_it_stays_near_fl_df(bench, run_once):
+    """Continuous, ideal states, no filters. Measured: 0.0096 mm RMS after the first period
+    (FL-DF 3.6e-4 mm: the start's transient moves the estimates, within s_a)."""
+    run = run_once(bench, Scenario("arc", filters=False, t_final=10.0))
+    assert run.metrics()["rms_error_mm"] < 0.03
+    assert math.isfinite(run.signals["M_hat"][-1])
