@@ -513,7 +513,8 @@ def controller_designs(bench: Bench, y: float | None = None, specs=None, *,
                 poles, filtered = (), ()
                 no_poles = (f"{ctrl.label} ({gain_set}): no poles: {exc}",)
             named = dict(zip(ctrl.gain_names, gains))
-            found = _design_warnings(ctrl.label, gain_set, named, poles, filtered)
+            unsigned = {g.name: named[g.name] for g in ctrl.gains if not g.signed}
+            found = _design_warnings(ctrl.label, gain_set, unsigned, poles, filtered)
             # a scheduled controller: its loop at each grid position too
             found += tuple(w for w in gain_warnings(ctrl, bench, spec, gains, gain_set, y)
                            if w not in found) if scheduled_positions(ctrl, gains) else ()
