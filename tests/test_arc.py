@@ -128,3 +128,15 @@ def test_continuous_without_mismatch_it_stays_near_fl_df(bench, run_once):
     run = run_once(bench, Scenario("arc", filters=False, t_final=10.0))
     assert run.metrics()["rms_error_mm"] < 0.03
     assert math.isfinite(run.signals["M_hat"][-1])
+
+
+@pytest.mark.slow
+def test_a_robust_fraction_of_0_6_diverges_in_the_realistic_loop(bench):
+    """What docs/arc.rst says of the tuning grid's largest kappa (measured: the plant's
+    bristle bound at t = 0.22 s, without the mismatch, adaptation time 3 s)."""
+    from pneumatic_ctrl.core.errors import SimulationError
+    sc = Scenario("arc", estimator="levant", sample_time=STUDY_DEFAULTS.sample_time,
+                  t_final=1.0, spec=ARCSpec(robust_fraction=0.6))
+    with pytest.raises(SimulationError, match="bristle"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        simulate(_with_sensors(bench, STUDY_DEFAULTS), sc)
