@@ -52,8 +52,8 @@ rst_epilog = "\n.. include:: /generated/substitutions.inc\n"
 
 
 def _generate(app):
-    from _ext import (arc, cylinders, deploy, hardening, identify, own_cylinder, performance,
-                      realistic_loop, reference, robustness)
+    from _ext import (arc, cylinders, deploy, fl_dob, hardening, identify, own_cylinder,
+                      performance, realistic_loop, reference, robustness)
     from _ext.common import GENERATED, write, write_substitutions
     from make_parameters import render
     from pneumatic_ctrl import paper_bench
@@ -74,6 +74,7 @@ def _generate(app):
     reference.model_numbers()
     reference.smc_and_design_numbers()
     write(GENERATED / "arc_numbers.rst", arc.arc_numbers())
+    write(GENERATED / "fl_dob_numbers.rst", fl_dob.fl_dob_numbers())
     cylinders.cylinders_numbers()
     deploy.deploy_numbers()
     for name, text in own_cylinder.own_cylinder_numbers().items():

@@ -25,12 +25,14 @@ from pneumatic_ctrl.loop.references import paper_sine
 from pneumatic_ctrl.engines.simulate import simulate
 
 ALL = list(CONTROLLERS)
+#: The controllers a continuous loop can run (one fed the estimator's force runs sampled only).
+CONTINUOUS_LOOPS = [name for name in ALL if not CONTROLLERS[name].takes_force]
 
 #: The paper's controllers, whose compiled loops the quick suite compiles anyway. A check
 #: that compiles another controller's loop (about 5 s each on a cold cache) is slow for it.
 PAPER_CONTROLLERS = ("pva", "fl-pd", "fl-df")
 LOOPS = [name if name in PAPER_CONTROLLERS else pytest.param(name, marks=pytest.mark.slow)
-         for name in ALL]
+         for name in CONTINUOUS_LOOPS]
 
 
 def _heavier(bench, kg):
@@ -72,7 +74,7 @@ def test_each_law_returns_what_its_controller_declares(bench, name):
     assert on_ref[0] == 0.0                  # on the reference, at rest: no action
 
 
-@pytest.mark.parametrize("name", ALL)
+@pytest.mark.parametrize("name", CONTINUOUS_LOOPS)
 def test_layout_is_the_blocks_declarations(bench, name):
     spooled = bench.replace(valve=dataclasses.replace(bench.valve, bandwidth_hz=100.0))
     for filters, spool in ((True, False), (False, False), (True, True)):
@@ -144,7 +146,7 @@ def engine_tolerance(name):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ALL)
+@pytest.mark.parametrize("name", CONTINUOUS_LOOPS)
 def test_engines_agree_for_every_registered_controller(bench, run_once, name):
     rms_rel, y_abs = engine_tolerance(name)
     for filters in (True, False):

@@ -63,6 +63,11 @@ C_GAP = 1e-12
 def test_every_controller_and_estimator_stays_inside_the_subset(controller, estimator):
     # translating is what fails when an equation leaves the subset: this covers each law,
     # each estimator that can run on a target, the valve inversion and the friction observer
+    if estimator not in exportable_estimators(controller):
+        # a controller fed the estimator's force estimate, with one that has none
+        with pytest.raises(ValueError, match=f"estimator {estimator!r} estimates no force"):
+            export_controller(rig_bench(), controller, estimator, TS)
+        return
     ex = export_controller(rig_bench(), controller, estimator, TS)
     source = ex.files[f"{ex.name}.c"]
     assert f"{ex.name}_step" in source and "malloc" not in source
@@ -199,7 +204,7 @@ def test_closed_loop_with_the_c_controller_reproduces_the_python_rms(fl_df_expor
 @pytest.mark.parametrize("controller", list(CONTROLLERS))
 def test_every_controller_compiles_and_equals_python(tmp_path, controller):
     bench = rig_bench()
-    for estimator in exportable_estimators():
+    for estimator in exportable_estimators(controller):
         u_c, u_py = c_against_python(tmp_path / estimator, bench, controller, estimator,
                                      10_000, 7)
         assert np.all(np.isfinite(u_py)), estimator

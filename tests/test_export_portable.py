@@ -143,7 +143,7 @@ def test_strict_gcc_and_clang_builds_and_cppcheck_are_clean(tmp_path, precision)
 @pytest.mark.parametrize("precision", ["double", "single"])
 @pytest.mark.parametrize("controller", list(CONTROLLERS))
 def test_every_export_builds_strictly_and_passes_cppcheck(tmp_path, controller, precision):
-    for estimator in exportable_estimators():
+    for estimator in exportable_estimators(controller):
         strict_everywhere(tmp_path / estimator, export_controller(
             rig_bench(), controller, estimator, TS, precision=precision))
 

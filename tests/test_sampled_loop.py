@@ -149,6 +149,8 @@ def test_every_controller_runs_with_every_estimator(bench, noisy):
     from pneumatic_ctrl.control.controllers import CONTROLLERS
     from pneumatic_ctrl.control.estimators import ESTIMATORS
     for controller in CONTROLLERS:
+        if CONTROLLERS[controller].takes_force:
+            continue        # sampled only, with an estimator of the force: tests/test_fl_dob.py
         cont = simulate(bench, Scenario(controller, t_final=0.5)).rms_error_mm()
         for estimator in ESTIMATORS:
             with warnings.catch_warnings():

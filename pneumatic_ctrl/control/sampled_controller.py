@@ -11,7 +11,10 @@ with the sample's inputs held, by RK4 in ``n_sub`` substeps (the engine's
 ``dt``): one step of 1 ms would be unstable for the bristle (its RK4 bound is
 about 0.17 ms at 1 m/s on the paper's bench). The substeps evaluate only the
 states' declared rates (:attr:`~pneumatic_ctrl.control.controllers.spec.ControllerSpec.rates`),
-from terms computed once per sample, not the whole law.
+from terms computed once per sample, not the whole law. A controller that declares
+:attr:`~pneumatic_ctrl.control.controllers.spec.ControllerSpec.takes_force` is handed, as
+``load_rate``, the rate of the estimator's force estimate over the sample
+(:mod:`~pneumatic_ctrl.control.controllers.fl_dob`).
 
 A sample whose readings or reference cannot be true (not finite, a position
 far beyond the stroke, a pressure that is not a positive absolute one) is
@@ -35,9 +38,10 @@ from pneumatic_ctrl.core.jit import jit
 from pneumatic_ctrl.control.controllers.dispatch import (controller_bound, controller_initial,
                                                          controller_law, controller_rate_terms,
                                                          controller_rates, load_states,
-                                                         state_count, store_states)
-from pneumatic_ctrl.control.estimators.dispatch import (estimator_coast, estimator_start,
-                                                        estimator_step)
+                                                         has_bound, state_count,
+                                                         store_states, takes_force)
+from pneumatic_ctrl.control.estimators.dispatch import (estimator_coast, estimator_force,
+                                                        estimator_start, estimator_step)
 
 __all__ = ["controller_sample", "controller_start", "reading_fault", "estimate_lost", "STATUS_OK",
            "STATUS_SATURATED", "STATUS_INPUT_FAULT", "STATUS_ESTIMATOR_FAULT", "STATUS_NAMES",
@@ -136,8 +140,18 @@ def controller_sample(name, xc, xe, est_code, est_prm, n_sub, h, y, v, a, y_f, v
     else:
         y_ref, v_ref, a_ref, j_ref, rate = yd, vd, ad, jd, load_rate
         p1_law, p2_law = p1_m, p2_m
-        y_hat, v_hat, a_hat = estimator_step(est_code, xe, est_prm, y, v, a, y_f, v_f, a_f,
-                                             y_m, p1_m, p2_m, c)
+        if takes_force(name):
+            # a disturbance observer: the law cancels, as a load's, the rate of the force the
+            # estimator attributes to what the model does not know, its estimate's change over
+            # the sample (along +y: the estimate is of a force along -y); it replaces the
+            # told load's rate, which the estimate already holds (docs/fl_dob.rst)
+            F_before = estimator_force(est_code, xe, est_prm, c)
+            y_hat, v_hat, a_hat = estimator_step(est_code, xe, est_prm, y, v, a, y_f, v_f,
+                                                 a_f, y_m, p1_m, p2_m, c)
+            rate = (F_before - estimator_force(est_code, xe, est_prm, c)) / (n_sub * h)
+        else:
+            y_hat, v_hat, a_hat = estimator_step(est_code, xe, est_prm, y, v, a, y_f, v_f,
+                                                 a_f, y_m, p1_m, p2_m, c)
         if estimate_lost(y_hat, v_hat, a_hat, y_m, c):
             status = STATUS_ESTIMATOR_FAULT
             estimator_start(est_code, xe, est_prm, y_m, p1_m, p2_m, c)
@@ -178,9 +192,10 @@ def controller_sample(name, xc, xe, est_code, est_prm, n_sub, h, y, v, a, y_f, v
             store_states(k4, 0, controller_rates(name, load_states(xt, 0, name), terms, c))
             for i in range(n):
                 xc[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        # held within the states' physical bounds; a state that is not finite even so
-        # (a bound of its own) restarts at its initial value
-        store_states(xc, 0, controller_bound(name, load_states(xc, 0, name), c))
+        # held within the states' physical bounds (where the controller declares them); a
+        # state that is not finite even so (a bound of its own) restarts at its initial value
+        if has_bound(name):
+            store_states(xc, 0, controller_bound(name, load_states(xc, 0, name), c))
         for i in range(n):
             if not math.isfinite(xc[i]):
                 store_states(xc, 0, controller_initial(name))

@@ -38,11 +38,19 @@ _NOT_ON_TARGET = ("the true position, velocity and acceleration of the simulatio
                   "target does not have")
 
 
-def exportable_estimators() -> tuple:
-    """Names of the estimators that run on what a target reads (the encoder, the pressures)."""
+def exportable_estimators(controller: str | None = None) -> tuple:
+    """Names of the estimators that run on what a target reads (the encoder, the pressures).
+
+    Given a ``controller``, those of them it runs with: one fed the estimator's
+    force estimate (:attr:`~pneumatic_ctrl.control.controllers.spec.ControllerSpec.takes_force`)
+    only with an estimator that declares one.
+    """
+    from pneumatic_ctrl.control.controllers import get_controller
     from pneumatic_ctrl.control.estimators import ESTIMATORS
+    fed = controller is not None and get_controller(controller).takes_force
     return tuple(e.name for e in ESTIMATORS.values() if e.reads_position
-                 and not e.analog_filters and not e.continuous)
+                 and not e.analog_filters and not e.continuous
+                 and (e.force is not None or not fed))
 
 
 def check_estimator(name: str):

@@ -77,6 +77,10 @@ def resolve(body, func, args, node):
     if func is controller_dispatch.controller_initial:
         return Val("tuple", items=tuple(const(float(s.initial))
                                         for s in _controller(body, args[0], node).states))
+    if func is controller_dispatch.has_bound:
+        return const(_controller(body, args[0], node).bound_states is not None)
+    if func is controller_dispatch.takes_force:
+        return const(bool(_controller(body, args[0], node).takes_force))
     if func is controller_dispatch.state_count:
         return const(len(_controller(body, args[0], node).states))
     if func is controller_dispatch.load_states:
@@ -89,6 +93,12 @@ def resolve(body, func, args, node):
         code = _const_int(body, args[0], node)
         est = next(e for e in ESTIMATORS.values() if e.code == code)
         return body.call_function(getattr(est, chosen), args[1:], node)
+    if func is estimator_dispatch.estimator_force:
+        code = _const_int(body, args[0], node)
+        est = next(e for e in ESTIMATORS.values() if e.code == code)
+        if est.force is None:
+            return const(0.0)
+        return body.call_function(est.force, args[1:], node)
     if func is valve._law_flows or func is valve._law_invert:
         law = body.tr.bench_field("valve_law")
         eqs = valve.LAW_EQUATIONS[law.value]

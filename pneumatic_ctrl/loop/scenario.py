@@ -105,6 +105,8 @@ class Scenario:
     def __post_init__(self):
         ctrl = get_controller(self.controller)
         self._check_sampling()
+        if ctrl.takes_force:
+            self._check_force_input(ctrl)
         friction_model_code(self.friction)
         if not (isinstance(self.t_final, (int, float)) and math.isfinite(self.t_final)
                 and self.t_final > 0):
@@ -162,6 +164,20 @@ class Scenario:
         if self.mismatch is not None:
             from pneumatic_ctrl.plant.mismatch import parse_mismatch
             parse_mismatch(self.mismatch)
+
+    def _check_force_input(self, ctrl):
+        """ValueError unless a controller fed the estimator's force runs with an estimator of it."""
+        from pneumatic_ctrl.control.estimators import ESTIMATORS, get_estimator
+        having = ", ".join(e.name for e in ESTIMATORS.values() if e.force is not None)
+        if self.sample_time is None:
+            why = "a continuous run has no estimator"
+        elif get_estimator(self.estimator_name).force is None:
+            why = f"estimator {self.estimator_name!r} estimates no force"
+        else:
+            return
+        raise ValueError(f"controller = {ctrl.name!r}: its law is fed the estimator's estimate "
+                         f"of the unknown force, and {why}: run it sampled (sample_time, "
+                         f"--sample-time) with an estimator that has one: {having}")
 
     @property
     def estimator_name(self) -> str:

@@ -32,6 +32,7 @@ from numba.extending import overload, typeof_impl
 
 __all__ = ["EngineKey", "engine_key", "controller_law", "controller_rate_terms",
            "controller_rates", "controller_bound", "controller_initial", "state_count",
+           "takes_force", "has_bound",
            "load_states",
            "store_states", "SOURCE_DIGEST", "ENGINE_MODULES", "engine_sources",
            "source_files", "sources_digest"]
@@ -290,6 +291,34 @@ def _state_count(name):
         return None
     n = len(spec.states)
     return lambda name: n
+
+
+def has_bound(name):
+    """In compiled code: whether controller ``name`` declares ``bound_states``, a constant."""
+    raise NotImplementedError("has_bound is for compiled code only")
+
+
+@overload(has_bound, inline="always")
+def _has_bound(name):
+    spec = _spec(name)
+    if spec is None:
+        return None
+    bounded = spec.bound_states is not None
+    return lambda name: bounded
+
+
+def takes_force(name):
+    """In compiled code: whether controller ``name`` takes the estimator's force, a constant."""
+    raise NotImplementedError("takes_force is for compiled code only")
+
+
+@overload(takes_force, inline="always")
+def _takes_force(name):
+    spec = _spec(name)
+    if spec is None:
+        return None
+    fed = bool(spec.takes_force)
+    return lambda name: fed
 
 
 def load_states(x, offset, name):

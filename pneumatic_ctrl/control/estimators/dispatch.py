@@ -17,7 +17,8 @@ from numba.extending import overload, typeof_impl
 
 from pneumatic_ctrl.control.estimators.spec import STEP_ARGUMENTS
 
-__all__ = ["estimator_step", "estimator_start", "estimator_coast", "EstimatorCode", "estimator_code"]
+__all__ = ["estimator_step", "estimator_start", "estimator_coast", "estimator_force",
+           "EstimatorCode", "estimator_code"]
 
 _ARGS = ", ".join(STEP_ARGUMENTS)
 
@@ -109,5 +110,39 @@ def _estimator_coast(code, xe, prm, c):
             namespace[f"coast{est.code}"] = est.coast
             lines += [f"    if code == {est.code}:", f"        return coast{est.code}(xe, prm, c)"]
         lines.append("    return 0.0, 0.0, 0.0")   # never reached: a registered code
+    exec("\n".join(lines), namespace)       # noqa: S102 - built from the registry's ints
+    return namespace["impl"]
+
+
+def estimator_force(code, xe, prm, c):
+    """In compiled code: the force estimate of the estimator whose code is ``code`` [N].
+
+    Its declared ``force`` (:attr:`~pneumatic_ctrl.control.estimators.spec.EstimatorSpec.force`);
+    0.0 for an estimator that declares none (the sampled controller asks it only
+    for a controller that takes the force, which runs only with one that has it).
+    """
+    raise NotImplementedError("estimator_force is for compiled code only")
+
+
+@overload(estimator_force, inline="always", prefer_literal=True)
+def _estimator_force(code, xe, prm, c):
+    from pneumatic_ctrl.control.estimators import ESTIMATORS
+    namespace = {}
+    if isinstance(code, types.IntegerLiteral):
+        est = next((e for e in ESTIMATORS.values() if e.code == code.literal_value), None)
+        if est is None:
+            raise ValueError(f"estimator code {code.literal_value}: none is registered")
+        if est.force is None:
+            return lambda code, xe, prm, c: 0.0
+        namespace["force"] = est.force
+        lines = ["def impl(code, xe, prm, c):", "    return force(xe, prm, c)"]
+    else:
+        lines = ["def impl(code, xe, prm, c):"]
+        for est in ESTIMATORS.values():
+            if est.force is not None:
+                namespace[f"force{est.code}"] = est.force
+                lines += [f"    if code == {est.code}:",
+                          f"        return force{est.code}(xe, prm, c)"]
+        lines.append("    return 0.0")   # an estimator without a force estimate
     exec("\n".join(lines), namespace)       # noqa: S102 - built from the registry's ints
     return namespace["impl"]

@@ -22,7 +22,8 @@ from pneumatic_ctrl.plant.cylinder import acceleration, static_force
 from pneumatic_ctrl.core.layout import Signal
 
 __all__ = ["force_model", "zoh", "rest_force", "observer_step", "observer_parameters",
-           "observer_initial", "observer_start", "observer_coast", "OBSERVER_STATES"]
+           "observer_initial", "observer_start", "observer_coast", "observer_force",
+           "OBSERVER_STATES"]
 
 
 def force_model(bench):
@@ -95,6 +96,12 @@ def observer_coast(xe, prm, c):
     Fp = prm[6] * y0 + prm[7] * v0 + prm[8] * F0 + prm[11] * f0
     xe[0], xe[1], xe[2] = yp, vp, Fp
     return yp, vp, (f0 - c.sigma2 * vp - Fp) / c.M
+
+
+@jit
+def observer_force(xe, prm, c):
+    """``F^`` [N], the estimate of the unknown force in ``xe`` (after a step: this sample's)."""
+    return xe[2]
 
 
 def observer_parameters(Ad, Bd, K) -> np.ndarray:

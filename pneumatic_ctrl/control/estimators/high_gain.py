@@ -22,7 +22,8 @@ import numpy as np
 from pneumatic_ctrl.core.jit import jit
 from pneumatic_ctrl.core.fields import Validated, declare
 from pneumatic_ctrl.control.estimators.force_model import (OBSERVER_STATES, force_model, observer_initial,
-                                                          observer_parameters, observer_coast, observer_start, observer_step, zoh)
+                                                          observer_force, observer_parameters, observer_coast,
+                                                          observer_start, observer_step, zoh)
 from pneumatic_ctrl.control.estimators.spec import EstimatorSpec
 
 __all__ = ["ESTIMATOR", "HighGainSettings", "step", "observer_poles"]
@@ -69,7 +70,7 @@ ESTIMATOR = EstimatorSpec(
     description="Luenberger observer of the same model, poles placed (control.place), "
                 "discretised at TS",
     states=OBSERVER_STATES, step=step, design=_design, initial=observer_initial,
-    start=observer_start, coast=observer_coast,
+    start=observer_start, coast=observer_coast, force=observer_force,
     settings=HighGainSettings,
     citation="D. G. Luenberger (1971), An introduction to observers, IEEE Trans. Autom. "
              "Control 16(6):596-602")

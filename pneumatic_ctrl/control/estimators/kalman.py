@@ -26,7 +26,8 @@ import numpy as np
 from pneumatic_ctrl.core.jit import jit
 from pneumatic_ctrl.core.fields import Validated, declare
 from pneumatic_ctrl.control.estimators.force_model import (OBSERVER_STATES, force_model, observer_initial,
-                                                          observer_parameters, observer_coast, observer_start, observer_step, zoh)
+                                                          observer_force, observer_parameters, observer_coast,
+                                                          observer_start, observer_step, zoh)
 from pneumatic_ctrl.control.estimators.spec import EstimatorSpec
 
 __all__ = ["ESTIMATOR", "KalmanSettings", "step"]
@@ -81,7 +82,7 @@ ESTIMATOR = EstimatorSpec(
     description="steady-state Kalman filter on M a = A1 p1 - A2 p2 - F (measured pressures), "
                 "gains from control.dlqe and the declared sensor noise",
     states=OBSERVER_STATES, step=step, design=_design, initial=observer_initial,
-    start=observer_start, coast=observer_coast,
+    start=observer_start, coast=observer_coast, force=observer_force,
     settings=KalmanSettings,
     citation="R. E. Kalman (1960), A new approach to linear filtering and prediction "
              "problems, J. Basic Eng. 82(1):35-45; steady-state gain by control.dlqe")

@@ -73,6 +73,14 @@ class EstimatorSpec:
         position; the law still reads the pressure sensors).
     citation : str
         Where its equations come from (for the docs).
+    force : callable, optional
+        Compiled ``force(xe, prm, c) -> F_hat``: its estimate [N] of the force
+        along ``-y`` the controller's model does not explain (friction, and
+        what of the mass and the loads the model has wrong), read from ``xe``
+        (after a ``step``: this sample's). Declared by the estimators that
+        carry such a state (:mod:`~pneumatic_ctrl.control.estimators.force_model`);
+        a controller that declares ``takes_force`` runs only with one of them.
+        None: it estimates no force.
     """
 
     name: str
@@ -90,6 +98,7 @@ class EstimatorSpec:
     analog_filters: bool = False
     reads_position: bool = True
     citation: str = ""
+    force: Callable | None = None
 
     def default_settings(self):
         """The settings with every default (None if there is nothing to tune)."""
