@@ -34,13 +34,26 @@ def test_the_estimators_that_declare_a_force_estimate():
 def test_an_estimator_without_a_force_estimate_is_refused_naming_those_with_one(estimator):
     with pytest.raises(ValueError, match=f"estimator {estimator!r} estimates no force.*"
                                          "kalman, high-gain"):
-        Scenario("fl-dob", estimator=estimator, sample_time=TS)
+        simulate(paper_bench(), Scenario("fl-dob", estimator=estimator, sample_time=TS,
+                                         t_final=0.01))
 
 
 @pytest.mark.parametrize("kwargs", [dict(), dict(filters=False), dict(estimator="ideal")])
 def test_a_continuous_run_is_refused(kwargs):
-    with pytest.raises(ValueError, match="continuous run has no estimator.*kalman, high-gain"):
-        Scenario("fl-dob", **kwargs)
+    for engine in ("fast", "iosys"):
+        with pytest.raises(ValueError, match="continuous run has no estimator.*kalman, "
+                                             "high-gain"):
+            simulate(paper_bench(), Scenario("fl-dob", t_final=0.01, **kwargs), engine=engine)
+
+
+def test_a_study_records_the_refusal_as_the_runs_outcome(tmp_path):
+    from pneumatic_ctrl.studies.estimator_study import study_estimators, with_settings
+    result = study_estimators(tmp_path, settings=with_settings(t_final=0.05),
+                              controllers=["fl-dob"], estimators=["levant", "kalman"])
+    outcomes = {r["estimator"]: r["outcome"] for r in result["rows"]}
+    assert outcomes["levant"].startswith("not run: ") and "estimates no force" in \
+        outcomes["levant"]
+    assert outcomes["kalman"] == "ok"
 
 
 @pytest.mark.parametrize("estimator", WITH_FORCE)

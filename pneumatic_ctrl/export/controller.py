@@ -153,6 +153,7 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
     # checks the sample time and the estimator's settings as a sampled simulation does
     scenario = Scenario(controller=controller, estimator=estimator, sample_time=sample_time,
                         t_final=sample_time, y0=op.y, estimator_settings=estimator_settings)
+    scenario.check_force_input()
     if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
         raise ValueError(f"dt = {dt!r}: must be positive and finite [s]")
     ns = sample_steps(sample_time, dt)

@@ -396,6 +396,7 @@ def prepare(bench, scenario: Scenario, controller_bench=None, *, engine: str = "
     if scenario.mismatch is not None:
         from pneumatic_ctrl.plant.mismatch import apply_mismatch
         bench = apply_mismatch(bench, scenario.mismatch)
+    scenario.check_force_input()
     spec = get_controller(scenario.controller)
     name = spec.name
     check_memory(engine, loop_layout(name).n_states, 1 + len(recorded_signals(name)),

@@ -105,8 +105,6 @@ class Scenario:
     def __post_init__(self):
         ctrl = get_controller(self.controller)
         self._check_sampling()
-        if ctrl.takes_force:
-            self._check_force_input(ctrl)
         friction_model_code(self.friction)
         if not (isinstance(self.t_final, (int, float)) and math.isfinite(self.t_final)
                 and self.t_final > 0):
@@ -165,9 +163,19 @@ class Scenario:
             from pneumatic_ctrl.plant.mismatch import parse_mismatch
             parse_mismatch(self.mismatch)
 
-    def _check_force_input(self, ctrl):
-        """ValueError unless a controller fed the estimator's force runs with an estimator of it."""
+    def check_force_input(self):
+        """ValueError unless a controller fed the estimator's force runs with an estimator of it.
+
+        A controller that declares
+        :attr:`~pneumatic_ctrl.control.controllers.spec.ControllerSpec.takes_force` runs
+        sampled only, with an estimator that declares a force estimate. Checked when a
+        run is prepared and when the controller is exported, not here, so that a study
+        may list such a scenario and record the refusal as the run's outcome.
+        """
         from pneumatic_ctrl.control.estimators import ESTIMATORS, get_estimator
+        ctrl = get_controller(self.controller)
+        if not ctrl.takes_force:
+            return
         having = ", ".join(e.name for e in ESTIMATORS.values() if e.force is not None)
         if self.sample_time is None:
             why = "a continuous run has no estimator"
