@@ -7,7 +7,7 @@ position error after the first period (:meth:`~pneumatic_ctrl.loop.result.Simula
 
 import warnings
 
-from _ext.common import list_table, substitute
+from _ext.common import list_table, sci, substitute
 
 #: The loops compared, (controller, estimator): FL-DOB with each estimator of the force,
 #: FL-DF with the same two and with Levant's differentiator (the study's best for it).
@@ -66,9 +66,9 @@ def fl_dob_numbers():
     import numpy as np
     run = run_loop("fl-dob", "kalman", None)
     after = run.t >= np.pi
-    substitute("fl_dob_raw_rate", f"{np.std(run.signals['F_est_rate'][after]):.2g} N/s")
+    substitute("fl_dob_raw_rate", f"{sci(np.std(run.signals['F_est_rate'][after]))} N/s")
     friction_rate = np.gradient(run.signals["F"], run.t)[after]
-    substitute("fl_dob_friction_rate", f"{np.max(np.abs(friction_rate)):.2g} N/s")
+    substitute("fl_dob_friction_rate", f"{sci(np.max(np.abs(friction_rate)))} N/s")
     # the mismatch without the valve's part: what of the error the valve leaves
     no_valve = ",".join(p for p in mismatch.split(",") if not p.startswith("valve"))
     substitute("fl_dob_no_valve", f"{run_metric('fl-dob', 'kalman', no_valve):.2f} mm")

@@ -19,7 +19,7 @@ argument every law has for it, ``load_rate``. The law cancels it through a
 first-order filter of bandwidth ``w_f``, its one state ``r_hat``: the
 difference amplifies the innovation's noise by ``K_F / TS``. A continuous run,
 or an estimator without a force estimate, is refused
-(:class:`~pneumatic_ctrl.loop.scenario.Scenario`).
+(:meth:`~pneumatic_ctrl.loop.scenario.Scenario.check_force_input`).
 """
 
 from __future__ import annotations
