@@ -33,7 +33,7 @@ from pneumatic_ctrl.loop.references import MoveReference
 from pneumatic_ctrl.loop.scenario import Scenario
 from pneumatic_ctrl.plant.bench_io import bench_from_toml
 from pneumatic_ctrl.plant.mismatch import apply_mismatch
-from pneumatic_ctrl.studies.estimator_study import (STUDY_DEFAULTS, _with_sensors,
+from pneumatic_ctrl.studies.estimator_study import (STUDY_DEFAULTS, with_sensors,
                                                    default_reference)
 
 HERE = Path(__file__).resolve().parent
@@ -56,7 +56,7 @@ def run(bench, controller, estimator, reference, t_final, mismatch):
                   y0=reference.y0 if isinstance(reference, MoveReference) else None)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        return simulate(_with_sensors(bench, STUDY_DEFAULTS), sc)
+        return simulate(with_sensors(bench, STUDY_DEFAULTS), sc)
 
 
 def main() -> None:

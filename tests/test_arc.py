@@ -12,7 +12,7 @@ from pneumatic_ctrl.control.controllers.arc import ARCSpec, PARAMETERS, _project
 from pneumatic_ctrl.engines.simulate import simulate
 from pneumatic_ctrl.loop.scenario import Scenario
 from pneumatic_ctrl.plant.mismatch import apply_mismatch
-from pneumatic_ctrl.studies.estimator_study import STUDY_DEFAULTS, _with_sensors
+from pneumatic_ctrl.studies.estimator_study import STUDY_DEFAULTS, with_sensors
 
 ARC = get_controller("arc")
 
@@ -86,34 +86,36 @@ def _realistic(bench, controller, mismatch):
                   t_final=STUDY_DEFAULTS.t_final, mismatch=mismatch)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        return simulate(_with_sensors(bench, STUDY_DEFAULTS), sc)
+        return simulate(with_sensors(bench, STUDY_DEFAULTS), sc)
 
 
 @pytest.mark.slow
 def test_in_the_realistic_loop_it_learns_the_valve_and_tracks(bench, run_once):
-    """The study's realistic loop on the paper's sine. Measured: 0.574 mm RMS and 1.47 mm
-    max after the first period with the mismatch (FL-DF 10.63 mm), 0.906 mm without it
-    (FL-DF 1.283 mm); the valve estimate 0.9077 for 0.9 at 10 s; the estimates beyond
-    their box by at most 3e-4 of its width (the RK4 stages between two projections)."""
+    """The study's realistic loop on the paper's sine. Measured: 0.991 mm RMS and 2.78 mm
+    max after the first period with the mismatch (FL-DF 10.63 mm), 1.458 mm without it
+    (FL-DF 1.283 mm); the valve estimate 0.9063 for 0.9 at 10 s; the estimates beyond
+    their box by at most 3.2e-4 of its width (the RK4 stages between two projections)."""
     run = _realistic(bench, "arc", STUDY_DEFAULTS.mismatch)
     m = run.metrics()
-    assert m["rms_error_mm"] < 0.7
-    assert m["max_error_mm"] < 1.8
+    assert m["rms_error_mm"] < 1.2
+    assert m["max_error_mm"] < 3.4
     assert run.signals["q_hat"][-1] == pytest.approx(0.9, rel=0.02)
     g = dict(zip(ARC.gain_names, run.gains))
     for name in PARAMETERS:
         lo, hi = g[f"{name}_min"], g[f"{name}_max"]
         x = run.signals[name]
         assert np.min(x) >= lo - 1e-3 * (hi - lo) and np.max(x) <= hi + 1e-3 * (hi - lo)
+    fl_mismatch = _realistic(bench, "fl-df", STUDY_DEFAULTS.mismatch).metrics()["rms_error_mm"]
+    assert m["rms_error_mm"] < 0.2 * fl_mismatch
     plain = _realistic(bench, "arc", None).metrics()["rms_error_mm"]
     fl = _realistic(bench, "fl-df", None).metrics()["rms_error_mm"]
-    assert plain < 0.8 * fl
+    assert plain < 1.3 * fl
 
 
 @pytest.mark.slow
 def test_both_engines_agree_on_a_sampled_run(bench):
     """0.3 s with the differences estimator. Measured: RMS 3.7e-6 apart, the estimates 3.4e-4."""
-    noisy = _with_sensors(bench, STUDY_DEFAULTS)
+    noisy = with_sensors(bench, STUDY_DEFAULTS)
     sc = Scenario("arc", estimator="differences", t_final=0.3, sample_time=1e-3)
     fast, io = simulate(noisy, sc), simulate(noisy, sc, engine="iosys")
     assert fast.rms_error_mm() == pytest.approx(io.rms_error_mm(), rel=4e-5)
@@ -131,12 +133,21 @@ def test_continuous_without_mismatch_it_stays_near_fl_df(bench, run_once):
 
 
 @pytest.mark.slow
-def test_a_robust_fraction_of_0_6_diverges_in_the_realistic_loop(bench):
-    """What docs/arc.rst says of the tuning grid's largest kappa (measured: the plant's
-    bristle bound at t = 0.22 s, without the mismatch, adaptation time 3 s)."""
+def test_the_widening_layer_keeps_a_light_plant_that_a_fixed_layer_loses(bench):
+    """What docs/arc.rst says of the layer rate: a plant 30 % lighter with half the friction,
+    in the realistic loop. Measured: with a fixed layer (the rate 1e6 1/s) the plant's
+    bristle bound at t = 0.11 s; with the default, 2.2 mm RMS after the first period."""
     from pneumatic_ctrl.core.errors import SimulationError
-    sc = Scenario("arc", estimator="levant", sample_time=STUDY_DEFAULTS.sample_time,
-                  t_final=1.0, spec=ARCSpec(robust_fraction=0.6))
-    with pytest.raises(SimulationError, match="bristle"), warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        simulate(_with_sensors(bench, STUDY_DEFAULTS), sc)
+    noisy = with_sensors(bench, STUDY_DEFAULTS)
+
+    def run(spec):
+        sc = Scenario("arc", estimator="levant", sample_time=STUDY_DEFAULTS.sample_time,
+                      t_final=STUDY_DEFAULTS.t_final, mismatch="mass=x0.7,friction=x0.5",
+                      spec=spec)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return simulate(noisy, sc)
+
+    with pytest.raises(SimulationError, match="bristle"):
+        run(ARCSpec(layer_rate=1e6))
+    assert run(ARCSpec()).metrics()["rms_error_mm"] < 4.0

@@ -141,6 +141,12 @@ ENGINE_TOLERANCE = {"fl-df": (3e-5, 2e-5), "smc": (1.5e-4, 5e-5), "fl-pd": (5e-8
                     "pva": (5e-9, 5e-8), "pva-scheduled": (3e-7, 2e-7)}
 
 
+#: Shorter runs where the adaptive solver crawls: ARC's estimates reach their projection
+#: bounds with the filters in the loop, and the iosys engine then takes about 15 s per
+#: simulated second (measured 7.7 s for 0.5 s).
+ENGINE_DURATION = {"arc": 1.0}
+
+
 def engine_tolerance(name):
     return ENGINE_TOLERANCE.get(name, ENGINE_TOLERANCE["smc"])
 
@@ -151,7 +157,7 @@ def test_engines_agree_for_every_registered_controller(bench, run_once, name):
     rms_rel, y_abs = engine_tolerance(name)
     for filters in (True, False):
         sc = Scenario(controller=name, filters=filters,
-                      t_final=10.0 if name in PAPER_CONTROLLERS else 3.0)
+                      t_final=10.0 if name in PAPER_CONTROLLERS else ENGINE_DURATION.get(name, 3.0))
         fast, slow = run_once(bench, sc), run_once(bench, sc, engine="iosys")
         assert np.array_equal(fast.t, slow.t)
         assert fast.rms_error_mm() == pytest.approx(slow.rms_error_mm(), rel=rms_rel)

@@ -38,7 +38,7 @@ def run_case(bench, reference, t_final, controller, mismatch, estimator=ESTIMATO
     from pneumatic_ctrl.engines.simulate import simulate
     from pneumatic_ctrl.loop.references import MoveReference
     from pneumatic_ctrl.loop.scenario import Scenario
-    from pneumatic_ctrl.studies.estimator_study import STUDY_DEFAULTS, _with_sensors
+    from pneumatic_ctrl.studies.estimator_study import STUDY_DEFAULTS, with_sensors
 
     sc = Scenario(controller, estimator=estimator, sample_time=STUDY_DEFAULTS.sample_time,
                   t_final=t_final, reference=reference, mismatch=mismatch,
@@ -46,7 +46,7 @@ def run_case(bench, reference, t_final, controller, mismatch, estimator=ESTIMATO
     with warnings.catch_warnings():
         # the design's warnings (the filters' gains) concern loops this page does not run
         warnings.simplefilter("ignore", RuntimeWarning)
-        return simulate(_with_sensors(bench, STUDY_DEFAULTS), sc)
+        return simulate(with_sensors(bench, STUDY_DEFAULTS), sc)
 
 
 def truths(bench, mismatch):
@@ -143,11 +143,10 @@ def _goal_lines(rows) -> str:
     M_hat, M, q_hat, q = mis["estimates"]
     rms, mx = mis["arc"]
     lines = [
-        f"* On the paper's bench with the mismatch ARC tracks with {rms:.3f} mm RMS and "
-        f"{mx:.3f} mm at most after the first period "
-        f"({'within' if rms <= 1.0 and mx <= 2.25 else 'outside'} the goals of 1.0 mm and "
-        f"2.25 mm, half a percent of the amplitude), against {mis['fl-df'][0]:.2f} mm RMS "
-        f"for FL-DF.",
+        f"* On the paper's bench with the mismatch ARC tracks with {rms:.3f} mm RMS "
+        f"({'within' if rms <= 1.0 else 'above'} the goal of 1.0 mm) and {mx:.3f} mm at most "
+        f"({'within' if mx <= 2.25 else 'above'} the goal of 2.25 mm, half a percent of the "
+        f"amplitude) after the first period, against {mis['fl-df'][0]:.2f} mm RMS for FL-DF.",
         f"* Without the mismatch, in the same loop, ARC has {plain['arc'][0]:.3f} mm against "
         f"FL-DF's {plain['fl-df'][0]:.3f} mm ({plain['arc'][0] / plain['fl-df'][0]:.2f} times; "
         f"the goal is at most 1.1).",

@@ -23,13 +23,13 @@ def run_loop(controller, estimator, mismatch, spec=None):
     from pneumatic_ctrl import paper_bench
     from pneumatic_ctrl.engines.simulate import simulate
     from pneumatic_ctrl.loop.scenario import Scenario
-    from pneumatic_ctrl.studies.estimator_study import STUDY_DEFAULTS, _with_sensors
+    from pneumatic_ctrl.studies.estimator_study import STUDY_DEFAULTS, with_sensors
 
     sc = Scenario(controller, estimator=estimator, sample_time=STUDY_DEFAULTS.sample_time,
                   t_final=10.0, mismatch=mismatch, spec=spec)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        return simulate(_with_sensors(paper_bench(), STUDY_DEFAULTS), sc)
+        return simulate(with_sensors(paper_bench(), STUDY_DEFAULTS), sc)
 
 
 def run_metric(controller, estimator, mismatch, spec=None):

@@ -221,16 +221,11 @@ def _run(bench, scenario, dt=1e-4, decimate=10):
 
 def _loop(settings, bench):
     """``(nominal bench with the loop's sensors, Scenario keywords, reference text)``."""
-    from dataclasses import replace
-
     from pneumatic_ctrl.plant.paper import paper_bench
-    from pneumatic_ctrl.studies.estimator_study import study_reference
+    from pneumatic_ctrl.studies.estimator_study import study_reference, with_sensors
     loop = settings.loop
     bench = paper_bench() if bench is None else bench
-    # the estimator study's encoder and noises in place of the bench's, its offsets kept
-    base = bench.replace(sensors=replace(
-        bench.sensors, quantization=loop.quantization, noise_position=loop.noise_position,
-        noise_p1=loop.noise_pressure, noise_p2=loop.noise_pressure))
+    base = with_sensors(bench, loop)
     reference, reference_text = study_reference(base, loop)
     common = dict(t_final=loop.t_final, reference=reference, y0=loop.y0,
                   sample_time=loop.sample_time, delay=loop.delay, noise_seed=loop.noise_seed)

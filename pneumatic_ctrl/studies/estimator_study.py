@@ -30,7 +30,7 @@ from pathlib import Path
 from pneumatic_ctrl.plant.bench_io import write_text_atomic
 
 __all__ = ["StudySettings", "STUDY_DEFAULTS", "study_estimators", "STUDY_COLUMNS",
-           "estimate_columns", "final_estimates"]
+           "estimate_columns", "final_estimates", "with_sensors"]
 
 
 def _default(value, provenance):
@@ -201,7 +201,7 @@ def estimate_window(t_final: float) -> tuple:
     return (max(0.0, t_final - 1.2), t_final)
 
 
-def _with_sensors(bench, s: StudySettings):
+def with_sensors(bench, s: StudySettings):
     """``bench`` with the study's encoder and noises in place of its own (its offsets kept)."""
     from dataclasses import replace as replaced
     return bench.replace(sensors=replaced(
@@ -286,7 +286,7 @@ def study_estimators(out_dir, *, bench=None, settings: StudySettings = STUDY_DEF
 
     start = time.perf_counter()
     out = Path(out_dir)
-    base = _with_sensors(paper_bench() if bench is None else bench, settings)
+    base = with_sensors(paper_bench() if bench is None else bench, settings)
     plant = base
     if settings.mismatch:
         from pneumatic_ctrl.plant.mismatch import apply_mismatch

@@ -36,7 +36,8 @@ from pneumatic_ctrl.core.jit import jit
 from pneumatic_ctrl.core.layout import Signal
 from pneumatic_ctrl.control.controllers.fl_law import (in_stroke, observer_bound,
                                                      valve_voltage)
-from pneumatic_ctrl.control.controllers.spec import ControllerSpec, Gain, check_spec, spec_field
+from pneumatic_ctrl.control.controllers.spec import (ControllerSpec, Estimate, Gain, check_spec,
+                                                     moving_mass, spec_field, valve_flow_ratio)
 from pneumatic_ctrl.plant.cylinder import h_term
 from pneumatic_ctrl.plant.friction import (continuous_rates_from, continuous_terms,
                                            friction_force, friction_rate)
@@ -82,8 +83,7 @@ class ARCSpec:
         "halved: a valve offset or a leak of that order")
     adaptation_time: float = spec_field(
         3.0, "s", "time constant of the estimates under the excitation scales below",
-        "chosen: the realistic scenario's grid in benchmarks/arc_tuning.py (1, 3, 10 s; "
-        "docs/arc.rst)")
+        "chosen: the grid of benchmarks/arc_tuning.py (1, 3, 10 s; docs/arc.rst)")
     excitation_speed: float = spec_field(
         0.5, "m/s", "speed scale of the motion the estimates learn from",
         "assumed: about the rms speed of the paper's sine (0.9 m/s peak)")
@@ -92,8 +92,8 @@ class ARCSpec:
         "assumed: the rms jerk of the paper's sine, 3.6 m/s^3 / sqrt(2)")
     robust_fraction: float = spec_field(
         0.3, "1", "kappa: the robust gain's fraction of the largest |th~' psi| the bounds allow",
-        "chosen: the realistic scenario's grid in benchmarks/arc_tuning.py (0 to 0.6; "
-        "docs/arc.rst); 1 would cover the whole box", "nonnegative_fraction")
+        "chosen: the grid of benchmarks/arc_tuning.py (0.3, 0.6, 0.9; docs/arc.rst); 1 covers "
+        "the whole box", "unit_interval")
     adaptation_band: float = spec_field(
         1.0, "m/s^2", "s_a: the estimates learn from s clipped to +/- this",
         "assumed: the robust term's layer phi")
@@ -103,6 +103,12 @@ class ARCSpec:
     boundary_layer: float = spec_field(
         1.0, "m/s^2", "phi: half-width of the robust term's boundary layer in s",
         "assumed: SMC's")
+
+    layer_rate: float = spec_field(
+        60.0, "1/s", "largest gain K / layer on s inside the robust term's layer (the layer "
+        "widens to K / layer_rate where K is large)",
+        "chosen: the grid of benchmarks/arc_tuning.py (50, 60, 75 1/s, about the FL third "
+        "pole of 53 rad/s; docs/arc.rst)")
 
     def __post_init__(self):
         check_spec(self)
@@ -179,9 +185,15 @@ def law(xc, y, v, a, p1, p2, yd, vd, ad, jd, load_rate, gains, c):
                                                              load_rate, gains, c)
     dxc, F_hat, psi2 = _rates(xc, v, a, s, psi1_d, psi3_d, psi4_d, continuous_terms(v, c),
                               gains, c)
-    k_s, phi = gains[2], gains[19]
+    k_s = gains[2]
     K = robust_gain(w_r, psi2, psi3, psi4, gains)
-    ratio = s / phi
+    # the layer widens with K so that inside it the gain on s, K / layer, stays at most the
+    # layer rate: the sampled loop does not bear the thousands per second K reaches at the
+    # reversals on a plant lighter than the model (docs/arc.rst)
+    layer = K / gains[22]
+    if layer < gains[19]:
+        layer = gains[19]
+    ratio = s / layer
     if ratio > 1.0:
         ratio = 1.0
     elif ratio < -1.0:
@@ -232,7 +244,7 @@ def design_arc(bench, spec: ARCSpec, gain_set: str, y=None) -> tuple:
     scale = regressor_scales(bench, spec, y)
     gamma = tuple(k_s / (spec.adaptation_time * x * x) for x in scale)
     return (c0, c1, k_s, *gamma, *low, *high, spec.robust_fraction, spec.boundary_layer,
-            spec.reaching_margin, spec.adaptation_band)
+            spec.reaching_margin, spec.adaptation_band, spec.layer_rate)
 
 
 def regressor_scales(bench, spec: ARCSpec, y=None) -> tuple:
@@ -281,7 +293,8 @@ CONTROLLER = ControllerSpec(
            Gain("kappa", "1", "fraction of the bound on |th~' psi| in the robust gain"),
            Gain("phi", "m/s^2", "boundary layer of the robust term"),
            Gain("eta", "m/s^3", "reaching margin of the robust gain"),
-           Gain("s_a", "m/s^2", "band of s the estimates learn from")),
+           Gain("s_a", "m/s^2", "band of s the estimates learn from"),
+           Gain("layer_rate", "1/s", "largest gain on s inside the layer, K / layer")),
     states=(Signal("z_hat", "m", "bristle deflection of the friction observer", 0.0, 1e-13),
             Signal("th_M", "1", "(M / M_model) / q estimate", 1.0, _ATOL),
             Signal("th_F", "1", "LuGre friction factor / q estimate", 1.0, _ATOL),
@@ -293,6 +306,10 @@ CONTROLLER = ControllerSpec(
              Signal("K", "m/s^3", "robust gain"),
              Signal("M_hat", "kg", "moving-mass estimate"),
              Signal("q_hat", "1", "valve flow estimate over the model's rating")),
+    estimates=(Estimate("M_hat", moving_mass, "the plant's moving mass (cylinder.M)"),
+               Estimate("q_hat", valve_flow_ratio,
+                        "the plant valve's flow rating over the model's (q_max, or C for "
+                        "ISO 6358)")),
     law=law,
     rate_terms=rate_terms,
     rates=rates,

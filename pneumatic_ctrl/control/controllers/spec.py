@@ -94,6 +94,7 @@ _RULES = {
     "positive": (lambda x: x > 0, "must be positive and finite"),
     "fraction": (lambda x: 0 < x < 1, "must lie in (0, 1) (a fraction: 0.02 for 2 %)"),
     "nonnegative_fraction": (lambda x: 0 <= x < 1, "must lie in [0, 1)"),
+    "unit_interval": (lambda x: 0 <= x <= 1, "must lie in [0, 1]"),
     "at_least_one": (lambda x: x >= 1, "must be finite and >= 1 (the third pole lies left of "
                                        "the dominant pair)"),
 }
