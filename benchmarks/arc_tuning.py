@@ -2,7 +2,7 @@
 
 Run from a checkout (the project installed)::
 
-    python benchmarks/arc_tuning.py [--draws 100]
+    python benchmarks/arc_tuning.py [--draws 400]
 
 For each point of a grid of ``adaptation_time``, ``robust_fraction`` and ``layer_rate``:
 
@@ -14,8 +14,9 @@ For each point of a grid of ``adaptation_time``, ``robust_fraction`` and ``layer
   (:mod:`pneumatic_ctrl.studies.controller_robustness`: mass x0.7-1.3, friction x0.5-2,
   valve x0.8-1.2), in the same loop: how many runs fail.
 
-``ARCSpec``'s defaults are the point with no failed draw whose worse RMS of the two (with
-and without the mismatch) is least; the script says which point that is today. Not a test:
+``ARCSpec``'s defaults are, among the points with the fewest failed draws, the one whose
+worse RMS of the two (with and without the mismatch) is least; the script says which point
+that is today. Not a test:
 the figures are for reading, and a default is not re-tuned silently.
 """
 
@@ -53,7 +54,7 @@ def _metrics(bench, spec, mismatch, **decimate):
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--draws", type=int, default=100)
+    parser.add_argument("--draws", type=int, default=400)
     args = parser.parse_args()
     bench = with_sensors(paper_bench(), STUDY_DEFAULTS)
     draws = [mismatch_of(f) for f in draw_factors(ComparisonSettings(runs=args.draws))]
@@ -67,19 +68,19 @@ def main() -> None:
             if m else f"{what} diverged" for what, m in zip(("mismatch", "none"), figures))
         print(f"adaptation_time {tau:4.1f} s  robust_fraction {kappa:3.1f}  layer_rate "
               f"{rate:4.0f} 1/s:  {text};  failed draws {failed}/{len(draws)}", flush=True)
-        if failed == 0 and all(figures):
-            worst[tau, kappa, rate] = max(m["rms_error_mm"] for m in figures)
+        if all(figures):
+            worst[tau, kappa, rate] = (failed, max(m["rms_error_mm"] for m in figures))
     d = ARCSpec()
     default = (d.adaptation_time, d.robust_fraction, d.layer_rate)
     if not worst:
-        print("no grid point without a failed draw")
+        print("no grid point with both runs finished")
         return
     best = min(worst, key=worst.get)
-    print(f"least worse-of-two RMS with no failed draw: adaptation_time {best[0]:g} s, "
-          f"robust_fraction {best[1]:g}, layer_rate {best[2]:g} 1/s ({worst[best]:.3f} mm); "
-          f"ARCSpec's defaults {default[0]:g} s, {default[1]:g}, {default[2]:g} 1/s "
-          f"({worst[default]:.3f} mm)" if default in worst else
-          f"(ARCSpec's defaults {default} are not a grid point without a failed draw)")
+    print(f"fewest failed draws, then least worse-of-two RMS: adaptation_time {best[0]:g} s, "
+          f"robust_fraction {best[1]:g}, layer_rate {best[2]:g} 1/s ({worst[best][0]} failed, "
+          f"{worst[best][1]:.3f} mm); ARCSpec's defaults {default[0]:g} s, {default[1]:g}, "
+          f"{default[2]:g} 1/s" + (f" ({worst[default][0]} failed, {worst[default][1]:.3f} mm)"
+                                   if default in worst else " (not a grid point)"))
 
 
 if __name__ == "__main__":

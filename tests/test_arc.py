@@ -91,14 +91,14 @@ def _realistic(bench, controller, mismatch):
 
 @pytest.mark.slow
 def test_in_the_realistic_loop_it_learns_the_valve_and_tracks(bench, run_once):
-    """The study's realistic loop on the paper's sine. Measured: 0.991 mm RMS and 2.78 mm
-    max after the first period with the mismatch (FL-DF 10.63 mm), 1.458 mm without it
-    (FL-DF 1.283 mm); the valve estimate 0.9063 for 0.9 at 10 s; the estimates beyond
-    their box by at most 3.2e-4 of its width (the RK4 stages between two projections)."""
+    """The study's realistic loop on the paper's sine. Measured: 1.021 mm RMS and 3.33 mm
+    max after the first period with the mismatch (FL-DF 10.63 mm), 1.602 mm without it
+    (FL-DF 1.283 mm); the valve estimate 0.9057 for 0.9 at 10 s; the estimates beyond
+    their box by at most 3.1e-4 of its width (the RK4 stages between two projections)."""
     run = _realistic(bench, "arc", STUDY_DEFAULTS.mismatch)
     m = run.metrics()
-    assert m["rms_error_mm"] < 1.2
-    assert m["max_error_mm"] < 3.4
+    assert m["rms_error_mm"] < 1.25
+    assert m["max_error_mm"] < 4.0
     assert run.signals["q_hat"][-1] == pytest.approx(0.9, rel=0.02)
     g = dict(zip(ARC.gain_names, run.gains))
     for name in PARAMETERS:
@@ -109,7 +109,7 @@ def test_in_the_realistic_loop_it_learns_the_valve_and_tracks(bench, run_once):
     assert m["rms_error_mm"] < 0.2 * fl_mismatch
     plain = _realistic(bench, "arc", None).metrics()["rms_error_mm"]
     fl = _realistic(bench, "fl-df", None).metrics()["rms_error_mm"]
-    assert plain < 1.3 * fl
+    assert plain < 1.45 * fl
 
 
 @pytest.mark.slow

@@ -105,7 +105,7 @@ class ARCSpec:
         "assumed: SMC's")
 
     layer_rate: float = spec_field(
-        60.0, "1/s", "largest gain K / layer on s inside the robust term's layer (the layer "
+        50.0, "1/s", "largest gain K / layer on s inside the robust term's layer (the layer "
         "widens to K / layer_rate where K is large)",
         "chosen: the grid of benchmarks/arc_tuning.py (50, 60, 75 1/s, about the FL third "
         "pole of 53 rad/s; docs/arc.rst)")
