@@ -155,16 +155,17 @@ def _rates(xc, v, a, s, psi1, psi3, psi4, terms, gains, c):
     # the estimates learn from s within the band only: beyond it the robust term is
     # what brings s back, and a start far from the reference would teach them its transient
     band = g[21]
-    if s > band:
-        s = band
-    elif s < -band:
-        s = -band
+    s_learn = s
+    if s_learn > band:
+        s_learn = band
+    elif s_learn < -band:
+        s_learn = -band
     return ((z_dot,
-             _project(-g[3] * psi1 * s, xc[1], g[8], g[13]),
-             _project(-g[4] * psi2 * s, xc[2], g[9], g[14]),
-             _project(-g[5] * psi3 * s, xc[3], g[10], g[15]),
-             _project(-g[6] * psi4 * s, xc[4], g[11], g[16]),
-             _project(-g[7] * s, xc[5], g[12], g[17])),
+             _project(-g[3] * psi1 * s_learn, xc[1], g[8], g[13]),
+             _project(-g[4] * psi2 * s_learn, xc[2], g[9], g[14]),
+             _project(-g[5] * psi3 * s_learn, xc[3], g[10], g[15]),
+             _project(-g[6] * psi4 * s_learn, xc[4], g[11], g[16]),
+             _project(-g[7] * s_learn, xc[5], g[12], g[17])),
             friction_force(xc[0], z_dot, c), psi2)
 
 
