@@ -1,4 +1,4 @@
-"""FL-DF, SMC and ARC under the same Monte Carlo draws: the figures of issue 22, item 6.
+"""FL-DF, SMC, FL-DOB and ARC under the same Monte Carlo draws: the figures of issue 22, item 6.
 
 Run from a checkout (the project installed)::
 
@@ -10,7 +10,8 @@ rating (the factors and their distributions:
 ``pneumatic_ctrl.studies.controller_robustness.ComparisonSettings``); each controller,
 designed on the nominal bench, runs on every draw in the estimator study's realistic loop
 (1 ms sampling, 5 um encoder, 1 kPa pressure noise, 10 s of the paper's sine) with
-Levant's differentiator. Printed: the median, 95th percentile and worst of the RMS and
+Levant's differentiator (FL-DOB with the Kalman filter, whose force estimate it
+uses). Printed: the median, 95th percentile and worst of the RMS and
 of the largest error after the sine's first period, each controller's p95 / median ratio
 against the goal of at most 2 (issue 22), the failed runs, each simulated again at half
 the step (is the failure the loop's or the fixed-step RK4's?), and the wall time. The docs'

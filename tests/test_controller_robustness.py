@@ -13,7 +13,7 @@ from pneumatic_ctrl.plant.mismatch import parse_mismatch
 from pneumatic_ctrl.studies import controller_robustness as cr
 from pneumatic_ctrl.studies.estimator_study import STUDY_DEFAULTS
 
-#: 3 draws of a 4 s sine (one period, pi s, then 0.86 s of window) for the three pairs.
+#: 3 draws of a 4 s sine (one period, pi s, then 0.86 s of window) for each pair.
 SMALL = replace(cr.COMPARISON_DEFAULTS, runs=3, loop=replace(STUDY_DEFAULTS, t_final=4.0))
 
 
@@ -64,8 +64,10 @@ def test_every_controller_gets_the_same_draws(fake_engine):
         assert [r["controller"] for r in rows] == names
         assert {(r["mass_factor"], r["friction_factor"], r["valve_factor"]) for r in rows} \
             == {factors}
+    pairs = dict(SMALL.controllers)
     for s in seen:
-        assert s.sample_time == STUDY_DEFAULTS.sample_time and s.estimator == "levant"
+        assert s.sample_time == STUDY_DEFAULTS.sample_time
+        assert s.estimator == pairs[s.controller]
         assert s.t_final == 4.0
 
 

@@ -114,6 +114,12 @@ def robustness():
 #: most this many times its median (issue 22).
 ARC_GOAL_RATIO = 2.0
 
+
+def _failed_draws(n):
+    """``"1 failed draw"`` or ``"n failed draws"``: the sentence names a count."""
+    return f"{n} failed draw" + ("" if n == 1 else "s")
+
+
 #: The step [s] a failed run of the comparison is simulated again at (half the comparison's).
 RECHECK_DT = 5e-5
 
@@ -209,8 +215,9 @@ def _comparison_text(out, run_draw, settings, start):
             continue
         failed = [r for r in out["rows"] if r["controller"] == name and r["outcome"] != "ok"]
         reasons = sorted({r["outcome"].split(": ", 1)[-1] for r in failed})
+        one = len(failed) == 1          # the sentences name one draw or several
         sentence = (f"{s['label']} did not finish {s['failed']} of the {n} draws; what stopped "
-                    f"them: {'; '.join(reasons)}.")
+                    f"{'it' if one else 'them'}: {'; '.join(reasons)}.")
         again = [run_draw(settings, name, s["estimator"],
                           (r["mass_factor"], r["friction_factor"], r["valve_factor"]),
                           dt=RECHECK_DT, decimate=int(round(1e-3 / RECHECK_DT)))
@@ -219,25 +226,36 @@ def _comparison_text(out, run_draw, settings, start):
         worst = s["rms_after_mm"]["worst"]
         big = [x for x in done if x > worst]
         small = [x for x in done if x <= worst]
-        sentence += (f" Simulated again at half the step (dt = {RECHECK_DT * 1e6:g} us), "
-                     f"{len(done)} of them finish")
-        parts = []
-        if big:
-            parts.append(f"{len(big)} with an RMS error from t = {start:.3g} s on above the "
-                         f"worst of {s['label']}'s finished draws ({worst:.3g} mm), from "
-                         f"{min(big):.3g} to {max(big):.3g} mm")
-        if small:
-            parts.append(f"{len(small)} within its finished draws ({min(small):.3g} to "
-                         f"{max(small):.3g} mm)")
-        if parts:
-            sentence += ": " + " and ".join(parts)
-        if len(done) < len(again):
-            sentence += f"; the other {len(again) - len(done)} fail at that step too"
+        sentence += f" Simulated again at half the step (dt = {RECHECK_DT * 1e6:g} us), "
+        if one:
+            sentence += "it finishes" if done else "it fails at that step too"
+            if big:
+                sentence += (f", with an RMS error from t = {start:.3g} s on of {big[0]:.3g} mm, "
+                             f"above the worst of {s['label']}'s finished draws ({worst:.3g} mm)")
+            elif small:
+                sentence += f" within its finished draws ({small[0]:.3g} mm)"
+        else:
+            sentence += f"{len(done)} of them finish"
+            parts = []
+            if big:
+                parts.append(f"{len(big)} with an RMS error from t = {start:.3g} s on above the "
+                             f"worst of {s['label']}'s finished draws ({worst:.3g} mm), from "
+                             f"{min(big):.3g} to {max(big):.3g} mm")
+            if small:
+                parts.append(f"{len(small)} within its finished draws ({min(small):.3g} to "
+                             f"{max(small):.3g} mm)")
+            if parts:
+                sentence += ": " + " and ".join(parts)
+            if len(done) < len(again):
+                sentence += f"; the other {len(again) - len(done)} fail at that step too"
         if not small:
-            sentence += (f". Halving the step does not rescue those draws: the failures are "
-                         f"the loop's with {s['label']}, not the integration's")
+            sentence += (". Halving the step does not rescue "
+                         + ("that draw: the failure is" if one
+                            else "those draws: the failures are")
+                         + f" the loop's with {s['label']}, not the integration's")
         elif len(small) == len(again):
-            sentence += ". Those failures are the fixed-step integration's, not the loop's"
+            sentence += (". " + ("That failure is" if one else "Those failures are")
+                         + " the fixed-step integration's, not the loop's")
         text.append(sentence + ".")
     arc = summary["arc"]
     ratio = arc["rms_after_p95_over_p50"]
@@ -250,11 +268,11 @@ def _comparison_text(out, run_draw, settings, start):
         p = arc["rms_after_with_failed_mm"]
         if np.isfinite(p["p95"]):
             r2 = arc["rms_after_with_failed_p95_over_p50"]
-            sentence += (f"; counting its {arc['failed']} failed draws as worse than every "
+            sentence += (f"; counting its {_failed_draws(arc['failed'])} as worse than every "
                          f"finished one, the 95th percentile is {p['p95']:.2f} mm, {r2:.2f} "
                          f"times the median: {'met' if r2 <= goal else 'not met'}")
         else:
-            sentence += (f"; counting its {arc['failed']} failed draws as worse than every "
+            sentence += (f"; counting its {_failed_draws(arc['failed'])} as worse than every "
                          f"finished one, the 95th percentile of the {n} draws is a failed "
                          "draw: not met")
     text.append(sentence + ".")

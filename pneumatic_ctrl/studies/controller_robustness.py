@@ -66,16 +66,20 @@ class ComparisonSettings:
                    "then 1.25, and two draws in three have more friction than the model")
     valve_low: float = _default(0.8, "issue 22 item 6: valve flow +-20 %")
     valve_high: float = _default(1.2, "issue 22 item 6: valve flow +-20 %")
-    runs: int = _default(200, "chosen: the docs' build budget (3 pairs x 200 runs of 10 s, "
+    runs: int = _default(200, "chosen: the docs' build budget (4 pairs x 200 runs of 10 s, "
                               "measured 0.05 s a run once compiled on the 2-core development "
-                              "machine: about 30 s), with 10 draws above the 95th percentile")
+                              "machine: about 40 s), with 10 draws above the 95th percentile")
     seed: int = _default(0, "the same draws in every comparison with the same settings")
     #: ``(controller, estimator)`` pairs, run in this order.
-    controllers: tuple = _default((("fl-df", "levant"), ("smc", "levant"), ("arc", "levant")),
-                                  "issue 22 item 6: FL-DF, SMC and ARC of the four it names "
-                                  "(fl-dob, the fourth, was not a controller of the package "
-                                  "when this default was chosen); assumed: Levant's "
-                                  "differentiator for each, so that only the law differs")
+    controllers: tuple = _default((("fl-df", "levant"), ("smc", "levant"), ("fl-dob", "kalman"),
+                                   ("arc", "levant")),
+                                  "issue 22 item 6: FL-DF, SMC, FL-DOB and ARC, the four it "
+                                  "names; assumed: Levant's differentiator for FL-DF, SMC and "
+                                  "ARC, so that only the law differs, and for FL-DOB the "
+                                  "Kalman filter, whose force estimate it runs on (Levant's "
+                                  "has none; of the two estimators that have one, the one "
+                                  "with the lower RMS in docs/fl_dob.rst's realistic-loop "
+                                  "table when this default was chosen)")
     loop: StudySettings = _default(
         STUDY_DEFAULTS, "the estimator study's realistic loop, its StudySettings defaults "
                         "(sampled controller, quantised encoder, noisy pressures, the paper's "
