@@ -353,6 +353,19 @@ def test_cli_export_controller_refuses_what_cannot_be_exported(tmp_path, capsys)
     assert (full / "notes.txt").read_text() == "mine"
 
 
+def test_the_gains_provenance_credits_a_given_design_value_to_the_user():
+    from pneumatic_ctrl.control.controllers.spec import FLSpec
+    default = FLSpec().settling_time
+
+    def said(spec):
+        ex = export_controller(paper_bench(), "fl-df", "high-gain", 2e-3, spec=spec)
+        return next(k for k in ex.constants if k.name == "GAINS").provenance
+    assert f"settling_time = {default!r} (printed: Sec. 5" in said(None)
+    given = said(FLSpec(settling_time=0.8))
+    assert f"settling_time = 0.8 (given, in place of the default {default!r})" in given
+    assert "printed: Sec. 5" not in given.split("settling_time = ")[1].split(")")[0]
+
+
 def test_export_refuses_a_start_outside_the_stroke_and_a_slow_sample_time():
     with pytest.raises(ValueError, match="y0 = 2.0: operating position must lie inside"):
         export_controller(rig_bench(), "fl-df", "levant", TS, y0=2.0)

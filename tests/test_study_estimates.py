@@ -116,6 +116,10 @@ def test_study_reports_a_declared_estimate_against_the_plants_value(tmp_path, mo
         assert f"{9.81 * 1.2 * M:.4g}" in text, page
     report = (tmp_path / "report.md").read_text()
     assert "## Parameter estimates" in report and "FL-DF's `F_hat`: stand-in" in report
+    # the adapting controller's estimates get their figure, in the report too
+    assert result["figures"] == ["errors.png", "estimates.png", "adaptation.png"]
+    assert all((tmp_path / f).stat().st_size > 0 for f in result["figures"])
+    assert "](adaptation.png)" in report
 
 
 def test_study_without_declared_estimates_keeps_its_columns(tmp_path):
@@ -123,7 +127,12 @@ def test_study_without_declared_estimates_keeps_its_columns(tmp_path):
     result = study_estimators(tmp_path, settings=with_settings(t_final=0.3),
                               controllers=["pva"], estimators=["differences"])
     assert result["columns"] == STUDY_COLUMNS
-    assert "## Parameter estimates" not in (tmp_path / "report.md").read_text()
+    report = (tmp_path / "report.md").read_text()
+    assert "## Parameter estimates" not in report
+    # without FL-DF the figures follow the first controller; nothing adapts, no third one
+    assert result["figures"] == ["errors.png", "estimates.png"]
+    assert all((tmp_path / f).stat().st_size > 0 for f in result["figures"])
+    assert "PVA's error over time" in report and not (tmp_path / "adaptation.png").exists()
 
 
 def test_study_refuses_an_estimate_of_no_recorded_signal(tmp_path, monkeypatch):

@@ -41,8 +41,10 @@ def add_parser(sub):
                     "every controller with every estimator at a sample time, with a quantised "
                     "encoder, noisy pressure sensors and a plant that differs from the "
                     "controller's model (the defaults below, each documented), and again "
-                    "without the mismatch; write estimators.csv, estimators.md, errors.png, "
-                    "estimates.png and report.md (which estimator wins, and by how much; each "
+                    "without the mismatch; write estimators.csv, estimators.md, errors.png "
+                    "and estimates.png (FL-DF's runs, or the first controller's without "
+                    "FL-DF), adaptation.png (the estimates of a controller that adapts) "
+                    "and report.md (which estimator wins, and by how much; each "
                     "value used with where it came from). Per run: RMS and max error over the "
                     "run and after the window the metrics start from (one period of a sine, "
                     "the move's end), the largest error in the last second, and whether it "
@@ -226,8 +228,8 @@ def _estimators(args):
     fl = result["verdicts"].get("fl-df", {})
     best = (f"; FL-DF's best realistic estimator: {fl['best']} ({fl['best_rms_mm']:.3f} mm)"
             if fl.get("best") else "")
-    print(f"wrote {args.out}/report.md, estimators.csv, estimators.md and the figures "
-          f"({result['wall_s']:.1f} s){best}")
+    files = ", ".join(["estimators.csv", "estimators.md", *result["figures"]])
+    print(f"wrote {args.out}/report.md, {files} ({result['wall_s']:.1f} s){best}")
 
 
 #: Each study's name -> the function that runs it.

@@ -251,11 +251,11 @@ def _check_sampling_of_poles(ctrl, bench, spec, gains, ts):
 
 
 def _design_note(ctrl, spec, gain_set) -> str:
-    import dataclasses
+    from pneumatic_ctrl.control.controllers.spec import spec_provenance
     if spec is None:
         spec = ctrl.spec_type()
-    fields = ", ".join(f"{f.name} = {getattr(spec, f.name)!r} ({f.metadata['provenance']})"
-                       for f in dataclasses.fields(spec))
+    fields = ", ".join(f"{name} = {getattr(spec, name)!r} ({said})"
+                       for name, said in spec_provenance(spec).items())
     return f"designed: {ctrl.name}, gain set {gain_set!r}, from {type(spec).__name__}: {fields}"
 
 

@@ -251,8 +251,11 @@ def study_estimators(out_dir, *, bench=None, settings: StudySettings = STUDY_DEF
     Parameters
     ----------
     out_dir : path
-        Folder for ``estimators.csv``, ``estimators.md``, ``errors.png``,
-        ``estimates.png`` and ``report.md`` (created if missing).
+        Folder for ``estimators.csv``, ``estimators.md``, ``errors.png`` and
+        ``estimates.png`` (FL-DF's runs where it is among ``controllers``, else
+        the first controller's), ``adaptation.png`` (where a controller declares
+        estimates and a run of it completed) and ``report.md`` (created if
+        missing).
     bench : Bench, optional
         The controller's bench (default the paper's); the plant is it with
         ``settings.mismatch``. Its encoder and noises are replaced by the
@@ -269,8 +272,9 @@ def study_estimators(out_dir, *, bench=None, settings: StudySettings = STUDY_DEF
         ``rows`` (one dict per controller and estimator, :data:`STUDY_COLUMNS`
         and the :func:`estimate_columns`), ``columns`` (both, in the CSV's
         order), ``verdicts`` (per controller: the best
-        realistic estimator and its ratios), ``wall_s`` and ``reference`` (the
-        one run: ``settings.reference`` or :func:`default_reference`).
+        realistic estimator and its ratios), ``wall_s``, ``reference`` (the
+        one run: ``settings.reference`` or :func:`default_reference`) and
+        ``figures`` (the file names of the figures written).
 
     Raises
     ------
@@ -311,7 +315,10 @@ def study_estimators(out_dir, *, bench=None, settings: StudySettings = STUDY_DEF
         if progress is not None:
             print(text, file=progress, flush=True)
 
-    rows, kept = [], {}
+    # the figures follow FL-DF where it runs, else the first controller; the adaptation
+    # figure every controller that declares estimates
+    featured = "fl-df" if "fl-df" in controllers else (controllers[0] if controllers else None)
+    rows, kept, adapting = [], {}, {}
     loop = dict(t_final=settings.t_final, reference=reference, y0=settings.y0)
     for name in controllers:
         t0 = time.perf_counter()
@@ -336,8 +343,10 @@ def study_estimators(out_dir, *, bench=None, settings: StudySettings = STUDY_DEF
                        metrics_from_rule=m["metrics_from_rule"] or m0["metrics_from_rule"])
             row.update(_estimate_cells(name, real, plain, plant, base, extra))
             rows.append(row)
-            if name == "fl-df":
+            if name == featured:
                 kept[est] = real
+            if get_controller(name).estimates and real is not None:
+                adapting[(name, est)] = real
             log(f"[{done:2d}/{total}] {name} + {est}: RMS {m['rms_error_mm']:.3f} mm (without "
                 f"the mismatch {m0['rms_error_mm']:.3f} mm) ({time.perf_counter() - t0:.2f} s)")
     verdicts = {name: _verdict([r for r in rows if r["controller"] == name])
@@ -349,15 +358,30 @@ def study_estimators(out_dir, *, bench=None, settings: StudySettings = STUDY_DEF
     metrics_from = starts[0] if starts else 0.0
     if kept:
         from pneumatic_ctrl.studies.plots import plot_estimates, plot_estimator_errors
-        plot_estimator_errors(rows, kept, out / "errors.png", metrics_from)
-        plot_estimates(kept, out / "estimates.png", window)
-        figures = ["errors.png", "estimates.png"]
+        label = get_controller(featured).label
+        plot_estimator_errors(rows, kept, out / "errors.png", metrics_from, featured)
+        plot_estimates(kept, out / "estimates.png", window, featured)
+        figures += [("errors.png", "RMS error of each controller with every estimator, and "
+                                   f"{label}'s error over time."),
+                    ("estimates.png", f"{label}: each estimator's velocity against the true "
+                                      "one, and the errors of its velocity and acceleration, "
+                                      f"in {window[0]:g}-{window[1]:g} s"
+                                      + (" (around a velocity reversal)."
+                                         if _reverses(reference, window) else "."))]
+    if adapting:
+        from pneumatic_ctrl.studies.plots import plot_adaptation
+        truths = {e.signal: (float(e.truth(plant, base)), e.doc)
+                  for name in controllers for e in get_controller(name).estimates}
+        plot_adaptation(adapting, truths, out / "adaptation.png", estimators)
+        figures.append(("adaptation.png", "Each adapting controller's estimates over the run "
+                                          "with each estimator that completed it, against "
+                                          "the plant's values (dashed), with the mismatch."))
     wall = time.perf_counter() - start
     write_text_atomic(out / "report.md", _report(
         rows, verdicts, settings, figures, wall, bench is None, window, reference_text,
         base, reference))
     return {"rows": rows, "columns": STUDY_COLUMNS + extra, "verdicts": verdicts,
-            "wall_s": wall, "reference": reference}
+            "wall_s": wall, "reference": reference, "figures": [f for f, _ in figures]}
 
 
 def study_reference(bench, settings: StudySettings = STUDY_DEFAULTS) -> tuple:
@@ -628,12 +652,7 @@ def _report(rows, verdicts, settings, figures, wall, paper, window, reference_te
         why = _why_lines(fl, verdicts["fl-df"])
         if why:
             lines += [""] + why
-    for fig, caption in zip(figures, (
-            "RMS error of each controller with every estimator, and FL-DF's error over time.",
-            "FL-DF: each estimator's velocity against the true one, and the errors of its "
-            f"velocity and acceleration, in {window[0]:g}-{window[1]:g} s"
-            + (" (around a velocity reversal)." if _reverses(reference, window)
-               else "."))):
+    for fig, caption in figures:
         lines += ["", f"![{caption}]({fig})", "", caption]
     return "\n".join(lines) + "\n"
 

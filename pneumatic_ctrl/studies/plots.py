@@ -191,11 +191,11 @@ def _estimator_colors(names):
     return {name: palette[i % len(palette)] for i, name in enumerate(names)}
 
 
-def plot_estimator_errors(rows, runs, path, first_period):
-    """The estimator study's errors: RMS of each controller x estimator, FL-DF's error in time.
+def plot_estimator_errors(rows, runs, path, first_period, controller="fl-df"):
+    """The estimator study's errors: RMS of each controller x estimator, one's error in time.
 
     ``rows`` are :func:`~pneumatic_ctrl.studies.estimator_study.study_estimators`'s, ``runs``
-    maps each estimator to FL-DF's run with it (None if it failed).
+    maps each estimator to ``controller``'s run with it (None if it failed).
     """
     from pneumatic_ctrl.control.estimators import get_estimator
     controllers = list(dict.fromkeys(r["controller"] for r in rows))
@@ -229,14 +229,16 @@ def plot_estimator_errors(rows, runs, path, first_period):
                      label=f"{get_estimator(est).label} ({run.rms_error_mm():.2f} mm)")
     ax2.axvline(first_period, color="k", lw=0.5, ls=":")
     ax2.set_xlabel("t [s]")
-    ax2.set_ylabel("FL-DF error y - yd [mm]")
+    ax2.set_ylabel(f"{get_controller(controller).label} error y - yd [mm]")
     ax2.set_ylim(-25, 25)
     _legend_outside(ax2)
     _save(fig, path)
 
 
-def plot_estimates(runs, path, window):
-    """FL-DF's estimated velocity against the true one, and each estimate's error, in ``window``.
+def plot_estimates(runs, path, window, controller="fl-df"):
+    """``controller``'s estimated velocity against the true one, and each estimate's error.
+
+    In ``window`` ``(t0, t1)`` [s]; ``runs`` maps each estimator to the run.
 
     The errors are each run's estimate less its own true value; the velocity
     panel's truth is the ``ideal`` run's (the runs differ little).
@@ -268,10 +270,55 @@ def plot_estimates(runs, path, window):
     ax_ev.set_ylim(-60, 60)
     ax_ea.set_ylim(-8, 8)
     ax_ea.set_xlabel("t [s]")
-    ax_v.set_title("FL-DF: what each estimator gives the law, around a velocity reversal")
+    ax_v.set_title(f"{get_controller(controller).label}: what each estimator gives the law")
     for ax in (ax_v, ax_ev, ax_ea):
         ax.grid(True, alpha=0.3)
         _legend_outside(ax)
+    _save(fig, path)
+
+
+def plot_adaptation(runs, truths, path, estimators=None):
+    """The estimator study's adapting controllers: each declared estimate over the run.
+
+    Parameters
+    ----------
+    runs : dict
+        ``(controller, estimator) -> SimulationResult`` of the runs with the
+        mismatch; each controller's declared estimates
+        (:attr:`~pneumatic_ctrl.control.controllers.spec.ControllerSpec.estimates`)
+        are drawn.
+    truths : dict
+        ``signal -> (the plant's value, what it is)``, drawn dashed.
+    path : path
+        The PNG written.
+    estimators : sequence of str, optional
+        The study's estimators in its order, so that each has the colour of the
+        study's other figures (default those of ``runs``).
+    """
+    from pneumatic_ctrl.control.estimators import get_estimator
+    signals = list(dict.fromkeys(e.signal for name, _ in runs
+                                 for e in get_controller(name).estimates))
+    fig = Figure(figsize=(9, 2.8 * len(signals) + 0.6), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(len(signals), 1, sharex=True))
+    colors = _estimator_colors(list(estimators) if estimators is not None
+                               else list(dict.fromkeys(est for _, est in runs)))
+    units = {sig.name: sig.unit for name, _ in runs
+             for sig in (*get_controller(name).outputs, *get_controller(name).states)}
+    styles = dict(zip(dict.fromkeys(name for name, _ in runs), ("-", "-.", ":", (0, (5, 1)))))
+    for ax, signal in zip(axes, signals):
+        for (name, est), run in runs.items():
+            if signal in run.signals:
+                ax.plot(run.t, run.signals[signal], color=colors[est],
+                        ls=styles.get(name, "-"), lw=0.9,
+                        label=f"{get_controller(name).label} + {get_estimator(est).label}")
+        truth, doc = truths[signal]
+        if np.isfinite(truth):
+            ax.axhline(truth, color="k", ls="--", lw=1.0, label=f"plant: {truth:.4g}")
+        ax.set_ylabel(f"{signal} [{units.get(signal) or '-'}]")
+        ax.set_title(doc, fontsize=9)
+        ax.grid(True, alpha=0.3)
+        _legend_outside(ax)
+    axes[-1].set_xlabel("t [s]")
     _save(fig, path)
 
 

@@ -15,8 +15,8 @@ from typing import Callable
 
 from pneumatic_ctrl.plant.paper import PAPER_DESIGN_SPEC
 
-__all__ = ["Gain", "Estimate", "ControllerSpec", "FLSpec", "spec_field", "check_spec",
-           "moving_mass", "valve_flow_ratio"]
+__all__ = ["Gain", "Estimate", "ControllerSpec", "FLSpec", "spec_field", "spec_provenance",
+           "check_spec", "moving_mass", "valve_flow_ratio"]
 
 
 @dataclass(frozen=True)
@@ -88,6 +88,24 @@ def spec_field(default: float, unit: str, doc: str, provenance: str, rule: str =
     """A design-specification field with its unit, meaning, rule and provenance."""
     return field(default=default, metadata={"unit": unit, "doc": doc, "rule": rule,
                                             "provenance": provenance})
+
+
+def spec_provenance(spec) -> dict:
+    """``{field: provenance}`` of a design specification's values.
+
+    A field at its default has the default's provenance; one whose value differs
+    was given (``--spec``, ``--settling-time`` or a script), and says so with
+    the default it replaced, so that a report never credits the user's value to
+    the default's source.
+    """
+    out = {}
+    for f in dataclasses.fields(spec):
+        value = getattr(spec, f.name)
+        if f.default is dataclasses.MISSING or value == f.default:
+            out[f.name] = f.metadata["provenance"]
+        else:
+            out[f.name] = f"given, in place of the default {f.default!r}"
+    return out
 
 
 _RULES = {
