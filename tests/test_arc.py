@@ -105,6 +105,15 @@ def test_in_the_realistic_loop_it_learns_the_valve_and_tracks(bench, run_once):
         lo, hi = g[f"{name}_min"], g[f"{name}_max"]
         x = run.signals[name]
         assert np.min(x) >= lo - 1e-3 * (hi - lo) and np.max(x) <= hi + 1e-3 * (hi - lo)
+    # the physical estimates within the ranges docs/arc.rst derives from the two boxes
+    spec, M = ARCSpec(), bench.cylinder.M
+    dM, dq = spec.mass_uncertainty, spec.valve_uncertainty
+    assert g["th_M_min"] == pytest.approx((1 - dM) / (1 + dq), rel=1e-15)
+    assert g["th_q_max"] == pytest.approx(1 / (1 - dq), rel=1e-15)
+    M_hat, q_hat = run.signals["M_hat"], run.signals["q_hat"]
+    assert M * (1 - dM) * (1 - dq) / (1 + dq) * (1 - 2e-3) <= np.min(M_hat)
+    assert np.max(M_hat) <= M * (1 + dM) * (1 + dq) / (1 - dq) * (1 + 2e-3)
+    assert (1 - dq) * (1 - 2e-3) <= np.min(q_hat) and np.max(q_hat) <= (1 + dq) * (1 + 2e-3)
     fl_mismatch = _realistic(bench, "fl-df", STUDY_DEFAULTS.mismatch).metrics()["rms_error_mm"]
     assert m["rms_error_mm"] < 0.2 * fl_mismatch
     plain = _realistic(bench, "arc", None).metrics()["rms_error_mm"]
