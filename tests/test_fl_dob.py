@@ -46,6 +46,25 @@ def test_a_continuous_run_is_refused(kwargs):
             simulate(paper_bench(), Scenario("fl-dob", t_final=0.01, **kwargs), engine=engine)
 
 
+def test_a_filter_too_fast_for_the_sample_time_is_warned_of_and_refused_by_the_export(noisy):
+    from pneumatic_ctrl.control.design import MAX_POLE_TS
+    from pneumatic_ctrl.export.controller import export_controller
+    from pneumatic_ctrl.loop.prepared import prepare
+    fast = FLDOBSpec(rate_bandwidth=3e4)
+
+    def warned(spec):
+        loop = prepare(noisy, Scenario("fl-dob", estimator="kalman", sample_time=TS,
+                                       t_final=0.01, spec=spec))
+        return [w for w in loop.warnings if "cannot realise" in w]
+    # the default filter (and the FL poles) are slow enough at 1 ms; 3e4 rad/s is not
+    assert warned(None) == []
+    said = warned(fast)
+    assert len(said) == 1 and "pole at 3e+04 rad/s" in said[0]
+    assert f"|p| TS = 30 > {MAX_POLE_TS}" in said[0]
+    with pytest.raises(ValueError, match="pole at 3e\\+04 rad/s"):
+        export_controller(noisy, "fl-dob", "kalman", TS, spec=fast)
+
+
 def test_a_study_records_the_refusal_as_the_runs_outcome(tmp_path):
     from pneumatic_ctrl.studies.estimator_study import study_estimators, with_settings
     result = study_estimators(tmp_path, settings=with_settings(t_final=0.05),

@@ -9,7 +9,7 @@ INPUTS = 10_000
 def _sampling_rule():
     from pneumatic_ctrl import paper_bench
     from pneumatic_ctrl.control.controllers import get_controller
-    from pneumatic_ctrl.export.controller import MAX_POLE_TS
+    from pneumatic_ctrl.control.design import MAX_POLE_TS
 
     bench = paper_bench()
     ctrl = get_controller("fl-df")

@@ -24,7 +24,8 @@ __all__ = [
     "minimal_realization",
     "LinearModel", "linear_model", "stroke_family",
     "FLGains", "fl_gains", "PVAGains", "pva_gains", "paper_pva_gains", "pva_closed_loop_poles",
-    "pva_sine_error_rms", "scheduled_positions", "gain_warnings",
+    "pva_sine_error_rms", "scheduled_positions", "gain_warnings", "sampling_warning",
+    "MAX_POLE_TS",
     "LyapunovBound", "lyapunov_bound", "ControllerDesign", "controller_designs",
     "Design", "design",
 ]
@@ -460,6 +461,35 @@ def gain_warnings(ctrl, bench: Bench, spec, gains, gain_set: str = "rule",
         out.extend(w for w in _design_warnings(ctrl.label, gain_set, {}, poles, filtered, at)
                    if w not in out)
     return tuple(out)
+
+
+#: The largest ``|p| TS`` a sampled realisation of a design is accepted for: 0.5 rad, a
+#: pole sampled about 12 times per period (assumed: the usual rule asks 10 to 30; at pi the
+#: samples no longer tell the pole's oscillation apart).
+MAX_POLE_TS = 0.5
+
+
+def sampling_warning(ctrl, bench: Bench, spec, gains, ts: float) -> str:
+    """Why a controller sampled every ``ts`` [s] cannot realise its design, or ``""``.
+
+    The design's fastest linear pole ``|p|`` against :data:`MAX_POLE_TS`: the
+    export refuses such a design, a sampled simulation warns of it (its
+    controller states, integrated between samples, may still run away).
+    """
+    if ctrl.linear_poles is None:
+        return ""
+    spec = ctrl.spec_type() if spec is None else spec
+    try:
+        fastest = float(np.max(np.abs(ctrl.linear_poles(bench, spec, gains))))
+    except ValueError:
+        return ""
+    if fastest * ts <= MAX_POLE_TS:
+        return ""
+    return (f"sample_time = {ts!r}: the {ctrl.label} design places a pole at "
+            f"{fastest:.4g} rad/s, which a controller sampled every {ts:g} s cannot realise "
+            f"(|p| TS = {fastest * ts:.3g} > {MAX_POLE_TS}); sample at "
+            f"{MAX_POLE_TS / fastest:.3g} s or faster, or design slower poles "
+            "(--settling-time, or the --spec field that places that pole)")
 
 
 def _pole_pairs(p):

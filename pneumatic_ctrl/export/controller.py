@@ -142,6 +142,7 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
     from pneumatic_ctrl.control.sampled_controller import controller_sample, controller_start
     from pneumatic_ctrl.loop.prepared import sample_steps, sampled_setup
     from pneumatic_ctrl.export.resolve import resolve
+    from pneumatic_ctrl.control.design import sampling_warning
 
     ctrl = get_controller(controller)
     est = check_estimator(estimator)
@@ -169,7 +170,9 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
                           stacklevel=2)
     gains_given = gains is not None
     gains = ctrl.check_gains(gains) if gains_given else ctrl.design_gains(bench, spec, gain_set)
-    _check_sampling_of_poles(ctrl, bench, spec, gains, sample_time)
+    too_fast = sampling_warning(ctrl, bench, spec, gains, sample_time)
+    if too_fast:
+        raise ValueError(too_fast)
     # the estimator's design and the states at rest as a sampled simulation sets them up
     try:
         setup = sampled_setup(scenario, bench, op, op, dt, ns, ns, bench.sensors)
@@ -228,26 +231,6 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
     return ControllerExport(name, controller, estimator, files,
                             tuple(baked.constants()) + tuple(extra), float(sample_time), ns,
                             design, prec.name)
-
-
-#: The largest ``|p| TS`` a sampled realisation of a design is accepted for: 0.5 rad, a
-#: pole sampled about 12 times per period (assumed: the usual rule asks 10 to 30; at pi the
-#: samples no longer tell the pole's oscillation apart).
-MAX_POLE_TS = 0.5
-
-
-def _check_sampling_of_poles(ctrl, bench, spec, gains, ts):
-    """ValueError when the design's fastest pole is too fast for the sample time ``ts`` [s]."""
-    if ctrl.linear_poles is None:
-        return
-    spec = ctrl.spec_type() if spec is None else spec
-    fastest = float(np.max(np.abs(ctrl.linear_poles(bench, spec, gains))))
-    if fastest * ts > MAX_POLE_TS:
-        raise ValueError(f"sample_time = {ts!r}: the {ctrl.label} design places a pole at "
-                         f"{fastest:.4g} rad/s, which a controller sampled every {ts:g} s "
-                         f"cannot realise (|p| TS = {fastest * ts:.3g} > {MAX_POLE_TS}); "
-                         f"sample at {MAX_POLE_TS / fastest:.3g} s or faster, or design "
-                         "slower poles (--settling-time)")
 
 
 def _design_note(ctrl, spec, gain_set) -> str:

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pneumatic_ctrl.control.controllers import get_controller
-from pneumatic_ctrl.control.design import gain_warnings
+from pneumatic_ctrl.control.design import gain_warnings, sampling_warning
 from pneumatic_ctrl.control.estimators import MAX_STATES, get_estimator
 from pneumatic_ctrl.loop.references import TABLE, MoveReference, SampledReference, SCurveReference
 from pneumatic_ctrl.loop.scenario import Scenario
@@ -433,6 +433,10 @@ def prepare(bench, scenario: Scenario, controller_bench=None, *, engine: str = "
     gains = controller_gains(model, scenario) if gains is None else spec.check_gains(gains)
     # negative gains or an unstable linear loop, as ``design`` warns of them: the run is made
     found.extend(gain_warnings(spec, model, scenario.spec, gains, scenario.gain_set))
+    if scenario.sampled:
+        too_fast = sampling_warning(spec, model, scenario.spec, gains, scenario.sample_time)
+        if too_fast:
+            found.append(too_fast)
     ns = sample_steps(scenario.sample_time, dt) if scenario.sampled else None
     start = bench_at_start(bench, scenario.load)
     y0 = start.cylinder.L / 2 if scenario.y0 is None else float(scenario.y0)
