@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import math
 
 import pytest
 
@@ -159,3 +160,27 @@ def test_the_library_refuses_a_reference_off_the_stroke_before_any_run(tmp_path)
         study_estimators(tmp_path / "s", bench=_bench_300mm(),
                          settings=with_settings(reference=paper_sine(0.3), t_final=1.0))
     assert not (tmp_path / "s").exists()
+
+
+def test_the_verdict_names_the_best_after_the_window_where_it_differs():
+    from pneumatic_ctrl.studies.estimator_study import _verdict
+    nan = math.nan
+
+    def row(est, whole, after):
+        return dict(estimator=est, rms_error_mm=whole, rms_after_mm=after,
+                    no_mismatch_rms_error_mm=nan)
+    # the whole run's RMS ranks differences first (a smaller start), the window levant
+    v = _verdict([row("differences", 13.29, 2.11), row("levant", 13.37, 0.83),
+                  row("ideal", 0.5, 0.1)])
+    assert (v["best"], v["best_rms_mm"]) == ("differences", 13.29)
+    assert (v["best_after"], v["best_after_rms_mm"]) == ("levant", 0.83)
+    assert _verdict([row("levant", nan, nan)]) == {"best": None}
+
+
+def test_a_study_whose_runs_were_all_refused_says_so(tmp_path):
+    from pneumatic_ctrl.studies.estimator_study import study_estimators, with_settings
+    study_estimators(tmp_path, settings=with_settings(t_final=0.3), controllers=["fl-dob"],
+                     estimators=["levant"])
+    report = (tmp_path / "report.md").read_text()
+    assert "- FL-DOB: no run could be made (below)." in report
+    assert "no realistic estimator completed" not in report

@@ -425,6 +425,12 @@ def _verdict(rows) -> dict:
         return {"best": None}
     best = min(realistic, key=lambda r: r["rms_error_mm"])
     out = {"best": best["estimator"], "best_rms_mm": best["rms_error_mm"]}
+    # the whole run's RMS weighs the start's transient; after the window it may rank otherwise
+    after = [r for r in realistic if math.isfinite(r["rms_after_mm"])]
+    if after:
+        best_after = min(after, key=lambda r: r["rms_after_mm"])
+        out["best_after"] = best_after["estimator"]
+        out["best_after_rms_mm"] = best_after["rms_after_mm"]
     for ref in ("differences", "ideal"):
         if ref in by and math.isfinite(by[ref]["rms_error_mm"]):
             out[f"over_{ref}"] = best["rms_error_mm"] / by[ref]["rms_error_mm"]
@@ -613,7 +619,11 @@ def _report(rows, verdicts, settings, figures, wall, paper, window, reference_te
     for name, v in verdicts.items():
         label = get_controller(name).label
         if v.get("best") is None:
-            lines.append(f"- {label}: no realistic estimator completed the run.")
+            mine = [r for r in rows if r["controller"] == name
+                    and r["estimator"] not in _IDEALISED]
+            refused = mine and all(r["outcome"].startswith("not run") for r in mine)
+            lines.append(f"- {label}: " + ("no run could be made (below)." if refused else
+                                           "no realistic estimator completed the run."))
             continue
         text = (f"- {label}: `{v['best']}` with {v['best_rms_mm']:.3f} mm")
         if v["best"] == "differences":
@@ -622,6 +632,9 @@ def _report(rows, verdicts, settings, figures, wall, paper, window, reference_te
             text += f", {v['over_differences']:.2f}x `differences`"
         if "over_ideal" in v:
             text += f", {v['over_ideal']:.2f}x `ideal`"
+        if v.get("best_after") not in (None, v["best"]):
+            text += (f"; after the window the metrics start from, `{v['best_after']}` "
+                     f"with {v['best_after_rms_mm']:.3f} mm")
         if "best_no_mismatch" in v:
             text += (f"; without the mismatch `{v['best_no_mismatch']}` with "
                      f"{v['best_no_mismatch_rms_mm']:.3f} mm")
