@@ -159,3 +159,15 @@ def test_with_the_model_wrong_it_tracks_better_than_fl_df_with_the_same_estimato
         window = run.t >= np.pi
         rms[name] = float(np.sqrt(np.mean((run.signals["y"] - run.signals["yd"])[window] ** 2)))
     assert rms["fl-dob"] < 0.85 * rms["fl-df"], rms
+
+
+def test_the_docs_export_command_runs_as_written(tmp_path):
+    from pathlib import Path
+    from pneumatic_ctrl.cli import main
+    page = (Path(__file__).resolve().parent.parent / "docs" / "fl_dob.rst").read_text()
+    block = page.split(".. code-block:: sh", 1)[1].split("\n\n", 2)[1]
+    argv = block.replace("\\\n", " ").split()
+    assert argv[:3] == ["pneumatic-ctrl", "export", "controller"]
+    argv[argv.index("--out") + 1] = str(tmp_path / "c")
+    assert main(argv[1:]) == 0
+    assert (tmp_path / "c" / "fl_dob_kalman.c").exists()
