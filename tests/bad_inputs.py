@@ -360,6 +360,7 @@ PYTHON_CASES = [
     ("mismatch of an unknown field", _mismatch("weight=+0.2"), ValueError, "mismatch field 'weight': not a numeric field of this bench; use mass, friction, valve or a field name"),
     ("mismatch that makes a field negative", _mismatch("mass=-1.5"), ValueError, "mismatch item 'mass=-1.5': the field would not stay positive"),
     ("mismatch of a field the valve law lacks", _mismatch("C=x2"), ValueError, "mismatch field 'C': not a numeric field of this bench"),
+    ("mismatch of one name twice", _mismatch("mass=+0.2,mass=+0.3"), ValueError, "mismatch item 'mass=+0.3': mass is changed twice; give one change per name"),
 ]
 
 #: (what is wrong, argv after "pneumatic-ctrl", expected exit status, fragment of stderr)
@@ -402,10 +403,10 @@ CLI_CASES = [
     ("initial position outside the stroke", ["simulate", "--controller", "pva", "--y0", "1.5"], 2, "--y0 1.5: must lie inside the stroke (0, 1) m"),
     ("plot of unknown type", ["simulate", "--controller", "pva", "--plot", "run.jpg"], 2, "--plot 'run.jpg': must end in .png or .pdf or .svg"),
     ("output into a folder that cannot be written", ["simulate", "--controller", "pva", "--out", "/proc/x.csv"], 2, "--out '/proc/x.csv': cannot write in '/proc'"),
-    ("overshoot given in per cent", ["design", "--overshoot", "2"], 2, "FLSpec.overshoot = 2.0: must lie in (0, 1) (a fraction: 0.02 for 2 %)"),
+    ("overshoot given in per cent", ["design", "--overshoot", "2"], 2, "Spec.overshoot = 2.0: must lie in (0, 1) (a fraction: 0.02 for 2 %)"),
     ("run too long to record", ["simulate", "--controller", "pva", "--t-final", "1e6"], 2, "GiB, above the 2 GiB a run may take: record every"),
     ("reference file with ';' between columns", ["simulate", "--controller", "pva", "--reference", SEMICOLON_CSV], 2, "rows of two comma-separated numbers t [s], y [m]; the first data line is '0;0.5'"),
-    ("overshoot of zero", ["design", "--spec", "overshoot=0"], 2, "FLSpec.overshoot = 0.0: must lie in (0, 1)"),
+    ("overshoot of zero", ["design", "--spec", "overshoot=0"], 2, "Spec.overshoot = 0.0: must lie in (0, 1)"),
     ("linearization outside the stroke", ["design", "--at", "1.5"], 2, "--at 1.5: the position must lie inside the stroke (0, 1) m"),
     ("missing load file", ["simulate", "--controller", "fl-df", "--load", "no-such-load.csv"], 2, "--load no-such-load.csv: no such file or unreadable"),
     ("load file with ';' between columns", ["simulate", "--controller", "fl-df", "--load", SEMICOLON_CSV], 2, "--load " + SEMICOLON_CSV + ": expected a header line, then rows of two comma-separated numbers t [s], F [N]"),
@@ -415,6 +416,7 @@ CLI_CASES = [
     ("scheduled gains for an FL controller", ["simulate", "--controller", "fl-df", "--pva-gains", "scheduled"], 2, "--pva-gains scheduled: only for --controller pva, not 'fl-df'"),
     ("SMC design field for PVA", ["simulate", "--controller", "pva", "--spec", "mass_uncertainty=0.2"], 2, "design field mass_uncertainty: pva has no such field"),
     ("unknown design field", ["design", "--spec", "foo=1"], 2, "design field foo: no controller has such a field"),
+    ("a design field given twice", ["simulate", "--controller", "arc", "--spec", "adaptation_time=1", "--spec", "adaptation_time=5"], 2, "--spec 'adaptation_time=5': adaptation_time is given twice (first 1.0); give each field once"),
     ("sample time not a multiple of dt", ["simulate", "--controller", "fl-df", "--sample-time", "1.5e-4", "--t-final", "0.01"], 2, "--sample-time 0.00015: must be a multiple of dt = 0.0001 s (nearest: 0.0001 or 0.0002 s)"),
     ("negative sample time", ["simulate", "--controller", "fl-df", "--sample-time", "-1"], 2, "--sample-time -1.0: must be positive and finite [s]"),
     ("delay longer than a sample", ["simulate", "--controller", "fl-df", "--sample-time", "1e-3", "--delay", "2e-3"], 2, "--delay 0.002: must not exceed one sample"),

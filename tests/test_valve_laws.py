@@ -321,16 +321,17 @@ def _round_trip(case):
 def test_inversion_round_trip(case):
     """u, sat = invert_valve(uh); unless saturated, u_hat(valve_flows(u)) == uh.
 
-    Measured (this seed, 10^4 uniform uh per case): worst relative error 6.0e-16 (2.7 eps)
-    for the laws without dead zone and leakage, 3.4e-14 with them (4.4e-13 with another
-    seed), so the 1e-9 asked for holds with a wide margin; asserted below 2e-13, and below
-    1e-15 without dead zone and leakage. The relative error is
+    Measured (this seed, 10^4 uniform uh per case, on two machines of the same kind, with
+    the same packages; their round-off differs in the last bits): worst relative error 6.0e-16 to
+    6.4e-16 (2.7 to 2.9 eps) for the laws without dead zone and leakage, 3.4e-14 to 1.0e-13
+    with them (4.4e-13 with another seed), so the 1e-9 asked for holds with a wide margin;
+    asserted below 2e-13, and below 1e-15 without dead zone and leakage. The relative error is
     not the right measure there: u = u_dead + s (u_max - u_dead) is stored to an ulp of
     the voltage, and with leakage u^ crosses zero inside the range (uh = uh_0 + s G), so
     the error of u^ is absolute, about one voltage ulp times the flow gain. In units of
     eps u_max G, with G = (uh(u_max) - uh(-u_max)) / (2 (u_max - u_dead)) the mean gain,
-    the worst over all cases, tiny targets included, is 3.1 (3.2 with another seed);
-    asserted below 4. For tiny targets (uh - uh_0 down to 1e-12 of full scale) with a
+    the worst over all cases, tiny targets included, is 3.1 to 3.4 (3.2 with another
+    seed); asserted below 4. For tiny targets (uh - uh_0 down to 1e-12 of full scale) with a
     dead zone the relative error reaches 6e-6: the inverse cannot be finer than the
     voltage's resolution at u_dead, so only the absolute bound is asserted for them.
     """
@@ -340,16 +341,18 @@ def test_inversion_round_trip(case):
     assert worst_res > 0.5                         # the measure is not vacuous
 
 
-def test_inversion_round_trip_figures_pinned_to_this_code():
-    """The worst cases test_inversion_round_trip's docstring quotes, to their digits
-    (pinned to this code and its seed): 6.0e-16 (2.7 eps) without dead zone and leakage,
-    3.4e-14 with them, and 3.1 eps u_max G over all cases."""
+def test_inversion_round_trip_figures_are_those_quoted():
+    """The worst cases test_inversion_round_trip's docstring quotes, within the spread
+    measured on two machines (their round-off differs in the last bits, so the digits are
+    not pinned): 2.7 to 2.9 eps without dead zone and leakage, 3.4e-14 to
+    1.0e-13 with them, 3.1 to 3.4 eps u_max G over all cases."""
     worst = {case: _round_trip(case) for case in ROUND_TRIP_CASES}
     clean = max(rel for rel, _, c in worst.values() if c)
     other = max(rel for rel, _, c in worst.values() if not c)
-    assert (f"{clean:.1e}", round(clean / EPS, 1)) == ("6.0e-16", 2.7)
-    assert f"{other:.1e}" == "3.4e-14"
-    assert round(max(res for _, res, _ in worst.values()), 1) == 3.1
+    res = max(r for _, r, _ in worst.values())
+    assert 2.0 <= clean / EPS <= 3.5
+    assert 2e-14 <= other <= 2e-13
+    assert 2.5 <= res <= 4.0
 
 
 def test_iso_inversion_of_the_closed_valve(bench):

@@ -233,9 +233,13 @@ def spec_values(args) -> dict:
         try:
             if not sep:
                 raise ValueError
-            values[key.strip()] = float(text)
+            value = float(text)
         except ValueError:
             raise UsageError(f"--spec {item!r}: must be FIELD=NUMBER") from None
+        if key.strip() in values:
+            raise UsageError(f"--spec {item!r}: {key.strip()} is given twice (first "
+                             f"{values[key.strip()]!r}); give each field once")
+        values[key.strip()] = value
     for name, _, _ in FL_SPEC_OPTIONS:
         if getattr(args, name) is not None:
             values[name] = getattr(args, name)

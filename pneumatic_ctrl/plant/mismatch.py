@@ -103,7 +103,8 @@ def parse_mismatch(text: str) -> tuple:
     Raises
     ------
     ValueError
-        Naming the item that is not ``NAME=+R``, ``NAME=-R`` or ``NAME=xK``.
+        Naming the item that is not ``NAME=+R``, ``NAME=-R`` or ``NAME=xK``, or
+        a name given twice (the changes would compound).
     """
     if not isinstance(text, str) or not text.strip():
         raise ValueError(f"mismatch = {text!r}: give NAME=+R, NAME=-R or NAME=xK items, "
@@ -129,6 +130,9 @@ def parse_mismatch(text: str) -> tuple:
                                                                      and value <= -1):
             raise ValueError(f"mismatch item {item.strip()!r}: the field would not stay "
                              "positive (a factor must be > 0, a relative change > -1)")
+        if any(name == seen for seen, _, _ in items):
+            raise ValueError(f"mismatch item {item.strip()!r}: {name} is changed twice; give "
+                             "one change per name (two would compound)")
         items.append((name, op, value))
     return tuple(items)
 
