@@ -160,3 +160,26 @@ def test_the_widening_layer_keeps_a_light_plant_that_a_fixed_layer_loses(bench):
     with pytest.raises(SimulationError, match="bristle"):
         run(ARCSpec(layer_rate=1e6))
     assert run(ARCSpec()).metrics()["rms_error_mm"] < 4.0
+
+
+@pytest.mark.slow
+def test_simulate_reports_the_final_estimates(capsys):
+    """``simulate``'s JSON and text carry the declared estimates' last values."""
+    import json
+    from pneumatic_ctrl.cli import main
+    argv = ["simulate", "--controller", "arc", "--sample-time", "1e-3", "--estimator",
+            "levant", "--quantization", "5e-6", "--t-final", "0.5", "--mismatch",
+            "valve=-0.1", "--out"]
+    import tempfile
+    with tempfile.TemporaryDirectory() as folder:
+        assert main([*argv, f"{folder}/run.npz", "--format", "json"]) == 0
+        summary = json.loads(capsys.readouterr().out)
+        run = np.load(f"{folder}/run.npz")
+        assert set(summary["estimates"]) == {"M_hat", "q_hat"}
+        for signal, e in summary["estimates"].items():
+            assert e["final"] == float(run[signal][-1])
+        assert summary["estimates"]["M_hat"]["unit"] == "kg"
+    assert main(argv[:-1]) == 0
+    text = capsys.readouterr().out
+    assert f"estimate q_hat      {summary['estimates']['q_hat']['final']:.4g} at the end" in text
+    assert "estimate M_hat" in text and " kg at the end (the plant's moving mass" in text

@@ -344,6 +344,9 @@ def _print_summary(summary, args):
     elif args.move:
         print("  (no move metrics: the move has zero length or ends after the run)")
     _print_metrics(summary["metrics"])
+    for signal, e in summary.get("estimates", {}).items():
+        unit = "" if e["unit"] == "1" else f" {e['unit']}"
+        print(f"  estimate {signal:10} {e['final']:.4g}{unit} at the end ({e['estimates']})")
     if summary["engine"] == "iosys" and summary["sample_time"] is not None:
         sv = summary["solver"]
         print(f"  {sv['method']} (adaptive, rtol {sv['rtol']:g}) over {sv['intervals']} "

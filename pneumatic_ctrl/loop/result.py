@@ -321,8 +321,20 @@ class SimulationResult:
             **({"move": move} if move is not None else {}),
             "metrics": metrics,
             "gains": dict(zip(get_controller(s.controller).gain_names, self.gains)),
+            **({"estimates": self.final_estimates()} if get_controller(s.controller).estimates
+               else {}),
             **({"solver": self.solver} if self.solver else {}),
         }
+
+    def final_estimates(self) -> dict:
+        """``{signal: {"final", "unit", "estimates"}}``: each estimate the controller declares
+        (:attr:`~pneumatic_ctrl.control.controllers.spec.ControllerSpec.estimates`), its last
+        recorded value, its unit and what it estimates. Empty for a controller that
+        declares none."""
+        units = {sig.name: sig.unit for sig in recorded_signal_specs(self.scenario.controller)}
+        return {e.signal: {"final": float(self.signals[e.signal][-1]), "unit": units[e.signal],
+                           "estimates": e.doc}
+                for e in get_controller(self.scenario.controller).estimates}
 
     def save(self, path) -> None:
         """Write ``t`` and the signals to ``.csv`` or ``.npz`` (atomically).
