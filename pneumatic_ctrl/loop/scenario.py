@@ -179,13 +179,14 @@ class Scenario:
         having = ", ".join(e.name for e in ESTIMATORS.values() if e.force is not None)
         if self.sample_time is None:
             why = "a continuous run has no estimator"
+            fix = "run it sampled (sample_time, --sample-time) with an estimator that has one"
         elif get_estimator(self.estimator_name).force is None:
             why = f"estimator {self.estimator_name!r} estimates no force"
+            fix = "give an estimator that has one (estimator, --estimator)"
         else:
             return
         raise ValueError(f"controller = {ctrl.name!r}: its law is fed the estimator's estimate "
-                         f"of the unknown force, and {why}: run it sampled (sample_time, "
-                         f"--sample-time) with an estimator that has one: {having}")
+                         f"of the unknown force, and {why}: {fix}: {having}")
 
     @property
     def estimator_name(self) -> str:
