@@ -75,9 +75,9 @@ def test_the_same_seed_gives_the_same_runs_and_a_run_its_own_values(spec_file, t
 
 
 def test_a_numerical_failure_is_an_outcome_not_a_crash(tmp_path):
-    """Half the friction the FL-DF believes, a heavier piston: the bristles run away."""
+    """A tenth of the friction the FL-DF believes, a 1 kg piston: the loop runs away."""
     spec = _spec()
-    summary = run_sweep(spec, "friction_scale=0.5:0.5:1,M=4.75:4.75:1", tmp_path)
+    summary = run_sweep(spec, "friction_scale=0.1:0.1:1,M=1:1:1", tmp_path)
     runs = read_runs(tmp_path / "runs.csv")
     assert runs["outcome"][0].startswith("failed at t = ")
     assert np.isnan(runs["rms_error_mm"][0])
@@ -93,18 +93,70 @@ def test_a_sweep_covers_its_grid_in_order(tmp_path):
     assert summary["runs"] == 6 and (tmp_path / "heatmap.png").exists()
 
 
-def test_the_controller_keeps_the_nominal_bench_unless_drawn(tmp_path):
-    """A drawn controller model changes the runs; the plant's draws stay the same."""
+def _row_against_simulate(spec, plant_values, rms):
+    """The RMS of ``simulate`` with the controller on the nominal bench and on the plant."""
+    from pneumatic_ctrl.engines.simulate import simulate
+    from pneumatic_ctrl.plant.mismatch import with_fields
+    from pneumatic_ctrl.studies.montecarlo.spec import build_scenario
+    scenario = build_scenario(spec.scenario)
+    plant = with_fields(spec.bench, plant_values)
+    nominal = simulate(plant, scenario, spec.bench, dt=spec.dt,
+                       decimate=spec.decimate).rms_error_mm()
+    knowing = simulate(plant, scenario, plant, dt=spec.dt,
+                       decimate=spec.decimate).rms_error_mm()
+    return nominal, knowing
+
+
+def test_a_run_is_the_drawn_plant_under_the_nominal_controller(tmp_path):
+    """Row 0 is ``simulate(drawn plant, scenario, nominal bench)``, not the plant known exactly.
+
+    The two differ by 0.5 % on this run (measured: 13.8686 against 13.9349 mm on the
+    docs' 2 s example); before the fix the row was the second.
+    """
+    spec = _spec(plant={"M": {"distribution": "normal", "mean": 3.66, "std": 0.3},
+                        "F_C": {"distribution": "uniform", "low": 20.0, "high": 40.0}})
+    run_montecarlo(spec, 1, tmp_path, seed=0)
+    row = read_runs(tmp_path / "runs.csv")
+    from pneumatic_ctrl.studies.montecarlo.runs import draw_values
+    (m, f_c), _ = draw_values(spec, 0, 0)
+    nominal, knowing = _row_against_simulate(
+        spec, {"cylinder.M": m, "friction.F_C": f_c}, row["rms_error_mm"][0])
+    assert row["rms_error_mm"][0] == pytest.approx(nominal, **CSV)
+    # the test can tell the two apart: they differ by far more than runs.csv's 10 digits
+    assert abs(knowing - nominal) > 1e-4 * nominal
+
+
+def test_a_sweep_point_is_the_plant_under_the_nominal_controller(tmp_path):
+    """A sweep of the plant's mass: each point's controller is designed on the nominal bench."""
+    spec = _spec()
+    run_sweep(spec, "M=5:5:1", tmp_path)
+    row = read_runs(tmp_path / "runs.csv")
+    nominal, knowing = _row_against_simulate(spec, {"cylinder.M": 5.0},
+                                             row["rms_error_mm"][0])
+    assert row["rms_error_mm"][0] == pytest.approx(nominal, **CSV)
+    assert abs(knowing - nominal) > 1e-4 * nominal
+
+
+def test_a_drawn_controller_model_is_the_one_the_controller_gets(tmp_path):
+    """With [controller.M], the run's controller is designed on the nominal bench with that mass."""
     plant = {"M": {"distribution": "normal", "mean": 3.66, "std": 0.3}}
-    a = run_montecarlo(_spec(plant=plant), 3, tmp_path / "a", seed=1)
-    b = run_montecarlo(_spec(plant=plant, controller={"M": {
-        "distribution": "uniform", "low": 3.0, "high": 3.1}}), 3, tmp_path / "b", seed=1)
-    ra, rb = read_runs(tmp_path / "a" / "runs.csv"), read_runs(tmp_path / "b" / "runs.csv")
+    spec = _spec(plant=plant, controller={"M": {"distribution": "uniform", "low": 3.0,
+                                                "high": 3.1}})
+    run_montecarlo(spec, 2, tmp_path, seed=1)
+    runs = read_runs(tmp_path / "runs.csv")
     # the controller's values come from the same stream, after the plant's
-    draws = [(rng.normal(3.66, 0.3), rng.uniform(3.0, 3.1)) for rng in _streams(1, 3)]
-    assert rb["controller.M"].tolist() == pytest.approx([c for _, c in draws], **CSV)
-    assert a["rms_error_mm"]["mean"] != b["rms_error_mm"]["mean"]
-    assert ra["M"].tolist() == rb["M"].tolist() == pytest.approx([m for m, _ in draws], **CSV)
+    draws = [(rng.normal(3.66, 0.3), rng.uniform(3.0, 3.1)) for rng in _streams(1, 2)]
+    assert runs["controller.M"].tolist() == pytest.approx([c for _, c in draws], **CSV)
+    assert runs["M"].tolist() == pytest.approx([m for m, _ in draws], **CSV)
+    from pneumatic_ctrl.engines.simulate import simulate
+    from pneumatic_ctrl.plant.mismatch import with_fields
+    from pneumatic_ctrl.studies.montecarlo.spec import build_scenario
+    (m,), (m_model,) = draws[0][:1], draws[0][1:]
+    plant_bench = with_fields(spec.bench, {"cylinder.M": m})
+    model = with_fields(spec.bench, {"cylinder.M": m_model})
+    expected = simulate(plant_bench, build_scenario(spec.scenario), model, dt=spec.dt,
+                        decimate=spec.decimate).rms_error_mm()
+    assert runs["rms_error_mm"][0] == pytest.approx(expected, **CSV)
 
 
 @pytest.mark.parametrize("tables, message", [

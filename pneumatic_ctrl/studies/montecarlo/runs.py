@@ -49,11 +49,17 @@ def _updates(bench, items) -> dict:
 
 
 def benches_for(bench, plant_items, controller_items) -> tuple:
-    """``(plant, controller model or None)``: ``bench`` with each drawn value set."""
+    """``(plant, controller model)``: ``bench`` with each run's drawn values set.
+
+    The plant gets the plant's values, the controller's model the controller's;
+    a model with no values drawn is the nominal ``bench`` itself, never the
+    drawn plant: a study measures a controller designed once, on the bench it
+    was told, against plants it does not know.
+    """
     from pneumatic_ctrl.plant.mismatch import with_fields
     plant = with_fields(bench, _updates(bench, plant_items)) if plant_items else bench
     model = (with_fields(bench, _updates(bench, controller_items)) if controller_items
-             else None)
+             else bench)
     return plant, model
 
 
