@@ -3,6 +3,11 @@
 Run from a checkout (the project installed, e.g. ``pip install -e .``)::
 
     python benchmarks/paper_cases.py --baseline c260784 --rounds 7
+    python benchmarks/paper_cases.py --baseline c260784 --sampled   # the sampled engine
+
+``--sampled`` times the sampled engine instead: the paper's sine on the paper's bench
+with the controller sampled every 1 ms, a 5 um encoder and 1 kPa of pressure noise, for
+:data:`SAMPLED_CASES` (controller and estimator).
 
 The baseline is checked out into a temporary git worktree. Each round runs, in fresh
 processes and alternately (baseline, current, baseline, ...), every case once after a
@@ -23,6 +28,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 CASES = [(c, f) for c in ("pva", "fl-pd", "fl-df") for f in (True, False)]
+#: The sampled engine's cases: (controller, estimator), sampled at 1 ms, without filters.
+SAMPLED_CASES = [("fl-df", "differences"), ("fl-df", "kalman"), ("arc", "levant"),
+                 ("fl-dob", "kalman")]
 
 _RUN = """
 import json, sys
@@ -44,12 +52,23 @@ Scenario = _first(["pneumatic_ctrl.loop.scenario", "pneumatic_ctrl.loop.closed_l
                    "pneumatic_ctrl.closed_loop"], "Scenario")
 simulate = _first(["pneumatic_ctrl.engines.simulate", "pneumatic_ctrl.simulate"], "simulate")
 bench = paper_bench()
+import dataclasses
+# the sampled cases read a 5 um encoder and pressures with 1 kPa of noise (the Kalman
+# filter needs a noisy position to be designed)
+sensed = bench.replace(sensors=dataclasses.replace(bench.sensors, quantization=5e-6,
+                                                   noise_p1=1e3, noise_p2=1e3))
 out = {}
 for c, f in %r:
-    sc = Scenario(controller=c, filters=f, t_final=10.0)
-    simulate(bench, Scenario(controller=c, filters=f, t_final=0.01))   # compile or load
-    run = simulate(bench, sc)
-    out[f"{c},{'on' if f else 'off'}"] = [run.sim_wall_s, run.rms_error_mm()]
+    if isinstance(f, bool):
+        label, kw = f"{c},{'on' if f else 'off'}", dict(controller=c, filters=f)
+    else:                        # a sampled case: f is the estimator
+        label, kw = f"{c}/{f}", dict(controller=c, filters=False, estimator=f,
+                                     sample_time=1e-3)
+    b = bench if isinstance(f, bool) else sensed
+    sc = Scenario(t_final=10.0, **kw)
+    simulate(b, Scenario(t_final=0.01, **kw))   # compile or load
+    run = simulate(b, sc)
+    out[label] = [run.sim_wall_s, run.rms_error_mm()]
 print(json.dumps({"package": pneumatic_ctrl.__file__, "cases": out}))
 """
 
@@ -71,11 +90,15 @@ def main(argv=None) -> int:
     parser.add_argument("--baseline", required=True, help="git revision to compare with")
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--cases", nargs="+", metavar="CONTROLLER,on|off",
-                        help="only these cases (e.g. fl-df,on pva,off); default all six")
+                        help="only these cases (e.g. fl-df,on pva,off, or with --sampled "
+                             "fl-df/kalman); default all")
+    parser.add_argument("--sampled", action="store_true",
+                        help="time the sampled engine's cases (SAMPLED_CASES) instead")
     args = parser.parse_args(argv)
-    cases = CASES
+    cases = SAMPLED_CASES if args.sampled else CASES
     if args.cases:
-        known = {f"{c},{'on' if f else 'off'}": (c, f) for c, f in CASES}
+        known = ({f"{c}/{e}": (c, e) for c, e in SAMPLED_CASES} if args.sampled else
+                 {f"{c},{'on' if f else 'off'}": (c, f) for c, f in CASES})
         unknown = [c for c in args.cases if c not in known]
         if unknown:
             parser.error(f"unknown cases {unknown}: choose from {sorted(known)}")

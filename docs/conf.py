@@ -16,6 +16,11 @@ import matplotlib
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
+# The pages document, and import, the checkout they are built from: the package the tests
+# of the same checkout ran (``python -m pytest`` imports it from here too), whose compiled
+# engines numba has cached beside its sources, rather than an installed copy that would
+# compile them all again.
+sys.path.insert(0, str(HERE.parent))
 matplotlib.use("Agg")
 
 project = "pneumatic-ctrl"
@@ -51,6 +56,21 @@ myst_heading_anchors = 2
 rst_epilog = "\n.. include:: /generated/substitutions.inc\n"
 
 
+def _laps():
+    """A function that prints, on stderr, the seconds since its previous call and a label.
+
+    Where a build spends its time, for whoever builds it; never in the pages.
+    """
+    import time
+    last = [time.perf_counter()]
+
+    def lap(label):
+        now = time.perf_counter()
+        print(f"docs: {label}: {now - last[0]:.1f} s", file=sys.stderr, flush=True)
+        last[0] = now
+    return lap
+
+
 def _generate(app):
     from _ext import (arc, cylinders, deploy, fl_dob, hardening, identify, own_cylinder,
                       performance, realistic_loop, reference, robustness)
@@ -65,6 +85,7 @@ def _generate(app):
     # outputs: a rebuild starts them from an empty folder
     import shutil
     shutil.rmtree(GENERATED / "identify", ignore_errors=True)
+    lap = _laps()
     write(GENERATED / "cli.rst", reference.cli_reference())
     write(GENERATED / "columns.rst", reference.columns())
     write(GENERATED / "design_numbers.rst", reference.design_numbers())
@@ -73,26 +94,38 @@ def _generate(app):
     hardening.hardening_numbers()
     reference.model_numbers()
     reference.smc_and_design_numbers()
+    lap("reference and hardening")
     write(GENERATED / "arc_numbers.rst", arc.arc_numbers())
+    lap("arc")
     write(GENERATED / "fl_dob_numbers.rst", fl_dob.fl_dob_numbers())
+    lap("fl_dob")
     cylinders.cylinders_numbers()
+    lap("cylinders")
     deploy.deploy_numbers()
+    lap("deploy")
     for name, text in own_cylinder.own_cylinder_numbers().items():
         write(GENERATED / name, text)
+    lap("own_cylinder")
     write(GENERATED / "paper_bench.toml", bench_to_toml(paper_bench()))
     reproduce(GENERATED / "reproduction", progress=None)
+    lap("reproduction")
     write(GENERATED / "study_summary.rst",
           realistic_loop.study_summary(study_estimators(GENERATED / "study", progress=None)))
+    lap("estimator study")
     write(GENERATED / "sampling_numbers.rst", realistic_loop.sampling_numbers())
     realistic_loop.levant_numbers()
+    lap("realistic loop")
     write(GENERATED / "identify_friction.rst", identify.identify_friction())
     write(GENERATED / "identify_valve.rst", identify.identify_valve())
     write(GENERATED / "identify_iso.rst", identify.identify_iso())
     write(GENERATED / "identify_model.rst", identify.identify_dynamic("model"))
     write(GENERATED / "identify_presliding.rst", identify.identify_dynamic("presliding"))
+    lap("identify")
     write(GENERATED / "robustness_numbers.rst", robustness.robustness())
+    lap("robustness")
     write(GENERATED / "performance_numbers.rst", performance.performance())
     write(GENERATED / "sampled_performance.rst", performance.sampled_performance())
+    lap("performance")
     if (HERE / "parameter_table.inc").read_text() != render():
         raise RuntimeError("docs/parameter_table.inc is stale: run python docs/make_parameters.py")
     write_substitutions()

@@ -15,7 +15,9 @@ from pneumatic_ctrl.cli import main
 from pneumatic_ctrl.loop.scenario import Scenario
 from pneumatic_ctrl.control.design import fl_gains, lyapunov_bound
 from pneumatic_ctrl.control.error_bound import check_eq31
-from pneumatic_ctrl.plant.limits import SimulationError, rk4_bristle_dt_limit, valve_speed_limit
+from pneumatic_ctrl.plant.limits import (RUNAWAY_MARGIN, VIOLATIONS, SimulationError,
+                                         failure_reason, rk4_bristle_dt_limit,
+                                         valve_speed_limit)
 from pneumatic_ctrl.loop.references import MoveReference
 from pneumatic_ctrl.engines.simulate import simulate
 
@@ -74,11 +76,45 @@ def test_rk4_bound_warns_and_a_stiff_bristle_run_fails(bench):
     stiff = bench.replace(friction=dataclasses.replace(bench.friction, sigma0=5e7))
     assert rk4_bristle_dt_limit(stiff.friction, 1.35) < 1e-4
     with pytest.warns(RuntimeWarning, match="exceeds the RK4 stability bound"):
-        with pytest.raises(SimulationError, match="bristle deflection"):
+        with pytest.raises(SimulationError, match="bristle deflection") as info:
             simulate(stiff, Scenario(controller="pva", t_final=1.0))
+    # the piston still moved at the reference's pace: the step failed, the loop did not
+    assert "ran away" not in str(info.value)
+    assert abs(info.value.state["v"]) <= RUNAWAY_MARGIN * 0.9
     with warnings.catch_warnings():
         warnings.simplefilter("error")            # the default bench does not warn
         simulate(bench, Scenario(controller="pva", t_final=0.1))
+
+
+@pytest.mark.parametrize("sample_time", [None, 1e-3])
+def test_a_closed_loop_runaway_is_named_for_what_it_is(bench, sample_time):
+    """FL-DF on a plant of a tenth of its friction and 1 kg: the loop runs away at 1.8 m/s.
+
+    The bristle limit is where the state check trips; the reason says the loop ran away,
+    with the speed, the position, and why the bristle followed.
+    """
+    sc = Scenario(controller="fl-df", t_final=0.5, mismatch="friction=x0.1,mass=x0.273",
+                  sample_time=sample_time)
+    with pytest.raises(SimulationError) as info:
+        simulate(bench, sc)
+    err = info.value
+    v, y = err.state["v"], err.state["y"]
+    from pneumatic_ctrl.loop.prepared import prepare
+    peak = prepare(bench, sc).reference.peak_speed(sc.t_final)
+    assert abs(v) > RUNAWAY_MARGIN * peak
+    assert err.reason.startswith(f"the closed loop ran away: the piston reached {abs(v):.3g} "
+                                 f"m/s at y = {1e3 * y:.1f} mm")
+    assert "then a bristle deflection above 10 F_S / sigma0" in err.reason
+    assert "a symptom of the runaway" in err.reason
+    assert f"t = {err.t:.6g} s" in str(err)
+
+
+def test_failure_reason_names_a_runaway_only_beyond_the_margin():
+    assert failure_reason(4, 0.5, 1.0, 1.0) == VIOLATIONS[4]
+    assert failure_reason(4, 0.5, RUNAWAY_MARGIN * 1.0, 1.0) == VIOLATIONS[4]
+    assert failure_reason(4, 0.5, -1.6, 1.0).startswith(
+        "the closed loop ran away: the piston reached 1.6 m/s at y = 500.0 mm")
+    assert failure_reason(6, 0.5, 3.0, 1.0) == VIOLATIONS[6]     # the controller's fault
 
 
 def test_rk4_bound_is_the_edge_of_rk4_stability_for_the_bristle(bench, const):

@@ -193,6 +193,8 @@ def hardening_numbers():
 
     fr = paper_bench().friction
     substitute("max_record", f"{MAX_RECORD_BYTES / 2**30:g} GiB")
+    from pneumatic_ctrl.plant.limits import RUNAWAY_MARGIN
+    substitute("runaway_margin", f"{RUNAWAY_MARGIN:g}")
     substitute("pva_printed_limit_cycle", _pva_printed_text())
     substitute("end_stop_depth", _end_stop_text())
     # the test's input: v = -1e-8 sin t from z(0) = F_S / (2 sigma0), over half a period

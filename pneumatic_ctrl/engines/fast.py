@@ -8,11 +8,14 @@ vector is :func:`~pneumatic_ctrl.loop.signals.loop_layout` with the filters
 and the spool (at rest when they are off): every index below is read from it.
 
 The loop is compiled per controller (its name is a literal argument, see
-:mod:`pneumatic_ctrl.control.controllers.dispatch`), per
-:func:`~pneumatic_ctrl.engines.plant_side.loop_variant` (a run without filters,
-spool, load profile or sampled reference does none of their work) and per
-valve law (:func:`~pneumatic_ctrl.plant.valve.law_specialised`), and cached on
-disk. Within a step the state is a tuple and the four RK4 stages are one loop
+:mod:`pneumatic_ctrl.control.controllers.dispatch`) and per valve law
+(:func:`~pneumatic_ctrl.plant.valve.law_specialised`), and cached on disk. The
+:func:`~pneumatic_ctrl.engines.plant_side.loop_variant` (filters, spool, load
+profile, sampled reference) is read at run time: one compilation serves every
+variant. Both choices were measured side by side on the paper's cases
+(``benchmarks/paper_cases.py``): the law dispatched at run time made the step
+more than half again as slow, the variant read at run time no slower than the
+noise of the measurement. Within a step the state is a tuple and the four RK4 stages are one loop
 over a right-hand side compiled once: no array crosses a call (each crossing
 would cost atomic reference counts), and the step's code stays small enough for
 the instruction cache.
@@ -28,7 +31,7 @@ from pneumatic_ctrl.core.errors import SimulationInterrupted
 from pneumatic_ctrl.core.jit import jit, jit_inline
 from pneumatic_ctrl.loop.result import SimulationResult, failed_state
 from pneumatic_ctrl.loop.signals import recorded_signals
-from pneumatic_ctrl.plant.limits import VIOLATIONS, SimulationError
+from pneumatic_ctrl.plant.limits import SimulationError
 from pneumatic_ctrl.plant.valve import law_specialised
 from pneumatic_ctrl.engines.plant_side import (AF, AIR, N_PLANT_SIDE, P1, P2, V, VF, Y, YF, Z,
                                                loop_variant, plant_mechanics,
@@ -144,8 +147,8 @@ def run_rk4(name, variant, x0, dt, first_step, n_steps, total_steps, decimate, g
 
     ``name`` is the controller's
     :func:`~pneumatic_ctrl.control.controllers.dispatch.engine_key`, ``variant``
-    the loop's :func:`~pneumatic_ctrl.engines.plant_side.loop_variant` (the loop
-    is compiled for each: what the run lacks costs nothing), ``gains`` the
+    the loop's :func:`~pneumatic_ctrl.engines.plant_side.loop_variant` (read at
+    run time: what the run lacks costs a branch), ``gains`` the
     controller's gains tuple; ``c`` and ``cm`` are the packed benches of the
     plant and of the controller's model. ``filt`` holds, for the position,
     velocity and acceleration filters, ``(A00, A01, A10, A11, B0, B1)`` of
@@ -175,7 +178,6 @@ def run_rk4(name, variant, x0, dt, first_step, n_steps, total_steps, decimate, g
         The code of that failure (0 if none).
     """
     numba.literally(name)
-    numba.literally(variant)
     x = plant_side_state(x0) + load_states(x0, _CONTROLLER, name)
     rows = first_row
     saturated_steps = 0
@@ -293,6 +295,7 @@ def run(loop, progress=None) -> SimulationResult:
                                                        contact_steps)) from None
     result = _result(out[:rows], saturated_steps, wall, contact_steps)
     if failed >= 0:
-        raise SimulationError(VIOLATIONS[code], (failed + 1) * dt,
-                              failed_state(x_end, loop.layout), result)
+        state = failed_state(x_end, loop.layout)
+        raise SimulationError(loop.failure_reason(code, state), (failed + 1) * dt, state,
+                              result)
     return result

@@ -8,8 +8,12 @@ arrives (zero-order hold). Between samples the plant side (plant, analogue
 filters, spool) is integrated by RK4 in steps of ``dt`` with that voltage held:
 the same right-hand side as the continuous engine
 (:mod:`~pneumatic_ctrl.engines.plant_side`), on a tuple, for the loop's variant.
-The loop is compiled per controller, variant, valve law and estimator (its code
-a literal: the estimator's step alone is in it).
+The loop is compiled per controller, valve law and estimator (its code a
+literal: the estimator's step alone is in it); the variant is read at run time,
+so that one compilation serves every variant. Measured side by side
+(``benchmarks/paper_cases.py --sampled``), the estimator's code read at run
+time made the Kalman filter's runs more than half again as slow, the variant
+read at run time no slower than the noise of the measurement.
 
 The loop carries, besides the plant side's states, the controller's and the
 estimator's states and a record of what the controller holds between samples
@@ -29,8 +33,8 @@ from pneumatic_ctrl.core.jit import jit, jit_inline
 from pneumatic_ctrl.loop.prepared import HOLD_FIELDS
 from pneumatic_ctrl.loop.result import SimulationResult
 from pneumatic_ctrl.plant.cylinder import PLANT_STATES
-from pneumatic_ctrl.plant.limits import CONTROLLER_FAULT, VIOLATIONS, SimulationError
 from pneumatic_ctrl.plant.valve import law_specialised
+from pneumatic_ctrl.plant.limits import CONTROLLER_FAULT, SimulationError
 from pneumatic_ctrl.control.controllers import get_controller
 from pneumatic_ctrl.control.controllers.dispatch import engine_key, store_states
 from pneumatic_ctrl.engines.fast import load_sample, n_columns, reference_sample, variant_of
@@ -118,7 +122,6 @@ def run_sampled(name, variant, x0, xc0, xe0, hold0, dt, ns, n_delay, first_sampl
         saturated when the voltage at the valve was clipped.
     """
     numba.literally(name)
-    numba.literally(variant)
     filters_on = variant_flags(variant)[0]
     x = plant_side_state(x0)
     xc = xc0.copy()
@@ -299,5 +302,5 @@ def run(loop, progress=None) -> SimulationResult:
     if failed >= 0:
         state = {s.name: float(v) for s, v in zip(PLANT_STATES, x)}
         state.update({s.name: float(v) for s, v in zip(spec.states, xc)})
-        raise SimulationError(VIOLATIONS[code], (failed + 1) * dt, state, res)
+        raise SimulationError(loop.failure_reason(code, state), (failed + 1) * dt, state, res)
     return res

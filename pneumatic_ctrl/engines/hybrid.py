@@ -27,7 +27,7 @@ from pneumatic_ctrl.engines.iosys import check_solver
 from pneumatic_ctrl.loop.prepared import HOLD_FIELDS
 from pneumatic_ctrl.loop.result import SimulationResult
 from pneumatic_ctrl.loop.signals import column_label
-from pneumatic_ctrl.plant.limits import (CONTROLLER_FAULT, VIOLATIONS, SimulationError,
+from pneumatic_ctrl.plant.limits import (CONTROLLER_FAULT, SimulationError,
                                          state_violation)
 from pneumatic_ctrl.plant.sensors import sense
 
@@ -246,7 +246,8 @@ def run_hybrid(loop, method, rtol, atol, max_step, progress=None):
             state = {n: float(x[idx[n]]) for n in idx}
             state.update({s.name: float(v) for s, v in zip(spec.states, xd[ne:])})
             failure = (reached if not ok else t_next,
-                       VIOLATIONS[code] if code else (msg or "the solver failed"), state)
+                       loop.failure_reason(code, state, fixed_step=False) if code
+                       else (msg or "the solver failed"), state)
             break
         if progress is not None and time.perf_counter() - last_report > 0.25:
             last_report = time.perf_counter()

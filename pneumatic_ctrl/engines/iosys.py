@@ -16,7 +16,7 @@ import numpy as np
 from pneumatic_ctrl.loop.closed_loop import interconnect
 from pneumatic_ctrl.loop.result import SimulationResult, failed_state
 from pneumatic_ctrl.loop.signals import column_label, loop_layout, recorded_signals
-from pneumatic_ctrl.plant.limits import VIOLATIONS, SimulationError, state_violation
+from pneumatic_ctrl.plant.limits import SimulationError, state_violation
 
 __all__ = ["run", "check_solver", "SOLVER_METHODS"]
 
@@ -101,10 +101,13 @@ def run(loop, method: str = "LSODA", rtol: float = 1e-7, atol=None, max_step=Non
                                         sim_wall_s=wall, solver=solver)
     if failure or not resp.success:
         if failure:
-            t_fail, x_fail, reason = failure["t"], failure["x"], VIOLATIONS[failure["code"]]
+            t_fail, x_fail = failure["t"], failure["x"]
+            state = failed_state(x_fail, layout, labels)
+            reason = loop.failure_reason(failure["code"], state, fixed_step=False)
         else:
             t_fail = float(resp.time[-1]) if len(resp.time) else 0.0
             x_fail = np.asarray(resp.states)[:, -1] if len(resp.time) else x0
+            state = failed_state(x_fail, layout, labels)
             reason = resp.message or "the solver failed"
-        raise SimulationError(reason, t_fail, failed_state(x_fail, layout, labels), result)
+        raise SimulationError(reason, t_fail, state, result)
     return result

@@ -6,11 +6,15 @@ plant-side states, :func:`~pneumatic_ctrl.loop.signals.plant_side_blocks` with
 the filters and the spool (at rest when they are off), and compute their
 rates here: the indices below are read from the blocks' declarations.
 
-A run pays only for what its scenario has: the continuous loop is specialised
-on a :func:`loop_variant`, a literal naming which of the filters, the spool, a
-load profile and a sampled reference it has (:func:`variant_flags` reads it
-when the loop compiles, so an absent block is no branch, no state to
-integrate and no table to read). Its state is a tuple
+A run's :func:`loop_variant` says which of the filters, the spool, a load
+profile and a sampled reference it has: four booleans, read at run time, so
+that one compiled loop serves every variant (an absent block costs a branch
+per use and the RK4 sums of its states, whose rates are exactly zero: they
+keep their value, bit for bit). A :func:`variant_literal` instead specialises
+the loop on the variant when it compiles (an absent block is then no branch,
+no state to integrate and no table to read); the engines do not use it, since
+the paper's cases measured no gain from it that paid for a compilation per
+variant (``benchmarks/paper_cases.py``). Its state is a tuple
 (:func:`plant_side_derivatives`, :func:`stage_state`, :func:`weighted_sum`,
 :func:`rk4_sum`): an array handed to a function of the step costs an atomic
 reference count each time, a tuple nothing. The array versions
@@ -35,7 +39,7 @@ from pneumatic_ctrl.plant.limits import state_violation
 from pneumatic_ctrl.plant.spool import spool_output, spool_rates
 
 __all__ = ["plant_mechanics", "plant_side_rates", "N_PLANT_SIDE", "rk4_stage", "rk4_update",
-           "step_outcome", "loop_variant", "variant_flags", "unloaded_mechanics",
+           "step_outcome", "loop_variant", "variant_literal", "variant_flags", "unloaded_mechanics",
            "plant_side_derivatives", "stage_state", "weighted_sum", "rk4_sum", "state_finite",
            "plant_side_state", "store_tuple", "store_row"]
 
@@ -57,12 +61,20 @@ if (Y, V, P1, P2, Z, AIR, YF, VF, AF, XS, N_PLANT_SIDE) != (0, 1, 2, 3, 4, 5, 6,
 VARIANT_FLAGS = ("filters", "spool", "load", "table")
 
 
-def loop_variant(filters: bool, spool: bool, load: bool, table: bool) -> EngineKey:
-    """The literal a compiled loop is specialised on: which of the optional pieces it has.
+def loop_variant(filters: bool, spool: bool, load: bool, table: bool) -> tuple:
+    """Which of the optional pieces a loop has: ``(filters, spool, load, table)``, booleans.
 
     ``filters``: the analogue filters in the loop; ``spool``: the bench has a
     spool model; ``load``: a load profile; ``table``: a sampled reference
-    (tabulated). Without one, the loop neither integrates its states nor reads
+    (tabulated). Read at run time by the compiled loops (:func:`variant_flags`).
+    """
+    return (bool(filters), bool(spool), bool(load), bool(table))
+
+
+def variant_literal(filters: bool, spool: bool, load: bool, table: bool) -> EngineKey:
+    """The variant as a literal: a compiled loop given it is specialised on it.
+
+    Without a piece, the loop so compiled neither integrates its states nor reads
     its table.
     """
     present = [name for name, on in zip(VARIANT_FLAGS, (filters, spool, load, table)) if on]
@@ -70,7 +82,15 @@ def loop_variant(filters: bool, spool: bool, load: bool, table: bool) -> EngineK
 
 
 def _variant_names(variant):
-    """The pieces a variant's numba type names (at typing time), or None if it names none."""
+    """The pieces a variant's numba type names (at typing time).
+
+    A literal (:func:`variant_literal`) gives the tuple of its names; a tuple of
+    four booleans (:func:`loop_variant`, known at run time) gives ``"runtime"``;
+    anything else None.
+    """
+    if isinstance(variant, types.UniTuple) and variant.count == len(VARIANT_FLAGS) \
+            and isinstance(variant.dtype, types.Boolean):
+        return "runtime"
     if not (isinstance(variant, types.StringLiteral)
             and variant.literal_value.startswith("plant-side:")):
         return None
@@ -82,7 +102,11 @@ def _variant_names(variant):
 
 
 def variant_flags(variant):
-    """In compiled code: ``(filters, spool, load, table)`` of a :func:`loop_variant`, constants."""
+    """In compiled code: ``(filters, spool, load, table)`` of a variant.
+
+    Constants for a :func:`variant_literal`, the booleans themselves for a
+    :func:`loop_variant`.
+    """
     raise NotImplementedError("variant_flags is for compiled code only")
 
 
@@ -91,13 +115,20 @@ def _variant_flags(variant):
     names = _variant_names(variant)
     if names is None:
         return None
+    if names == "runtime":
+        return lambda variant: variant
     flags = tuple(name in names for name in VARIANT_FLAGS)
     return lambda variant: flags
 
 
 def _moving(variant, n):
-    """Indices of the states that move in a loop of ``n`` states of ``variant`` (typing time)."""
+    """Indices of the states that move in a loop of ``n`` states of ``variant`` (typing time).
+
+    All of them for a variant known at run time: an absent block's rates are zeros.
+    """
     names = _variant_names(variant)
+    if names == "runtime":
+        return list(range(n))
     still = set()
     if "filters" not in names:
         still.update(_FILTER_STATES)

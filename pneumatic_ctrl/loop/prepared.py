@@ -30,8 +30,8 @@ from pneumatic_ctrl.plant.cylinder import PLANT_STATES, friction_model_code, res
 from pneumatic_ctrl.plant.equilibrium import OperatingPoint, operating_point
 from pneumatic_ctrl.plant.filters import (FILTERED_SIGNALS, butterworth2_matrices, cutoffs,
                                           filter_initial_state)
-from pneumatic_ctrl.plant.limits import (RK4_REAL_AXIS_LIMIT, rk4_bristle_dt_limit,
-                                         rk4_spool_dt_limit)
+from pneumatic_ctrl.plant.limits import (RK4_REAL_AXIS_LIMIT, RUNAWAY_MARGIN,
+                                         rk4_bristle_dt_limit, rk4_spool_dt_limit)
 from pneumatic_ctrl.plant.packed import PlantConst, pack
 from pneumatic_ctrl.plant.params import Bench
 from pneumatic_ctrl.plant.sensors import noise_table, pack_sensors
@@ -269,6 +269,19 @@ class PreparedLoop:
                              f"the {'sampled' if sampled else 'continuous'} {engine} engine: "
                              "run it with pneumatic_ctrl.engines.simulate.run")
 
+    def failure_reason(self, code: int, state: dict, fixed_step: bool = True) -> str:
+        """The reason a run of this loop that failed with ``code`` in ``state`` gives.
+
+        :func:`~pneumatic_ctrl.plant.limits.failure_reason` with the reference's
+        peak speed, and with the plant's friction and :attr:`dt` for an engine of
+        fixed step (``fixed_step``).
+        """
+        from pneumatic_ctrl.plant.limits import failure_reason
+        return failure_reason(code, state["y"], state["v"],
+                              self.reference.peak_speed(self.scenario.t_final),
+                              self.bench.friction if fixed_step else None,
+                              self.dt if fixed_step else None)
+
     @property
     def layout(self):
         """The compiled engines' state layout (:func:`~pneumatic_ctrl.loop.signals.loop_layout`)."""
@@ -319,7 +332,7 @@ def sampled_setup(scenario, model, plant_op, model_op, dt, ns, n_steps, sensors)
 def _check_step(bench, model, scenario, reference, engine, dt, found):
     """The fixed step against the RK4 bounds of the bristle and the spool; warnings to ``found``."""
     # 1.5 x the reference's peak speed: room for the start-up transient's overshoot
-    v_max = 1.5 * reference.peak_speed(scenario.t_final)
+    v_max = RUNAWAY_MARGIN * reference.peak_speed(scenario.t_final)
     if engine == "fast":
         dt_limit = rk4_bristle_dt_limit(bench.friction, v_max)
         if dt > dt_limit:

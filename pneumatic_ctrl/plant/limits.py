@@ -15,6 +15,7 @@ from pneumatic_ctrl.plant.cylinder import chamber_volumes
 from pneumatic_ctrl.core.errors import SimulationError
 
 __all__ = ["state_violation", "VIOLATIONS", "SimulationError", "rk4_bristle_dt_limit",
+           "failure_reason", "RUNAWAY_MARGIN",
            "rk4_spool_dt_limit",
            "RK4_REAL_AXIS_LIMIT", "valve_speed_limit"]
 
@@ -36,6 +37,12 @@ VIOLATIONS = {
     CONTROLLER_FAULT: "the sampled controller refused a reading or restarted its estimator "
                       "(a simulated sensor gives true readings: the loop has diverged)",
 }
+
+#: A closed loop has run away when the piston moves faster than this many times the
+#: reference's peak speed: the margin the fast engine's RK4 warning allows the loop over
+#: the reference (:func:`~pneumatic_ctrl.loop.prepared.prepare`), assumed to cover the
+#: overshoot of a loop that tracks.
+RUNAWAY_MARGIN = 1.5
 
 #: RK4 is stable on the negative real axis for h * lambda down to about -2.785.
 RK4_REAL_AXIS_LIMIT = 2.785
@@ -61,6 +68,52 @@ def state_violation(y, v, p1, p2, z, c):
     if V1 <= 0.0 or V2 <= 0.0:
         return THROUGH_END_CAP
     return OK
+
+
+def failure_reason(code: int, y: float, v: float, peak_speed: float, friction=None,
+                   dt: float | None = None) -> str:
+    """What a closed loop's failure says: the runaway named when the loop ran away.
+
+    A failed state whose piston speed ``|v|`` is above :data:`RUNAWAY_MARGIN`
+    times the reference's ``peak_speed`` [m/s] is a closed-loop runaway: the
+    reason says so, with the speed and the position ``y`` [m], and gives the
+    violation the state check met first as what followed from it. With the
+    fixed step ``dt`` [s] and the plant's ``friction``, a bristle deflection (or a
+    non-finite state) past the speed up to which RK4 integrates the bristle
+    state stably (:func:`rk4_bristle_dt_limit`) is said to be that symptom.
+    Otherwise the reason is :data:`VIOLATIONS`'s.
+
+    Parameters
+    ----------
+    code : int
+        The violation (:func:`state_violation`).
+    y, v : float
+        Position [m] and speed [m/s] of the failed state.
+    peak_speed : float
+        The reference's largest speed over the run [m/s].
+    friction : pneumatic_ctrl.plant.params.Friction, optional
+        The plant's friction, with ``dt``, for the bristle's stable speed.
+    dt : float, optional
+        The fixed step [s] of the engine (None for an adaptive one).
+
+    Returns
+    -------
+    str
+    """
+    first = VIOLATIONS[code]
+    speed = abs(v)
+    if code == CONTROLLER_FAULT or not math.isfinite(speed) \
+            or speed <= RUNAWAY_MARGIN * peak_speed:
+        return first
+    text = (f"the closed loop ran away: the piston reached {speed:.3g} m/s at "
+            f"y = {1e3 * y:.1f} mm, against the reference's peak of {peak_speed:.3g} m/s; "
+            f"then {first}")
+    if friction is not None and dt is not None and code in (RUNAWAY_BRISTLE, NOT_FINITE):
+        stable = RK4_REAL_AXIS_LIMIT * friction.F_C / (friction.sigma0 * dt)
+        if speed > stable:
+            text += (f", as the step dt = {dt:g} s integrates the bristle state stably only "
+                     f"up to {stable:.3g} m/s (a symptom of the runaway, not its cause)")
+    return text
 
 
 def rk4_bristle_dt_limit(friction, v_max: float) -> float:
