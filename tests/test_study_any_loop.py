@@ -128,8 +128,52 @@ def test_window_metrics_are_the_runs_own_and_a_move_starts_them_at_its_end(tmp_p
     assert row["rms_after_mm"] != row["rms_error_mm"]
 
 
+def test_the_study_designs_each_controller_with_the_spec_given(tmp_path):
+    """``design`` reaches each run whose controller's specification has the field.
+
+    FL-DF's row is the run made here with ``FLSpec(settling_time=0.3)``, and differs
+    from its default design's.
+    """
+    from pneumatic_ctrl.control.controllers.spec import FLSpec
+    from pneumatic_ctrl.engines.simulate import simulate
+    from pneumatic_ctrl.loop.references import MoveReference
+    from pneumatic_ctrl.loop.scenario import Scenario
+    from pneumatic_ctrl.studies.estimator_study import (design_specs, study_estimators,
+                                                        with_settings)
+    move = MoveReference(0.05, 0.25, t0=0.0, T=0.4)
+    common = dict(t_final=0.8, reference=move, y0=0.05, mismatch="")
+    bench = _bench_300mm()
+    rows = {}
+    for label, design in (("fast", (("settling_time", 0.3),)), ("default", ())):
+        result = study_estimators(tmp_path / label, bench=bench,
+                                  settings=with_settings(design=design, **common),
+                                  controllers=["fl-df"], estimators=["differences"])
+        rows[label] = result["rows"][0]
+    settings = with_settings(**common)
+    sensed = bench.replace(sensors=dataclasses.replace(
+        bench.sensors, quantization=settings.quantization, noise_p1=settings.noise_pressure,
+        noise_p2=settings.noise_pressure))
+    run = simulate(sensed, Scenario("fl-df", estimator="differences", t_final=0.8,
+                                    reference=move, y0=0.05, sample_time=settings.sample_time,
+                                    noise_seed=settings.noise_seed,
+                                    spec=FLSpec(settling_time=0.3)))
+    assert rows["fast"]["rms_error_mm"] == run.rms_error_mm()
+    assert rows["fast"]["rms_error_mm"] != rows["default"]["rms_error_mm"]
+    assert "| design | settling_time = 0.3 |" in (tmp_path / "fast" / "report.md").read_text()
+    # a field applies where the specification has it, and one no controller has is refused
+    specs = design_specs(["fl-df", "arc"], (("mass_uncertainty", 0.4),))
+    assert list(specs) == ["arc"] and specs["arc"].mass_uncertainty == 0.4
+    with pytest.raises(ValueError, match="design field rate_bandwidth: none of the study's "
+                                         r"controllers \(fl-df, arc\) has it"):
+        design_specs(["fl-df", "arc"], (("rate_bandwidth", 10.0),))
+
+
 @pytest.mark.parametrize("extra, message", [
     (["--estimators", "ideal,kalmann"], "--estimators 'kalmann': must be among ideal, filters"),
+    (["--controllers", "fl-df", "--spec", "mass_uncertainty=0.4"],
+     "design field mass_uncertainty: none of the study's controllers (fl-df) has it"),
+    (["--controllers", "fl-df", "--settling-time", "-1"],
+     "FLSpec.settling_time = -1.0: must be positive and finite"),
     (["--y0", "0.5"], "--y0 0.5: must lie inside the stroke (0, 0.3) m"),
     (["--move", "0.05,0.35,1"], "--move 0.05,0.35,1: MoveReference: the reference spans "
                                 "[0.05, 0.35] m, which leaves the stroke (0, 0.3) m"),

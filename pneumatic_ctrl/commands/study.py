@@ -9,10 +9,10 @@ from __future__ import annotations
 import math
 
 from pneumatic_ctrl.commands.options import (DEFAULT_DT, add_config, add_force, add_quiet, add_sampling,
-                                             add_sensors)
+                                             add_sensors, add_spec)
 from pneumatic_ctrl.commands.outputs import check_out_dir, progress_stream
 from pneumatic_ctrl.commands.scenario_args import (bench_from_args, check_durations,
-                                                   flag_message, sensor_bench)
+                                                   flag_message, sensor_bench, spec_values)
 from pneumatic_ctrl.commands.usage import Parser, UsageError
 
 __all__ = ["SUMMARY", "add_parser", "run", "STUDIES"]
@@ -88,6 +88,7 @@ def add_parser(sub):
                    help="comma-separated controllers (default all)")
     q.add_argument("--estimators", metavar="NAMES",
                    help="comma-separated estimators (default all)")
+    add_spec(q)
     add_config(q)
     add_quiet(q)
     add_force(q, "the files in --out")
@@ -190,6 +191,11 @@ def _estimators(args):
                              + ("positive" if option in ("sample_time", "t_final") else ">= 0")
                              + " and finite")
     mismatch = "" if args.mismatch.strip().lower() == "none" else args.mismatch
+    design = spec_values(args)
+    if design:
+        given = ", ".join(f"{k} = {v:g}" for k, v in design.items())
+        sources["design"] = (f"given: {given}, for each controller whose specification has "
+                             "the field")
     controllers = estimators = None
     if args.controllers:            # the registries load numba: only when asked
         from pneumatic_ctrl.control.controllers import CONTROLLERS
@@ -204,6 +210,10 @@ def _estimators(args):
     reference, y0, reference_sources = _reference(args, bench)
     sources.update(reference_sources)
     try:
+        if design:
+            from pneumatic_ctrl.control.controllers import CONTROLLERS
+            from pneumatic_ctrl.studies.estimator_study import design_specs
+            design_specs(controllers or tuple(CONTROLLERS), design.items())
         if mismatch:
             from pneumatic_ctrl.plant.mismatch import apply_mismatch
             apply_mismatch(bench_from_args(args), mismatch)
@@ -211,7 +221,8 @@ def _estimators(args):
             sample_time=args.sample_time, delay=args.delay, quantization=args.quantization,
             noise_position=args.noise_position, noise_pressure=args.noise_pressure,
             mismatch=mismatch, t_final=args.t_final, noise_seed=args.noise_seed,
-            reference=reference, y0=y0, sources=tuple(sources.items()))
+            reference=reference, y0=y0, design=tuple(design.items()),
+            sources=tuple(sources.items()))
         from pneumatic_ctrl.loop.scenario import Scenario
         Scenario("fl-df", estimator="ideal", sample_time=settings.sample_time,
                  delay=settings.delay, noise_seed=settings.noise_seed)

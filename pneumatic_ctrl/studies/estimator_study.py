@@ -30,7 +30,7 @@ from pathlib import Path
 from pneumatic_ctrl.plant.bench_io import write_text_atomic
 
 __all__ = ["StudySettings", "STUDY_DEFAULTS", "study_estimators", "STUDY_COLUMNS",
-           "estimate_columns", "final_estimates", "with_sensors"]
+           "estimate_columns", "final_estimates", "with_sensors", "design_specs"]
 
 
 def _default(value, provenance):
@@ -59,6 +59,8 @@ class StudySettings:
     reference: object = _default(None, "default: the paper's sine scaled to the stroke "
                                        "(default_reference)")
     y0: float | None = _default(None, "default: L/2, at rest")
+    design: tuple = _default((), "default: each controller's own design specification "
+                                 "('pneumatic-ctrl controllers')")
     #: ``(field, where its value came from)`` pairs for the values not the defaults.
     sources: tuple = _default((), "")
 
@@ -71,6 +73,44 @@ class StudySettings:
 
 #: The study's defaults.
 STUDY_DEFAULTS = StudySettings()
+
+
+def design_specs(controllers, design) -> dict:
+    """Each controller's design specification with the ``design`` fields it has.
+
+    Parameters
+    ----------
+    controllers : sequence of str
+        Registered controllers.
+    design : sequence of (str, float)
+        ``(field, value)`` pairs (:attr:`StudySettings.design`): each applies to every
+        controller whose specification has that field; the others keep their default.
+
+    Returns
+    -------
+    dict
+        Controller -> specification record, for the controllers a field applies to.
+
+    Raises
+    ------
+    ValueError
+        For a field none of ``controllers`` has, or a value a specification refuses.
+    """
+    from pneumatic_ctrl.control.controllers import get_controller
+    values = dict(design)
+    specs, used = {}, set()
+    for name in controllers:
+        spec_type = get_controller(name).spec_type
+        mine = {k: v for k, v in values.items()
+                if k in {f.name for f in fields(spec_type)}}
+        if mine:
+            specs[name] = spec_type(**mine)
+            used.update(mine)
+    unused = [k for k in values if k not in used]
+    if unused:
+        raise ValueError(f"design field {unused[0]}: none of the study's controllers "
+                         f"({', '.join(controllers)}) has it")
+    return specs
 
 #: Columns of ``estimators.csv``: the whole run's RMS and max error; the window's start
 #: (:meth:`~pneumatic_ctrl.loop.result.SimulationResult.metrics`' ``metrics_from``: one
@@ -319,8 +359,10 @@ def study_estimators(out_dir, *, bench=None, settings: StudySettings = STUDY_DEF
     # figure every controller that declares estimates
     featured = "fl-df" if "fl-df" in controllers else (controllers[0] if controllers else None)
     rows, kept, adapting = [], {}, {}
-    loop = dict(t_final=settings.t_final, reference=reference, y0=settings.y0)
+    specs = design_specs(controllers, settings.design)
     for name in controllers:
+        loop = dict(t_final=settings.t_final, reference=reference, y0=settings.y0,
+                    spec=specs.get(name))
         t0 = time.perf_counter()
         idealised, _ = _run(ideal_bench, Scenario(name, filters=True, **loop))
         done += 1
@@ -602,6 +644,8 @@ def _report(rows, verdicts, settings, figures, wall, paper, window, reference_te
         "[sensors] |",
         f"| mismatch (plant vs model) | `{settings.mismatch or 'none'}` | {prov['mismatch']} |",
         f"| noise seed | {settings.noise_seed} | {prov['noise_seed']} |",
+        f"| design | {', '.join(f'{k} = {v:g}' for k, v in settings.design) or 'defaults'} "
+        f"| {prov['design']} |",
         "",
         "RMS and max of the position error over the whole run, then over the window "
         f"of the run's metrics: from {window_text}; "
@@ -693,7 +737,8 @@ def with_settings(**values) -> StudySettings:
     for name, value in values.items():
         if name not in {f.name for f in fields(StudySettings)}:
             raise ValueError(f"study setting {name!r}: unknown")
-        if name in ("mismatch", "reference", "sources") or (name == "y0" and value is None):
+        if name in ("mismatch", "reference", "sources", "design") or (name == "y0"
+                                                                      and value is None):
             continue
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
             raise ValueError(f"{name} = {value!r}: must be >= 0 and finite")
