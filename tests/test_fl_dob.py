@@ -90,13 +90,12 @@ def test_the_estimators_model_holds_the_force_so_its_change_is_its_correction(no
 def test_the_recorded_force_is_the_estimators_and_the_rate_its_change(noisy, estimator):
     """At each sample: F_est is the estimator's F^ after its step, F_est_rate its change / TS."""
     from pneumatic_ctrl.control.controllers.dispatch import engine_key
-    from pneumatic_ctrl.control.estimators.dispatch import estimator_code
     from pneumatic_ctrl.control.sampled_controller import STATUS_OK, controller_sample
     from pneumatic_ctrl.loop.prepared import prepare
     loop = prepare(noisy, Scenario("fl-dob", estimator=estimator, sample_time=TS, t_final=0.1))
     setup, c = loop.sampled, loop.controller_plant
     xc, xe = setup.xc0.copy(), setup.xe0.copy()
-    key, code = engine_key("fl-dob"), estimator_code(setup.estimator.code)
+    key, code = engine_key("fl-dob"), setup.estimator.code      # as the engine passes it
     rng = np.random.default_rng(5)
     y, p1, p2 = loop.op.y, loop.op.p1, loop.op.p2
     worst = 0.0

@@ -10,6 +10,7 @@ import pytest
 
 from pneumatic_ctrl.cli import main
 from pneumatic_ctrl.loop.metrics import (MIN_CYCLES, OSCILLATION_FLOOR_M, find_oscillation,
+                                         find_stick_slip,
                                          in_band_from)
 from pneumatic_ctrl.loop.references import (MoveReference, SampledReference, SCurveReference,
                                             SineReference)
@@ -366,3 +367,70 @@ def test_a_sampled_fl_df_hunts_after_a_move_and_is_not_settled(capsys):
     assert osc["frequency_hz"] == pytest.approx(1.18, abs=0.02)
     assert s["in_band_after_s"] == 0.0 and s["settled"] is False
     assert s["settling_time_s"] is None
+
+
+# --- stick-slip after a move -------------------------------------------------------------
+
+def _stick_slip(t, jumps, t_move_end=1.0, duration=0.02):
+    """A piston at rest after the move, jumping by ``jumps[k]`` [m] at t = 1.5 + k s within
+    ``duration`` s (a smooth step): error and speed."""
+    e = np.zeros_like(t)
+    v = np.zeros_like(t)
+    for k, jump in enumerate(jumps):
+        t0 = t_move_end + 0.5 + k
+        x = np.clip((t - t0) / duration, 0.0, 1.0)
+        e += jump * (3 * x ** 2 - 2 * x ** 3)
+        v += jump * 6 * x * (1 - x) / duration
+    return e, v
+
+
+def test_slips_after_a_move_are_found_with_their_count_period_and_amplitude():
+    e, v = _stick_slip(T, [5e-4, -9e-4, 8e-4])
+    found = find_stick_slip(T, e, v, 1.0)
+    assert found.detected and found.slips == 3
+    assert found.times == pytest.approx((1.5, 2.5, 3.5), abs=2 * DT)
+    assert found.period == pytest.approx(1.0, abs=2 * DT)
+    assert found.amplitude == pytest.approx(5e-4, rel=1e-9)     # |0.5 - 0.9 + 0.8| at most 0.5
+    assert found.reason.startswith("stick-slip hunting: 3 slips after t = 1 s")
+
+
+def test_one_slip_or_a_smooth_hunt_is_not_stick_slip():
+    e, v = _stick_slip(T, [5e-4])
+    one = find_stick_slip(T, e, v, 1.0)
+    assert not one.detected and one.slips == 1 and "not hunting" in one.reason
+    # a sine hunt never rests STICK_TIME: the oscillation test's case, not this one's
+    hunt = _hunt(T)
+    assert find_stick_slip(T, hunt, np.gradient(hunt, T), 1.0).slips == 0
+
+
+def test_a_move_that_stick_slips_within_its_band_is_not_settled():
+    e, v = _stick_slip(T, [5e-4, -9e-4, 8e-4])
+    run = _result(np.where(T >= 1.0, e, 0.0), MOVE)
+    s = run.metrics()["settling"]
+    assert s["in_band_after_s"] == 0.0 and s["settled"] is False
+    assert "stick-slip hunting: 3 slips" in s["verdict"]
+    assert s["stick_slip"]["slips"] == 3 and s["stick_slip"]["detected"]
+    assert not run.metrics()["oscillation"]["detected"]     # the oscillation test misses it
+
+
+def test_a_real_stick_slip_hunt_after_a_move_is_named(bench):
+    """SMC with a Kalman filter, sampled, on a plant off its model (mass +30 %, friction x2,
+    valve -20 %): after a 300 mm move it sticks, slips (measured at 1.89 s and 5.40 s),
+    and the oscillation test sees no cycle; the settling says it hunts."""
+    import dataclasses
+
+    from pneumatic_ctrl.engines.simulate import simulate
+    from pneumatic_ctrl.loop.scenario import Scenario
+    sensed = bench.replace(sensors=dataclasses.replace(bench.sensors, quantization=5e-6,
+                                                       noise_p1=1e3, noise_p2=1e3))
+    run = simulate(sensed, Scenario("smc", estimator="kalman", sample_time=1e-3, t_final=6.0,
+                                    reference=MoveReference(0.2, 0.5, 0.0, 1.0), y0=0.2,
+                                    mismatch="mass=+0.3,friction=x2,valve=-0.2"))
+    m = run.metrics()
+    assert not m["oscillation"]["detected"]
+    s = m["settling"]
+    assert s["in_band_after_s"] is not None and s["settled"] is False
+    hunt = s["stick_slip"]
+    assert hunt["detected"] and hunt["slips"] == 2
+    assert hunt["times_s"] == pytest.approx([1.889, 5.403], abs=0.01)
+    assert "stick-slip hunting: 2 slips" in s["verdict"]

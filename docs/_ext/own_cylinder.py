@@ -1,6 +1,6 @@
 """The numbers of own_cylinder.rst, from the example bench docs/examples/vertical_axis.toml."""
 
-from _ext.common import HERE, code_block, list_table, run_cli, sig
+from _ext.common import HERE, code_block, list_table, run_cli, sig, substitute
 
 
 #: The example bench of own_cylinder.rst, and its name as a user types it (from the
@@ -400,6 +400,11 @@ def own_cylinder_numbers():
     """The numbers of own_cylinder.rst, from the example bench: ``{file name: reST}``."""
     from pneumatic_ctrl.plant.bench_io import bench_from_toml
 
+    from pneumatic_ctrl.loop import metrics
+    substitute("slip_speed", f"{1e3 * metrics.SLIP_SPEED:g} mm/s")
+    substitute("stick_time", f"{1e3 * metrics.STICK_TIME:g} ms")
+    substitute("min_slips", f"{metrics.MIN_SLIPS}")
+    substitute("hunt_end_slack", f"{metrics.HUNT_END_SLACK:g}")
     text = EXAMPLE.read_text(encoding="utf-8")
     bench = bench_from_toml(text, source=EXAMPLE_NAME)
     cli, _ = run_cli(["simulate", "--config", EXAMPLE_NAME, "--controller", "fl-df",

@@ -8,12 +8,13 @@ arrives (zero-order hold). Between samples the plant side (plant, analogue
 filters, spool) is integrated by RK4 in steps of ``dt`` with that voltage held:
 the same right-hand side as the continuous engine
 (:mod:`~pneumatic_ctrl.engines.plant_side`), on a tuple, for the loop's variant.
-The loop is compiled per controller, valve law and estimator (its code a
-literal: the estimator's step alone is in it); the variant is read at run time,
-so that one compilation serves every variant. Measured side by side
-(``benchmarks/paper_cases.py --sampled``), the estimator's code read at run
-time made the Kalman filter's runs more than half again as slow, the variant
-read at run time no slower than the noise of the measurement.
+The loop is compiled per controller and valve law; the variant and the
+estimator (its code, a plain int: the registry's if-chain, see
+:mod:`~pneumatic_ctrl.control.estimators.dispatch`) are read at run time, so
+that one compilation serves every estimator and variant. Measured side by side
+(``benchmarks/paper_cases.py --sampled``) against the loop specialised on both,
+the difference was within the noise of the measurement: the estimator runs once
+per sample, against ten or more plant steps.
 
 The loop carries, besides the plant side's states, the controller's and the
 estimator's states and a record of what the controller holds between samples
@@ -46,7 +47,6 @@ from pneumatic_ctrl.engines.plant_side import (AF, AIR, N_PLANT_SIDE, P1, P2, V,
                                                weighted_sum)
 from pneumatic_ctrl.loop.references import reference_at
 from pneumatic_ctrl.loop.signals import LOOP_SIGNALS
-from pneumatic_ctrl.control.estimators.dispatch import estimator_code
 from pneumatic_ctrl.control.sampled_controller import STATUS_INPUT_FAULT, controller_sample
 from pneumatic_ctrl.plant.sensors import sense
 
@@ -103,8 +103,7 @@ def run_sampled(name, variant, x0, xc0, xe0, hold0, dt, ns, n_delay, first_sampl
     """Integrate samples ``first_sample`` to ``first_sample + n_samples`` of ``ns`` steps of ``dt``.
 
     ``x0`` is the plant side's state, ``xc0`` the controller's, ``xe0`` the
-    estimator's (``est_code``, an
-    :func:`~pneumatic_ctrl.control.estimators.dispatch.estimator_code`, with
+    estimator's (``est_code``, the registered estimator's code, an int, with
     parameters ``est_prm``), ``hold0`` what the loop holds
     (:data:`~pneumatic_ctrl.loop.prepared.HOLD_FIELDS`...); their values after
     the last step are written to ``x_end``, ``xc_end``, ``xe_end``, ``hold_end``. A run of
@@ -265,7 +264,7 @@ def run(loop, progress=None) -> SimulationResult:
     xc, xe, hold = setup.xc0.copy(), setup.xe0.copy(), setup.hold0.copy()
     ends = [np.empty(a.size) for a in (x, xc, xe, hold)]
     key = engine_key(name)
-    fixed = (loop.decimate, loop.gains, estimator_code(setup.estimator.code),
+    fixed = (loop.decimate, loop.gains, setup.estimator.code,
              setup.est_prm, loop.filter_coefficients, loop.reference.kind,
              ref_prm, ref_table, load_table, scenario.load_feedforward, setup.sensors,
              setup.noise, law_specialised(loop.plant), law_specialised(loop.controller_plant),

@@ -23,7 +23,9 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["OSCILLATION_FLOOR_M", "MIN_CYCLES", "PERIOD_SPREAD", "DECAY_LIMIT", "NOISE_MARGIN",
-           "END_SLACK_PERIODS", "Oscillation", "find_oscillation", "in_band_from"]
+           "END_SLACK_PERIODS", "Oscillation", "find_oscillation", "in_band_from",
+           "SLIP_SPEED", "STICK_TIME", "MIN_SLIPS", "HUNT_END_SLACK", "StickSlip",
+           "find_stick_slip"]
 
 #: Smallest amplitude [m] called an oscillation (assumed: 1 um, the fine end of the
 #: 1-10 um of a magnetostrictive sensor (``Sensors.quantization``'s band) and far above a
@@ -239,3 +241,136 @@ def in_band_from(t, e, t_from: float, band: float) -> float | None:
     if outside[-1] + 1 < t.size:
         return float(t[outside[-1] + 1]) - t_from
     return None
+
+
+#: Piston speed [m/s] above which a piston that was stuck is said to slip (assumed: 1 mm/s,
+#: far above the micrometres per second of LuGre's pre-sliding creep at rest and below the
+#: tens of mm/s of a slip, a jump of tenths of a millimetre within tens of milliseconds).
+SLIP_SPEED = 1e-3
+
+#: How long [s] the piston must rest (``|v| <= SLIP_SPEED``) for the motion after it to
+#: count as a slip (assumed: 50 ms, several times the few milliseconds a slip lasts, so
+#: that the speed crossing the threshold twice within one slip is one slip).
+STICK_TIME = 0.05
+
+#: Fewest slips after a move that make it hunting (assumed: one slip can be the move's last
+#: approach; a second means the loop sticks, builds up and slips again).
+MIN_SLIPS = 2
+
+#: How long after its last slip a hunt may rest, in its longest interval between slips, and
+#: still count as lasting to the run's end (assumed: 2; the rests of a hunt are unequal, the
+#: oscillation's 1.5 periods is for a regular swing).
+HUNT_END_SLACK = 2.0
+
+
+@dataclass(frozen=True)
+class StickSlip:
+    """Stick-slip after the reference came to rest: the slips :func:`find_stick_slip` found.
+
+    Attributes
+    ----------
+    detected : bool
+        At least :data:`MIN_SLIPS` slips: the loop hunts.
+    slips : int
+        Slips in the window: motions above :data:`SLIP_SPEED` after a rest of at least
+        :data:`STICK_TIME`.
+    times : tuple of float
+        When each slip started [s].
+    amplitude : float
+        The largest ``|e|`` [m] from the first slip on (0.0 without a slip).
+    period : float or None
+        The median time [s] between slips (None with fewer than two).
+    t_from : float
+        Start of the window [s].
+    reason : str
+        What was found, in words.
+    """
+
+    detected: bool
+    slips: int
+    times: tuple
+    amplitude: float
+    period: float | None
+    t_from: float
+    reason: str
+
+    def as_dict(self) -> dict:
+        """The fields, lengths in mm: ``detected``, ``slips``, ``times_s``, ``amplitude_mm``,
+        ``period_s``, ``from_s``, ``reason``."""
+        return {"detected": self.detected, "slips": self.slips, "times_s": list(self.times),
+                "amplitude_mm": 1e3 * self.amplitude, "period_s": self.period,
+                "from_s": self.t_from, "reason": self.reason}
+
+
+def find_stick_slip(t, e, v, t_from: float, floor: float = OSCILLATION_FLOOR_M) -> StickSlip:
+    """The slips of a piston after ``t_from`` [s], when its reference is at rest.
+
+    A slip is a rise of ``|v|`` above :data:`SLIP_SPEED` after at least
+    :data:`STICK_TIME` below it within the window (the motion the window starts
+    in is the move's approach, not a slip) that moves the piston by more than
+    twice ``floor`` before it rests again (one count either way is what a sampled
+    reading's rounding alone can make). :data:`MIN_SLIPS` or more slips, the last
+    followed by no longer a rest than :data:`HUNT_END_SLACK` times the longest
+    interval between them, are stick-slip hunting, which the oscillation test
+    (:func:`find_oscillation`) can miss: the rests between slips are long and
+    unequal, and a slip jumps rather than swings.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Increasing sample times [s].
+    e : numpy.ndarray
+        The position error [m] at ``t``.
+    v : numpy.ndarray
+        The piston's speed [m/s] at ``t``.
+    t_from : float
+        Start of the window [s]: where the reference came to rest.
+    floor : float
+        Half the smallest jump [m] that counts (the oscillation floor: a
+        sampled run's encoder count).
+
+    Returns
+    -------
+    StickSlip
+    """
+    t = np.asarray(t, dtype=float)
+    keep = t >= t_from
+    t, e, v = t[keep], np.asarray(e, dtype=float)[keep], np.asarray(v, dtype=float)[keep]
+    rest = np.abs(v) <= SLIP_SPEED
+    starts = []
+    rest_since = None
+    i = 0
+    while i < t.size:
+        if rest[i]:
+            if rest_since is None:
+                rest_since = i
+            i += 1
+            continue
+        # a motion from i to the next rest: a slip if it follows a long rest and jumps
+        j = i
+        while j < t.size and not rest[j]:
+            j += 1
+        before = e[i - 1] if i > 0 else e[i]
+        if rest_since is not None and t[i] - t[rest_since] >= STICK_TIME \
+                and abs(e[min(j, t.size - 1)] - before) > 2.0 * floor:
+            starts.append(float(t[i]))
+        rest_since = None
+        i = j
+    n = len(starts)
+    amplitude = float(np.max(np.abs(e[t >= starts[0]]))) if n else 0.0
+    intervals = np.diff(starts)
+    period = float(np.median(intervals)) if n >= 2 else None
+    if n >= MIN_SLIPS:
+        quiet = float(t[-1]) - starts[-1]
+        if quiet > HUNT_END_SLACK * float(np.max(intervals)):
+            reason = (f"stopped: {n} slips after t = {t_from:.6g} s, the last at "
+                      f"t = {starts[-1]:.6g} s, then at rest for {quiet:.3g} s")
+            return StickSlip(False, n, tuple(starts), amplitude, period, float(t_from),
+                             reason)
+        reason = (f"stick-slip hunting: {n} slips after t = {t_from:.6g} s, every "
+                  f"{period:.3g} s (median), the error up to {1e3 * amplitude:.3g} mm")
+    elif n:
+        reason = f"one slip at t = {starts[0]:.6g} s, fewer than {MIN_SLIPS}: not hunting"
+    else:
+        reason = "no slip: the piston stayed at rest once it stopped"
+    return StickSlip(n >= MIN_SLIPS, n, tuple(starts), amplitude, period, float(t_from), reason)

@@ -9,7 +9,7 @@ import numpy as np
 
 from pneumatic_ctrl.control.controllers import get_controller
 from pneumatic_ctrl.loop.metrics import (OSCILLATION_FLOOR_M, PERIOD_SPREAD, find_oscillation,
-                                         in_band_from)
+                                         find_stick_slip, in_band_from)
 from pneumatic_ctrl.loop.references import MoveReference, SCurveReference, SineReference
 from pneumatic_ctrl.loop.scenario import Scenario
 from pneumatic_ctrl.loop.signals import recorded_signal_specs
@@ -187,9 +187,17 @@ class SimulationResult:
         # after a move the error is y - y1, what yd rests at
         off = y - ref.y1 if ref is not None else self.error
         entered = in_band_from(self.t, off, origin, band)
+        # a run's own speed; a result made of positions alone, their derivative
+        speed = self.signals["v"] if "v" in self.signals else np.gradient(y, self.t)
+        hunting = (find_stick_slip(self.t, off, speed, origin, self.oscillation_floor())
+                   if ref is not None else None)
         settled = entered is not None and not oscillation.detected
         if entered is None:
             verdict = f"not settled within +-{band * 1e3:.4g} mm: outside it at the run's end"
+        elif hunting is not None and hunting.detected:
+            settled = False
+            verdict = (f"not settled: within +-{band * 1e3:.4g} mm from {entered:.3f} s after "
+                       f"t = {origin:.6g} s on, but {hunting.reason}")
         elif oscillation.detected:
             verdict = (f"not settled: within +-{band * 1e3:.4g} mm from {entered:.3f} s after "
                        f"t = {origin:.6g} s on, but a sustained oscillation runs on")
@@ -204,7 +212,8 @@ class SimulationResult:
                        f"t = {origin:.6g} s")
         return {"band_mm": band * 1e3, "band_rule": rule, "from_s": origin,
                 "in_band_after_s": entered, "settled": settled,
-                "settling_time_s": entered if settled is True else None, "verdict": verdict}
+                "settling_time_s": entered if settled is True else None, "verdict": verdict,
+                "stick_slip": None if hunting is None else hunting.as_dict()}
 
     def default_metrics_from(self) -> tuple:
         """Where :meth:`metrics` starts by default [s], and the rule that gives it.
