@@ -73,7 +73,7 @@ def _laps():
 
 def _generate(app):
     from _ext import (arc, cylinders, deploy, fl_dob, hardening, identify, own_cylinder,
-                      performance, realistic_loop, reference, robustness)
+                      performance, positioning, realistic_loop, reference, robustness)
     from _ext.common import GENERATED, write, write_substitutions
     from make_parameters import render
     from pneumatic_ctrl import paper_bench
@@ -123,6 +123,8 @@ def _generate(app):
     lap("identify")
     write(GENERATED / "robustness_numbers.rst", robustness.robustness())
     lap("robustness")
+    write(GENERATED / "positioning.rst", positioning.positioning())
+    lap("positioning")
     write(GENERATED / "performance_numbers.rst", performance.performance())
     write(GENERATED / "sampled_performance.rst", performance.sampled_performance())
     lap("performance")

@@ -183,3 +183,25 @@ def test_simulate_reports_the_final_estimates(capsys):
     text = capsys.readouterr().out
     assert f"estimate q_hat      {summary['estimates']['q_hat']['final']:.4g} at the end" in text
     assert "estimate M_hat" in text and " kg at the end (the plant's moving mass" in text
+
+
+def test_an_estimate_held_on_its_bound_is_reported_and_warned_of(bench):
+    """Bounds of +-5 % on mass and valve, a plant of twice the mass: th_M is held on its
+    bounds (measured 24 % of the run on the lower, 26 % on the upper), and the run says so."""
+    sc = Scenario("arc", filters=True, t_final=3.0, mismatch="mass=x2",
+                  spec=ARCSpec(mass_uncertainty=0.05, valve_uncertainty=0.05))
+    with pytest.warns(RuntimeWarning, match=r"estimate th_M sat on its upper bound "
+                                            r"\(0.9048 to 1.105\) for 50 % of the run"):
+        run = simulate(bench, sc)
+    th_m = run.on_bounds()["th_M"]
+    gains = dict(zip(get_controller("arc").gain_names, run.gains))
+    assert (th_m["low"], th_m["high"]) == (gains["th_M_min"], gains["th_M_max"])
+    x = run.signals["th_M"]
+    width = th_m["high"] - th_m["low"]
+    assert th_m["fraction_on_high"] == np.mean(x >= th_m["high"] - 1e-6 * width)
+    assert 0.2 < th_m["fraction_on_low"] < 0.3 and 0.2 < th_m["fraction_on_high"] < 0.3
+    assert run.summary()["on_bounds"]["th_M"] == th_m
+    # the default box holds the paper's bench without a bound reached for long
+    nominal = simulate(bench, Scenario("arc", filters=True, t_final=3.0))
+    assert not nominal.bound_warnings()
+    assert "on_bounds" not in simulate(bench, Scenario("fl-df", t_final=0.1)).summary()

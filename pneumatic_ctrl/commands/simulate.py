@@ -347,6 +347,10 @@ def _print_summary(summary, args):
     for signal, e in summary.get("estimates", {}).items():
         unit = "" if e["unit"] == "1" else f" {e['unit']}"
         print(f"  estimate {signal:10} {e['final']:.4g}{unit} at the end ({e['estimates']})")
+    for state, b in summary.get("on_bounds", {}).items():
+        print(f"  on its bounds {state:5} {100 * b['fraction_on_low']:.1f} % on the lower "
+              f"({b['low']:.4g}), {100 * b['fraction_on_high']:.1f} % on the upper "
+              f"({b['high']:.4g})")
     if summary["engine"] == "iosys" and summary["sample_time"] is not None:
         sv = summary["solver"]
         print(f"  {sv['method']} (adaptive, rtol {sv['rtol']:g}) over {sv['intervals']} "

@@ -90,10 +90,16 @@ def simulate(bench, scenario: Scenario, controller_bench=None, *, engine: str = 
         Each of the prepared loop's warnings: ``dt`` beyond the RK4 stability
         bound of the bristle state (fast engine) or of the controller's
         observer, an estimator that ignores the encoder, a move or a sampled
-        reference that ends after or before ``t_final``.
+        reference that ends after or before ``t_final``; after the run, an
+        estimate that sat on a projection bound for more than
+        :data:`~pneumatic_ctrl.loop.result.ON_BOUND_WARN_FRACTION` of it
+        (:meth:`~pneumatic_ctrl.loop.result.SimulationResult.bound_warnings`).
     """
     loop = prepare(bench, scenario, controller_bench, engine=engine, dt=dt, decimate=decimate,
                    gains=gains)
     for message in loop.warnings:
         warnings.warn(message, RuntimeWarning, stacklevel=2)
-    return run(loop, method=method, rtol=rtol, atol=atol, max_step=max_step, progress=progress)
+    result = run(loop, method=method, rtol=rtol, atol=atol, max_step=max_step, progress=progress)
+    for message in result.bound_warnings():
+        warnings.warn(message, RuntimeWarning, stacklevel=2)
+    return result

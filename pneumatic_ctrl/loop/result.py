@@ -16,11 +16,22 @@ from pneumatic_ctrl.loop.signals import recorded_signal_specs
 from pneumatic_ctrl.plant.bench_io import write_bytes_atomic, write_text_atomic
 from pneumatic_ctrl.plant.valve_laws.iso6358 import ANR_DENSITY
 
-__all__ = ["SimulationResult", "save_signals", "failed_state", "MOVE_BAND_FRACTION"]
+__all__ = ["SimulationResult", "save_signals", "failed_state", "MOVE_BAND_FRACTION",
+           "ON_BOUND_WARN_FRACTION", "ON_BOUND_TOLERANCE"]
 
 #: The settling band of a move, as a fraction of its length: the 2 % of the classical
 #: step-response settling time (the same 2 % the FL design's settling time uses).
 MOVE_BAND_FRACTION = 0.02
+
+#: Fraction of a run's samples on a projection bound above which an estimate is said, in a
+#: warning, to sit on its bound (assumed: 10 %; an estimate that adapts touches a bound
+#: briefly, one held there for a tenth of the run has stopped estimating and the bound,
+#: not the plant, sets it).
+ON_BOUND_WARN_FRACTION = 0.10
+
+#: How close to a bound [fraction of the bounds' width] an estimate counts as on it (the
+#: discontinuous projection stops an estimate at most one step past it).
+ON_BOUND_TOLERANCE = 1e-6
 
 #: The references that are a rest-to-rest move from ``y0`` to ``y1`` ending at ``t0 + T``.
 _MOVES = (MoveReference, SCurveReference)
@@ -312,6 +323,7 @@ class SimulationResult:
         s = self.scenario
         move = self.move_metrics()
         metrics = self.metrics(metrics_from, settle_band)
+        bounds = self.on_bounds()
         return {
             "controller": s.controller, "filters": "on" if s.analog_filters else "off",
             "gain_set": s.gain_set, "engine": self.engine,
@@ -332,8 +344,48 @@ class SimulationResult:
             "gains": dict(zip(get_controller(s.controller).gain_names, self.gains)),
             **({"estimates": self.final_estimates()} if get_controller(s.controller).estimates
                else {}),
+            **({"on_bounds": bounds} if bounds else {}),
             **({"solver": self.solver} if self.solver else {}),
         }
+
+    def on_bounds(self) -> dict:
+        """``{state: {...}}``: the time each bounded controller state spent on a bound.
+
+        A state is bounded when the controller has gains ``<state>_min`` and
+        ``<state>_max`` (ARC's projection bounds); it is on one when within
+        :data:`ON_BOUND_TOLERANCE` of the bounds' width of it, or past it. Each
+        entry: ``low``, ``high``, ``fraction_on_low``, ``fraction_on_high``
+        (of the recorded samples) and ``on_bound`` (their sum). Empty for a
+        controller without bounds.
+        """
+        spec = get_controller(self.scenario.controller)
+        gains = dict(zip(spec.gain_names, self.gains))
+        out = {}
+        for state in spec.states:
+            low, high = gains.get(f"{state.name}_min"), gains.get(f"{state.name}_max")
+            if low is None or high is None or state.name not in self.signals:
+                continue
+            x = np.asarray(self.signals[state.name])
+            tol = ON_BOUND_TOLERANCE * (high - low)
+            on_low = float(np.mean(x <= low + tol))
+            on_high = float(np.mean(x >= high - tol))
+            out[state.name] = {"low": float(low), "high": float(high),
+                               "fraction_on_low": on_low, "fraction_on_high": on_high,
+                               "on_bound": on_low + on_high}
+        return out
+
+    def bound_warnings(self) -> list:
+        """A sentence for each bounded state on a bound more than
+        :data:`ON_BOUND_WARN_FRACTION` of the run (:meth:`on_bounds`)."""
+        out = []
+        for name, b in self.on_bounds().items():
+            if b["on_bound"] > ON_BOUND_WARN_FRACTION:
+                side = ("its lower bound" if b["fraction_on_low"] >= b["fraction_on_high"]
+                        else "its upper bound")
+                out.append(f"estimate {name} sat on {side} ({b['low']:.4g} to {b['high']:.4g})"
+                           f" for {100 * b['on_bound']:.0f} % of the run: the bound, not the "
+                           "plant, set it there (widen the bounds or check the model)")
+        return out
 
     def final_estimates(self) -> dict:
         """``{signal: {"final", "unit", "estimates"}}``: each estimate the controller declares

@@ -1,0 +1,90 @@
+"""The positioning page: every docs bench, its moves and a load step, per controller.
+
+Run by :func:`~pneumatic_ctrl.studies.positioning.run_positioning` while the pages are
+built; ``benchmarks/positioning.py`` runs the same (it imports :func:`docs_benches` and
+:func:`tables` from here). The sentences on the goals are chosen from the numbers.
+"""
+
+import math
+
+from _ext.common import HERE, list_table, substitute
+
+#: The bench files of the docs the study runs on, besides the paper's bench.
+BENCH_FILES = ("examples/rig_bench.toml", "examples/vertical_axis.toml")
+
+
+def docs_benches(docs=HERE):
+    """``[(name, Bench)]``: the paper's bench and each of :data:`BENCH_FILES`."""
+    from pneumatic_ctrl import paper_bench
+    from pneumatic_ctrl.plant.bench_io import load_bench
+    return [("paper", paper_bench())] + [(f.split("/")[-1].removesuffix(".toml"),
+                                          load_bench(docs / f)) for f in BENCH_FILES]
+
+
+def _mm(x, digits=3):
+    return "n/a" if x is None or not math.isfinite(x) else f"{x:.{digits}g}"
+
+
+def _s(x):
+    return "never" if x is None else f"{x:.3f}"
+
+
+def tables(rows, settings):
+    """The page's reST: a table per bench, then the goals' verdicts (chosen by the numbers)."""
+    out = []
+    for bench in dict.fromkeys(r["bench"] for r in rows):
+        body = []
+        for r in (r for r in rows if r["bench"] == bench):
+            if r["settle_s"] is None and r["final_error_mm"] is None:
+                body.append([r["move"], f"{r['controller']} + {r['estimator']}",
+                             r["outcome"], "", "", "", "", "", "", ""])
+                continue
+            body.append([r["move"], f"{r['controller']} + {r['estimator']}", _s(r["settle_s"]),
+                         _mm(r["final_error_mm"]), _mm(r["overshoot_mm"]),
+                         str(r["stick_slip"]), _mm(r["chatter_v"], 2),
+                         _mm(r["load_peak_mm"]), _mm(r["stiffness_n_per_mm"]),
+                         _s(r["load_recovery_s"])])
+        out.append(list_table(
+            f"Bench ``{bench}``: after each move, then under a {settings.load_step:g} N step",
+            ["move", "controller + estimator",
+             f"in +-{1e3 * settings.band:g} mm after [s]", "final error [mm]",
+             "overshoot [mm]", "slips", "chatter [V]", "load peak [mm]",
+             "stiffness [N/mm]", "back in band after [s]"], body))
+    ok = [r for r in rows if r["final_error_mm"] is not None]
+    pairs = list(dict.fromkeys((r["controller"], r["estimator"]) for r in rows))
+    lines = []
+    for controller, estimator in pairs:
+        mine = [r for r in ok if (r["controller"], r["estimator"]) == (controller, estimator)]
+        total = sum(1 for r in rows if (r["controller"], r["estimator"]) == (controller,
+                                                                            estimator))
+        settled = sum(1 for r in mine if r["settled_in_goal"])
+        held = sum(1 for r in mine if r["load_peak_mm"] is not None
+                   and r["load_peak_mm"] <= 1e3 * settings.deflection_goal
+                   and r["load_recovery_s"] is not None
+                   and r["load_recovery_s"] <= settings.settle_goal)
+        worst = max((abs(r["final_error_mm"]) for r in mine), default=math.nan)
+        lines.append(f"* {controller} + {estimator}: {settled} of {total} moves inside "
+                     f"+-{1e3 * settings.band:g} mm within {settings.settle_goal:g} s of the "
+                     f"move's end without a slip; {held} of {total} load steps within "
+                     f"{1e3 * settings.deflection_goal:g} mm and back in the band within "
+                     f"{settings.settle_goal:g} s; the largest final error "
+                     f"{_mm(worst)} mm.")
+    met = [p for p in pairs
+           if all(r["settled_in_goal"] for r in rows
+                  if (r["controller"], r["estimator"]) == p and r["final_error_mm"] is not None)
+           and all(r["final_error_mm"] is not None for r in rows
+                   if (r["controller"], r["estimator"]) == p)]
+    verdict = (f"The goal (one pair settling on every bench and move) is met by "
+               f"{', '.join(f'{c} + {e}' for c, e in met)}." if met else
+               "No pair meets the goal of settling on every bench and move. Nothing in the "
+               "controllers yet integrates the error that remains at a move's end: what "
+               "the friction and the mismatch leave of it stays.")
+    substitute("positioning_verdict", verdict)
+    return "\n".join(out) + "\n" + "\n".join(lines) + "\n\n" + verdict + "\n"
+
+
+def positioning():
+    """The positioning page's tables (``generated/positioning.rst``)."""
+    from pneumatic_ctrl.studies.positioning import POSITIONING_DEFAULTS, run_positioning
+    rows = run_positioning(docs_benches(), POSITIONING_DEFAULTS)
+    return tables(rows, POSITIONING_DEFAULTS)
