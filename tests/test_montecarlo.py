@@ -273,3 +273,32 @@ def test_a_worker_that_dies_loses_its_batch_and_the_study_goes_on():
     assert outcomes[2].startswith("lost: KilledWorker")
     assert outcomes.count("ok") >= 3      # the others ran (or were retried) elsewhere
     del dd
+
+
+def test_a_study_designs_its_controller_once(tmp_path, monkeypatch):
+    """100 runs on drawn plants, the warm-up run and the worst run's figure: one design of
+    the nominal controller's gains (it was 102)."""
+    import pneumatic_ctrl.loop.prepared as prepared
+    calls = []
+    real = prepared.controller_gains
+    monkeypatch.setattr(prepared, "controller_gains",
+                        lambda bench, scenario: calls.append(bench) or real(bench, scenario))
+    spec = _spec(plant={"M": {"distribution": "normal", "mean": 3.66, "std": 0.3}})
+    run_montecarlo(spec, 100, tmp_path, seed=0)
+    assert len(calls) == 1 and calls[0] == spec.bench
+
+
+def test_a_shared_design_gives_the_runs_bit_for_bit(tmp_path):
+    from pneumatic_ctrl.studies.montecarlo.runs import run_values, shared_design
+    from pneumatic_ctrl.studies.montecarlo.spec import build_scenario
+    spec = _spec(plant={"M": {"distribution": "normal", "mean": 3.66, "std": 0.3}})
+    scenario = build_scenario(spec.scenario)
+    axes = ([(d.paths, d.is_scale) for d in spec.plant], [])
+    design = shared_design(spec, scenario, axes)
+    assert design is not None
+    items = [(spec.plant[0].paths, False, 4.2)]
+    assert run_values(spec.bench, scenario, items, [], spec.dt, spec.decimate, design) == \
+        run_values(spec.bench, scenario, items, [], spec.dt, spec.decimate)
+    # the stroke drawn, or the controller's values: each run designs its own
+    assert shared_design(spec, scenario, ([(("cylinder.L",), False)], [])) is None
+    assert shared_design(spec, scenario, (axes[0], [(("cylinder.M",), False)])) is None

@@ -40,7 +40,7 @@ def run(loop, *, method: str = "LSODA", rtol: float = 1e-7, atol=None, max_step=
 def simulate(bench, scenario: Scenario, controller_bench=None, *, engine: str = "fast",
              dt: float = 1e-4, decimate: int = 10, method: str = "LSODA", rtol: float = 1e-7,
              atol=None, max_step: float | None = None, gains=None,
-             progress=None) -> SimulationResult:
+             progress=None, design=None) -> SimulationResult:
     """Run a scenario.
 
     Parameters
@@ -66,6 +66,10 @@ def simulate(bench, scenario: Scenario, controller_bench=None, *, engine: str = 
     gains : sequence of float, optional
         The controller's gains (as many as it declares), instead of those
         designed by :func:`~pneumatic_ctrl.loop.prepared.controller_gains`.
+    design : ControllerDesign, optional
+        The controller's side made once (:func:`~pneumatic_ctrl.loop.prepared.design_controller`)
+        for ``controller_bench``, this scenario and ``dt``, by a study that runs
+        one controller on many plants; checked to be for them.
     progress : callable, optional
         Called with the fraction of ``t_final`` done: by the iosys engine at
         most four times a second, by the fast engine after each chunk of
@@ -96,7 +100,7 @@ def simulate(bench, scenario: Scenario, controller_bench=None, *, engine: str = 
         (:meth:`~pneumatic_ctrl.loop.result.SimulationResult.bound_warnings`).
     """
     loop = prepare(bench, scenario, controller_bench, engine=engine, dt=dt, decimate=decimate,
-                   gains=gains)
+                   gains=gains, design=design)
     for message in loop.warnings:
         warnings.warn(message, RuntimeWarning, stacklevel=2)
     result = run(loop, method=method, rtol=rtol, atol=atol, max_step=max_step, progress=progress)

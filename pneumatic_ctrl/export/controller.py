@@ -140,7 +140,7 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
     from pneumatic_ctrl.plant.equilibrium import operating_point
     from pneumatic_ctrl.plant.limits import rk4_bristle_dt_limit
     from pneumatic_ctrl.control.sampled_controller import controller_sample, controller_start
-    from pneumatic_ctrl.loop.prepared import sample_steps, sampled_setup
+    from pneumatic_ctrl.loop.prepared import design_controller, sample_steps, sampled_setup
     from pneumatic_ctrl.export.resolve import resolve
     from pneumatic_ctrl.control.design import sampling_warning
 
@@ -175,7 +175,8 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
         raise ValueError(too_fast)
     # the estimator's design and the states at rest as a sampled simulation sets them up
     try:
-        setup = sampled_setup(scenario, bench, op, op, dt, ns, ns, bench.sensors)
+        design = design_controller(bench, scenario, dt, gains, y0=op.y, op=op)
+        setup = sampled_setup(scenario, design, op, ns, ns, bench.sensors)
     except ValueError as exc:
         raise ValueError(f"{exc} (designed at sample_time = {sample_time!r} s)") from None
     settings = est.check_settings(estimator_settings)

@@ -39,7 +39,8 @@ from pneumatic_ctrl.plant.sensors import noise_table, pack_sensors
 __all__ = ["ENGINES", "MAX_RECORD_BYTES", "HOLD_FIELDS", "PreparedLoop", "SampledSetup",
            "prepare", "controller_gains", "bench_at_start", "initial_state", "step_count",
            "time_grid", "sample_steps", "delay_steps", "hold_size", "check_memory",
-           "filter_coefficients", "input_tables", "sampled_setup"]
+           "filter_coefficients", "input_tables", "sampled_setup", "ControllerDesign",
+           "design_controller"]
 
 #: The engines a loop can be prepared for (:data:`pneumatic_ctrl.engines.simulate.RUNNERS`).
 ENGINES = ("fast", "iosys")
@@ -304,29 +305,27 @@ class PreparedLoop:
         return self.bench.valve.spool_order > 0
 
 
-def sampled_setup(scenario, model, plant_op, model_op, dt, ns, n_steps, sensors) -> SampledSetup:
+def sampled_setup(scenario, design, plant_op, ns, n_steps, sensors) -> SampledSetup:
     """The sample counts, the estimator's design and initial state, the noise.
 
-    The estimator is designed on ``model`` (the controller's bench and its
-    declared sensors) and starts from what the controller believes of the
-    rest state (``model_op``); the held voltage starts at the plant's. ``ns`` is
+    The estimator's design and initial state are the controller's
+    (``design``, a :class:`ControllerDesign`: designed on the controller's bench
+    and its declared sensors, started from what it believes of the rest state);
+    the held voltage starts at the plant's (``plant_op``). ``ns`` is
     :func:`sample_steps` of the scenario's sample time.
     """
-    n_delay = delay_steps(scenario.delay, dt)
+    n_delay = delay_steps(scenario.delay, design.dt)
     n_samples = -(-n_steps // ns)
     est = get_estimator(scenario.estimator_name)
-    settings = est.check_settings(scenario.estimator_settings)
-    est_prm = np.ascontiguousarray(est.design(model, ns * dt, settings), dtype=float)
-    xe0 = np.zeros(MAX_STATES)
-    xe0[:len(est.states)] = est.initial(model, model_op, est_prm)
     spec = get_controller(scenario.controller)
     xc0 = np.array([s.initial for s in spec.states], dtype=float)
     hold0 = np.zeros(hold_size(scenario.controller))
     hold0[[HOLD_FIELDS.index("u"), HOLD_FIELDS.index("u_next")]] = plant_op.u
     hold0[HOLD_FIELDS.index("y_hat")] = plant_op.y
     hold0[len(HOLD_FIELDS) + len(spec.outputs):] = xc0
-    return SampledSetup(ns, n_delay, n_samples, est, est_prm, xe0, xc0, hold0,
-                        noise_table(scenario.noise_seed, n_samples), pack_sensors(sensors))
+    return SampledSetup(ns, n_delay, n_samples, est, design.est_prm, design.xe0.copy(), xc0,
+                        hold0, noise_table(scenario.noise_seed, n_samples),
+                        pack_sensors(sensors))
 
 
 def _check_step(bench, model, scenario, reference, engine, dt, found):
@@ -368,8 +367,90 @@ def _check_step(bench, model, scenario, reference, engine, dt, found):
                              f"{scenario.t_final!r} s (the run would see one sample)")
 
 
+@dataclass(frozen=True, eq=False)
+class ControllerDesign:
+    """The controller's side of a run, designed once for its model and scenario.
+
+    What depends on the bench the controller believes and on the scenario only:
+    its gains and their warnings, its packed bench, its filters, and for a
+    sampled controller its estimator's design and initial state. A study of many
+    plants under one controller (Monte Carlo, a sweep) makes it once
+    (:func:`design_controller`) and hands it to every run (``prepare(...,
+    design=...)``); what depends on the plant (its packed bench, its rest state,
+    the initial state) is still derived per run.
+    """
+
+    model: Bench
+    scenario: Scenario
+    dt: float
+    y0: float
+    gains: tuple
+    warnings: tuple
+    controller_plant: PlantConst
+    filter_coefficients: tuple
+    est_prm: np.ndarray | None
+    xe0: np.ndarray | None
+
+    def check_for(self, model, scenario, dt, y0) -> None:
+        """Refuse (ValueError) to serve a run of another model, scenario, step or start."""
+        if self.model != model or self.scenario != scenario or self.dt != dt \
+                or self.y0 != y0:
+            raise ValueError("design: made for another controller bench, scenario, dt or "
+                             "start than this run's (design_controller(model, scenario, dt, "
+                             "y0=...))")
+
+
+def design_controller(model, scenario: Scenario, dt: float = 1e-4, gains=None, *,
+                      y0: float | None = None, op: OperatingPoint | None = None,
+                      packed: PlantConst | None = None) -> ControllerDesign:
+    """The controller's side of a run on ``model`` (:class:`ControllerDesign`).
+
+    Parameters
+    ----------
+    model : Bench
+        The bench the controller believes.
+    scenario : Scenario
+    dt : float
+        The engine's step [s] (a sampled controller's sample is a multiple of it).
+    gains : sequence of float, optional
+        Instead of those designed for ``model``.
+    y0 : float, optional
+        Where the piston starts [m]: the scenario's ``y0``, else mid-stroke of the
+        plant; default the scenario's, else mid-stroke of ``model``.
+    op : OperatingPoint, optional
+        ``model``'s rest state at ``y0``, when the caller has solved it already
+        (a sampled controller's estimator starts from it).
+    packed : PlantConst, optional
+        ``pack(model)``, when the caller has it already.
+    """
+    if y0 is None:
+        y0 = model.cylinder.L / 2 if scenario.y0 is None else float(scenario.y0)
+    spec = get_controller(scenario.controller)
+    gains = controller_gains(model, scenario) if gains is None else spec.check_gains(gains)
+    # negative gains or an unstable linear loop, as ``design`` warns of them: the run is made
+    found = list(gain_warnings(spec, model, scenario.spec, gains, scenario.gain_set))
+    est_prm = xe0 = None
+    if scenario.sampled:
+        too_fast = sampling_warning(spec, model, scenario.spec, gains, scenario.sample_time)
+        if too_fast:
+            found.append(too_fast)
+        ns = sample_steps(scenario.sample_time, dt)
+        if op is None:
+            op = operating_point(bench_at_start(model, scenario.load), y0, inside=False)
+        model_op = op
+        est = get_estimator(scenario.estimator_name)
+        settings = est.check_settings(scenario.estimator_settings)
+        est_prm = np.ascontiguousarray(est.design(model, ns * dt, settings), dtype=float)
+        xe0 = np.zeros(MAX_STATES)
+        xe0[:len(est.states)] = est.initial(model, model_op, est_prm)
+    return ControllerDesign(model, scenario, dt, float(y0), gains, tuple(found),
+                            pack(model) if packed is None else packed,
+                            filter_coefficients(model), est_prm, xe0)
+
+
 def prepare(bench, scenario: Scenario, controller_bench=None, *, engine: str = "fast",
-            dt: float = 1e-4, decimate: int = 10, gains=None) -> PreparedLoop:
+            dt: float = 1e-4, decimate: int = 10, gains=None,
+            design: ControllerDesign | None = None) -> PreparedLoop:
     """Every derivation of a run, once, and every check of its validity.
 
     Parameters
@@ -389,6 +470,10 @@ def prepare(bench, scenario: Scenario, controller_bench=None, *, engine: str = "
         Record every ``decimate``-th step.
     gains : sequence of float, optional
         Instead of those designed for the controller's bench.
+    design : ControllerDesign, optional
+        The controller's side, made once by :func:`design_controller` for this
+        controller bench, scenario and ``dt`` (checked), for a study that runs it
+        on many plants; ``gains`` is then not given.
 
     Returns
     -------
@@ -417,7 +502,7 @@ def prepare(bench, scenario: Scenario, controller_bench=None, *, engine: str = "
     n_steps, times = time_grid(scenario.t_final, dt, decimate)
     mismatch = model != bench
     plant = pack(bench)
-    controller_plant = pack(model) if mismatch else plant
+    controller_plant = plant          # the model's own record, packed by its design, below
     reference = scenario.reference_in_stroke(bench)      # y0 and the stroke before the rest
     # the valve's speed limit is taken at rest at mid-stroke on the bench's own load: where the
     # run starts, unless y0 or a load profile says otherwise
@@ -443,23 +528,27 @@ def prepare(bench, scenario: Scenario, controller_bench=None, *, engine: str = "
         found.append(f"the sampled reference ends at t = {reference.t[-1]:g} s, before "
                      f"t_final = {scenario.t_final:g} s: it holds {float(reference.y[-1]):g} m "
                      "at rest from there on")
-    gains = controller_gains(model, scenario) if gains is None else spec.check_gains(gains)
-    # negative gains or an unstable linear loop, as ``design`` warns of them: the run is made
-    found.extend(gain_warnings(spec, model, scenario.spec, gains, scenario.gain_set))
-    if scenario.sampled:
-        too_fast = sampling_warning(spec, model, scenario.spec, gains, scenario.sample_time)
-        if too_fast:
-            found.append(too_fast)
     ns = sample_steps(scenario.sample_time, dt) if scenario.sampled else None
     start = bench_at_start(bench, scenario.load)
     y0 = start.cylinder.L / 2 if scenario.y0 is None else float(scenario.y0)
     if op is None:
         op = operating_point(start, y0, inside=False)
+    if design is None:
+        # the plant's rest state is the controller's when they are one bench
+        design = design_controller(model, scenario, dt, gains, y0=y0,
+                                   op=None if mismatch else op,
+                                   packed=None if mismatch else plant)
+    else:
+        if gains is not None:
+            raise ValueError("gains and design: give one (a design has its gains)")
+        design.check_for(model, scenario, dt, y0)
+    gains = design.gains
+    found.extend(design.warnings)
+    if mismatch:
+        controller_plant = design.controller_plant
     sampled = None
     if scenario.sampled:
-        model_start = bench_at_start(model, scenario.load) if mismatch else start
-        model_op = operating_point(model_start, y0, inside=False) if mismatch else op
-        sampled = sampled_setup(scenario, model, op, model_op, dt, ns, n_steps, bench.sensors)
+        sampled = sampled_setup(scenario, design, op, ns, n_steps, bench.sensors)
     x0 = initial_state(start, name, y0=y0, op=op)
     inputs = input_tables(reference, scenario.load, dt, n_steps)
     return PreparedLoop(
@@ -467,6 +556,6 @@ def prepare(bench, scenario: Scenario, controller_bench=None, *, engine: str = "
         controller_plant=controller_plant, dt=dt, decimate=decimate, n_steps=n_steps,
         times=times, reference=reference, gains=gains, op=op, x0=x0,
         inputs=inputs,
-        filter_coefficients=filter_coefficients(model),
+        filter_coefficients=design.filter_coefficients,
         friction_code=friction_model_code(scenario.friction), sampled=sampled,
         warnings=tuple(found), model_mismatch=mismatch)

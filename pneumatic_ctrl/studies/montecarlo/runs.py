@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 __all__ = ["RESULT_COLUMNS", "draw_values", "run_values", "run_batch", "benches_for",
-           "refusal", "failed_row"]
+           "refusal", "failed_row", "shared_design"]
 
 #: The columns of runs.csv after the drawn values.
 RESULT_COLUMNS = ("rms_error_mm", "max_error_mm", "saturated", "end_stop", "outcome")
@@ -95,11 +95,32 @@ def failed_row(outcome: str) -> dict:
             "end_stop": "", "outcome": outcome}
 
 
-def run_values(bench, scenario, plant_items, controller_items, dt, decimate) -> dict:
+def shared_design(spec, scenario, axes):
+    """The controller's design every run of a study shares, or None if runs differ in it.
+
+    Made once (:func:`~pneumatic_ctrl.loop.prepared.design_controller`) for the
+    nominal bench when the spec draws no controller value and no plant value that
+    moves where the piston starts (the stroke); None too when the nominal run is
+    refused, so that each run reports the refusal as its own.
+    """
+    from pneumatic_ctrl.loop.prepared import design_controller
+    plant_axes, controller_axes = axes
+    if controller_axes or any("cylinder.L" in paths for paths, _ in plant_axes):
+        return None
+    try:
+        return design_controller(spec.bench, scenario, spec.dt)
+    except ValueError:
+        return None
+
+
+def run_values(bench, scenario, plant_items, controller_items, dt, decimate,
+               design=None) -> dict:
     """Simulate one run (fast engine) and return its result columns.
 
     A numerical failure (:class:`~pneumatic_ctrl.core.errors.SimulationError`) is
     an outcome, not an exception; so is a drawn bench the dataclasses refuse.
+    ``design`` is the controller's side shared by the study's runs
+    (:func:`shared_design`), or None: designed for this run.
     """
     import warnings
 
@@ -113,7 +134,8 @@ def run_values(bench, scenario, plant_items, controller_items, dt, decimate) -> 
         with warnings.catch_warnings():
             # the spec's warnings were shown once, for the nominal run in the parent
             warnings.simplefilter("ignore")
-            r = simulate(plant, scenario, model, engine="fast", dt=dt, decimate=decimate)
+            r = simulate(plant, scenario, model, engine="fast", dt=dt, decimate=decimate,
+                         design=design)
     except SimulationError as exc:
         return failed_row(f"failed at t = {exc.t:.4g} s: {exc.reason}")
     except ValueError as exc:
@@ -124,18 +146,22 @@ def run_values(bench, scenario, plant_items, controller_items, dt, decimate) -> 
             "end_stop": "yes" if r.end_stop_steps > 0 else "no", "outcome": "ok"}
 
 
-def run_batch(payload) -> list:
+def run_batch(payload, design=False) -> list:
     """The rows of a batch: ``payload = (spec, scenario, axes, [(index, plant, controller), ...])``.
 
     ``axes`` are ``(paths, is_scale)`` of the plant's values and of the
-    controller's, in the order of each run's tuples.
+    controller's, in the order of each run's tuples. ``design``: the study's
+    :func:`shared_design` when the caller made it once (the serial study), else
+    made here, once for the batch (a Dask worker gets parameters, never a design).
     """
     spec, scenario, (plant_axes, controller_axes), runs = payload
+    if design is False:
+        design = shared_design(spec, scenario, (plant_axes, controller_axes))
     rows = []
     for index, plant_values, controller_values in runs:
         result = run_values(spec.bench, scenario,
                             [(p, s, v) for (p, s), v in zip(plant_axes, plant_values)],
                             [(p, s, v) for (p, s), v in zip(controller_axes, controller_values)],
-                            spec.dt, spec.decimate)
+                            spec.dt, spec.decimate, design)
         rows.append((index, plant_values + controller_values, result))
     return rows

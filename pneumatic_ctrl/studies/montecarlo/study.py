@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pneumatic_ctrl.studies.montecarlo.runs import draw_values, run_batch
+from pneumatic_ctrl.studies.montecarlo.runs import draw_values, run_batch, shared_design
 from pneumatic_ctrl.studies.montecarlo.survival import (ResumeMismatch, RunsFile, StopSignals,
                                                          header_line, read_saved, row_line,
                                                          value_cell)
@@ -59,8 +59,10 @@ def batch_size(runs: int, workers: int) -> int:
     return max(1, min(MAX_BATCH, math.ceil(runs / (4 * max(workers, 1)))))
 
 
-def warm(spec, scenario):
-    """Compile (or load from the disk cache) the scenario's engine: one short run."""
+def warm(spec, scenario, design=None):
+    """Compile (or load from the disk cache) the scenario's engine: one short run.
+
+    With the study's shared ``design``, on its gains (not designed again)."""
     import warnings
 
     from pneumatic_ctrl.engines.simulate import simulate
@@ -69,7 +71,8 @@ def warm(spec, scenario):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
-            simulate(spec.bench, short, engine="fast", dt=spec.dt, decimate=spec.decimate)
+            simulate(spec.bench, short, engine="fast", dt=spec.dt, decimate=spec.decimate,
+                     gains=None if design is None else design.gains)
         except Exception:        # the study's own runs report what is wrong
             pass
 
@@ -117,7 +120,8 @@ def _check_last_saved(spec, scenario, axes, saved, item_of, path):
             "since it was written")
 
 
-def _execute(spec, scenario, axes, item_of, out, stop, *, workers, scheduler, batch, progress,
+def _execute(spec, scenario, axes, item_of, out, stop, *, design, workers, scheduler, batch,
+             progress,
              kind, extra, resume):
     """Run the study's runs (``item_of(i)``: ``(i, plant values, controller values)``).
 
@@ -160,7 +164,7 @@ def _execute(spec, scenario, axes, item_of, out, stop, *, workers, scheduler, ba
     client = cluster = runs_file = None
     with stop.as_study(path, n, lambda: runs_file.count if runs_file else first):
         start = time.perf_counter()
-        warm(spec, scenario)
+        warm(spec, scenario, design)
         startup = time.perf_counter() - start
         if saved:
             _check_last_saved(spec, scenario, axes, saved, item_of, path)
@@ -188,7 +192,9 @@ def _execute(spec, scenario, axes, item_of, out, stop, *, workers, scheduler, ba
                 n_workers = len(client.scheduler_info().get("workers", {})) or n_workers
             else:
                 t0 = time.perf_counter()
-                results = executors.run_serial(batches(), run_batch)
+                # the controller designed once for the whole study, not once per run
+                results = executors.run_serial(
+                    batches(), lambda payload: run_batch(payload, design))
                 engine = "serial (this process, no Dask)"
             with stop.holding():        # the header (or the cut) whole, never half
                 runs_file = (RunsFile(path, header, saved.size, first) if saved
@@ -238,7 +244,7 @@ def _execute(spec, scenario, axes, item_of, out, stop, *, workers, scheduler, ba
     return summary, rms, worst
 
 
-def _worst_figure(spec, scenario, axes, worst, out, title):
+def _worst_figure(spec, scenario, axes, worst, out, title, design=None):
     """Simulate the worst run again and draw it (worst_run.png); its path or None."""
     if worst is None:
         return None
@@ -254,18 +260,19 @@ def _worst_figure(spec, scenario, axes, worst, out, title):
     import warnings
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        r = simulate(plant, scenario, model, engine="fast", dt=spec.dt, decimate=spec.decimate)
+        r = simulate(plant, scenario, model, engine="fast", dt=spec.dt, decimate=spec.decimate,
+                     design=design)
     path = Path(out) / "worst_run.png"
     plot_run(r, path, title=title)
     return path
 
 
-def _finish(spec, scenario, axes, worst, out, summary, columns, label):
+def _finish(spec, scenario, axes, worst, out, summary, columns, label, design=None):
     """Draw the worst run again (worst_run.png), write summary.json; return the summary."""
     from pneumatic_ctrl.plant.bench_io import write_text_atomic
     title = "" if worst is None else f"{label} ({worst[0]}): " + ", ".join(
         f"{c} = {v:.4g}" for c, v in zip(columns, worst[1]))
-    fig = _worst_figure(spec, scenario, axes, worst, out, title)
+    fig = _worst_figure(spec, scenario, axes, worst, out, title, design)
     summary["worst_run_figure"] = None if fig is None else str(fig)
     write_text_atomic(Path(out) / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
@@ -294,10 +301,11 @@ def run_montecarlo(spec, runs: int, out, *, seed: int = 0, workers: int = 1,
     axes = ([(d.paths, d.is_scale) for d in spec.plant],
             [(d.paths, d.is_scale) for d in spec.controller])
     columns = spec.columns()
+    design = shared_design(spec, scenario, axes)
     with StopSignals() as stop:
         summary, rms, worst = _execute(
             spec, scenario, axes, lambda i: (i, *draw_values(spec, seed, i)), out, stop,
-            workers=workers, scheduler=scheduler, batch=batch, progress=progress,
+            design=design, workers=workers, scheduler=scheduler, batch=batch, progress=progress,
             kind="montecarlo", resume=resume,
             extra={"columns": columns, "runs": runs,
                    "summary": {"seed": seed, "distributions": {
@@ -307,7 +315,8 @@ def run_montecarlo(spec, runs: int, out, *, seed: int = 0, workers: int = 1,
                                title=f"{scenario.controller.upper()}: RMS error over {runs} "
                                      "runs")
             summary["histogram"] = str(Path(out) / "histogram.png")
-            return _finish(spec, scenario, axes, worst, out, summary, columns, "worst run")
+            return _finish(spec, scenario, axes, worst, out, summary, columns, "worst run",
+                           design)
 
 
 def run_sweep(spec, grid, out, *, workers: int = 1, scheduler: str | None = None,
@@ -326,10 +335,11 @@ def run_sweep(spec, grid, out, *, workers: int = 1, scheduler: str | None = None
     points = np.column_stack([m.ravel() for m in mesh])
     axes = ([(a[1], a[3]) for a in axes_def], [])
     columns = [a[0] for a in axes_def]
+    design = shared_design(spec, scenario, axes)
     with StopSignals() as stop:
         summary, rms, worst = _execute(
             spec, scenario, axes, lambda i: (i, tuple(float(v) for v in points[i]), ()), out,
-            stop, workers=workers, scheduler=scheduler, batch=batch, progress=progress,
+            stop, design=design, workers=workers, scheduler=scheduler, batch=batch, progress=progress,
             kind="sweep", resume=resume,
             extra={"columns": columns, "runs": len(points),
                    "summary": {"grid": {a[0]: [float(a[2][0]), float(a[2][-1]), len(a[2])]
@@ -341,7 +351,8 @@ def run_sweep(spec, grid, out, *, workers: int = 1, scheduler: str | None = None
                        units={a[0]: "1" if a[3] else _unit(spec.bench, a[1][0])
                               for a in axes_def})
             summary["heatmap"] = str(Path(out) / "heatmap.png")
-            return _finish(spec, scenario, axes, worst, out, summary, columns, "worst point")
+            return _finish(spec, scenario, axes, worst, out, summary, columns, "worst point",
+                           design)
 
 
 def read_runs(path) -> dict:
