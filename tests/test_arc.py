@@ -205,3 +205,20 @@ def test_an_estimate_held_on_its_bound_is_reported_and_warned_of(bench):
     nominal = simulate(bench, Scenario("arc", filters=True, t_final=3.0))
     assert not nominal.bound_warnings()
     assert "on_bounds" not in simulate(bench, Scenario("fl-df", t_final=0.1)).summary()
+
+
+def test_sampled_estimates_stay_inside_their_box_exactly(bench):
+    """Sampled, on twice the mass with a +-5 % box: the estimates sit on its walls and
+    never past them (the bound applied after every substep; before, RK4 steps left th_M a
+    little past its bound)."""
+    noisy = with_sensors(bench, STUDY_DEFAULTS)
+    sc = Scenario("arc", estimator="levant", sample_time=1e-3, t_final=3.0, mismatch="mass=x2",
+                  spec=ARCSpec(mass_uncertainty=0.05, valve_uncertainty=0.05))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        run = simulate(noisy, sc)
+    bounds = run.on_bounds()
+    assert bounds["th_M"]["on_bound"] > 0.03     # the box is reached (measured 6.3 % of the run)
+    for name, b in bounds.items():
+        x = run.signals[name]
+        assert b["low"] <= x.min() and x.max() <= b["high"], name

@@ -320,12 +320,20 @@ def test_smc_on_the_vertical_axis_hunts_and_is_not_settled(smc_vertical):
 
 
 @pytest.mark.slow
-def test_smc_on_the_vertical_axis_over_the_docs_run_is_undecided(smc_vertical):
+def test_smc_on_the_vertical_axis_over_the_docs_run_is_found_hunting_by_its_slips(
+        smc_vertical):
     """The 2.8 s of the docs' run leave 1.8 s after the move: one cycle and a half, too few
-    to call it a limit cycle, too many swings to call it settled."""
+    for the oscillation test to call it a limit cycle (undecided), but the hunt is a
+    stick-slip one (measured: 4 slips, every 0.38 s, where the 6 s run has 11 and a
+    sustained oscillation): not settled."""
     m = smc_vertical(2.8).metrics()
-    assert m["oscillation"]["undecided"] and m["settling"]["settled"] is None
-    assert m["settling"]["verdict"].startswith("undecided: within +-6 mm")
+    assert m["oscillation"]["undecided"] and not m["oscillation"]["detected"]
+    s = m["settling"]
+    assert s["settled"] is False and s["stick_slip"]["slips"] >= 3
+    assert s["verdict"].startswith("not settled: within +-6 mm")
+    assert "stick-slip hunting" in s["verdict"]
+    longer = smc_vertical(6.0).metrics()
+    assert longer["oscillation"]["detected"] and longer["settling"]["stick_slip"]["detected"]
 
 
 def test_the_docs_state_the_criteria_the_code_uses():

@@ -192,10 +192,12 @@ def controller_sample(name, xc, xe, est_code, est_prm, n_sub, h, y, v, a, y_f, v
             store_states(k4, 0, controller_rates(name, load_states(xt, 0, name), terms, c))
             for i in range(n):
                 xc[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        # held within the states' physical bounds (where the controller declares them); a
-        # state that is not finite even so (a bound of its own) restarts at its initial value
-        if has_bound(name):
-            store_states(xc, 0, controller_bound(name, load_states(xc, 0, name), c))
+            # held within the states' bounds (where the controller declares them) after
+            # every substep, so that no substep starts from outside them
+            if has_bound(name):
+                store_states(xc, 0, controller_bound(name, load_states(xc, 0, name), gains,
+                                                     c))
+        # a state that is not finite even so (a bound of its own) restarts at its initial value
         for i in range(n):
             if not math.isfinite(xc[i]):
                 store_states(xc, 0, controller_initial(name))

@@ -73,7 +73,8 @@ def resolve(body, func, args, node):
         spec = _controller(body, args[0], node)
         if spec.bound_states is None:
             return args[1]
-        return body.call_function(spec.bound_states, args[1:], node)
+        given = args[1:] if controller_dispatch.bound_takes_gains(spec) else [args[1], args[3]]
+        return body.call_function(spec.bound_states, given, node)
     if func is controller_dispatch.controller_initial:
         return Val("tuple", items=tuple(const(float(s.initial))
                                         for s in _controller(body, args[0], node).states))

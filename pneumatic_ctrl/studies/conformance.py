@@ -169,7 +169,9 @@ def check_controller(spec, bench=None) -> tuple:
             equal = equal and tuple(spec.rates(xc, terms, c)) == tuple(dxc)
         check("its rates equal its law's dxc to the bit", equal)
     if spec.bound_states is not None:
-        bounded = check.run("its bound_states runs", lambda: spec.bound_states(xc, c))
+        from pneumatic_ctrl.control.controllers.dispatch import bound_takes_gains
+        given = (xc, gains, c) if bound_takes_gains(spec) else (xc, c)
+        bounded = check.run("its bound_states runs", lambda: spec.bound_states(*given))
         if bounded is not None:
             check("bound_states leaves the initial states as they are",
                   tuple(bounded) == xc, bounded)

@@ -222,9 +222,27 @@ def rates(xc, terms, c):
 
 
 @jit
-def bound(xc, c):
-    """``z^`` within LuGre's bound, each estimate within its projection bounds."""
-    return (observer_bound((xc[0],), c)[0], xc[1], xc[2], xc[3], xc[4], xc[5])
+def _clip(value, low, high):
+    """``value`` within ``[low, high]``."""
+    if value > high:
+        return high
+    if value < low:
+        return low
+    return value
+
+
+@jit
+def bound(xc, gains, c):
+    """``z^`` within LuGre's bound, each estimate within its projection bounds exactly.
+
+    The discontinuous projection stops a rate that leaves the box, but a step of
+    RK4 that starts inside can end a little outside; this puts it back on the
+    bound (applied after every substep of the sampled controller).
+    """
+    g = gains
+    return (observer_bound((xc[0],), c)[0], _clip(xc[1], g[8], g[13]),
+            _clip(xc[2], g[9], g[14]), _clip(xc[3], g[10], g[15]),
+            _clip(xc[4], g[11], g[16]), _clip(xc[5], g[12], g[17]))
 
 
 def design_arc(bench, spec: ARCSpec, gain_set: str, y=None) -> tuple:

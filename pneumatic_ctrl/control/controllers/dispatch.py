@@ -31,7 +31,8 @@ from numba import types
 from numba.extending import overload, typeof_impl
 
 __all__ = ["EngineKey", "engine_key", "controller_law", "controller_rate_terms",
-           "controller_rates", "controller_bound", "controller_initial", "state_count",
+           "controller_rates", "controller_bound", "bound_takes_gains", "controller_initial",
+           "state_count",
            "takes_force", "has_bound",
            "load_states",
            "store_states", "SOURCE_DIGEST", "ENGINE_MODULES", "engine_sources",
@@ -246,22 +247,35 @@ def _controller_rates(name, xc, terms, c):
     return impl
 
 
-def controller_bound(name, xc, c):
+def bound_takes_gains(spec) -> bool:
+    """Whether controller ``spec``'s ``bound_states`` takes its gains: ``(xc, gains, c)``.
+
+    A bound of the controller's own (ARC's projection box, among its gains) takes them;
+    a physical one (the friction observer's, from the bench) is ``(xc, c)``.
+    """
+    fn = getattr(spec.bound_states, "py_func", spec.bound_states)
+    return fn is not None and fn.__code__.co_argcount == 3
+
+
+def controller_bound(name, xc, gains, c):
     """In compiled code: controller ``name``'s states within their bounds (``bound_states``)."""
     raise NotImplementedError("controller_bound is for compiled code only")
 
 
 @overload(controller_bound, inline="always")
-def _controller_bound(name, xc, c):
+def _controller_bound(name, xc, gains, c):
     spec = _spec(name)
     if spec is None:
         return None
     if spec.bound_states is None:
-        return lambda name, xc, c: xc
+        return lambda name, xc, gains, c: xc
     bound_states = spec.bound_states
-
-    def impl(name, xc, c):
-        return bound_states(xc, c)
+    if bound_takes_gains(spec):
+        def impl(name, xc, gains, c):
+            return bound_states(xc, gains, c)
+    else:
+        def impl(name, xc, gains, c):
+            return bound_states(xc, c)
     return impl
 
 

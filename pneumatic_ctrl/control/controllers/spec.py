@@ -193,10 +193,12 @@ class ControllerSpec:
         them to it) without the voltage. Required when :attr:`states` is not
         empty.
     bound_states : compiled function, optional
-        ``bound_states(xc, c) -> xc``: the states projected onto their physical
-        bounds (the identity inside them), applied after each sample's
-        substeps, so that a reading the observer cannot follow leaves it at a
-        bound instead of running away. None: no bound.
+        ``bound_states(xc, c) -> xc`` (a physical bound, from the bench) or
+        ``bound_states(xc, gains, c) -> xc`` (a bound among the gains, such as a
+        projection box): the states projected onto their bounds (the identity
+        inside them), applied after every substep of a sampled controller, so
+        that a reading the observer cannot follow leaves it at a bound instead
+        of running away, and an estimate never leaves its box. None: no bound.
     design : callable
         ``design(bench, spec, gain_set, y) -> tuple of float``: the gains for
         the bench the controller believes, linearized (where the design needs
