@@ -7,7 +7,7 @@ built; ``benchmarks/positioning.py`` runs the same (it imports :func:`docs_bench
 
 import math
 
-from _ext.common import HERE, list_table, substitute
+from _ext.common import HERE, list_table
 
 #: The bench files of the docs the study runs on, besides the paper's bench.
 BENCH_FILES = ("examples/rig_bench.toml", "examples/vertical_axis.toml")
@@ -50,36 +50,31 @@ def tables(rows, settings):
              f"in +-{1e3 * settings.band:g} mm after [s]", "final error [mm]",
              "overshoot [mm]", "slips", "chatter [V]", "load peak [mm]",
              "stiffness [N/mm]", "back in band after [s]"], body))
-    ok = [r for r in rows if r["final_error_mm"] is not None]
-    pairs = list(dict.fromkeys((r["controller"], r["estimator"]) for r in rows))
-    lines = []
-    for controller, estimator in pairs:
-        mine = [r for r in ok if (r["controller"], r["estimator"]) == (controller, estimator)]
-        total = sum(1 for r in rows if (r["controller"], r["estimator"]) == (controller,
-                                                                            estimator))
-        settled = sum(1 for r in mine if r["settled_in_goal"])
-        held = sum(1 for r in mine if r["load_peak_mm"] is not None
+    by_pair = {}
+    for r in rows:
+        by_pair.setdefault((r["controller"], r["estimator"]), []).append(r)
+    lines, met = [], []
+    for (controller, estimator), mine in by_pair.items():
+        ran = [r for r in mine if r["final_error_mm"] is not None]
+        settled = sum(1 for r in ran if r["settled_in_goal"])
+        held = sum(1 for r in ran if r["load_peak_mm"] is not None
                    and r["load_peak_mm"] <= 1e3 * settings.deflection_goal
                    and r["load_recovery_s"] is not None
                    and r["load_recovery_s"] <= settings.settle_goal)
-        worst = max((abs(r["final_error_mm"]) for r in mine), default=math.nan)
-        lines.append(f"* {controller} + {estimator}: {settled} of {total} moves inside "
+        worst = max((abs(r["final_error_mm"]) for r in ran), default=math.nan)
+        if settled == len(mine):
+            met.append(f"{controller} + {estimator}")
+        lines.append(f"* {controller} + {estimator}: {settled} of {len(mine)} moves inside "
                      f"+-{1e3 * settings.band:g} mm within {settings.settle_goal:g} s of the "
-                     f"move's end without a slip; {held} of {total} load steps within "
+                     f"move's end without a slip; {held} of {len(mine)} load steps within "
                      f"{1e3 * settings.deflection_goal:g} mm and back in the band within "
                      f"{settings.settle_goal:g} s; the largest final error "
                      f"{_mm(worst)} mm.")
-    met = [p for p in pairs
-           if all(r["settled_in_goal"] for r in rows
-                  if (r["controller"], r["estimator"]) == p and r["final_error_mm"] is not None)
-           and all(r["final_error_mm"] is not None for r in rows
-                   if (r["controller"], r["estimator"]) == p)]
     verdict = (f"The goal (one pair settling on every bench and move) is met by "
-               f"{', '.join(f'{c} + {e}' for c, e in met)}." if met else
+               f"{', '.join(met)}." if met else
                "No pair meets the goal of settling on every bench and move. Nothing in the "
                "controllers yet integrates the error that remains at a move's end: what "
                "the friction and the mismatch leave of it stays.")
-    substitute("positioning_verdict", verdict)
     return "\n".join(out) + "\n" + "\n".join(lines) + "\n\n" + verdict + "\n"
 
 

@@ -13,9 +13,9 @@ The loop is compiled per controller (its name is a literal argument, see
 :func:`~pneumatic_ctrl.engines.plant_side.loop_variant` (filters, spool, load
 profile, sampled reference) is read at run time: one compilation serves every
 variant. Both choices were measured side by side on the paper's cases
-(``benchmarks/paper_cases.py``): the law dispatched at run time made the step
-more than half again as slow, the variant read at run time no slower than the
-noise of the measurement. Within a step the state is a tuple and the four RK4 stages are one loop
+(``benchmarks/paper_cases.py``): the law dispatched at run time made the step a
+quarter to a half again as slow, the variant read at run time no slower than
+the noise of the measurement. Within a step the state is a tuple and the four RK4 stages are one loop
 over a right-hand side compiled once: no array crosses a call (each crossing
 would cost atomic reference counts), and the step's code stays small enough for
 the instruction cache.

@@ -10,11 +10,9 @@ A run's :func:`loop_variant` says which of the filters, the spool, a load
 profile and a sampled reference it has: four booleans, read at run time, so
 that one compiled loop serves every variant (an absent block costs a branch
 per use and the RK4 sums of its states, whose rates are exactly zero: they
-keep their value, bit for bit). A :func:`variant_literal` instead specialises
-the loop on the variant when it compiles (an absent block is then no branch,
-no state to integrate and no table to read); the engines do not use it, since
-the paper's cases measured no gain from it that paid for a compilation per
-variant (``benchmarks/paper_cases.py``). Its state is a tuple
+keep their value, bit for bit). Specialising the loop on the variant instead,
+as it was compiled before, measured no gain on the paper's cases that paid for
+a compilation per variant (``benchmarks/paper_cases.py``). Its state is a tuple
 (:func:`plant_side_derivatives`, :func:`stage_state`, :func:`weighted_sum`,
 :func:`rk4_sum`): an array handed to a function of the step costs an atomic
 reference count each time, a tuple nothing. The array versions
@@ -29,7 +27,6 @@ import math
 from numba import types
 from numba.extending import overload
 
-from pneumatic_ctrl.control.controllers.dispatch import EngineKey
 from pneumatic_ctrl.core.jit import jit, jit_inline
 from pneumatic_ctrl.loop.signals import plant_side_blocks
 from pneumatic_ctrl.plant.cylinder import mechanics, pneumatics, with_varying_load
@@ -39,7 +36,7 @@ from pneumatic_ctrl.plant.limits import state_violation
 from pneumatic_ctrl.plant.spool import spool_output, spool_rates
 
 __all__ = ["plant_mechanics", "plant_side_rates", "N_PLANT_SIDE", "rk4_stage", "rk4_update",
-           "step_outcome", "loop_variant", "variant_literal", "variant_flags", "unloaded_mechanics",
+           "step_outcome", "loop_variant", "variant_flags", "unloaded_mechanics",
            "plant_side_derivatives", "stage_state", "weighted_sum", "rk4_sum", "state_finite",
            "plant_side_state", "store_tuple", "store_row"]
 
@@ -50,8 +47,6 @@ XS = _BASE.offset("spool")
 _FILTERS_END = max(YF, VF, AF) + 2
 #: Plant-side states: the controller's (continuous engine) follow.
 N_PLANT_SIDE = _BASE.n_states
-_FILTER_STATES = tuple(range(min(YF, VF, AF), _FILTERS_END))
-_SPOOL_STATES = (XS, XS + 1)
 # plant_side_derivatives writes the rates in this order: the plant's states, then each
 # filter's two, then the spool's two
 if (Y, V, P1, P2, Z, AIR, YF, VF, AF, XS, N_PLANT_SIDE) != (0, 1, 2, 3, 4, 5, 6, 8, 10, 12, 14):
@@ -71,70 +66,22 @@ def loop_variant(filters: bool, spool: bool, load: bool, table: bool) -> tuple:
     return (bool(filters), bool(spool), bool(load), bool(table))
 
 
-def variant_literal(filters: bool, spool: bool, load: bool, table: bool) -> EngineKey:
-    """The variant as a literal: a compiled loop given it is specialised on it.
-
-    Without a piece, the loop so compiled neither integrates its states nor reads
-    its table.
-    """
-    present = [name for name, on in zip(VARIANT_FLAGS, (filters, spool, load, table)) if on]
-    return EngineKey("plant-side:" + ",".join(present))
-
-
-def _variant_names(variant):
-    """The pieces a variant's numba type names (at typing time).
-
-    A literal (:func:`variant_literal`) gives the tuple of its names; a tuple of
-    four booleans (:func:`loop_variant`, known at run time) gives ``"runtime"``;
-    anything else None.
-    """
-    if isinstance(variant, types.UniTuple) and variant.count == len(VARIANT_FLAGS) \
-            and isinstance(variant.dtype, types.Boolean):
-        return "runtime"
-    if not (isinstance(variant, types.StringLiteral)
-            and variant.literal_value.startswith("plant-side:")):
-        return None
-    names = tuple(n for n in variant.literal_value.partition(":")[2].split(",") if n)
-    unknown = set(names) - set(VARIANT_FLAGS)
-    if unknown:
-        raise ValueError(f"loop variant {variant.literal_value!r}: unknown {sorted(unknown)}")
-    return names
+def _is_variant(variant) -> bool:
+    """Whether a numba type is a :func:`loop_variant`'s: a tuple of four booleans."""
+    return (isinstance(variant, types.UniTuple) and variant.count == len(VARIANT_FLAGS)
+            and isinstance(variant.dtype, types.Boolean))
 
 
 def variant_flags(variant):
-    """In compiled code: ``(filters, spool, load, table)`` of a variant.
-
-    Constants for a :func:`variant_literal`, the booleans themselves for a
-    :func:`loop_variant`.
-    """
+    """In compiled code: ``(filters, spool, load, table)`` of a :func:`loop_variant`."""
     raise NotImplementedError("variant_flags is for compiled code only")
 
 
 @overload(variant_flags, inline="always")
 def _variant_flags(variant):
-    names = _variant_names(variant)
-    if names is None:
+    if not _is_variant(variant):
         return None
-    if names == "runtime":
-        return lambda variant: variant
-    flags = tuple(name in names for name in VARIANT_FLAGS)
-    return lambda variant: flags
-
-
-def _moving(variant, n):
-    """Indices of the states that move in a loop of ``n`` states of ``variant`` (typing time).
-
-    All of them for a variant known at run time: an absent block's rates are zeros.
-    """
-    names = _variant_names(variant)
-    if names == "runtime":
-        return list(range(n))
-    still = set()
-    if "filters" not in names:
-        still.update(_FILTER_STATES)
-    if "spool" not in names:
-        still.update(_SPOOL_STATES)
-    return [i for i in range(n) if i not in still]
+    return lambda variant: variant
 
 
 def _tuple_function(args, items):
@@ -152,9 +99,9 @@ def stage_state(x, h, rate, variant):
 
 @overload(stage_state, inline="always")
 def _stage_state(x, h, rate, variant):
-    if _variant_names(variant) is None:
+    if not _is_variant(variant):
         return None
-    moving = _moving(variant, len(x))
+    moving = range(len(x))
     return _tuple_function("x, h, rate, variant",
                            [f"x[{i}] + h * rate[{i}]" if i in moving else f"x[{i}]"
                             for i in range(len(x))])
@@ -171,9 +118,9 @@ def weighted_sum(total, weight, rate, variant):
 
 @overload(weighted_sum, inline="always")
 def _weighted_sum(total, weight, rate, variant):
-    if _variant_names(variant) is None:
+    if not _is_variant(variant):
         return None
-    moving = _moving(variant, len(total))
+    moving = range(len(total))
     return _tuple_function("total, weight, rate, variant",
                            [f"total[{i}] + weight * rate[{i}]" if i in moving else f"total[{i}]"
                             for i in range(len(total))])
@@ -189,9 +136,9 @@ def rk4_sum(x, dt, total, variant):
 
 @overload(rk4_sum, inline="always")
 def _rk4_sum(x, dt, total, variant):
-    if _variant_names(variant) is None:
+    if not _is_variant(variant):
         return None
-    moving = _moving(variant, len(x))
+    moving = range(len(x))
     return _tuple_function("x, dt, total, variant",
                            [f"x[{i}] + dt / 6.0 * total[{i}]" if i in moving else f"x[{i}]"
                             for i in range(len(x))])
@@ -204,9 +151,9 @@ def state_finite(x, variant):
 
 @overload(state_finite, inline="always")
 def _state_finite(x, variant):
-    if _variant_names(variant) is None:
+    if not _is_variant(variant):
         return None
-    checks = " and ".join(f"math.isfinite(x[{i}])" for i in _moving(variant, len(x))) or "True"
+    checks = " and ".join(f"math.isfinite(x[{i}])" for i in range(len(x))) or "True"
     return eval(f"lambda x, variant: {checks}", {"math": math})   # noqa: S307
 
 

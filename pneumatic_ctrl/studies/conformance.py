@@ -78,6 +78,12 @@ def _declared_fields(check, spec_type, what):
     check.run(f"{what}() builds from its defaults", spec_type)
 
 
+def _named(check, spec):
+    """The component's name, label and description are given."""
+    check("its name, label and description are given",
+          all(isinstance(x, str) and x for x in (spec.name, spec.label, spec.description)))
+
+
 def _signals(check, items, what):
     names = [s.name for s in items]
     check(f"{what} have unique names", len(set(names)) == len(names), names)
@@ -111,8 +117,7 @@ def check_controller(spec, bench=None) -> tuple:
     from pneumatic_ctrl.plant.paper import paper_bench
     bench = paper_bench() if bench is None else bench
     check = _Checks(f"controller {spec.name!r}")
-    check("its name, label and description are given",
-          all(isinstance(x, str) and x for x in (spec.name, spec.label, spec.description)))
+    _named(check, spec)
     check("it declares at least one gain", len(spec.gains) > 0)
     _signals(check, spec.gains, "its gains")
     _signals(check, spec.states, "its states")
@@ -209,8 +214,7 @@ def check_estimator(spec, bench=None, sample_time: float = 1e-3) -> tuple:
         bench = b.replace(sensors=dataclasses.replace(b.sensors, quantization=5e-6,
                                                       noise_p1=1e3, noise_p2=1e3))
     check = _Checks(f"estimator {spec.name!r}")
-    check("its name, label and description are given",
-          all(isinstance(x, str) and x for x in (spec.name, spec.label, spec.description)))
+    _named(check, spec)
     check("its code is a non-negative int", isinstance(spec.code, int) and spec.code >= 0,
           spec.code)
     _signals(check, spec.states, "its states")
