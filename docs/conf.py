@@ -123,6 +123,7 @@ def _generate(app):
     lap("identify")
     write(GENERATED / "robustness_numbers.rst", robustness.robustness())
     lap("robustness")
+    write(GENERATED / "servo_settings.rst", positioning.servo_settings())
     write(GENERATED / "positioning.rst", positioning.positioning())
     lap("positioning")
     write(GENERATED / "performance_numbers.rst", performance.performance())

@@ -103,8 +103,9 @@ def test_the_recorded_force_is_the_estimators_and_the_rate_its_change(noisy, est
         y_m = y + 5e-6 * round(rng.normal(0.0, 2.0))
         yd = y + 0.01 * math.sin(20.0 * k * TS)
         F_before = xe[2]
-        u, _, est, outs, _, status = controller_sample(
-            key, xc, xe, code, setup.est_prm, setup.ns, loop.dt, y, 0.0, 0.0, y, 0.0, 0.0,
+        u, _, est, outs, _, status, _ = controller_sample(
+            key, xc, xe, code, setup.est_prm, setup.servo_prm, setup.ns, loop.dt, y, 0.0, 0.0, y,
+            0.0, 0.0,
             y_m, p1 + rng.normal(0.0, 1e3), p2 + rng.normal(0.0, 1e3), yd, 0.0, 0.0, 0.0,
             0.0, loop.gains, c)
         assert status == STATUS_OK and math.isfinite(u)

@@ -41,11 +41,11 @@ def test_a_row_is_its_runs_figures(bench):
     from pneumatic_ctrl.loop.scenario import Scenario
     from pneumatic_ctrl.studies.estimator_study import with_sensors
     settings = PositioningSettings(move_fractions=(0.1,), pairs=(("fl-df", "levant"),),
-                                   hold=0.6, step_after=0.3)
+                                   hold=0.6, step_after=0.3, servo_off=())
     rows = run_positioning([("paper", bench)], settings)
     assert len(rows) == 2 and all(set(r) == set(POSITIONING_COLUMNS) for r in rows)
     row = rows[0]
-    assert row["outcome"] == "ok"
+    assert row["outcome"] == "ok" and row["servo"] == "on"
     label, ref, t_end = moves_for(bench, settings)[0]
     loop = settings.loop
     run = simulate(with_sensors(bench, loop), Scenario(
@@ -54,6 +54,7 @@ def test_a_row_is_its_runs_figures(bench):
     off = run.signals["y"] - ref(t_end)[0]
     assert row["final_error_mm"] == 1e3 * off[-1]
     assert row["settle_s"] == in_band_from(run.t, off, t_end, settings.band)
+    assert row["motion_complete_s"] == run.motion_complete_after(t_end)
     assert row["stiffness_n_per_mm"] == pytest.approx(
         settings.load_step / abs(row["load_static_mm"]), rel=1e-12)
     assert math.isfinite(row["load_peak_mm"]) and row["load_peak_mm"] > 0

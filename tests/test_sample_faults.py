@@ -41,8 +41,9 @@ class Sampler:
 
     def step(self, y, p1, p2, yd, vd, ad, jd):
         s, nan = self.setup, math.nan
-        u, _, _, _, _, status = controller_sample(
-            self.key, self.xc, self.xe, s.estimator.code, s.est_prm, s.ns, self.loop.dt,
+        u, _, _, _, _, status, _ = controller_sample(
+            self.key, self.xc, self.xe, s.estimator.code, s.est_prm, s.servo_prm, s.ns,
+            self.loop.dt,
             nan, nan, nan, nan, nan, nan, y, p1, p2, yd, vd, ad, jd, 0.0, self.loop.gains,
             self.loop.controller_plant)
         return u, status

@@ -35,11 +35,12 @@ def tables(rows, settings):
     for bench in dict.fromkeys(r["bench"] for r in rows):
         body = []
         for r in (r for r in rows if r["bench"] == bench):
+            pair = f"{r['controller']} + {r['estimator']}" + (
+                "" if r["servo"] == "on" else " (servo off)")
             if r["settle_s"] is None and r["final_error_mm"] is None:
-                body.append([r["move"], f"{r['controller']} + {r['estimator']}",
-                             r["outcome"], "", "", "", "", "", "", ""])
+                body.append([r["move"], pair, r["outcome"], "", "", "", "", "", "", "", ""])
                 continue
-            body.append([r["move"], f"{r['controller']} + {r['estimator']}", _s(r["settle_s"]),
+            body.append([r["move"], pair, _s(r["settle_s"]), _s(r["motion_complete_s"]),
                          _mm(r["final_error_mm"]), _mm(r["overshoot_mm"]),
                          str(r["stick_slip"]), _mm(r["chatter_v"], 2),
                          _mm(r["load_peak_mm"]), _mm(r["stiffness_n_per_mm"]),
@@ -47,14 +48,15 @@ def tables(rows, settings):
         out.append(list_table(
             f"Bench ``{bench}``: after each move, then under a {settings.load_step:g} N step",
             ["move", "controller + estimator",
-             f"in +-{1e3 * settings.band:g} mm after [s]", "final error [mm]",
+             f"in +-{1e3 * settings.band:g} mm after [s]", "motion complete after [s]",
+             "final error [mm]",
              "overshoot [mm]", "slips", "chatter [V]", "load peak [mm]",
              "stiffness [N/mm]", "back in band after [s]"], body))
     by_pair = {}
     for r in rows:
-        by_pair.setdefault((r["controller"], r["estimator"]), []).append(r)
+        by_pair.setdefault((r["controller"], r["estimator"], r["servo"]), []).append(r)
     lines, met = [], []
-    for (controller, estimator), mine in by_pair.items():
+    for (controller, estimator, servo), mine in by_pair.items():
         ran = [r for r in mine if r["final_error_mm"] is not None]
         settled = sum(1 for r in ran if r["settled_in_goal"])
         held = sum(1 for r in ran if r["load_peak_mm"] is not None
@@ -62,19 +64,19 @@ def tables(rows, settings):
                    and r["load_recovery_s"] is not None
                    and r["load_recovery_s"] <= settings.settle_goal)
         worst = max((abs(r["final_error_mm"]) for r in ran), default=math.nan)
-        if settled == len(mine):
-            met.append(f"{controller} + {estimator}")
-        lines.append(f"* {controller} + {estimator}: {settled} of {len(mine)} moves inside "
+        name = f"{controller} + {estimator}" + ("" if servo == "on" else " (servo off)")
+        if settled == len(mine) and servo == "on":
+            met.append(name)
+        lines.append(f"* {name}: {settled} of {len(mine)} moves inside "
                      f"+-{1e3 * settings.band:g} mm within {settings.settle_goal:g} s of the "
                      f"move's end without a slip; {held} of {len(mine)} load steps within "
                      f"{1e3 * settings.deflection_goal:g} mm and back in the band within "
                      f"{settings.settle_goal:g} s; the largest final error "
                      f"{_mm(worst)} mm.")
-    verdict = (f"The goal (one pair settling on every bench and move) is met by "
-               f"{', '.join(met)}." if met else
-               "No pair meets the goal of settling on every bench and move. Nothing in the "
-               "controllers yet integrates the error that remains at a move's end: what "
-               "the friction and the mismatch leave of it stays.")
+    verdict = (f"The goal (one pair settling on every bench and move, with its defaults) is "
+               f"met by {', '.join(met)}." if met else
+               "No pair meets the goal of settling on every bench and move with its "
+               "defaults.")
     return "\n".join(out) + "\n" + "\n".join(lines) + "\n\n" + verdict + "\n"
 
 
@@ -83,3 +85,19 @@ def positioning():
     from pneumatic_ctrl.studies.positioning import POSITIONING_DEFAULTS, run_positioning
     rows = run_positioning(docs_benches(), POSITIONING_DEFAULTS)
     return tables(rows, POSITIONING_DEFAULTS)
+
+
+def servo_settings():
+    """The end-position servo's settings with their provenance (``generated/servo_settings.rst``)."""
+    from dataclasses import fields
+    from pneumatic_ctrl.control.servo import ServoSpec
+    spec = ServoSpec()
+    said = spec.provenance()
+    rows = []
+    for f in fields(spec):
+        unit = f.metadata.get("unit", "1/s" if f.name == "integral_rate" else "")
+        value = getattr(spec, f.name)
+        rows.append([f"``{f.name}``", "derived" if value is None else f"{value!r}", unit,
+                     said[f.name]])
+    return list_table("ServoSpec's defaults", ["field", "default", "unit", "provenance"], rows,
+                      widths=[18, 12, 8, 62])

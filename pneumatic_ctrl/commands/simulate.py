@@ -341,6 +341,11 @@ def _print_summary(summary, args):
         print(f"  overshoot           {move['overshoot_mm']:.3f} mm "
               f"({move['overshoot_percent']:.2f} % of the move)")
         print(f"  after the move      max |y - y1| {move['max_error_after_move_mm']:.3f} mm")
+        if "motion_complete_s" in move:
+            done = move["motion_complete_s"]
+            print("  motion complete     " + ("never (the end-position servo's in-position "
+                                              "band not held for its dwell)" if done is None
+                                              else f"{done:.3f} s after the move's end"))
     elif args.move:
         print("  (no move metrics: the move has zero length or ends after the run)")
     _print_metrics(summary["metrics"])

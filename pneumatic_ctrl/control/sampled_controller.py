@@ -42,6 +42,7 @@ from pneumatic_ctrl.control.controllers.dispatch import (controller_bound, contr
                                                          store_states, takes_force)
 from pneumatic_ctrl.control.estimators.dispatch import (estimator_coast, estimator_force,
                                                         estimator_start, estimator_step)
+from pneumatic_ctrl.control.servo import reference_at_rest, servo_advance, servo_target
 
 __all__ = ["controller_sample", "controller_start", "reading_fault", "estimate_lost", "STATUS_OK",
            "STATUS_SATURATED", "STATUS_INPUT_FAULT", "STATUS_ESTIMATOR_FAULT", "STATUS_NAMES",
@@ -98,13 +99,15 @@ def estimate_lost(y_hat, v_hat, a_hat, y_m, c):
 
 
 @jit
-def controller_sample(name, xc, xe, est_code, est_prm, n_sub, h, y, v, a, y_f, v_f, a_f,
-                      y_m, p1_m, p2_m, yd, vd, ad, jd, load_rate, gains, c):
+def controller_sample(name, xc, xe, est_code, est_prm, servo_prm, n_sub, h, y, v, a, y_f, v_f,
+                      a_f, y_m, p1_m, p2_m, yd, vd, ad, jd, load_rate, gains, c):
     """One sample of controller ``name`` (its :func:`engine_key`) with estimator ``est_code``.
 
-    ``xe`` (the estimator's states) and ``xc`` (the controller's) are
-    advanced in place to the next sample; ``c`` is the controller's packed
-    bench, ``h`` [s] the substep and ``n_sub`` their number (``h n_sub = TS``).
+    ``xe`` (the estimator's states) and ``xc`` (the controller's, then the
+    end-position servo's :data:`~pneumatic_ctrl.control.servo.SERVO_STATES`, with
+    parameters ``servo_prm``) are advanced in place to the next sample; ``c`` is the
+    controller's packed bench, ``h`` [s] the substep and ``n_sub`` their number
+    (``h n_sub = TS``).
 
     Returns
     -------
@@ -124,6 +127,8 @@ def controller_sample(name, xc, xe, est_code, est_prm, n_sub, h, y, v, a, y_f, v
         ``STATUS_ESTIMATOR_FAULT`` (``u`` is :data:`U_REST`; the estimator
         restarted at rest on this reading, the controller's states at their
         initial values).
+    servo : tuple
+        The end-position servo's states at this sample (before the advance).
     """
     numba.literally(name)
     n = state_count(name)
@@ -156,24 +161,34 @@ def controller_sample(name, xc, xe, est_code, est_prm, n_sub, h, y, v, a, y_f, v
             status = STATUS_ESTIMATOR_FAULT
             estimator_start(est_code, xe, est_prm, y_m, p1_m, p2_m, c)
             store_states(xc, 0, controller_initial(name))
+            _servo_restart(xc, n, y_m)
             y_hat, v_hat, a_hat = y_m, 0.0, 0.0
     x_now = load_states(xc, 0, name)
+    servo_now = (xc[n], xc[n + 1], xc[n + 2], xc[n + 3])
     if status == STATUS_INPUT_FAULT:
         y_law, v_law, a_law = y_ref, 0.0, 0.0
     else:
         y_law, v_law, a_law = y_hat, v_hat, a_hat
+    # the end-position servo: while the reference rests the law is given yd - q; while it
+    # moves q is zero and the law sees the reference itself (control/servo.py)
+    at_rest = reference_at_rest(v_ref, a_ref, j_ref)
+    y_target = y_ref
+    if status == STATUS_OK and at_rest:
+        y_target = servo_target(xc[n], y_ref)
     u, saturated, _, outs = controller_law(name, x_now, y_law, v_law, a_law, p1_law, p2_law,
-                                           y_ref, v_ref, a_ref, j_ref, rate, gains, c)
+                                           y_target, v_ref, a_ref, j_ref, rate, gains, c)
     if status != STATUS_OK:
-        return U_REST, False, (y_hat, v_hat, a_hat), outs, x_now, status
+        return U_REST, False, (y_hat, v_hat, a_hat), outs, x_now, status, servo_now
     if saturated:
         status = STATUS_SATURATED
+    xc[n], xc[n + 1], xc[n + 2], xc[n + 3] = servo_advance(
+        servo_now, y_hat - y_ref, y_hat, at_rest, saturated, n_sub * h, servo_prm)
     if n > 0:
         # the inputs are held over the sample: what the rates need of them is computed once,
         # and each substep stage evaluates the rates alone, not the law and its valve
         # inversion (the same rates to the bit: the law's own, see ControllerSpec.rates)
-        terms = controller_rate_terms(name, y_hat, v_hat, a_hat, p1_law, p2_law, y_ref, v_ref,
-                                      a_ref, j_ref, rate, gains, c)
+        terms = controller_rate_terms(name, y_hat, v_hat, a_hat, p1_law, p2_law, y_target,
+                                      v_ref, a_ref, j_ref, rate, gains, c)
         k1 = np.empty(n)
         k2 = np.empty(n)
         k3 = np.empty(n)
@@ -201,9 +216,10 @@ def controller_sample(name, xc, xe, est_code, est_prm, n_sub, h, y, v, a, y_f, v
         for i in range(n):
             if not math.isfinite(xc[i]):
                 store_states(xc, 0, controller_initial(name))
+                _servo_restart(xc, n, y_hat)
                 status = STATUS_ESTIMATOR_FAULT
                 break
-    return u, saturated, (y_hat, v_hat, a_hat), outs, x_now, status
+    return u, saturated, (y_hat, v_hat, a_hat), outs, x_now, status, servo_now
 
 
 @jit
@@ -222,4 +238,11 @@ def controller_start(name, xc, xe, est_code, est_prm, y_m, p1_m, p2_m, c):
         return STATUS_INPUT_FAULT
     estimator_start(est_code, xe, est_prm, y_m, p1_m, p2_m, c)
     store_states(xc, 0, controller_initial(name))
+    _servo_restart(xc, state_count(name), y_m)
     return STATUS_OK
+
+
+@jit
+def _servo_restart(xc, n, y):
+    """The servo's states (after the controller's ``n``) at their start, the piston at ``y``."""
+    xc[n], xc[n + 1], xc[n + 2], xc[n + 3] = 0.0, 0.0, y, 0.0

@@ -54,9 +54,9 @@ def variant_of(loop):
                         loop.reference.kind == TABLE)
 
 
-def n_columns(controller: str) -> int:
+def n_columns(controller: str, sampled: bool = False) -> int:
     """Columns of the output array for ``controller``: ``t`` and its recorded signals."""
-    return 1 + len(recorded_signals(controller))
+    return 1 + len(recorded_signals(controller, sampled))
 
 
 @jit_inline

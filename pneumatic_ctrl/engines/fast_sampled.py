@@ -97,7 +97,8 @@ def _reference_at(t, half_index, variant, ref_kind, ref_prm, ref_table):
 
 @jit
 def run_sampled(name, variant, x0, xc0, xe0, hold0, dt, ns, n_delay, first_sample, n_samples,
-                total_steps, decimate, gains, est_code, est_prm, filt, ref_kind, ref_prm,
+                total_steps, decimate, gains, est_code, est_prm, servo_prm, filt, ref_kind,
+                ref_prm,
                 ref_table, load_table, feedforward, sensors, noise, c, cm, friction_model, out,
                 first_row, x_end, xc_end, xe_end, hold_end):
     """Integrate samples ``first_sample`` to ``first_sample + n_samples`` of ``ns`` steps of ``dt``.
@@ -145,14 +146,15 @@ def run_sampled(name, variant, x0, xc0, xe0, hold0, dt, ns, n_delay, first_sampl
             y_f, v_f, a_f = x[YF], x[VF], x[AF]
         else:
             y_f, v_f, a_f = x[Y], x[V], a        # no filters: the true signals, as iosys
-        u, saturated, est, outs, states, status = controller_sample(
-            name, xc, xe, est_code, est_prm, ns, dt, x[Y], x[V], a, y_f, v_f, a_f,
+        u, saturated, est, outs, states, status, servo = controller_sample(
+            name, xc, xe, est_code, est_prm, servo_prm, ns, dt, x[Y], x[V], a, y_f, v_f, a_f,
             y_m, p1_m, p2_m, yd, vd, ad, jd, load_rate, gains, cm)
         hold[_U_NEXT] = u
         hold[_SAT_NEXT] = 1.0 if saturated else 0.0
         hold[_EST], hold[_EST + 1], hold[_EST + 2] = est
         store_states(hold, _OUTS, outs)
         store_states(hold, _OUTS + len(outs), states)
+        store_states(hold, _OUTS + len(outs) + len(states), servo)
         for j in range(ns):
             step = s0 + j
             if step >= total_steps:
@@ -257,7 +259,7 @@ def run(loop, progress=None) -> SimulationResult:
     scenario, setup, dt, n_steps = loop.scenario, loop.sampled, loop.dt, loop.n_steps
     name = scenario.controller
     spec = get_controller(name)
-    columns = n_columns(name)
+    columns = n_columns(name, sampled=True)
     out = np.empty((loop.times.size, columns))
     ref_prm, ref_table, load_table = loop.inputs
     x = loop.x0[:N_PLANT_SIDE].copy()
@@ -265,7 +267,7 @@ def run(loop, progress=None) -> SimulationResult:
     ends = [np.empty(a.size) for a in (x, xc, xe, hold)]
     key = engine_key(name)
     fixed = (loop.decimate, loop.gains, setup.estimator.code,
-             setup.est_prm, loop.filter_coefficients, loop.reference.kind,
+             setup.est_prm, setup.servo_prm, loop.filter_coefficients, loop.reference.kind,
              ref_prm, ref_table, load_table, scenario.load_feedforward, setup.sensors,
              setup.noise, law_specialised(loop.plant), law_specialised(loop.controller_plant),
              loop.friction_code)

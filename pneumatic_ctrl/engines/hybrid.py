@@ -24,6 +24,7 @@ from pneumatic_ctrl.control.controllers import get_controller
 from pneumatic_ctrl.control.controllers.dispatch import engine_key
 from pneumatic_ctrl.control.sampled_controller import STATUS_INPUT_FAULT
 from pneumatic_ctrl.engines.iosys import check_solver
+from pneumatic_ctrl.control.servo import SERVO_STATES
 from pneumatic_ctrl.loop.prepared import HOLD_FIELDS
 from pneumatic_ctrl.loop.result import SimulationResult
 from pneumatic_ctrl.loop.signals import column_label
@@ -58,7 +59,8 @@ def discrete_controller(loop):
     def _sample(x, u):
         xe = np.array(x[:ne], dtype=float)
         xc = np.array(x[ne:], dtype=float)
-        result = controller_sample(key, xc, xe, est.code, setup.est_prm, setup.ns, dt,
+        result = controller_sample(key, xc, xe, est.code, setup.est_prm, setup.servo_prm,
+                                   setup.ns, dt,
                                    *map(float, u), gains, c)
         return result, xe, xc
 
@@ -67,13 +69,13 @@ def discrete_controller(loop):
         return np.concatenate([xe, xc])
 
     def outfcn(t, x, u, params):
-        (volt, saturated, estimates, outs, _, status), _, _ = _sample(x, u)
+        (volt, saturated, estimates, outs, _, status, _), _, _ = _sample(x, u)
         return np.array([volt, float(saturated), *estimates, *outs, float(status)])
 
     import control as ct
     return ct.nlsys(updfcn, outfcn, dt=setup.ns * dt, name="controller",
                     states=[f"estimator_{s.name}" for s in est.states]
-                    + [s.name for s in spec.states],
+                    + [s.name for s in spec.states + SERVO_STATES],
                     inputs=list(SAMPLED_INPUTS),
                     outputs=["u", "saturated", "y_hat", "v_hat", "a_hat",
                              *(s.name for s in spec.outputs), "status"])
@@ -156,7 +158,7 @@ def run_hybrid(loop, method, rtol, atol, max_step, progress=None):
     sat_applied = sat_next = 0.0
     held = {"y_m": setup.hold0[HOLD_FIELDS.index("y_hat")], "v_m": 0.0, "a_m": 0.0,
             **{s.name: 0.0 for s in spec.outputs},
-            **{s.name: float(v) for s, v in zip(spec.states, setup.xc0)}}
+            **{s.name: float(v) for s, v in zip(spec.states + SERVO_STATES, setup.xc0)}}
     row = 0
     counts = {"intervals": 0}
     wall_start = time.perf_counter()
@@ -220,7 +222,8 @@ def run_hybrid(loop, method, rtol, atol, max_step, progress=None):
         out = np.asarray(ctrl.output(t_k, xd, inputs), dtype=float)
         held.update(y_m=out[2], v_m=out[3], a_m=out[4],
                     **{s.name: float(v) for s, v in zip(spec.outputs, out[5:])},
-                    **{s.name: float(v) for s, v in zip(spec.states, xd[ne:])})
+                    **{s.name: float(v) for s, v in zip(spec.states + SERVO_STATES,
+                                                        xd[ne:])})
         xd = np.asarray(ctrl.dynamics(t_k, xd, inputs), dtype=float)
         u_next, sat_next = float(out[0]), float(out[1])
         steps_here = min(ns, loop.n_steps - s0)

@@ -185,7 +185,8 @@ class FunctionBody:
                 targets = [node.target]
             for t in targets:
                 for n in ast.walk(t):
-                    if isinstance(n, ast.Name):
+                    # a name bound, not one read in a target's index (xc[n] = ... binds no n)
+                    if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store):
                         self.assign_count[n.id] = self.assign_count.get(n.id, 0) + (
                             2 if not isinstance(node, ast.Assign) else 1)
         for arg, val in zip(a.args, self.args):

@@ -30,7 +30,8 @@ class CController:
         from pneumatic_ctrl.control.estimators import get_estimator
         name = export.name
         ctrl_name, est_name = export.controller, export.estimator
-        nc = max(len(get_controller(ctrl_name).states), 1)
+        from pneumatic_ctrl.control.servo import SERVO_STATES
+        nc = len(get_controller(ctrl_name).states) + len(SERVO_STATES)
         ne = max(len(get_estimator(est_name).states), 1)
         no = max(len(get_controller(ctrl_name).outputs), 1)
         # the export's precision: double, or float for --precision single
@@ -42,7 +43,7 @@ class CController:
                         ("u", real), ("saturated", ctypes.c_int),
                         ("y_hat", real), ("v_hat", real),
                         ("a_hat", real), ("outputs", real * no),
-                        ("status", ctypes.c_int)]
+                        ("status", ctypes.c_int), ("motion_complete", ctypes.c_int)]
 
         self.lib = ctypes.CDLL(str(library))
         self.state = State()
@@ -72,6 +73,15 @@ class CController:
         return bool(self.state.saturated)
 
     @property
+    def motion_complete(self) -> bool:
+        return bool(self.state.motion_complete)
+
+    @property
+    def states(self) -> tuple:
+        """The controller's states, then the end-position servo's (``state.xc``)."""
+        return tuple(float(x) for x in self.state.xc)
+
+    @property
     def status(self) -> int:
         return int(self.state.status)
 
@@ -87,6 +97,7 @@ class PythonController:
         self.key = engine_key(export.controller)
         self.est_code = d["est_code"]
         self.est_prm = np.asarray(d["est_prm"], dtype=float)
+        self.servo_prm = np.asarray(d["servo_prm"], dtype=float)
         self.gains = tuple(d["gains"])
         self.ns, self.h = export.substeps, d["dt"]
         self.c = pack(d["bench"])
@@ -114,9 +125,10 @@ class PythonController:
         # the true signals are not read by an exportable estimator: NaN would show if they were
         nan = float("nan")
         out = controller_sample(
-            self.key, self.xc, self.xe, self.est_code, self.est_prm, self.ns, self.h,
+            self.key, self.xc, self.xe, self.est_code, self.est_prm, self.servo_prm, self.ns,
+            self.h,
             nan, nan, nan, nan, nan, nan, y, p1, p2, yd, vd, ad, jd, 0.0, self.gains, self.c)
-        u, self.saturated, _, _, _, self.status = out
+        u, self.saturated, _, _, _, self.status, _ = out
         return u
 
 

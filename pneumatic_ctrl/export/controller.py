@@ -94,7 +94,7 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
                       spec=None, gain_set: str = "rule", gains=None, estimator_settings=None,
                       dt: float = 1e-4, v_max: float = 1.35, y0: float | None = None,
                       name: str | None = None, precision: str = "double",
-                      command: str = "") -> ControllerExport:
+                      servo=None, command: str = "") -> ControllerExport:
     """Generate the C of ``controller`` with ``estimator`` at ``sample_time`` for ``bench``.
 
     Parameters
@@ -126,6 +126,9 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
         ``"double"`` (the simulations' arithmetic, bit for bit) or ``"single"``
         (``float`` throughout, the equations' tolerances for float:
         :mod:`~pneumatic_ctrl.export.precision`).
+    servo : ServoSpec, optional
+        The end-position servo's settings (:class:`~pneumatic_ctrl.control.servo.ServoSpec`),
+        baked as ``SERVO_PRM``; default its defaults.
     command : str
         The command line that made it, written into the files.
 
@@ -153,7 +156,8 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
         raise ValueError(str(exc).replace("y = ", "y0 = ", 1)) from None
     # checks the sample time and the estimator's settings as a sampled simulation does
     scenario = Scenario(controller=controller, estimator=estimator, sample_time=sample_time,
-                        t_final=sample_time, y0=op.y, estimator_settings=estimator_settings)
+                        t_final=sample_time, y0=op.y, estimator_settings=estimator_settings,
+                        servo=servo)
     scenario.check_force_input()
     if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
         raise ValueError(f"dt = {dt!r}: must be positive and finite [s]")
@@ -191,8 +195,11 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
     baked = BakedBench(bench)
     tr = Translator(baked, resolve, prefix="pc", precision=prec)
     no = unavailable(_NOT_ON_TARGET)
+    from pneumatic_ctrl.control.servo import SERVO_PARAMETERS
+    servo_prm = setup.servo_prm
     args = [const(controller), array("xc", True), array("xe", True), const(est.code),
-            array("est_prm", False, len(est_prm)), const(ns), scalar("double", "h"), no, no, no, no, no, no,
+            array("est_prm", False, len(est_prm)), array("servo_prm", False, len(servo_prm)),
+            const(ns), scalar("double", "h"), no, no, no, no, no, no,
             scalar("double", "y_m"), scalar("double", "p1_m"), scalar("double", "p2_m"),
             scalar("double", "yd"), scalar("double", "vd"), scalar("double", "ad"),
             scalar("double", "jd"), const(0.0), array("gains", False, len(gains)), BENCH]
@@ -215,6 +222,10 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
                       f"designed: {est.name}'s design at TS = {ns * dt!r} s on the bench"
                       + (f" with {settings!r}" if settings is not None else "")
                       + f", its {bench.sensors!r}"),
+             Constant("SERVO_PRM", tuple(float(p) for p in servo_prm), "",
+                      "the end-position servo's " + ", ".join(SERVO_PARAMETERS) + " [1, m, m, "
+                      "1/s, m, s, m, s]",
+                      _servo_note(scenario)),
              Constant("H_SUB", dt, "s", "substep of the controller's states between samples",
                       f"derived: TS / {ns} (the simulations' dt)"),
              Constant("XC0", xc0 or (0.0,), "", "initial controller states",
@@ -228,10 +239,17 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
         raise ValueError(f"controller = {controller!r} with estimator = {estimator!r}: cannot "
                          f"be exported: {exc}") from None
     design = dict(bench=bench, est_code=est.code, est_prm=tuple(float(p) for p in est_prm),
+                  servo_prm=tuple(float(p) for p in servo_prm),
                   gains=tuple(gains), dt=float(dt), xc0=xc0, xe0=xe0, y0=y0)
     return ControllerExport(name, controller, estimator, files,
                             tuple(baked.constants()) + tuple(extra), float(sample_time), ns,
                             design, prec.name)
+
+
+def _servo_note(scenario) -> str:
+    servo = scenario.servo_spec
+    said = "; ".join(f"{k}: {v}" for k, v in servo.provenance().items())
+    return f"designed: {type(servo).__name__} ({said})"
 
 
 def _design_note(ctrl, spec, gain_set) -> str:
@@ -247,14 +265,19 @@ def _files(name, ctrl, est, tr, entries, bench_constants, extra, ts, ns, command
     from pneumatic_ctrl.control.sampled_controller import STATUS_NAMES, U_REST
     top, start = entries
     upper = name.upper()
-    nc, ne, no = len(ctrl.states), len(est.states), len(ctrl.outputs)
-    params = dict(xc="s->xc", xe="s->xe", est_prm="EST_PRM", h="H_SUB", y_m="y", p1_m="p1",
+    from pneumatic_ctrl.control.servo import SERVO_STATES, servo_index
+    kept = ctrl.states + SERVO_STATES
+    in_band = len(ctrl.states) + [x.name for x in SERVO_STATES].index("in_band_time")
+    dwell = servo_index("dwell")
+    nc, ne, no = len(kept), len(est.states), len(ctrl.outputs)
+    params = dict(xc="s->xc", xe="s->xe", est_prm="EST_PRM", servo_prm="SERVO_PRM", h="H_SUB",
+                  y_m="y", p1_m="p1",
                   p2_m="p2", yd="yd", vd="vd", ad="ad", jd="jd", gains="GAINS")
     call_args = ", ".join(params[p] for _, p in top.params)
     start_args = ", ".join(params[p] for _, p in start.params)
     statuses = "\n".join(f"#define {upper}_STATUS_{text.upper().replace(' ', '_')} {code}"
                          for code, text in enumerate(STATUS_NAMES))
-    # controller_sample returns (u, saturated, (y^, v^, a^), outputs, states)
+    # controller_sample returns (u, saturated, (y^, v^, a^), outputs, states, status, servo)
     out_fields = [f"    s->outputs[{i}] = r.r3_{i};" for i in range(no)]
     inputs = ", ".join(f"double {n}" for n, _, _ in STEP_INPUTS)
 
@@ -281,7 +304,7 @@ def _files(name, ctrl, est, tr, entries, bench_constants, extra, ts, ns, command
 
 /* Everything the controller keeps between samples; the caller owns it. */
 typedef struct {{
-    /* controller states: {signals(ctrl.states)} */
+    /* controller states, then the end-position servo's: {signals(kept)} */
     double xc[{max(nc, 1)}];
     /* estimator states: {signals(est.states)} */
     double xe[{max(ne, 1)}];
@@ -293,6 +316,9 @@ typedef struct {{
     double outputs[{max(no, 1)}];
     /* what the last step's voltage is: {upper}_STATUS_* below */
     int status;
+    /* 1 once the reference rests (vd = ad = jd = 0) and the error has stayed inside the
+       end-position servo's in-position band for its dwell, this sample included */
+    int motion_complete;
 }} {name}_state;
 
 /* state.status after a step (or init_from):
@@ -357,6 +383,7 @@ double {name}_step({name}_state *s, {inputs});
         "    s->v_hat = 0.0;",
         "    s->a_hat = 0.0;",
         "    s->status = 0;",
+        "    s->motion_complete = 0;",
         "}",
         "",
         f"int {name}_init_from({name}_state *s, double y, double p1, double p2) {{",
@@ -374,6 +401,8 @@ double {name}_step({name}_state *s, {inputs});
         "    s->v_hat = r.r2_1;",
         "    s->a_hat = r.r2_2;",
         *out_fields,
+        f"    s->motion_complete = vd == 0.0 && ad == 0.0 && jd == 0.0"
+        f" && s->xc[{in_band}] >= SERVO_PRM[{dwell}];",
         "    return r.r0;",
         "}",
         ""])

@@ -56,9 +56,11 @@ HOLD_FIELDS = ("u", "saturated", "u_next", "saturated_next", "y_hat", "v_hat", "
 
 
 def hold_size(controller: str) -> int:
-    """Length of the held record of ``controller``: :data:`HOLD_FIELDS`, its outputs, its states."""
+    """Length of the held record of ``controller``: :data:`HOLD_FIELDS`, its outputs, its
+    states and the end-position servo's."""
+    from pneumatic_ctrl.control.servo import SERVO_STATES
     spec = get_controller(controller)
-    return len(HOLD_FIELDS) + len(spec.outputs) + len(spec.states)
+    return len(HOLD_FIELDS) + len(spec.outputs) + len(spec.states) + len(SERVO_STATES)
 
 
 def step_count(t_final: float, dt: float, decimate: int) -> int:
@@ -212,6 +214,7 @@ class SampledSetup:
     n_samples: int
     estimator: object
     est_prm: np.ndarray
+    servo_prm: np.ndarray
     xe0: np.ndarray
     xc0: np.ndarray
     hold0: np.ndarray
@@ -291,7 +294,7 @@ class PreparedLoop:
     @property
     def signals(self) -> tuple:
         """The recorded signals, in column order."""
-        return recorded_signals(self.scenario.controller)
+        return recorded_signals(self.scenario.controller, self.scenario.sampled)
 
     @property
     def plant_side_layout(self):
@@ -318,12 +321,16 @@ def sampled_setup(scenario, design, plant_op, ns, n_steps, sensors) -> SampledSe
     n_samples = -(-n_steps // ns)
     est = get_estimator(scenario.estimator_name)
     spec = get_controller(scenario.controller)
-    xc0 = np.array([s.initial for s in spec.states], dtype=float)
+    from pneumatic_ctrl.control.servo import SERVO_STATES
+    xc0 = np.array([s.initial for s in spec.states + SERVO_STATES], dtype=float)
+    # the servo's stillness is measured from where the piston starts
+    xc0[len(spec.states) + [s.name for s in SERVO_STATES].index("still_at")] = plant_op.y
     hold0 = np.zeros(hold_size(scenario.controller))
     hold0[[HOLD_FIELDS.index("u"), HOLD_FIELDS.index("u_next")]] = plant_op.u
     hold0[HOLD_FIELDS.index("y_hat")] = plant_op.y
     hold0[len(HOLD_FIELDS) + len(spec.outputs):] = xc0
-    return SampledSetup(ns, n_delay, n_samples, est, design.est_prm, design.xe0.copy(), xc0,
+    return SampledSetup(ns, n_delay, n_samples, est, design.est_prm, design.servo_prm,
+                        design.xe0.copy(), xc0,
                         hold0, noise_table(scenario.noise_seed, n_samples),
                         pack_sensors(sensors))
 
@@ -390,6 +397,7 @@ class ControllerDesign:
     filter_coefficients: tuple
     est_prm: np.ndarray | None
     xe0: np.ndarray | None
+    servo_prm: np.ndarray | None = None
 
     def check_for(self, model, scenario, dt, y0) -> None:
         """Refuse (ValueError) to serve a run of another model, scenario, step or start."""
@@ -443,9 +451,25 @@ def design_controller(model, scenario: Scenario, dt: float = 1e-4, gains=None, *
         est_prm = np.ascontiguousarray(est.design(model, ns * dt, settings), dtype=float)
         xe0 = np.zeros(MAX_STATES)
         xe0[:len(est.states)] = est.initial(model, model_op, est_prm)
+        servo_prm = _servo_parameters(spec, model, scenario, gains, float(y0))
     return ControllerDesign(model, scenario, dt, float(y0), gains, tuple(found),
                             pack(model) if packed is None else packed,
-                            filter_coefficients(model), est_prm, xe0)
+                            filter_coefficients(model), est_prm, xe0,
+                            servo_prm if scenario.sampled else None)
+
+
+def _servo_parameters(spec, model, scenario, gains, y0) -> np.ndarray:
+    """The end-position servo's array, its integral rate derived from the designed poles."""
+    from pneumatic_ctrl.control.servo import integral_rate, servo_parameters
+    servo = scenario.servo_spec
+    rate = 0.0
+    if servo.on and servo.integral_rate is None:
+        if spec.linear_poles is None:
+            raise ValueError(f"servo: controller {spec.name!r} declares no linear poles to "
+                             "derive the servo's integral rate from: give "
+                             "ServoSpec(integral_rate=...) [1/s]")
+        rate = integral_rate(spec.linear_poles(model, scenario.spec, gains, y0))
+    return servo_parameters(servo, rate)
 
 
 def prepare(bench, scenario: Scenario, controller_bench=None, *, engine: str = "fast",
@@ -497,7 +521,8 @@ def prepare(bench, scenario: Scenario, controller_bench=None, *, engine: str = "
     scenario.check_force_input()
     spec = get_controller(scenario.controller)
     name = spec.name
-    check_memory(engine, loop_layout(name).n_states, 1 + len(recorded_signals(name)),
+    check_memory(engine, loop_layout(name).n_states,
+                 1 + len(recorded_signals(name, scenario.sampled)),
                  step_count(scenario.t_final, dt, decimate), dt, decimate)
     n_steps, times = time_grid(scenario.t_final, dt, decimate)
     mismatch = model != bench

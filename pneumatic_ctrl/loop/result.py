@@ -157,6 +157,26 @@ class SimulationResult:
         """
         return max(OSCILLATION_FLOOR_M, float(self.sensors.get("quantization", 0.0)))
 
+    def motion_complete_after(self, origin: float | None = None) -> float | None:
+        """Seconds after ``origin`` [s] (default the move's end) at which the motion was
+        complete: the end-position servo's ``in_band_time`` first reached its ``dwell``
+        (:mod:`~pneumatic_ctrl.control.servo`). None if it never did, for a run without the
+        servo (a continuous one) and, without ``origin``, for a reference that is not a move.
+        """
+        if "in_band_time" not in self.signals:
+            return None
+        if origin is None:
+            ref = self._move()
+            if ref is None:
+                return None
+            origin = ref.t0 + ref.T
+        dwell = self.scenario.servo_spec.dwell
+        # the recorded time is the servo's at the sample, before it adds that sample
+        done = (self.t >= origin) & (np.asarray(self.signals["in_band_time"]) >= dwell)
+        if not done.any():
+            return None
+        return float(self.t[np.argmax(done)] - origin)
+
     def move_metrics(self) -> dict | None:
         """For a rest-to-rest move: how it ends.
 
@@ -170,7 +190,8 @@ class SimulationResult:
         the move, or may (too few cycles to tell): hunting within the band
         is not settling;
         ``max_error_after_move_mm``: the largest ``|y - y1|`` from the move's
-        end on. None for a reference that is not a move
+        end on; for a sampled run ``motion_complete_s``, :meth:`motion_complete_after`
+        the move's end (None: never). None for a reference that is not a move
         (:class:`~pneumatic_ctrl.loop.references.MoveReference`,
         :class:`~pneumatic_ctrl.loop.references.SCurveReference`), a move of
         zero length, or a run that ends before the move does.
@@ -189,7 +210,9 @@ class SimulationResult:
         return {"final_error_mm": float(y[-1] - ref.y1) * 1e3, "overshoot_mm": beyond * 1e3,
                 "overshoot_percent": 100.0 * beyond / span,
                 "settling_time_s": settle["settling_time_s"],
-                "max_error_after_move_mm": float(np.max(np.abs(y - ref.y1)[t >= end])) * 1e3}
+                "max_error_after_move_mm": float(np.max(np.abs(y - ref.y1)[t >= end])) * 1e3,
+                **({"motion_complete_s": self.motion_complete_after(end)}
+                   if "in_band_time" in self.signals else {})}
 
     def _settling(self, origin, band, rule, oscillation) -> dict:
         """Settling into ``band`` [m] from ``origin`` [s], judged with ``oscillation``."""
@@ -392,7 +415,8 @@ class SimulationResult:
         (:attr:`~pneumatic_ctrl.control.controllers.spec.ControllerSpec.estimates`), its last
         recorded value, its unit and what it estimates. Empty for a controller that
         declares none."""
-        units = {sig.name: sig.unit for sig in recorded_signal_specs(self.scenario.controller)}
+        units = {sig.name: sig.unit for sig in
+                 recorded_signal_specs(self.scenario.controller, self.scenario.sampled)}
         return {e.signal: {"final": float(self.signals[e.signal][-1]), "unit": units[e.signal],
                            "estimates": e.doc}
                 for e in get_controller(self.scenario.controller).estimates}
@@ -403,7 +427,8 @@ class SimulationResult:
         The CSV header names each column with its unit, ``y [m]``.
         """
         units = {"t": "s", **{s.name: s.unit for s in
-                             recorded_signal_specs(self.scenario.controller)}}
+                             recorded_signal_specs(self.scenario.controller,
+                                                   self.scenario.sampled)}}
         save_signals(path, {"t": self.t, **self.signals}, units)
 
 

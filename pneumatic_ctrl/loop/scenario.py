@@ -83,6 +83,11 @@ class Scenario:
         studies: ``"mass=+0.2,friction=x1.5"``
         (:func:`~pneumatic_ctrl.plant.mismatch.parse_mismatch`). The controller keeps
         the bench; the plant gets the changes.
+    servo : ServoSpec, optional
+        The end-position servo of a sampled controller
+        (:class:`~pneumatic_ctrl.control.servo.ServoSpec`; ``SERVO_OFF`` turns its integral
+        off). Default its defaults: on, acting only while the reference rests, so that a
+        sine's run is the run without it to the bit. A continuous controller has none.
     """
 
     controller: str = "fl-df"
@@ -101,6 +106,7 @@ class Scenario:
     noise_seed: int = 0
     estimator_settings: object = None
     mismatch: str | None = None
+    servo: object = None
 
     def __post_init__(self):
         ctrl = get_controller(self.controller)
@@ -121,9 +127,18 @@ class Scenario:
         if not isinstance(self.load_feedforward, bool):
             raise TypeError(f"load_feedforward = {self.load_feedforward!r}: must be True or "
                             "False")
+        from pneumatic_ctrl.control.servo import ServoSpec
+        if self.servo is not None and not isinstance(self.servo, ServoSpec):
+            raise TypeError(f"servo = {self.servo!r}: must be a ServoSpec or None")
         if self.spec is not None and not isinstance(self.spec, ctrl.spec_type):
             raise ValueError(f"spec = {self.spec!r}: controller {self.controller!r} takes a "
                              f"{ctrl.spec_type.__name__}")
+
+    @property
+    def servo_spec(self):
+        """The end-position servo's settings: :attr:`servo`, or its defaults."""
+        from pneumatic_ctrl.control.servo import ServoSpec
+        return ServoSpec() if self.servo is None else self.servo
 
     def _check_sampling(self):
         from pneumatic_ctrl.control.estimators import get_estimator

@@ -71,16 +71,21 @@ def loop_layout(controller: str, filters: bool = True, spool: bool = True) -> Lo
                       + (BlockStates("controller", get_controller(controller).states),))
 
 
-def recorded_signal_specs(controller: str) -> tuple:
-    """The :class:`~pneumatic_ctrl.core.layout.Signal` of each recorded column, in order."""
+def recorded_signal_specs(controller: str, sampled: bool = False) -> tuple:
+    """The :class:`~pneumatic_ctrl.core.layout.Signal` of each recorded column, in order.
+
+    A sampled run records the end-position servo's states
+    (:data:`~pneumatic_ctrl.control.servo.SERVO_STATES`) after the controller's.
+    """
+    from pneumatic_ctrl.control.servo import SERVO_STATES
     spec = get_controller(controller)
-    return LOOP_SIGNAL_SPECS + tuple(spec.outputs) + tuple(spec.states)
+    servo = SERVO_STATES if sampled else ()
+    return LOOP_SIGNAL_SPECS + tuple(spec.outputs) + tuple(spec.states) + servo
 
 
-def recorded_signals(controller: str) -> tuple:
+def recorded_signals(controller: str, sampled: bool = False) -> tuple:
     """Names of the signals both engines record for ``controller``, in column order."""
-    return tuple(s.name for s in recorded_signal_specs(controller))
-
+    return tuple(s.name for s in recorded_signal_specs(controller, sampled))
 
 
 def column_label(state_label: str) -> str:

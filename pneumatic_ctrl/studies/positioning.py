@@ -59,6 +59,10 @@ class PositioningSettings:
                              ("arc", "levant")),
                             "the Monte Carlo comparison's pairs (ComparisonSettings."
                             "controllers), each with its provenance there")
+    servo_off: tuple = _default((("fl-df", "levant"),),
+                                "the pairs run again with the end-position servo off "
+                                "(control.servo.SERVO_OFF), to show what it does; one pair, "
+                                "to keep the page's build short")
     loop: StudySettings = _default(STUDY_DEFAULTS, "the estimator study's realistic loop, "
                                                    "its StudySettings defaults, mismatch "
                                                    "included, each with its provenance there")
@@ -72,10 +76,10 @@ class PositioningSettings:
 POSITIONING_DEFAULTS = PositioningSettings()
 
 #: What :func:`run_positioning` reports per run, in order.
-POSITIONING_COLUMNS = ("bench", "move", "controller", "estimator", "outcome", "settle_s",
-                       "settled_in_goal", "final_error_mm", "overshoot_mm", "stick_slip",
-                       "chatter_v", "load_peak_mm", "load_static_mm", "stiffness_n_per_mm",
-                       "load_recovery_s")
+POSITIONING_COLUMNS = ("bench", "move", "controller", "estimator", "servo", "outcome",
+                       "settle_s", "settled_in_goal", "motion_complete_s", "final_error_mm",
+                       "overshoot_mm", "stick_slip", "chatter_v", "load_peak_mm",
+                       "load_static_mm", "stiffness_n_per_mm", "load_recovery_s")
 
 
 def moves_for(bench, settings: PositioningSettings = POSITIONING_DEFAULTS) -> list:
@@ -124,16 +128,19 @@ def _run(bench, scenario):
         return None, f"failed: {exc.reason} at t = {exc.t:.4g} s"
 
 
-def _one(bench, label, reference, t_end, controller, estimator, settings):
+def _one(bench, label, reference, t_end, controller, estimator, settings, servo_on=True):
     """The row of one move, and of its load step."""
+    from pneumatic_ctrl.control.servo import SERVO_OFF
     from pneumatic_ctrl.loop.metrics import find_stick_slip, in_band_from
     from pneumatic_ctrl.loop.scenario import Scenario
     loop = settings.loop
     y1 = reference(t_end)[0]
     common = dict(controller=controller, estimator=estimator, reference=reference,
                   y0=reference(0.0)[0], sample_time=loop.sample_time, delay=loop.delay,
-                  noise_seed=loop.noise_seed, mismatch=loop.mismatch or None)
-    row = {"move": label, "controller": controller, "estimator": estimator}
+                  noise_seed=loop.noise_seed, mismatch=loop.mismatch or None,
+                  servo=None if servo_on else SERVO_OFF)
+    row = {"move": label, "controller": controller, "estimator": estimator,
+           "servo": "on" if servo_on else "off"}
     run, outcome = _run(bench, Scenario(t_final=t_end + settings.hold, **common))
     row["outcome"] = outcome
     if run is None:
@@ -146,6 +153,7 @@ def _one(bench, label, reference, t_end, controller, estimator, settings):
     row.update(settle_s=settle,
                settled_in_goal=bool(settle is not None and settle <= settings.settle_goal
                                     and not hunt.detected),
+               motion_complete_s=run.motion_complete_after(t_end),
                final_error_mm=1e3 * float(off[-1]),
                overshoot_mm=run.move_metrics()["overshoot_mm"],
                stick_slip=hunt.slips if hunt.detected else 0,
@@ -187,21 +195,26 @@ def run_positioning(benches, settings: PositioningSettings = POSITIONING_DEFAULT
     Returns
     -------
     list of dict
-        One per bench, move and pair, with :data:`POSITIONING_COLUMNS` (the missing ones
+        One per bench, move and pair (and again for the pairs of ``settings.servo_off``,
+        the end-position servo off), with :data:`POSITIONING_COLUMNS` (the missing ones
         None when the run failed; ``settle_s`` None when the error ends outside the band,
-        ``load_recovery_s`` likewise after the step).
+        ``load_recovery_s`` likewise after the step, ``motion_complete_s`` when the motion
+        never completes).
     """
     from pneumatic_ctrl.studies.estimator_study import with_sensors
     rows = []
     for name, bench in benches:
         sensed = with_sensors(bench, settings.loop)
         for label, reference, t_end in moves_for(bench, settings):
-            for controller, estimator in settings.pairs:
+            runs = [(pair, True) for pair in settings.pairs] + [
+                (pair, False) for pair in settings.servo_off]
+            for (controller, estimator), servo_on in runs:
                 row = dict.fromkeys(POSITIONING_COLUMNS)
                 row.update(_one(sensed, label, reference, t_end, controller, estimator,
-                                settings))
+                                settings, servo_on))
                 row["bench"] = name
                 rows.append(row)
                 if progress is not None:
-                    progress(f"{name}, {label}, {controller} + {estimator}: {row['outcome']}")
+                    progress(f"{name}, {label}, {controller} + {estimator}, servo "
+                             f"{row['servo']}: {row['outcome']}")
     return rows

@@ -121,12 +121,16 @@ _RULES = {
 def check_spec(spec) -> None:
     """Check every field of a specification dataclass against its rule.
 
+    Fields made without :func:`spec_field` (no rule) are the dataclass's to check.
+
     Raises
     ------
     ValueError
         Naming the class, the field, the value and the rule.
     """
     for f in dataclasses.fields(spec):
+        if "rule" not in f.metadata:
+            continue
         value = getattr(spec, f.name)
         ok, rule = _RULES[f.metadata["rule"]]
         if not (isinstance(value, (int, float)) and not isinstance(value, bool)
