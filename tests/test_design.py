@@ -206,3 +206,21 @@ def test_design_warns_on_unstable_loops_and_negative_gains(bench, capsys):
     light = bench.replace(cylinder=dataclasses.replace(bench.cylinder, M=0.3))
     warnings = design(light).as_dict()["warnings"]
     assert any(w.startswith("PVA (rule): negative gain") and "k_vel = -" in w for w in warnings)
+
+
+def test_the_design_from_the_bench_puts_the_dominant_pair_at_the_air_springs(bench):
+    from pneumatic_ctrl.control.controllers.spec import FLSpec
+    from pneumatic_ctrl.control.design import fl_settling_time, fl_spec_from_bench
+    from pneumatic_ctrl.plant.bench_io import load_bench
+    from pathlib import Path
+    stiff = load_bench(Path(__file__).parent.parent / "docs/examples/vertical_axis.toml")
+    for b in (bench, stiff):
+        spec = fl_spec_from_bench(b)
+        g = fl_gains(spec.settling_time, spec.overshoot, spec.third_pole_factor)
+        # wn of the designed pair is sqrt(a1) of Eq. 33, to the rounding of ts's formula
+        assert g.wn == pytest.approx(np.sqrt(linear_model(b).a1), rel=1e-12)
+        assert spec.overshoot == FLSpec().overshoot
+        assert spec.settling_time == fl_settling_time(b)
+    # the stiffer, lighter axis gets the faster design
+    assert fl_spec_from_bench(stiff).settling_time < 0.8 * fl_spec_from_bench(bench).settling_time
+    assert fl_spec_from_bench(bench, overshoot=0.1).overshoot == 0.1

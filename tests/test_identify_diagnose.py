@@ -342,3 +342,23 @@ def test_a_fit_that_cannot_fit_says_what_to_try(tmp_path, capsys, rig, runs):
     if code == 2:
         # the fit failed, not the file: no "--data FILE" prefix
         assert "identify model: " in captured.err and f"--data {runs(0)}" not in captured.err
+
+
+def test_a_diagnosis_is_plain_json_whatever_numpy_gave_it():
+    # a --format json report failed at "suspect" (a numpy bool) after the whole fit
+    import json
+    from pneumatic_ctrl.identify.diagnose import Diagnosis, SignalCheck
+    f = np.float64
+    check = SignalCheck("y", "m", f(4e-5), f(1e-5), "quantisation", f(90.0), f(31.4), f(0.8))
+    d = Diagnosis((check,), candidates=(("delay", f(0.7), f(1.5)),), searched=("delay",))
+    assert isinstance(d.suspect, np.bool_)      # what numpy gives: not JSON
+    text = json.dumps(d.as_dict())
+    back = json.loads(text)
+    assert isinstance(back["suspect"], bool) and back["suspect"] == bool(d.suspect)
+    assert isinstance(back["signals"]["y"]["white"], bool)
+
+
+def test_every_command_s_json_takes_numpy_scalars(capsys):
+    from pneumatic_ctrl.commands.outputs import print_json
+    print_json({"suspect": np.bool_(True), "ratio": np.float32(2.5), "n": [np.int64(3)]})
+    assert json.loads(capsys.readouterr().out) == {"suspect": True, "ratio": 2.5, "n": [3]}

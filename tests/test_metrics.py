@@ -442,3 +442,23 @@ def test_a_real_stick_slip_hunt_after_a_move_is_named(bench):
     assert hunt["detected"] and hunt["slips"] == 2
     assert hunt["times_s"] == pytest.approx([1.889, 5.403], abs=0.01)
     assert "stick-slip hunting: 2 slips" in s["verdict"]
+
+
+def test_tracking_trend_names_a_growing_error_and_not_a_steady_one():
+    from pneumatic_ctrl.loop.metrics import TRACKING_GROWTH, tracking_trend
+    t = np.linspace(0.0, 50.0, 50_001)
+    period = np.pi
+    steady = 1e-3 * np.sin(2.0 * t) + 2e-6 * np.random.default_rng(0).normal(size=t.size)
+    held = tracking_trend(t, steady, 3.0, 1e-6, period)
+    assert not held["lost"] and abs(held["growth"] - 1.0) < 0.05
+    assert held["verdict"].startswith("holds")
+    # an amplitude that doubles over the window: the last part's RMS about 1.8x the first's
+    growing = 1e-3 * (1.0 + t / 50.0) * np.sin(2.0 * t)
+    lost = tracking_trend(t, growing, 3.0, 1e-6, period)
+    assert lost["lost"] and lost["growth"] > TRACKING_GROWTH
+    assert lost["verdict"].startswith("loses tracking")
+    # the same growth at the encoder's resolution is no loss
+    assert not tracking_trend(t, 1e-3 * growing, 3.0, 1e-6, period)["lost"]
+    # less than two periods in the window: nothing to tell
+    assert tracking_trend(t, growing, 46.0, 1e-6, period)["verdict"] == \
+        "too short a window to tell"

@@ -41,7 +41,8 @@ def test_a_row_is_its_runs_figures(bench):
     from pneumatic_ctrl.loop.scenario import Scenario
     from pneumatic_ctrl.studies.estimator_study import with_sensors
     settings = PositioningSettings(move_fractions=(0.1,), pairs=(("fl-df", "levant"),),
-                                   hold=0.6, step_after=0.3, servo_off=())
+                                   hold=0.6, step_after=0.3, servo_off=(),
+                                   bench_design=())
     rows = run_positioning([("paper", bench)], settings)
     assert len(rows) == 2 and all(set(r) == set(POSITIONING_COLUMNS) for r in rows)
     row = rows[0]

@@ -405,6 +405,9 @@ def own_cylinder_numbers():
     substitute("stick_time", f"{1e3 * metrics.STICK_TIME:g} ms")
     substitute("min_slips", f"{metrics.MIN_SLIPS}")
     substitute("hunt_end_slack", f"{metrics.HUNT_END_SLACK:g}")
+    substitute("tracking_parts", f"{metrics.TRACKING_PARTS}")
+    substitute("tracking_growth", f"{metrics.TRACKING_GROWTH:g}")
+    substitute("tracking_floor", f"{metrics.TRACKING_FLOOR_FACTOR:g}")
     text = EXAMPLE.read_text(encoding="utf-8")
     bench = bench_from_toml(text, source=EXAMPLE_NAME)
     cli, _ = run_cli(["simulate", "--config", EXAMPLE_NAME, "--controller", "fl-df",

@@ -29,14 +29,22 @@ def _s(x):
     return "never" if x is None else f"{x:.3f}"
 
 
+def _pair_name(r):
+    """A row's pair, with what differs from the defaults."""
+    extra = ([] if r["servo"] == "on" else ["servo off"]) + (
+        [] if r["design"] == "default" else ["design from the bench"])
+    return f"{r['controller']} + {r['estimator']}" + (f" ({'; '.join(extra)})" if extra
+                                                       else "")
+
+
 def tables(rows, settings):
     """The page's reST: a table per bench, then the goals' verdicts (chosen by the numbers)."""
     out = []
     for bench in dict.fromkeys(r["bench"] for r in rows):
         body = []
         for r in (r for r in rows if r["bench"] == bench):
-            pair = f"{r['controller']} + {r['estimator']}" + (
-                "" if r["servo"] == "on" else " (servo off)")
+            pair = _pair_name(r) + ("" if r["settling_time_design_s"] is None else
+                                    f", ts {r['settling_time_design_s']:.3g} s")
             if r["settle_s"] is None and r["final_error_mm"] is None:
                 body.append([r["move"], pair, r["outcome"], "", "", "", "", "", "", "", ""])
                 continue
@@ -54,9 +62,9 @@ def tables(rows, settings):
              "stiffness [N/mm]", "back in band after [s]"], body))
     by_pair = {}
     for r in rows:
-        by_pair.setdefault((r["controller"], r["estimator"], r["servo"]), []).append(r)
+        by_pair.setdefault(_pair_name(r), []).append(r)
     lines, met = [], []
-    for (controller, estimator, servo), mine in by_pair.items():
+    for name, mine in by_pair.items():
         ran = [r for r in mine if r["final_error_mm"] is not None]
         settled = sum(1 for r in ran if r["settled_in_goal"])
         held = sum(1 for r in ran if r["load_peak_mm"] is not None
@@ -64,8 +72,7 @@ def tables(rows, settings):
                    and r["load_recovery_s"] is not None
                    and r["load_recovery_s"] <= settings.settle_goal)
         worst = max((abs(r["final_error_mm"]) for r in ran), default=math.nan)
-        name = f"{controller} + {estimator}" + ("" if servo == "on" else " (servo off)")
-        if settled == len(mine) and servo == "on":
+        if settled == len(mine) and mine[0]["servo"] == "on" and mine[0]["design"] == "default":
             met.append(name)
         lines.append(f"* {name}: {settled} of {len(mine)} moves inside "
                      f"+-{1e3 * settings.band:g} mm within {settings.settle_goal:g} s of the "
@@ -88,7 +95,8 @@ def positioning():
 
 
 def servo_settings():
-    """The end-position servo's settings with their provenance (``generated/servo_settings.rst``)."""
+    """The end-position servo's settings with their provenance
+    (``generated/servo_settings.rst``)."""
     from dataclasses import fields
     from pneumatic_ctrl.control.servo import ServoSpec
     spec = ServoSpec()

@@ -38,8 +38,16 @@ def print_json(data):
     data : object
         Anything :func:`json.dump` takes.
     """
-    json.dump(data, sys.stdout, indent=2)
+    json.dump(data, sys.stdout, indent=2, default=_plain)
     sys.stdout.write("\n")
+
+
+def _plain(value):
+    """A numpy scalar as the Python number or bool it holds (json.dump's ``default``)."""
+    import numpy as np
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"Object of type {type(value).__name__} is not JSON serializable")
 
 
 def can_create_in(folder) -> bool:

@@ -424,3 +424,4 @@ def _print_metrics(metrics):
         print(f"  oscillation         {osc['reason']}")
     else:
         print(f"  oscillation         none above {osc['floor_mm']:.3g} mm ({osc['reason']})")
+    print(f"  tracking            {metrics['tracking']['verdict']}")

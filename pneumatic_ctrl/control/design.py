@@ -23,6 +23,7 @@ __all__ = [
     "OperatingPoint", "operating_point", "check_valve_opens", "linearize_plant",
     "minimal_realization",
     "LinearModel", "linear_model", "stroke_family",
+    "fl_settling_time", "fl_spec_from_bench",
     "FLGains", "fl_gains", "PVAGains", "pva_gains", "paper_pva_gains", "pva_closed_loop_poles",
     "pva_sine_error_rms", "scheduled_positions", "gain_warnings", "sampling_warning",
     "MAX_POLE_TS",
@@ -263,6 +264,37 @@ class FLGains:
 
     def as_dict(self):
         return {"k1": self.k1, "k2": self.k2, "k3": self.k3}
+
+
+def fl_settling_time(bench: Bench, overshoot: float = PAPER_DESIGN_SPEC["overshoot"]) -> float:
+    """The settling time [s] that puts the FL dominant pair at the air springs' frequency.
+
+    ``wn = sqrt(a1)`` of Eq. 33 at mid-stroke (the plant's own natural frequency: the
+    chambers' air springs on the moving mass) and ``ts = 4 / (zeta wn)``, ``zeta`` that of
+    the ``overshoot``: a closed loop as fast as the oscillation FL cancels, so that the
+    valve is asked for flows of the order the plant's own dynamics move, on a long soft
+    axis and a short stiff one alike.
+
+    Raises
+    ------
+    ValueError
+        For a bench without Eq. 33 (a valve without a flow gain at rest).
+    """
+    a1 = linear_model(bench).a1
+    lnos = math.log(overshoot)
+    zeta = -lnos / math.sqrt(math.pi ** 2 + lnos ** 2)
+    return 4.0 / (zeta * math.sqrt(a1))
+
+def fl_spec_from_bench(bench: Bench, **fields):
+    """The FL specification with its settling time derived from ``bench``
+    (:func:`fl_settling_time`), the other fields given or at their defaults.
+
+    Not the default yet: the default is the paper's printed 0.6 s, which the paper's
+    cases and the figures pinned on it keep; ``docs/positioning.rst`` runs both.
+    """
+    from pneumatic_ctrl.control.controllers.spec import FLSpec
+    overshoot = fields.get("overshoot", PAPER_DESIGN_SPEC["overshoot"])
+    return FLSpec(**{"settling_time": fl_settling_time(bench, overshoot), **fields})
 
 
 def fl_gains(settling_time: float = PAPER_DESIGN_SPEC["settling_time"],

@@ -41,7 +41,8 @@ from pneumatic_ctrl.core.jit import jit
 from pneumatic_ctrl.core.layout import Signal
 from pneumatic_ctrl.control.controllers.spec import check_spec, spec_field
 
-__all__ = ["ServoSpec", "SERVO_STATES", "SERVO_PARAMETERS", "servo_index", "SERVO_OFF", "servo_parameters", "servo_target",
+__all__ = ["ServoSpec", "SERVO_STATES", "SERVO_PARAMETERS", "servo_index", "SERVO_OFF",
+           "servo_parameters", "servo_target",
            "servo_advance", "motion_complete", "reference_at_rest", "integral_rate"]
 
 #: The servo's states, after the controller's own in a sampled controller's state array.

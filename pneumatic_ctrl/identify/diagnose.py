@@ -135,9 +135,12 @@ class SignalCheck:
         return self.q <= self.q_limit
 
     def as_dict(self) -> dict:
-        return {"rms": self.rms, "floor": self.floor, "floor_from": self.how,
-                "ratio": self.ratio, "ljung_box": self.q, "ljung_box_limit": self.q_limit,
-                "lag1": self.lag1, "white": self.white, "unit": self.unit}
+        # plain floats and bools: numpy's scalars are not JSON (a --format json report
+        # failed at "suspect" after the whole fit)
+        return {"rms": float(self.rms), "floor": float(self.floor), "floor_from": self.how,
+                "ratio": float(self.ratio), "ljung_box": float(self.q),
+                "ljung_box_limit": float(self.q_limit), "lag1": float(self.lag1),
+                "white": bool(self.white), "unit": self.unit}
 
 
 @dataclass(frozen=True)
@@ -194,8 +197,8 @@ class Diagnosis:
 
     def as_dict(self) -> dict:
         return {"signals": {s.name: s.as_dict() for s in self.signals},
-                "excess": self.excess, "margin": MARGIN, "suspect": self.suspect,
-                "candidates": [{"name": n, "share": share, "factor": k}
+                "excess": float(self.excess), "margin": MARGIN, "suspect": bool(self.suspect),
+                "candidates": [{"name": n, "share": float(share), "factor": float(k)}
                                for n, share, k in self.candidates],
                 "searched": list(self.searched)}
 

@@ -25,7 +25,8 @@ import numpy as np
 __all__ = ["OSCILLATION_FLOOR_M", "MIN_CYCLES", "PERIOD_SPREAD", "DECAY_LIMIT", "NOISE_MARGIN",
            "END_SLACK_PERIODS", "Oscillation", "find_oscillation", "in_band_from",
            "SLIP_SPEED", "STICK_TIME", "MIN_SLIPS", "HUNT_END_SLACK", "StickSlip",
-           "find_stick_slip"]
+           "find_stick_slip", "TRACKING_PARTS", "TRACKING_GROWTH", "TRACKING_FLOOR_FACTOR",
+           "tracking_trend"]
 
 #: Smallest amplitude [m] called an oscillation (assumed: 1 um, the fine end of the
 #: 1-10 um of a magnetostrictive sensor (``Sensors.quantization``'s band) and far above a
@@ -374,3 +375,56 @@ def find_stick_slip(t, e, v, t_from: float, floor: float = OSCILLATION_FLOOR_M) 
     else:
         reason = "no slip: the piston stayed at rest once it stopped"
     return StickSlip(n >= MIN_SLIPS, n, tuple(starts), amplitude, period, float(t_from), reason)
+
+
+#: The window is cut into this many equal parts for :func:`tracking_trend` (assumed: five,
+#: so that the first and the last part each hold a fifth of the run, several periods of
+#: the paper's sine over the runs of minutes where a drift shows).
+TRACKING_PARTS = 5
+
+#: The growth of the error's RMS from the window's first part to its last that is a loss
+#: of tracking (assumed: 1.5; a loop in its steady state repeats its error, and over whole
+#: periods of a sine the RMS of a periodic error is the same but for the noise: half as large
+#: again is a drift).
+TRACKING_GROWTH = 1.5
+
+#: An error below this many oscillation floors in the last part is no loss (assumed: 10:
+#: a growth from one encoder count to two is resolution, not drift).
+TRACKING_FLOOR_FACTOR = 10.0
+
+
+def tracking_trend(t, error, start, floor, period=None) -> dict:
+    """Whether the error grows over the window from ``start`` [s]: a run that loses tracking.
+
+    The window is cut into :data:`TRACKING_PARTS` equal parts (for a periodic reference of
+    ``period`` [s], into whole periods, at most that many parts, and not at all when it holds
+    fewer than two); the error's RMS over the first and over the last are compared.
+    ``lost`` when the last is more than
+    :data:`TRACKING_GROWTH` times the first and above :data:`TRACKING_FLOOR_FACTOR`
+    ``floor`` [m]. Returns ``first_rms_mm``, ``last_rms_mm``, ``growth`` (their ratio,
+    inf when the first is zero), ``lost`` and ``verdict``.
+    """
+    t, error = np.asarray(t), np.asarray(error)
+    keep = t >= start
+    t, error = t[keep], error[keep]
+    parts = TRACKING_PARTS
+    if period is not None and t.size:
+        parts = min(parts, int((t[-1] - t[0]) // period))
+    if parts < 2 or t.size < 2 * parts:
+        return {"first_rms_mm": None, "last_rms_mm": None, "growth": None, "lost": False,
+                "verdict": "too short a window to tell"}
+    size = (t[-1] - t[0]) / parts if period is None else (t[-1] - t[0]) // period \
+        * period / parts
+    first = error[t < t[0] + size]
+    last = error[t > t[-1] - size]
+    r1 = float(np.sqrt(np.mean(first ** 2)))
+    r5 = float(np.sqrt(np.mean(last ** 2)))
+    growth = r5 / r1 if r1 > 0 else math.inf
+    lost = bool(growth > TRACKING_GROWTH and r5 > TRACKING_FLOOR_FACTOR * floor)
+    share = f"{100 / parts:.3g} %"
+    verdict = (f"loses tracking: the error's RMS grew {growth:.3g}x, from {1e3 * r1:.4g} mm "
+               f"over the window's first {share} to {1e3 * r5:.4g} mm over its last" if lost
+               else f"holds: the error's RMS {1e3 * r1:.4g} mm over the window's first "
+               f"{share}, {1e3 * r5:.4g} mm over its last")
+    return {"first_rms_mm": 1e3 * r1, "last_rms_mm": 1e3 * r5, "growth": growth,
+            "lost": lost, "verdict": verdict}

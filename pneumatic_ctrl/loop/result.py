@@ -9,7 +9,7 @@ import numpy as np
 
 from pneumatic_ctrl.control.controllers import get_controller
 from pneumatic_ctrl.loop.metrics import (OSCILLATION_FLOOR_M, PERIOD_SPREAD, find_oscillation,
-                                         find_stick_slip, in_band_from)
+                                         find_stick_slip, in_band_from, tracking_trend)
 from pneumatic_ctrl.loop.references import MoveReference, SCurveReference, SineReference
 from pneumatic_ctrl.loop.scenario import Scenario
 from pneumatic_ctrl.loop.signals import recorded_signal_specs
@@ -298,7 +298,10 @@ class SimulationResult:
             ``oscillation``: :meth:`~pneumatic_ctrl.loop.metrics.Oscillation.as_dict`
             over the window (for a sine, with ``reference_frequency_hz`` and
             ``at_reference_frequency``: found within the period spread of the
-            sine's frequency, its tracking error rather than a limit cycle).
+            sine's frequency, its tracking error rather than a limit cycle);
+            ``tracking``: :func:`~pneumatic_ctrl.loop.metrics.tracking_trend` over the
+            window (``lost``: the error's RMS grew over the run, a loop that loses
+            tracking without failing).
 
         Raises
         ------
@@ -337,7 +340,11 @@ class SimulationResult:
         return {"metrics_from": {"value": start, "rule": rule},
                 "rms_error_mm": self.rms_error_mm(start), "max_error_mm": self.max_error_mm(start),
                 "last_second": {"from_s": last, "max_error_mm": self.max_error_mm(last)},
-                "settling": settling, "oscillation": found}
+                "settling": settling, "oscillation": found,
+                "tracking": tracking_trend(
+                    self.t, self.error, start, self.oscillation_floor(),
+                    2.0 * math.pi / self.reference.omega
+                    if isinstance(self.reference, SineReference) else None)}
 
     def summary(self, metrics_from: float | None = None, settle_band: float | None = None
                 ) -> dict:

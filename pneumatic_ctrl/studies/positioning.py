@@ -63,6 +63,12 @@ class PositioningSettings:
                                 "the pairs run again with the end-position servo off "
                                 "(control.servo.SERVO_OFF), to show what it does; one pair, "
                                 "to keep the page's build short")
+    bench_design: tuple = _default((("fl-df", "levant"),),
+                                   "the pairs run again with the FL design derived from the "
+                                   "bench (control.design.fl_spec_from_bench: the dominant "
+                                   "pair at the air springs' frequency) in place of the "
+                                   "default (the paper's printed 0.6 s), the servo on; one "
+                                   "pair, to keep the page's build short")
     loop: StudySettings = _default(STUDY_DEFAULTS, "the estimator study's realistic loop, "
                                                    "its StudySettings defaults, mismatch "
                                                    "included, each with its provenance there")
@@ -76,7 +82,8 @@ class PositioningSettings:
 POSITIONING_DEFAULTS = PositioningSettings()
 
 #: What :func:`run_positioning` reports per run, in order.
-POSITIONING_COLUMNS = ("bench", "move", "controller", "estimator", "servo", "outcome",
+POSITIONING_COLUMNS = ("bench", "move", "controller", "estimator", "servo", "design",
+                       "settling_time_design_s", "outcome",
                        "settle_s", "settled_in_goal", "motion_complete_s", "final_error_mm",
                        "overshoot_mm", "stick_slip", "chatter_v", "load_peak_mm",
                        "load_static_mm", "stiffness_n_per_mm", "load_recovery_s")
@@ -128,8 +135,10 @@ def _run(bench, scenario):
         return None, f"failed: {exc.reason} at t = {exc.t:.4g} s"
 
 
-def _one(bench, label, reference, t_end, controller, estimator, settings, servo_on=True):
-    """The row of one move, and of its load step."""
+def _one(bench, label, reference, t_end, controller, estimator, settings, servo_on=True,
+         spec=None):
+    """The row of one move, and of its load step (``spec``: the controller's design, None
+    its default)."""
     from pneumatic_ctrl.control.servo import SERVO_OFF
     from pneumatic_ctrl.loop.metrics import find_stick_slip, in_band_from
     from pneumatic_ctrl.loop.scenario import Scenario
@@ -138,9 +147,11 @@ def _one(bench, label, reference, t_end, controller, estimator, settings, servo_
     common = dict(controller=controller, estimator=estimator, reference=reference,
                   y0=reference(0.0)[0], sample_time=loop.sample_time, delay=loop.delay,
                   noise_seed=loop.noise_seed, mismatch=loop.mismatch or None,
-                  servo=None if servo_on else SERVO_OFF)
+                  servo=None if servo_on else SERVO_OFF, spec=spec)
     row = {"move": label, "controller": controller, "estimator": estimator,
-           "servo": "on" if servo_on else "off"}
+           "servo": "on" if servo_on else "off",
+           "design": "default" if spec is None else "bench",
+           "settling_time_design_s": None if spec is None else spec.settling_time}
     run, outcome = _run(bench, Scenario(t_final=t_end + settings.hold, **common))
     row["outcome"] = outcome
     if run is None:
@@ -196,25 +207,30 @@ def run_positioning(benches, settings: PositioningSettings = POSITIONING_DEFAULT
     -------
     list of dict
         One per bench, move and pair (and again for the pairs of ``settings.servo_off``,
-        the end-position servo off), with :data:`POSITIONING_COLUMNS` (the missing ones
-        None when the run failed; ``settle_s`` None when the error ends outside the band,
-        ``load_recovery_s`` likewise after the step, ``motion_complete_s`` when the motion
-        never completes).
+        the end-position servo off, and of ``settings.bench_design``, the FL design
+        derived from the bench; ``design`` says which, "default" or "bench", and
+        ``settling_time_design_s`` the derived settling time), with
+        :data:`POSITIONING_COLUMNS` (the missing ones None when the run failed;
+        ``settle_s`` None when the error ends outside the band, ``load_recovery_s``
+        likewise after the step, ``motion_complete_s`` when the motion never completes).
     """
     from pneumatic_ctrl.studies.estimator_study import with_sensors
     rows = []
     for name, bench in benches:
         sensed = with_sensors(bench, settings.loop)
         for label, reference, t_end in moves_for(bench, settings):
-            runs = [(pair, True) for pair in settings.pairs] + [
-                (pair, False) for pair in settings.servo_off]
-            for (controller, estimator), servo_on in runs:
+            from pneumatic_ctrl.control.design import fl_spec_from_bench
+            runs = ([(pair, True, None) for pair in settings.pairs]
+                    + [(pair, False, None) for pair in settings.servo_off]
+                    + [(pair, True, fl_spec_from_bench(bench))
+                       for pair in settings.bench_design])
+            for (controller, estimator), servo_on, spec in runs:
                 row = dict.fromkeys(POSITIONING_COLUMNS)
                 row.update(_one(sensed, label, reference, t_end, controller, estimator,
-                                settings, servo_on))
+                                settings, servo_on, spec))
                 row["bench"] = name
                 rows.append(row)
                 if progress is not None:
                     progress(f"{name}, {label}, {controller} + {estimator}, servo "
-                             f"{row['servo']}: {row['outcome']}")
+                             f"{row['servo']}, design {row['design']}: {row['outcome']}")
     return rows
