@@ -450,9 +450,12 @@ def test_tracking_trend_names_a_growing_error_and_not_a_steady_one():
     period = np.pi
     steady = 1e-3 * np.sin(2.0 * t) + 2e-6 * np.random.default_rng(0).normal(size=t.size)
     held = tracking_trend(t, steady, 3.0, 1e-6, period)
-    assert not held["lost"] and abs(held["growth"] - 1.0) < 0.05
+    # whole periods: the noise alone moves it (measured 0.99995, and 0.99992 from 4.3 s)
+    assert not held["lost"] and abs(held["growth"] - 1.0) < 5e-4
+    # whatever phase the window starts at
+    assert abs(tracking_trend(t, steady, 4.3, 1e-6, period)["growth"] - 1.0) < 5e-4
     assert held["verdict"].startswith("holds")
-    # an amplitude that doubles over the window: the last part's RMS about 1.8x the first's
+    # an amplitude that doubles over the window: the last part's RMS 1.7x the first's
     growing = 1e-3 * (1.0 + t / 50.0) * np.sin(2.0 * t)
     lost = tracking_trend(t, growing, 3.0, 1e-6, period)
     assert lost["lost"] and lost["growth"] > TRACKING_GROWTH

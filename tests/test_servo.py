@@ -72,9 +72,9 @@ def test_the_band_time_counts_at_rest_and_completes_the_motion_after_the_dwell()
     xs = (0.0, 0.0, 0.1, 0.0)
     for _ in range(round(dwell / TS) - 1):
         xs = servo_advance(xs, 1e-5, 0.1, True, False, TS, PRM)
-    assert not motion_complete(xs[1], PRM)
+    assert not motion_complete(xs[1], TS, PRM)
     xs = servo_advance(xs, 1e-5, 0.1, True, False, TS, PRM)
-    assert motion_complete(xs[1], PRM)
+    assert motion_complete(xs[1], TS, PRM)
     # leaving the band restarts it
     assert servo_advance(xs, 2 * ServoSpec().band, 0.1, True, False, TS, PRM)[1] == 0.0
 
@@ -86,10 +86,23 @@ def test_off_it_keeps_the_band_time_and_nothing_else():
     assert servo_advance(stuck(0.0, 0.01), 1e-5, 0.1, True, False, TS, off)[1] == 0.01 + TS
 
 
-def test_the_integral_rate_is_the_slowest_designed_pole():
+def test_the_integral_rate_is_the_slowest_stable_designed_pole():
     assert integral_rate([-6.0 + 5.0j, -6.0 - 5.0j, -50.0]) == 6.0
-    with pytest.raises(ValueError, match="stable design"):
-        integral_rate([0.0, -3.0])
+    assert integral_rate([0.0, 2.0, -3.0]) == 3.0
+    with pytest.raises(ValueError, match="no stable pole"):
+        integral_rate([0.0, 1.5])
+
+
+def test_the_stick_time_holds_in_single_precision_too():
+    # 50 samples of 1 ms summed in float fall short of 0.05 by an ulp: half a sample of
+    # slack makes the 50th the one, as in double
+    still = np.float32(0.0)
+    for _ in range(50):
+        still = np.float32(still + np.float32(TS))
+    assert still < np.float32(STICK)
+    xs = (0.0, 0.0, 0.1, float(still) - TS)
+    q, *_ = servo_advance(xs, -2e-4, 0.1, True, False, TS, PRM)
+    assert q != 0.0
 
 
 @pytest.mark.parametrize("field, value, what", [
@@ -170,4 +183,5 @@ def test_the_exported_servo_equals_the_python_one_on_a_move(tmp_path):
     assert np.max(np.abs(runs[0].u - runs[1].u)) <= 1e-12 * plant.valve.u_max
     n = len(ex.design["xc0"])
     assert np.allclose(c_ctrl.states, py_ctrl.xc[:n], rtol=1e-12, atol=1e-15)
-    assert c_ctrl.motion_complete == (py_ctrl.xc[n - 3] >= ServoSpec().dwell)
+    # the move ended 1.27 s before: the servo has the piston in position
+    assert c_ctrl.motion_complete and py_ctrl.xc[n - 3] >= ServoSpec().dwell

@@ -544,7 +544,9 @@ def _recording_first(args, controller, t_final, dt):
     from pneumatic_ctrl.loop.signals import loop_layout, recorded_signals
     try:
         check_memory(engine, loop_layout(controller).n_states,
-                     1 + len(recorded_signals(controller)), step_count(t_final, dt, decimate),
+                     1 + len(recorded_signals(controller, getattr(args, "sample_time", None)
+                                              is not None)),
+                     step_count(t_final, dt, decimate),
                      dt, decimate)
     except ValueError as exc:
         raise UsageError(flag_message(str(exc))) from None

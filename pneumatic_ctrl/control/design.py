@@ -280,10 +280,14 @@ def fl_settling_time(bench: Bench, overshoot: float = PAPER_DESIGN_SPEC["oversho
     ValueError
         For a bench without Eq. 33 (a valve without a flow gain at rest).
     """
+    if not (isinstance(overshoot, (int, float)) and 0.0 < overshoot < 1.0):
+        raise ValueError(f"overshoot = {overshoot!r}: must lie in (0, 1) (a fraction: 0.02 "
+                         "for 2 %)")
     a1 = linear_model(bench).a1
     lnos = math.log(overshoot)
     zeta = -lnos / math.sqrt(math.pi ** 2 + lnos ** 2)
     return 4.0 / (zeta * math.sqrt(a1))
+
 
 def fl_spec_from_bench(bench: Bench, **fields):
     """The FL specification with its settling time derived from ``bench``

@@ -227,7 +227,8 @@ def controller_start(name, xc, xe, est_code, est_prm, y_m, p1_m, p2_m, c):
     """Start controller ``name`` and its estimator from a first reading, in place.
 
     The estimator at rest on ``y_m``, ``p1_m``, ``p2_m`` (its ``start``), the
-    controller's states at their declared initial values: what a target
+    controller's states at their declared initial values and the end-position servo's at
+    rest on ``y_m``: what a target
     calls before its first sample (``init_from`` in the exported C) instead of
     assuming the piston rests where the export was made. Returns
     ``STATUS_INPUT_FAULT`` for a reading :func:`reading_fault` refuses (nothing

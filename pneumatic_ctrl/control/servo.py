@@ -24,7 +24,8 @@ end and a set point's always) the law is given the target ``yd - q`` in place of
   exactly.
 
 While the reference moves ``q`` is zero, so the law sees the reference itself, to the bit: the
-paper's sine never rests and its runs are unchanged. The servo also keeps the time the error
+paper's sine never rests and its runs are unchanged. A move rests before its start too, so
+the servo holds the piston there as after the end. The servo also keeps the time the error
 has been inside the in-position band (``in_band_time``, reset when it leaves): the motion is
 complete when the reference rests and that time reaches ``dwell``. Derivation and choices in
 ``docs/servo.rst``.
@@ -131,18 +132,20 @@ SERVO_OFF = ServoSpec(on=False)
 
 
 def integral_rate(poles) -> float:
-    """The servo's integral rate [1/s]: the real part of the slowest designed pole.
+    """The servo's integral rate [1/s]: the real part of the slowest stable designed pole.
 
     While the piston is stuck the loop does not move and the integral is the only dynamics;
     once it slips the integral stops. Its rate is that of the slowest mode the design placed,
     so that the offset it builds over that mode's time constant equals the error (an offset
     faster than the loop it commands would overshoot when the piston breaks free).
     """
-    slowest = float(np.min(np.abs(np.real(np.asarray(poles, dtype=complex)))))
-    if not (math.isfinite(slowest) and slowest > 0):
-        raise ValueError(f"the design's slowest pole has real part {-slowest!r} 1/s: the servo's "
-                         "integral rate needs a stable design; give ServoSpec.integral_rate")
-    return slowest
+    decay = -np.real(np.asarray(poles, dtype=complex))
+    stable = decay[np.isfinite(decay) & (decay > 0)]
+    if stable.size == 0:
+        raise ValueError("the design has no stable pole (real parts "
+                         f"{', '.join(f'{-d:.4g}' for d in decay)} 1/s) to derive the servo's "
+                         "integral rate from; give ServoSpec.integral_rate")
+    return float(np.min(stable))
 
 
 def servo_parameters(servo: ServoSpec, rate: float) -> np.ndarray:
@@ -186,7 +189,9 @@ def servo_advance(xs, e, y_hat, at_rest, saturated, ts, prm):
     in_band = in_band + ts if size <= prm[_BAND] else 0.0
     if prm[_ON] == 0.0:
         return 0.0, in_band, still_at, still
-    if still < prm[_STICK]:
+    # the times are sums of ts: compared with half a sample of slack, so that 50 samples
+    # of 1 ms are 50 ms in single precision and in double alike
+    if still < prm[_STICK] - 0.5 * ts:
         # moving, or not stuck for long: the law's own; an offset built while stuck is
         # dropped when the piston breaks free (the force it made the law build is released
         # by the slip, and kept it would carry the piston past the target)
@@ -208,6 +213,7 @@ def servo_advance(xs, e, y_hat, at_rest, saturated, ts, prm):
 
 
 @jit
-def motion_complete(in_band, prm):
-    """Whether the motion is complete: the error inside the band for ``dwell`` [s] at rest."""
-    return in_band >= prm[_DWELL]
+def motion_complete(in_band, ts, prm):
+    """Whether the motion is complete: the error inside the band for ``dwell`` [s] at rest
+    (to half a sample ``ts`` [s]: ``in_band`` is a sum of ``ts``)."""
+    return in_band >= prm[_DWELL] - 0.5 * ts

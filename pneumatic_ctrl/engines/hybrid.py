@@ -44,7 +44,7 @@ SAMPLED_INPUTS = ("y", "v", "a", "y_f", "v_f", "a_f", "y_m", "p1_m", "p2_m", "yd
 def discrete_controller(loop):
     """The sampled controller as a discrete :class:`control.NonlinearIOSystem` (``dt = TS``).
 
-    States: the estimator's, then the controller's; inputs
+    States: the estimator's, then the controller's and the end-position servo's; inputs
     :data:`SAMPLED_INPUTS`; outputs ``u``, ``saturated``, ``y_hat``,
     ``v_hat``, ``a_hat`` and the controller's declared outputs. Both its
     update and its output are :func:`~pneumatic_ctrl.control.sampled_controller.controller_sample`.

@@ -228,8 +228,9 @@ def export_controller(bench, controller: str, estimator: str, sample_time: float
                       _servo_note(scenario)),
              Constant("H_SUB", dt, "s", "substep of the controller's states between samples",
                       f"derived: TS / {ns} (the simulations' dt)"),
-             Constant("XC0", xc0 or (0.0,), "", "initial controller states",
-                      "declared by the controller"),
+             Constant("XC0", xc0 or (0.0,), "", "initial controller states, then the "
+                      "end-position servo's",
+                      "declared by the controller and the servo; the servo's still_at: y0"),
              Constant("XE0", xe0 or (0.0,), "", "initial estimator states",
                       f"derived: the estimator at rest at y0 = {y0!r} m")]
     try:
@@ -317,7 +318,8 @@ typedef struct {{
     /* what the last step's voltage is: {upper}_STATUS_* below */
     int status;
     /* 1 once the reference rests (vd = ad = jd = 0) and the error has stayed inside the
-       end-position servo's in-position band for its dwell, this sample included */
+       end-position servo's in-position band for its dwell, this sample included (0 on a
+       faulted sample) */
     int motion_complete;
 }} {name}_state;
 
@@ -401,8 +403,8 @@ double {name}_step({name}_state *s, {inputs});
         "    s->v_hat = r.r2_1;",
         "    s->a_hat = r.r2_2;",
         *out_fields,
-        f"    s->motion_complete = vd == 0.0 && ad == 0.0 && jd == 0.0"
-        f" && s->xc[{in_band}] >= SERVO_PRM[{dwell}];",
+        f"    s->motion_complete = s->status <= {upper}_STATUS_SATURATED && vd == 0.0"
+        f" && ad == 0.0 && jd == 0.0 && s->xc[{in_band}] >= SERVO_PRM[{dwell}] - {0.5 * ts!r};",
         "    return r.r0;",
         "}",
         ""])

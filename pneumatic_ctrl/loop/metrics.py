@@ -402,27 +402,31 @@ def tracking_trend(t, error, start, floor, period=None) -> dict:
     ``lost`` when the last is more than
     :data:`TRACKING_GROWTH` times the first and above :data:`TRACKING_FLOOR_FACTOR`
     ``floor`` [m]. Returns ``first_rms_mm``, ``last_rms_mm``, ``growth`` (their ratio,
-    inf when the first is zero), ``lost`` and ``verdict``.
+    None when the first is zero), ``lost`` and ``verdict``.
     """
     t, error = np.asarray(t), np.asarray(error)
     keep = t >= start
     t, error = t[keep], error[keep]
     parts = TRACKING_PARTS
     if period is not None and t.size:
-        parts = min(parts, int((t[-1] - t[0]) // period))
+        periods = int((t[-1] - t[0]) // period)
+        parts = min(parts, periods)
     if parts < 2 or t.size < 2 * parts:
         return {"first_rms_mm": None, "last_rms_mm": None, "growth": None, "lost": False,
                 "verdict": "too short a window to tell"}
-    size = (t[-1] - t[0]) / parts if period is None else (t[-1] - t[0]) // period \
-        * period / parts
+    # a part of a sine's window is a whole number of periods, or its RMS would swing with
+    # the phase it starts at
+    size = (t[-1] - t[0]) / parts if period is None else (periods // parts) * period
     first = error[t < t[0] + size]
     last = error[t > t[-1] - size]
     r1 = float(np.sqrt(np.mean(first ** 2)))
     r5 = float(np.sqrt(np.mean(last ** 2)))
-    growth = r5 / r1 if r1 > 0 else math.inf
-    lost = bool(growth > TRACKING_GROWTH and r5 > TRACKING_FLOOR_FACTOR * floor)
-    share = f"{100 / parts:.3g} %"
-    verdict = (f"loses tracking: the error's RMS grew {growth:.3g}x, from {1e3 * r1:.4g} mm "
+    growth = r5 / r1 if r1 > 0 else None        # None: no error at first to grow from
+    lost = bool((growth is None or growth > TRACKING_GROWTH)
+                and r5 > TRACKING_FLOOR_FACTOR * floor)
+    share = "part" if period is not None else f"{100 / parts:.3g} %"
+    times = "from zero" if growth is None else f"{growth:.3g}x"
+    verdict = (f"loses tracking: the error's RMS grew {times}, from {1e3 * r1:.4g} mm "
                f"over the window's first {share} to {1e3 * r5:.4g} mm over its last" if lost
                else f"holds: the error's RMS {1e3 * r1:.4g} mm over the window's first "
                f"{share}, {1e3 * r5:.4g} mm over its last")

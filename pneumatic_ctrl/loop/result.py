@@ -170,9 +170,11 @@ class SimulationResult:
             if ref is None:
                 return None
             origin = ref.t0 + ref.T
-        dwell = self.scenario.servo_spec.dwell
-        # the recorded time is the servo's at the sample, before it adds that sample
-        done = (self.t >= origin) & (np.asarray(self.signals["in_band_time"]) >= dwell)
+        dwell, ts = self.scenario.servo_spec.dwell, self.scenario.sample_time
+        # the recorded time is the servo's at the sample, before it adds that sample; half a
+        # sample of slack as the servo's own test (servo.motion_complete)
+        done = (self.t >= origin) & (np.asarray(self.signals["in_band_time"])
+                                     >= dwell - 0.5 * ts)
         if not done.any():
             return None
         return float(self.t[np.argmax(done)] - origin)
