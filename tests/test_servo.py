@@ -133,6 +133,19 @@ def test_the_servo_leaves_a_sampled_sine_unchanged_to_the_bit():
     assert [s.name for s in SERVO_STATES] == list(on.signals)[-len(SERVO_STATES):]
 
 
+def test_a_sampled_run_reports_the_servo_it_ran_with():
+    import json
+    from pneumatic_ctrl.engines.simulate import simulate
+    from pneumatic_ctrl.loop.scenario import Scenario
+    run = simulate(paper_bench(), Scenario("fl-df", estimator="levant", sample_time=TS,
+                                           t_final=0.05))
+    servo = json.loads(json.dumps(run.summary()))["servo"]
+    # FL-DF's slowest designed pole on the paper's spec: -4 / 0.6 s
+    assert servo["integral_rate"] == pytest.approx(4.0 / 0.6, rel=1e-12)
+    assert servo["on"] is True and servo["dwell"] == ServoSpec().dwell
+    assert "servo" not in simulate(paper_bench(), Scenario("fl-df", t_final=0.05)).summary()
+
+
 def _stuck_move(servo):
     """The positioning page's 400 mm S-curve on the paper's bench, its sensors and mismatch,
     FL-DF + Levant designed for 0.3 s: without the servo it sticks 0.08 mm short."""

@@ -66,6 +66,7 @@ class SimulationResult:
     model_mismatch: bool = False
     gains: tuple = ()
     sensors: dict = field(default_factory=dict)
+    servo: dict = field(default_factory=dict)
 
     @classmethod
     def from_loop(cls, loop, engine: str, t, signals: dict, *, saturated_steps=None,
@@ -89,7 +90,7 @@ class SimulationResult:
                    reference=loop.reference, model_mismatch=loop.model_mismatch,
                    gains=loop.gains,
                    sensors=dataclasses.asdict(loop.bench.sensors) if loop.scenario.sampled
-                   else {})
+                   else {}, servo=_servo_settings(loop))
 
     @classmethod
     def from_recorded(cls, loop, recorded, **counts) -> "SimulationResult":
@@ -368,6 +369,7 @@ class SimulationResult:
             "sample_time": s.sample_time, "delay": s.delay, "mismatch": s.mismatch,
             "estimator_settings": _settings_dict(s),
             **({"sensors": self.sensors, "noise_seed": s.noise_seed} if s.sampled else {}),
+            **({"servo": self.servo} if self.servo else {}),
             "load_profile": s.load is not None, "load_feedforward": s.load_feedforward,
             "air_consumption_nl": self.air_consumption_nl(),
             "peak_pressure_pa": self.peak_pressures_pa(),
@@ -479,3 +481,14 @@ def failed_state(x, layout, labels=None) -> dict:
         if block in ("plant", "controller"):
             state[name] = float(value)
     return state
+
+
+def _servo_settings(loop) -> dict:
+    """The end-position servo's settings a sampled run used, its derived integral rate
+    included (``{}`` for a continuous run, which has none)."""
+    if loop.sampled is None or loop.sampled.servo_prm is None:
+        return {}
+    from pneumatic_ctrl.control.servo import SERVO_PARAMETERS
+    values = dict(zip(SERVO_PARAMETERS, (float(v) for v in loop.sampled.servo_prm)))
+    values["on"] = values["on"] != 0.0
+    return values
