@@ -164,18 +164,19 @@ class SimulationResult:
         (:mod:`~pneumatic_ctrl.control.servo`). None if it never did, for a run without the
         servo (a continuous one) and, without ``origin``, for a reference that is not a move.
         """
-        if "in_band_time" not in self.signals:
+        if "in_band_time" not in self.signals or not self.servo:
             return None
         if origin is None:
             ref = self._move()
             if ref is None:
                 return None
             origin = ref.t0 + ref.T
-        dwell, ts = self.scenario.servo_spec.dwell, self.scenario.sample_time
-        # the recorded time is the servo's at the sample, before it adds that sample; half a
-        # sample of slack as the servo's own test (servo.motion_complete)
-        done = (self.t >= origin) & (np.asarray(self.signals["in_band_time"])
-                                     >= dwell - 0.5 * ts)
+        from pneumatic_ctrl.control.servo import SERVO_PARAMETERS, motion_complete
+        prm = np.array([float(self.servo[f]) for f in SERVO_PARAMETERS])
+        # the servo's own test on the recorded time (the servo's at the sample, before it
+        # adds that sample), with the settings the run used
+        done = (self.t >= origin) & motion_complete.py_func(
+            np.asarray(self.signals["in_band_time"]), self.scenario.sample_time, prm)
         if not done.any():
             return None
         return float(self.t[np.argmax(done)] - origin)
